@@ -1,0 +1,542 @@
+//! The run configuration (design.md §4): TOML sections `[system]`, `[flow]`, `[model]`, `[run]`,
+//! `[output]`. Unknown keys are rejected; every field has a default equal to physics.md's
+//! default, documented on the field. [`RunConfig::validate`] checks ranges and names the key.
+//! All lengths are in particle diameters d, times in τ_a = 6πηa³/kT, forces in kT/d.
+
+use serde::{Deserialize, Serialize};
+
+/// Random close packing: the generator refuses φ at or above this.
+pub const PHI_RCP: f64 = 0.64;
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    pub system: SystemConfig,
+    pub flow: FlowConfig,
+    pub model: ModelConfig,
+    pub run: RunControl,
+    pub output: OutputConfig,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SystemConfig {
+    /// Number of spheres (default 200). Ignored when `init` is given (the file decides).
+    pub n: usize,
+    /// Volume fraction φ = Nπd³/(6V) (default 0.54); sets the cubic box for the generator.
+    pub phi: f64,
+    /// Master seed of the run (default 1): packing and Brownian noise derive from it.
+    pub seed: u64,
+    /// Optional `x,y,z` CSV of initial centres (in d); requires `box`. Relative paths are
+    /// resolved against the config file's folder.
+    pub init: Option<String>,
+    /// Box lengths [Lx, Ly, Lz] in d, required with `init`.
+    #[serde(rename = "box")]
+    pub box_lengths: Option<[f64; 3]>,
+    /// The generator packs spheres of diameter 1 + init_min_gap so every initial gap is at
+    /// least this (default 0.005 d; keeps the first coat forces moderate).
+    pub init_min_gap: f64,
+}
+
+impl Default for SystemConfig {
+    fn default() -> Self {
+        SystemConfig {
+            n: 200,
+            phi: 0.54,
+            seed: 1,
+            init: None,
+            box_lengths: None,
+            init_min_gap: 0.005,
+        }
+    }
+}
+
+/// Which a³/d³ and prefactor the user's Pe refers to (physics.md §1.2).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PeConvention {
+    /// Pe = 6πηa³γ̇/kT (primary; γ̇τ_a = Pe).
+    #[serde(rename = "6pi_eta_a3")]
+    SixPiEtaA3,
+    /// Pe' = ηa³γ̇/kT = Pe/(6π).
+    EtaA3,
+    /// Pe'' = ηd³γ̇/kT = 8 Pe/(6π).
+    EtaD3,
+}
+
+impl PeConvention {
+    /// Converts a Péclet number in this convention into the primary one (= γ̇ τ_a).
+    pub fn to_primary(self, pe: f64) -> f64 {
+        use std::f64::consts::PI;
+        match self {
+            PeConvention::SixPiEtaA3 => pe,
+            PeConvention::EtaA3 => 6.0 * PI * pe,
+            PeConvention::EtaD3 => 6.0 * PI * pe / 8.0,
+        }
+    }
+    pub fn describe(self) -> &'static str {
+        match self {
+            PeConvention::SixPiEtaA3 => "Pe = 6 pi eta a^3 gammadot / kT (a = d/2)",
+            PeConvention::EtaA3 => "Pe = eta a^3 gammadot / kT (a = d/2)",
+            PeConvention::EtaD3 => "Pe = eta d^3 gammadot / kT",
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct FlowConfig {
+    /// Péclet number of the imposed simple shear, in `pe_convention` (default 1000).
+    pub pe: f64,
+    /// Convention of `pe` (default "6pi_eta_a3"; also "eta_a3", "eta_d3").
+    pub pe_convention: PeConvention,
+}
+
+impl Default for FlowConfig {
+    fn default() -> Self {
+        FlowConfig {
+            pe: 1000.0,
+            pe_convention: PeConvention::SixPiEtaA3,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum LawKind {
+    /// Coat-modified squeeze lubrication + coat spring (physics.md §2.2, §3.2).
+    Coated,
+    /// Regularised Reynolds + short stiff spring (physics.md §2.5, the control run).
+    HardSphere,
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum CoatLubricationKind {
+    /// Reynolds–Darcy thin-gap integral (physics.md §2.2), tabulated at start-up.
+    Darcy,
+    /// α_R(h)[1 + A((2δ − h)/h)^q], A = multiplicative_a (δ/d_p)².
+    Multiplicative,
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum SpringKind {
+    /// F = k 2δ[(2δ/h)^p − 1]/p (p → 0: k 2δ ln(2δ/h)); physics.md §3.2.
+    Power,
+    /// F = k (2δ − h): Hookean with a hard core (overlap → step rejection).
+    Hookean,
+    /// Winkler thin elastic layer F = π R* k (2δ − h)²/(2δ) (k plays the modulus E_c).
+    Winkler,
+    /// Alexander–de Gennes brush (Derjaguin): F ∝ 7x^(−5/4) + 5x^(7/4) − 12, x = h/2δ,
+    /// normalised so F(δ) = k·2δ as for the power law.
+    AlexanderDeGennes,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelConfig {
+    /// "coated" (default) or "hard_sphere".
+    pub law: LawKind,
+    /// Coat thickness δ (default 0.01 d) [SEED]; coats touch at h = 2δ.
+    pub coat_thickness: f64,
+    /// Coat pore (Brinkman) length d_p (default 0.0005 d) [SEED].
+    pub pore_size: f64,
+    /// "darcy" (default) or "multiplicative" coat lubrication [ASSUMED].
+    pub coat_lubrication: CoatLubricationKind,
+    /// Compression exponent m of κ(H) = d_p²[(H/2δ)^m + κ₀] (default 2) [ASSUMED].
+    pub permeability_m: f64,
+    /// Permeability floor κ₀ (default 1e-3) [ASSUMED].
+    pub permeability_floor: f64,
+    /// Prefactor c of A = c (δ/d_p)² for the multiplicative form (default 0.01) [ASSUMED].
+    pub multiplicative_a: f64,
+    /// Exponent q of the multiplicative form (default 2) [ASSUMED].
+    pub multiplicative_q: f64,
+    /// Coat spring law (default "power") [ASSUMED].
+    pub spring_law: SpringKind,
+    /// Spring constant k_c (default 1e5 kT/d²) [ASSUMED, to calibrate].
+    pub spring_k: f64,
+    /// Spring exponent p (default 1) [ASSUMED, to calibrate].
+    pub spring_p: f64,
+    /// Pair drag acts for gaps h < cutoff (default 0.25 d = LF_DEM's 0.5 a) [ASSUMED].
+    pub cutoff: f64,
+    /// One-body drag relative to the affine flow, as a fraction of Stokes drag 6πηa
+    /// (default 0.01; 0 switches it off and uses the zero-mode projection) [ASSUMED].
+    pub background_drag: f64,
+    /// Pairwise Brownian forces on/off (default true).
+    pub brownian: bool,
+    /// Tangential (shear) lubrication modes (default false). Not yet implemented: true is
+    /// rejected with an error.
+    pub shear_modes: bool,
+    /// Hard-sphere law: Reynolds regularisation ε in 1/(h + ε) (default 5e-4 d = 1e-3 a).
+    pub regularisation: f64,
+    /// Add the (9/40) ln(a/h) next-order squeeze term to Reynolds (default false).
+    pub reynolds_log_term: bool,
+    /// Numerical inner guard h_min: gaps at or below it count as core overlap (default 1e-7 d).
+    pub min_gap: f64,
+    /// Hard-sphere law: range of the short repulsive spring (default 0.01 d).
+    pub hs_spring_range: f64,
+    /// Hard-sphere law: stiffness of the short spring F = k (range − h) (default 1e6 kT/d²).
+    pub hs_spring_k: f64,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        ModelConfig {
+            law: LawKind::Coated,
+            coat_thickness: 0.01,
+            pore_size: 0.0005,
+            coat_lubrication: CoatLubricationKind::Darcy,
+            permeability_m: 2.0,
+            permeability_floor: 1e-3,
+            multiplicative_a: 0.01,
+            multiplicative_q: 2.0,
+            spring_law: SpringKind::Power,
+            spring_k: 1e5,
+            spring_p: 1.0,
+            cutoff: 0.25,
+            background_drag: 0.01,
+            brownian: true,
+            shear_modes: false,
+            regularisation: 5e-4,
+            reynolds_log_term: false,
+            min_gap: 1e-7,
+            hs_spring_range: 0.01,
+            hs_spring_k: 1e6,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunControl {
+    /// Total strain γ̇t to simulate (default 5).
+    pub strain: f64,
+    /// Strain before the production window of summary.json (default 1).
+    pub warmup_strain: f64,
+    /// Strain between samples (stress row + bonds) (default 0.01).
+    pub sample_every: f64,
+    /// Strain between position frames (default 0.5; 0 = no frames).
+    pub frames_every: f64,
+    /// Largest strain per step Δγ_max (default 1e-3) (physics.md §6.4).
+    pub dt_max_strain: f64,
+    /// Δt ≤ this × min h/|ḣ| (default 0.1).
+    pub dt_gap_fraction: f64,
+    /// Δt ≤ this × min τ_c = α/k over compressed bonds (default 0.1).
+    pub dt_spring_fraction: f64,
+    /// Brownian runs: Δt ≤ this × min α h²/kT (default 0.005).
+    pub dt_brownian_fraction: f64,
+    /// Hard floor of the time step in τ_a (default 1e-12): below it the run fails.
+    pub dt_min: f64,
+    /// Halvings of one step before the run fails (default 30).
+    pub max_rejections: u32,
+    /// CG stops at ‖r‖ ≤ tol ‖b‖ (default 1e-8).
+    pub cg_tolerance: f64,
+    /// CG iteration limit per solve (default 20000).
+    pub cg_max_iterations: u32,
+    /// Verlet skin (default 0.1 d).
+    pub neighbour_skin: f64,
+}
+
+impl Default for RunControl {
+    fn default() -> Self {
+        RunControl {
+            strain: 5.0,
+            warmup_strain: 1.0,
+            sample_every: 0.01,
+            frames_every: 0.5,
+            dt_max_strain: 1e-3,
+            dt_gap_fraction: 0.1,
+            dt_spring_fraction: 0.1,
+            dt_brownian_fraction: 0.005,
+            dt_min: 1e-12,
+            max_rejections: 30,
+            cg_tolerance: 1e-8,
+            cg_max_iterations: 20000,
+            neighbour_skin: 0.1,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Compression {
+    Zstd,
+    None,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputConfig {
+    /// Write stress.parquet (default true).
+    pub stress: bool,
+    /// Write bonds.parquet (default true).
+    pub bonds: bool,
+    /// Write frames.parquet (default true).
+    pub frames: bool,
+    /// Parquet compression: "zstd" (default) or "none".
+    pub compression: Compression,
+    /// Rows per Parquet row group for bonds and frames (default 65536); bounds memory.
+    pub row_group_rows: usize,
+}
+
+impl Default for OutputConfig {
+    fn default() -> Self {
+        OutputConfig {
+            stress: true,
+            bonds: true,
+            frames: true,
+            compression: Compression::Zstd,
+            row_group_rows: 65536,
+        }
+    }
+}
+
+/// A bad value, with the dotted key it belongs to.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[error("{key}: {message}")]
+pub struct ConfigError {
+    pub key: String,
+    pub message: String,
+}
+
+fn bad(key: &str, message: impl Into<String>) -> ConfigError {
+    ConfigError {
+        key: key.to_string(),
+        message: message.into(),
+    }
+}
+
+/// Checks `lo < v < hi` style ranges and finiteness, naming the key.
+fn check_range(key: &str, v: f64, lo: f64, lo_open: bool, hi: f64) -> Result<(), ConfigError> {
+    let above = if lo_open { v > lo } else { v >= lo };
+    if !v.is_finite() || !above || v > hi {
+        let lb = if lo_open { "(" } else { "[" };
+        return Err(bad(
+            key,
+            format!("{v} is outside the allowed range {lb}{lo}, {hi}]"),
+        ));
+    }
+    Ok(())
+}
+
+impl RunConfig {
+    /// Parses TOML text; unknown keys and wrong types are errors that name the key.
+    pub fn from_toml(text: &str) -> Result<RunConfig, ConfigError> {
+        toml::from_str::<RunConfig>(text).map_err(|e| {
+            let msg = e.message().to_string();
+            ConfigError {
+                key: "config".into(),
+                message: msg,
+            }
+        })
+    }
+
+    /// The shear rate γ̇ in 1/τ_a (= Pe in the primary convention).
+    pub fn shear_rate(&self) -> f64 {
+        self.flow.pe_convention.to_primary(self.flow.pe)
+    }
+
+    /// Range checks; the first failure is returned with its key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let s = &self.system;
+        let m = &self.model;
+        let r = &self.run;
+        if s.init.is_none() {
+            if s.n < 2 {
+                return Err(bad(
+                    "system.n",
+                    format!("{} is below the minimum of 2", s.n),
+                ));
+            }
+            if !(s.phi > 0.0 && s.phi < PHI_RCP) {
+                return Err(bad(
+                    "system.phi",
+                    format!(
+                        "{} must lie in (0, {PHI_RCP}) (random close packing) for the packing generator",
+                        s.phi
+                    ),
+                ));
+            }
+            if s.box_lengths.is_some() {
+                return Err(bad("system.box", "only allowed together with system.init"));
+            }
+        } else {
+            let Some(b) = s.box_lengths else {
+                return Err(bad(
+                    "system.box",
+                    "required with system.init: [Lx, Ly, Lz] in d",
+                ));
+            };
+            if b.iter().any(|l| !(l.is_finite() && *l > 0.0)) {
+                return Err(bad(
+                    "system.box",
+                    format!("{b:?}: lengths must be positive"),
+                ));
+            }
+        }
+        check_range("system.init_min_gap", s.init_min_gap, 0.0, false, 0.1)?;
+        if !(self.flow.pe.is_finite() && self.flow.pe > 0.0) {
+            return Err(bad(
+                "flow.pe",
+                format!(
+                    "{} must be a positive number (rate-controlled shear)",
+                    self.flow.pe
+                ),
+            ));
+        }
+        check_range("model.coat_thickness", m.coat_thickness, 0.0, true, 0.2)?;
+        check_range("model.pore_size", m.pore_size, 0.0, true, 1.0)?;
+        check_range("model.permeability_m", m.permeability_m, 0.0, false, 10.0)?;
+        check_range(
+            "model.permeability_floor",
+            m.permeability_floor,
+            0.0,
+            false,
+            1.0,
+        )?;
+        check_range(
+            "model.multiplicative_a",
+            m.multiplicative_a,
+            0.0,
+            false,
+            1e6,
+        )?;
+        check_range(
+            "model.multiplicative_q",
+            m.multiplicative_q,
+            0.0,
+            true,
+            10.0,
+        )?;
+        check_range("model.spring_k", m.spring_k, 0.0, false, 1e12)?;
+        check_range("model.spring_p", m.spring_p, 0.0, false, 10.0)?;
+        check_range("model.cutoff", m.cutoff, 0.0, true, 2.0)?;
+        check_range(
+            "model.background_drag",
+            m.background_drag,
+            0.0,
+            false,
+            100.0,
+        )?;
+        check_range("model.regularisation", m.regularisation, 0.0, false, 0.1)?;
+        check_range("model.min_gap", m.min_gap, 0.0, true, 1e-3)?;
+        check_range("model.hs_spring_range", m.hs_spring_range, 0.0, true, 0.5)?;
+        check_range("model.hs_spring_k", m.hs_spring_k, 0.0, false, 1e12)?;
+        let contact_range = match m.law {
+            LawKind::Coated => 2.0 * m.coat_thickness,
+            LawKind::HardSphere => m.hs_spring_range,
+        };
+        if contact_range >= m.cutoff {
+            let key = match m.law {
+                LawKind::Coated => "model.coat_thickness",
+                LawKind::HardSphere => "model.hs_spring_range",
+            };
+            return Err(bad(
+                key,
+                format!(
+                    "the spring range {contact_range} d must be below model.cutoff = {} d, so every \
+                     spring pair also carries drag (physics.md §2.4)",
+                    m.cutoff
+                ),
+            ));
+        }
+        if m.shear_modes {
+            return Err(bad(
+                "model.shear_modes",
+                "shear (tangential) modes are not implemented yet; use false",
+            ));
+        }
+        check_range("run.strain", r.strain, 0.0, true, 1e7)?;
+        check_range("run.warmup_strain", r.warmup_strain, 0.0, false, 1e7)?;
+        if r.warmup_strain >= r.strain {
+            return Err(bad(
+                "run.warmup_strain",
+                format!(
+                    "{} must be below run.strain = {}",
+                    r.warmup_strain, r.strain
+                ),
+            ));
+        }
+        check_range("run.sample_every", r.sample_every, 0.0, true, r.strain)?;
+        check_range("run.frames_every", r.frames_every, 0.0, false, 1e7)?;
+        check_range("run.dt_max_strain", r.dt_max_strain, 0.0, true, 0.1)?;
+        check_range("run.dt_gap_fraction", r.dt_gap_fraction, 0.0, true, 1.0)?;
+        check_range(
+            "run.dt_spring_fraction",
+            r.dt_spring_fraction,
+            0.0,
+            true,
+            2.0,
+        )?;
+        check_range(
+            "run.dt_brownian_fraction",
+            r.dt_brownian_fraction,
+            0.0,
+            true,
+            1.0,
+        )?;
+        check_range("run.dt_min", r.dt_min, 0.0, true, 1.0)?;
+        if r.max_rejections == 0 || r.max_rejections > 60 {
+            return Err(bad(
+                "run.max_rejections",
+                format!("{} must be in [1, 60]", r.max_rejections),
+            ));
+        }
+        check_range("run.cg_tolerance", r.cg_tolerance, 0.0, true, 1e-2)?;
+        if r.cg_max_iterations == 0 {
+            return Err(bad("run.cg_max_iterations", "must be at least 1"));
+        }
+        check_range("run.neighbour_skin", r.neighbour_skin, 0.0, true, 1.0)?;
+        if self.output.row_group_rows < 1024 {
+            return Err(bad("output.row_group_rows", "must be at least 1024"));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_toml_gives_documented_defaults() {
+        let c = RunConfig::from_toml("").unwrap();
+        assert_eq!(c, RunConfig::default());
+        assert_eq!(c.model.coat_thickness, 0.01);
+        assert_eq!(c.model.pore_size, 0.0005);
+        assert_eq!(c.model.cutoff, 0.25);
+        assert_eq!(c.model.spring_k, 1e5);
+        c.validate().unwrap();
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let e = RunConfig::from_toml("[system]\nphii = 0.5\n").unwrap_err();
+        assert!(e.message.contains("phii"), "{e}");
+    }
+
+    #[test]
+    fn range_errors_name_the_key() {
+        let mut c = RunConfig::default();
+        c.system.phi = 0.65;
+        assert_eq!(c.validate().unwrap_err().key, "system.phi");
+        let mut c = RunConfig::default();
+        c.flow.pe = -1.0;
+        assert_eq!(c.validate().unwrap_err().key, "flow.pe");
+        let mut c = RunConfig::default();
+        c.system.n = 1;
+        assert_eq!(c.validate().unwrap_err().key, "system.n");
+        let mut c = RunConfig::default();
+        c.model.coat_thickness = 0.2;
+        assert_eq!(c.validate().unwrap_err().key, "model.coat_thickness");
+    }
+
+    #[test]
+    fn pe_conventions_convert_to_primary() {
+        let pi = std::f64::consts::PI;
+        assert_eq!(PeConvention::SixPiEtaA3.to_primary(100.0), 100.0);
+        assert!((PeConvention::EtaA3.to_primary(1.0) - 6.0 * pi).abs() < 1e-12);
+        assert!((PeConvention::EtaD3.to_primary(8.0) - 6.0 * pi).abs() < 1e-12);
+    }
+}

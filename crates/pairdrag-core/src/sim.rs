@@ -1,0 +1,733 @@
+//! One simulation: state, the Ball–Melrose mid-point step (physics.md §5.2), adaptive time
+//! step (§6.4), step rejection (§6.6) and sampling (§7, §8.2).
+//!
+//! One step from X₀ at strain γ₀ (positions wrapped at the start of the step):
+//! 1. pairs, forcing F_C + F_E and the Brownian forcing F_B (noise keyed by seed, step, i, j)
+//!    at X₀; Δt from the limits of §6.4, clipped to land on the next sample boundary;
+//! 2. solve R(X₀) U₀ = F_C + F_E + F_B; predictor X' = X₀ + Δt (U₀ + γ̇ y₀ e_x), unwrapped;
+//! 3. at X' with the Lees–Edwards offset of γ₀ + γ̇Δt: solve R(X') U' = F_C(X') + F_E(X') + F_B
+//!    with the same F_B (pairs that entered the cutoff get drag, no noise);
+//! 4. X₁ = X₀ + (Δt/2)(U₀ + U' + γ̇ (y₀ + y') e_x), then wrap.
+//!    A gap ≤ h_min at X' or X₁ rejects the step: Δt is halved and the same deviates are
+//!    rescaled by the new 1/√Δt (they are a pure function of the step counter).
+//!
+//! On sampling steps the deterministic and Brownian parts are solved separately at both
+//! stages (by linearity): the reported bond forces use deterministic velocities, the
+//! deterministic stress is the trapezoid average of the two stages, and the Brownian stress
+//! is the half-difference ½[σ(X', U'_B) − σ(X₀, U_B,0)] (§7.2), plus −n kT I.
+
+use crate::config::RunConfig;
+use crate::init::{random_packing, InitError};
+use crate::laws::PairLaw;
+use crate::lees_edwards::LeesEdwardsBox;
+use crate::neighbours::{build_verlet_list, RebuildTracker, VerletList};
+use crate::observe::{Bond, BondClass, Frame, Observer, ObserverError, Sample, StressParts};
+use crate::resistance::{PairSet, Resistance};
+use crate::solve::{solve, CgWorkspace, Components, SolveError};
+use crate::stress::{lubrication_stress, spring_stress};
+use crate::units::{cubic_box_length, STOKES_DRAG};
+use crate::vec3::{add, dot, norm, scale, sub, V3};
+use rayon::prelude::*;
+
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error("invalid configuration: {0}")]
+    Config(#[from] crate::config::ConfigError),
+    #[error("initial configuration: {0}")]
+    Init(#[from] InitError),
+    #[error("step {step} (strain {strain:.6}): core overlap of pair ({i}, {j}), gap {gap:.3e} d, not cured by {halvings} halvings of the time step (last dt {dt:.3e})")]
+    Overlap {
+        step: u64,
+        strain: f64,
+        i: u32,
+        j: u32,
+        gap: f64,
+        halvings: u32,
+        dt: f64,
+    },
+    #[error("step {step} (strain {strain:.6}): time step {dt:.3e} fell below run.dt_min (limited by pair ({i}, {j}) at gap {gap:.3e} d)")]
+    TimeStepCollapsed {
+        step: u64,
+        strain: f64,
+        dt: f64,
+        i: u32,
+        j: u32,
+        gap: f64,
+    },
+    #[error("step {step} (strain {strain:.6}), {stage} solve: {source}")]
+    Solver {
+        step: u64,
+        strain: f64,
+        stage: &'static str,
+        source: SolveError,
+    },
+    #[error("step {step} (strain {strain:.6}): non-finite {what}")]
+    NonFinite {
+        step: u64,
+        strain: f64,
+        what: &'static str,
+    },
+    #[error("step {step}: observer failed: {source}")]
+    Observer { step: u64, source: ObserverError },
+}
+
+/// Counters of a finished (or interrupted) run.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunStats {
+    pub steps: u64,
+    pub rejected_steps: u64,
+    pub solves: u64,
+    pub cg_iterations: u64,
+    pub strain: f64,
+    pub samples: u64,
+}
+
+/// Which limit of §6.4 set a time step, and at which pair.
+#[derive(Clone, Copy, Debug)]
+struct DtChoice {
+    dt: f64,
+    pair: Option<(u32, u32, f64)>,
+}
+
+pub struct Simulation {
+    cfg: RunConfig,
+    law: PairLaw,
+    rate: f64,
+    zeta: f64,
+    lengths: [f64; 3],
+    pos: Vec<V3>,
+    strain: f64,
+    time: f64,
+    step: u64,
+    stats: RunStats,
+    u_prev: Vec<V3>,
+    list: VerletList,
+    tracker: RebuildTracker,
+    next_sample: f64,
+    next_frame: f64,
+    // per-step work buffers (sized once)
+    st0: PairSet,
+    st1: PairSet,
+    fc0: Vec<V3>,
+    fc1: Vec<V3>,
+    fb_unit: Vec<V3>,
+    fb: Vec<V3>,
+    rhs: Vec<V3>,
+    u0: Vec<V3>,
+    u1: Vec<V3>,
+    u0_b: Vec<V3>,
+    u1_b: Vec<V3>,
+    x_pred: Vec<V3>,
+    x_new: Vec<V3>,
+    disp: Vec<V3>,
+    bonds: Vec<Bond>,
+    cg: CgWorkspace,
+    iterations_since_sample: u64,
+    solves_since_sample: u64,
+}
+
+/// Stages of a step, named in solver errors.
+const STAGE0: &str = "predictor";
+const STAGE1: &str = "corrector";
+
+impl Simulation {
+    /// Validates the config and builds the initial state (random packing, or the CSV file of
+    /// `system.init`, read as given: resolve relative paths before calling).
+    pub fn new(cfg: &RunConfig) -> Result<Simulation, SimError> {
+        cfg.validate()?;
+        let (lengths, pos) = match (&cfg.system.init, cfg.system.box_lengths) {
+            (Some(path), Some(lengths)) => (
+                lengths,
+                crate::init::read_positions_csv(std::path::Path::new(path), lengths)?,
+            ),
+            _ => {
+                let l = cubic_box_length(cfg.system.n, cfg.system.phi);
+                Self::check_box(cfg, [l; 3])?;
+                let seed = crate::rng::hash_words(&[cfg.system.seed, 0x1417]);
+                (
+                    [l; 3],
+                    random_packing(cfg.system.n, [l; 3], cfg.system.init_min_gap, seed)?,
+                )
+            }
+        };
+        Self::from_positions(cfg, lengths, pos)
+    }
+
+    fn list_range(cfg: &RunConfig) -> f64 {
+        1.0 + cfg.model.cutoff + cfg.run.neighbour_skin
+    }
+
+    fn check_box(cfg: &RunConfig, lengths: [f64; 3]) -> Result<(), SimError> {
+        let need = 2.0 * Self::list_range(cfg);
+        let lmin = lengths.iter().copied().fold(f64::INFINITY, f64::min);
+        if lmin <= need {
+            let key = if cfg.system.init.is_some() {
+                "system.box"
+            } else {
+                "system.n"
+            };
+            return Err(crate::config::ConfigError {
+                key: key.into(),
+                message: format!(
+                    "the box ({lmin:.3} d) must exceed 2(1 + model.cutoff + run.neighbour_skin) = {need:.3} d \
+                     so the minimum image is unique; use more particles or a shorter cutoff"
+                ),
+            }
+            .into());
+        }
+        Ok(())
+    }
+
+    /// Starts from given positions in a box of the given lengths.
+    pub fn from_positions(
+        cfg: &RunConfig,
+        lengths: [f64; 3],
+        pos: Vec<V3>,
+    ) -> Result<Simulation, SimError> {
+        cfg.validate()?;
+        Self::check_box(cfg, lengths)?;
+        let n = pos.len();
+        let law = PairLaw::from_model(&cfg.model);
+        let b = LeesEdwardsBox::new(lengths);
+        let pos: Vec<V3> = pos.into_iter().map(|p| b.wrap(p)).collect();
+        let range = Self::list_range(cfg);
+        let list = build_verlet_list(&b, &pos, range);
+        let zero = vec![[0.0; 3]; n];
+        Ok(Simulation {
+            rate: cfg.shear_rate(),
+            zeta: cfg.model.background_drag * STOKES_DRAG,
+            law,
+            lengths,
+            pos,
+            strain: 0.0,
+            time: 0.0,
+            step: 0,
+            stats: RunStats::default(),
+            u_prev: zero.clone(),
+            tracker: RebuildTracker::new(n, cfg.run.neighbour_skin, range, 0.0),
+            list,
+            next_sample: 0.0,
+            next_frame: 0.0,
+            st0: PairSet::default(),
+            st1: PairSet::default(),
+            fc0: zero.clone(),
+            fc1: zero.clone(),
+            fb_unit: zero.clone(),
+            fb: zero.clone(),
+            rhs: zero.clone(),
+            u0: zero.clone(),
+            u1: zero.clone(),
+            u0_b: zero.clone(),
+            u1_b: zero.clone(),
+            x_pred: zero.clone(),
+            x_new: zero.clone(),
+            disp: zero,
+            bonds: Vec::new(),
+            cg: CgWorkspace::default(),
+            iterations_since_sample: 0,
+            solves_since_sample: 0,
+            cfg: cfg.clone(),
+        })
+    }
+
+    pub fn config(&self) -> &RunConfig {
+        &self.cfg
+    }
+    pub fn law(&self) -> &PairLaw {
+        &self.law
+    }
+    pub fn positions(&self) -> &[V3] {
+        &self.pos
+    }
+    pub fn box_lengths(&self) -> [f64; 3] {
+        self.lengths
+    }
+    pub fn strain(&self) -> f64 {
+        self.strain
+    }
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    pub fn stats(&self) -> RunStats {
+        self.stats
+    }
+    /// γ̇ τ_a.
+    pub fn shear_rate(&self) -> f64 {
+        self.rate
+    }
+    pub fn n_particles(&self) -> usize {
+        self.pos.len()
+    }
+    pub fn volume_fraction(&self) -> f64 {
+        self.pos.len() as f64 * crate::units::SPHERE_VOLUME
+            / (self.lengths[0] * self.lengths[1] * self.lengths[2])
+    }
+
+    fn le_box(&self, strain: f64) -> LeesEdwardsBox {
+        LeesEdwardsBox::new(self.lengths).with_strain(strain)
+    }
+
+    /// Runs to `run.strain`, handing a sample to `observer` every `run.sample_every`.
+    pub fn run(&mut self, observer: &mut dyn Observer) -> Result<RunStats, SimError> {
+        let end = self.cfg.run.strain;
+        self.run_until(end, observer)
+    }
+
+    /// Advances to strain `until` (≤ run.strain), sampling on the way.
+    pub fn run_until(
+        &mut self,
+        until: f64,
+        observer: &mut dyn Observer,
+    ) -> Result<RunStats, SimError> {
+        let every = self.cfg.run.sample_every;
+        let tiny = 1e-9 * every;
+        while self.strain < until - tiny {
+            let sampling = self.strain >= self.next_sample - tiny;
+            let frame = sampling
+                && self.cfg.run.frames_every > 0.0
+                && self.strain >= self.next_frame - tiny;
+            let boundary = if sampling {
+                self.next_sample + every
+            } else {
+                self.next_sample
+            }
+            .min(until);
+            self.step(sampling, frame, boundary, observer)?;
+            if sampling {
+                self.stats.samples += 1;
+                self.next_sample = self.stats.samples as f64 * every;
+            }
+            if frame {
+                self.next_frame += self.cfg.run.frames_every;
+            }
+        }
+        self.stats.strain = self.strain;
+        Ok(self.stats)
+    }
+
+    /// The largest Δt allowed by physics.md §6.4 at the stage-0 pairs, with ḣ from the
+    /// previous step's velocities.
+    fn choose_dt(&self) -> DtChoice {
+        let r = &self.cfg.run;
+        let rate = self.rate;
+        let brownian = self.cfg.model.brownian;
+        let u = &self.u_prev;
+        let min_gap = self.law.min_gap;
+        let best = self
+            .st0
+            .pairs
+            .par_iter()
+            .with_min_len(1024)
+            .map(|p| {
+                let h = p.h.max(min_gap);
+                let du = sub(u[p.j as usize], u[p.i as usize]);
+                let hdot = dot(du, p.n) + rate * p.r * p.n[0] * p.n[1];
+                let mut dt = f64::INFINITY;
+                if hdot != 0.0 {
+                    dt = dt.min(r.dt_gap_fraction * h / hdot.abs());
+                }
+                let k = p.terms.spring.stiffness;
+                if k > 0.0 {
+                    dt = dt.min(r.dt_spring_fraction * p.terms.alpha / k);
+                }
+                if brownian {
+                    dt = dt.min(r.dt_brownian_fraction * p.terms.alpha_unshifted * h * h);
+                }
+                (dt, p.i, p.j, p.h)
+            })
+            // min with ties broken by pair order: deterministic
+            .reduce(
+                || (f64::INFINITY, u32::MAX, u32::MAX, 0.0),
+                |a, b| {
+                    if b.0 < a.0 || (b.0 == a.0 && (b.1, b.2) < (a.1, a.2)) {
+                        b
+                    } else {
+                        a
+                    }
+                },
+            );
+        let strain_limit = r.dt_max_strain / rate;
+        if best.0 < strain_limit {
+            DtChoice {
+                dt: best.0,
+                pair: Some((best.1, best.2, best.3)),
+            }
+        } else {
+            DtChoice {
+                dt: strain_limit,
+                pair: None,
+            }
+        }
+    }
+
+    fn solve_into(
+        &mut self,
+        stage: &'static str,
+        which: Stage,
+        rhs_kind: Rhs,
+        out: Out,
+        warm: bool,
+    ) -> Result<(), SimError> {
+        let pairs = match which {
+            Stage::Zero => &self.st0,
+            Stage::One => &self.st1,
+        };
+        let fc = match which {
+            Stage::Zero => &self.fc0,
+            Stage::One => &self.fc1,
+        };
+        for (k, r) in self.rhs.iter_mut().enumerate() {
+            *r = match rhs_kind {
+                Rhs::Deterministic => fc[k],
+                Rhs::Brownian => self.fb[k],
+                Rhs::Total => add(fc[k], self.fb[k]),
+            };
+        }
+        let x = match out {
+            Out::U0 => &mut self.u0,
+            Out::U1 => &mut self.u1,
+            Out::U0B => &mut self.u0_b,
+            Out::U1B => &mut self.u1_b,
+        };
+        if warm {
+            x.copy_from_slice(&self.u_prev);
+        } else {
+            x.iter_mut().for_each(|v| *v = [0.0; 3]);
+        }
+        let comps = (self.zeta == 0.0).then(|| {
+            Components::from_pairs(pairs.n_particles(), pairs.pairs.iter().map(|p| (p.i, p.j)))
+        });
+        let op = Resistance {
+            pairs,
+            zeta: self.zeta,
+        };
+        let st = solve(
+            &op,
+            comps.as_ref(),
+            &self.rhs,
+            x,
+            self.cfg.run.cg_tolerance,
+            self.cfg.run.cg_max_iterations,
+            &mut self.cg,
+        )
+        .map_err(|source| SimError::Solver {
+            step: self.step,
+            strain: self.strain,
+            stage,
+            source,
+        })?;
+        self.stats.solves += 1;
+        self.stats.cg_iterations += st.iterations as u64;
+        self.solves_since_sample += 1;
+        self.iterations_since_sample += st.iterations as u64;
+        Ok(())
+    }
+
+    /// One accepted step (with as many rejected attempts as needed).
+    fn step(
+        &mut self,
+        sampling: bool,
+        frame: bool,
+        boundary: f64,
+        observer: &mut dyn Observer,
+    ) -> Result<(), SimError> {
+        let n = self.pos.len();
+        let rate = self.rate;
+        let b0 = self.le_box(self.strain);
+        if self.tracker.needs_rebuild(self.strain) {
+            self.list = build_verlet_list(&b0, &self.pos, self.list.range);
+            self.tracker.reset(self.strain);
+        }
+        self.st0.update(&self.list, &b0, &self.pos, &self.law);
+        if let Some(c) = self.st0.closest.filter(|c| c.gap <= self.law.min_gap) {
+            return Err(SimError::Overlap {
+                step: self.step,
+                strain: self.strain,
+                i: c.i,
+                j: c.j,
+                gap: c.gap,
+                halvings: 0,
+                dt: 0.0,
+            });
+        }
+        self.st0.deterministic_forcing(rate, &mut self.fc0);
+        let brownian = self.cfg.model.brownian;
+        if brownian {
+            self.st0.brownian_forcing_unit(
+                self.cfg.system.seed,
+                self.step,
+                self.zeta,
+                &mut self.fb_unit,
+            );
+        }
+        let choice = self.choose_dt();
+        let mut dt = choice.dt;
+        let remaining = (boundary - self.strain) / rate;
+        let mut lands = false;
+        if dt >= remaining * (1.0 - 1e-9) {
+            dt = remaining;
+            lands = true;
+        }
+        let mut halvings = 0u32;
+        loop {
+            if dt < self.cfg.run.dt_min {
+                let (i, j, gap) = choice.pair.unwrap_or((0, 0, f64::NAN));
+                return Err(SimError::TimeStepCollapsed {
+                    step: self.step,
+                    strain: self.strain,
+                    dt,
+                    i,
+                    j,
+                    gap,
+                });
+            }
+            let inv_sqrt_dt = 1.0 / dt.sqrt();
+            for (f, fu) in self.fb.iter_mut().zip(&self.fb_unit) {
+                *f = if brownian {
+                    scale(inv_sqrt_dt, *fu)
+                } else {
+                    [0.0; 3]
+                };
+            }
+            // stage 0
+            if sampling {
+                self.solve_into(STAGE0, Stage::Zero, Rhs::Deterministic, Out::U0, true)?;
+                if brownian {
+                    self.solve_into(STAGE0, Stage::Zero, Rhs::Brownian, Out::U0B, false)?;
+                }
+            } else {
+                self.solve_into(STAGE0, Stage::Zero, Rhs::Total, Out::U0, true)?;
+            }
+            let u0_total = |s: &Self, k: usize| {
+                if sampling && brownian {
+                    add(s.u0[k], s.u0_b[k])
+                } else {
+                    s.u0[k]
+                }
+            };
+            for k in 0..n {
+                let p = self.pos[k];
+                let v = add(u0_total(self, k), [rate * p[1], 0.0, 0.0]);
+                self.x_pred[k] = add(p, scale(dt, v));
+            }
+            let strain1 = if lands {
+                boundary
+            } else {
+                self.strain + rate * dt
+            };
+            let b1 = self.le_box(strain1);
+            self.st1.update(&self.list, &b1, &self.x_pred, &self.law);
+            let mut overlap = self.st1.closest.filter(|c| c.gap <= self.law.min_gap);
+            if overlap.is_none() {
+                self.st1.deterministic_forcing(rate, &mut self.fc1);
+                if sampling {
+                    self.solve_into(STAGE1, Stage::One, Rhs::Deterministic, Out::U1, true)?;
+                    if brownian {
+                        self.solve_into(STAGE1, Stage::One, Rhs::Brownian, Out::U1B, false)?;
+                    }
+                } else {
+                    self.solve_into(STAGE1, Stage::One, Rhs::Total, Out::U1, true)?;
+                }
+                for k in 0..n {
+                    let u1 = if sampling && brownian {
+                        add(self.u1[k], self.u1_b[k])
+                    } else {
+                        self.u1[k]
+                    };
+                    let u_mean = scale(0.5, add(u0_total(self, k), u1));
+                    let y_mean = 0.5 * (self.pos[k][1] + self.x_pred[k][1]);
+                    let d = scale(dt, add(u_mean, [rate * y_mean, 0.0, 0.0]));
+                    self.x_new[k] = add(self.pos[k], d);
+                    // non-affine displacement (relative to γ̇ y₀ dt) for the list tracker
+                    self.disp[k] = sub(d, [rate * dt * self.pos[k][1], 0.0, 0.0]);
+                }
+                overlap =
+                    closest_gap(&self.list, &b1, &self.x_new).filter(|c| c.gap <= self.law.min_gap);
+            }
+            if let Some(c) = overlap {
+                halvings += 1;
+                self.stats.rejected_steps += 1;
+                if halvings > self.cfg.run.max_rejections {
+                    return Err(SimError::Overlap {
+                        step: self.step,
+                        strain: self.strain,
+                        i: c.i,
+                        j: c.j,
+                        gap: c.gap,
+                        halvings: halvings - 1,
+                        dt,
+                    });
+                }
+                dt *= 0.5;
+                lands = false;
+                continue;
+            }
+            // accepted
+            if sampling {
+                self.emit_sample(dt, frame, observer)?;
+            }
+            for k in 0..n {
+                self.u_prev[k] = if sampling && brownian {
+                    add(self.u1[k], self.u1_b[k])
+                } else {
+                    self.u1[k]
+                };
+            }
+            if self.u_prev.iter().flatten().any(|c| !c.is_finite()) {
+                return Err(SimError::NonFinite {
+                    step: self.step,
+                    strain: self.strain,
+                    what: "velocity",
+                });
+            }
+            self.tracker.add(&self.disp);
+            for k in 0..n {
+                self.pos[k] = b1.wrap(self.x_new[k]);
+            }
+            self.strain = strain1;
+            self.time += dt;
+            self.step += 1;
+            self.stats.steps = self.step;
+            return Ok(());
+        }
+    }
+
+    /// Builds the sample of the step just accepted and hands it to the observer.
+    fn emit_sample(
+        &mut self,
+        dt: f64,
+        frame: bool,
+        observer: &mut dyn Observer,
+    ) -> Result<(), SimError> {
+        let volume = self.lengths.iter().product::<f64>();
+        let contact = self.law.contact_range;
+        let rate = self.rate;
+        let (c0, o0) = lubrication_stress(&self.st0.pairs, &self.u0, rate, volume, contact);
+        let (c1, o1) = lubrication_stress(&self.st1.pairs, &self.u1, rate, volume, contact);
+        let spring = spring_stress(&self.st0.pairs, volume)
+            .plus(&spring_stress(&self.st1.pairs, volume))
+            .scaled(0.5);
+        let mut brownian = crate::observe::StressTensor::default();
+        if self.cfg.model.brownian {
+            let (bc0, bo0) = lubrication_stress(&self.st0.pairs, &self.u0_b, 0.0, volume, contact);
+            let (bc1, bo1) = lubrication_stress(&self.st1.pairs, &self.u1_b, 0.0, volume, contact);
+            brownian = bc1
+                .plus(&bo1)
+                .plus(&bc0.plus(&bo0).scaled(-1.0))
+                .scaled(0.5);
+            let kinetic = self.pos.len() as f64 / volume;
+            brownian.xx -= kinetic;
+            brownian.yy -= kinetic;
+            brownian.zz -= kinetic;
+        }
+        let stress = StressParts {
+            coat_lubrication: c0.plus(&c1).scaled(0.5),
+            outer_lubrication: o0.plus(&o1).scaled(0.5),
+            spring,
+            brownian,
+        };
+        if !stress.total().is_finite() {
+            return Err(SimError::NonFinite {
+                step: self.step,
+                strain: self.strain,
+                what: "stress",
+            });
+        }
+        self.bonds.clear();
+        let u0 = &self.u0;
+        self.bonds.extend(self.st0.pairs.iter().map(|p| {
+            let f_lub = p.lubrication_force(u0, rate);
+            let f_spring = p.terms.spring.force;
+            let f = f_lub + f_spring;
+            Bond {
+                i: p.i,
+                j: p.j,
+                gap: p.h,
+                n: p.n,
+                f_lub,
+                f_spring,
+                in_contact: p.terms.contact,
+                class: if f_lub > 0.0 {
+                    BondClass::Compression
+                } else {
+                    BondClass::Extension
+                },
+                sxy: -p.r * f * p.n[0] * p.n[1],
+                n1: -p.r * f * (p.n[0] * p.n[0] - p.n[1] * p.n[1]),
+            }
+        }));
+        let frame_data = frame.then(|| Frame {
+            lees_edwards_offset: self.le_box(self.strain).offset,
+            positions: self.pos.clone(),
+            velocities: self.u0.clone(),
+        });
+        let solver_iterations = if self.solves_since_sample > 0 {
+            self.iterations_since_sample as f64 / self.solves_since_sample as f64
+        } else {
+            0.0
+        };
+        let sample = Sample {
+            index: self.stats.samples,
+            strain: self.strain,
+            time: self.time,
+            dt,
+            step: self.step,
+            pe: rate,
+            stress,
+            solver_iterations,
+            rejected_steps: self.stats.rejected_steps,
+            bonds: &self.bonds,
+            frame: frame_data.as_ref(),
+        };
+        observer
+            .sample(&sample)
+            .map_err(|source| SimError::Observer {
+                step: self.step,
+                source,
+            })?;
+        self.iterations_since_sample = 0;
+        self.solves_since_sample = 0;
+        Ok(())
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Stage {
+    Zero,
+    One,
+}
+#[derive(Clone, Copy)]
+enum Rhs {
+    Deterministic,
+    Brownian,
+    Total,
+}
+#[derive(Clone, Copy)]
+enum Out {
+    U0,
+    U1,
+    U0B,
+    U1B,
+}
+
+/// The closest list pair at positions `pos` (ties broken by list order).
+fn closest_gap(
+    list: &VerletList,
+    b: &LeesEdwardsBox,
+    pos: &[V3],
+) -> Option<crate::resistance::ClosestPair> {
+    (0..list.len())
+        .into_par_iter()
+        .with_min_len(1024)
+        .map(|k| {
+            let (i, j) = (list.owner[k], list.partners[k]);
+            let gap = norm(b.minimum_image(sub(pos[j as usize], pos[i as usize]))) - 1.0;
+            (gap, k)
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+        .map(|(gap, k)| crate::resistance::ClosestPair {
+            i: list.owner[k],
+            j: list.partners[k],
+            gap,
+        })
+}

@@ -1,0 +1,350 @@
+//! Preconditioned conjugate gradients for R u = b (physics.md §6.3): block-Jacobi
+//! preconditioner (inverse 3×3 diagonal blocks), warm start from the caller's u, stop at
+//! ‖r‖ ≤ tol·‖b‖. Without background drag R has zero modes; then the right-hand side and
+//! every iterate are projected to zero mean velocity on each connected component of the drag
+//! graph (the ζ → 0⁺ limit; an isolated particle gets u = 0).
+//!
+//! Dot products are summed over fixed chunks of particles and then in chunk order, so the
+//! result does not depend on the number of threads.
+
+use crate::resistance::{Resistance, PARTICLE_CHUNK};
+use crate::vec3::{dot, V3};
+use rayon::prelude::*;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CgStats {
+    pub iterations: u32,
+    /// Final ‖r‖/‖b‖.
+    pub relative_residual: f64,
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SolveError {
+    #[error("conjugate gradients did not converge: relative residual {relative_residual:.3e} after {iterations} iterations")]
+    NotConverged {
+        iterations: u32,
+        relative_residual: f64,
+    },
+    #[error("conjugate gradients produced a non-finite value (after {iterations} iterations)")]
+    NonFinite { iterations: u32 },
+}
+
+/// Connected components of the drag graph, for the zero-mode projection.
+#[derive(Clone, Debug, Default)]
+pub struct Components {
+    /// Component index of each particle.
+    pub label: Vec<u32>,
+    pub size: Vec<u32>,
+}
+
+impl Components {
+    pub fn from_pairs(n: usize, pairs: impl Iterator<Item = (u32, u32)>) -> Components {
+        let mut parent: Vec<u32> = (0..n as u32).collect();
+        fn find(parent: &mut [u32], mut x: u32) -> u32 {
+            while parent[x as usize] != x {
+                parent[x as usize] = parent[parent[x as usize] as usize];
+                x = parent[x as usize];
+            }
+            x
+        }
+        for (i, j) in pairs {
+            let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
+            if ri != rj {
+                let (lo, hi) = (ri.min(rj), ri.max(rj));
+                parent[hi as usize] = lo;
+            }
+        }
+        let mut label = vec![u32::MAX; n];
+        let mut root_label = vec![u32::MAX; n];
+        let mut size = Vec::new();
+        for k in 0..n {
+            let root = find(&mut parent, k as u32) as usize;
+            if root_label[root] == u32::MAX {
+                root_label[root] = size.len() as u32;
+                size.push(0);
+            }
+            label[k] = root_label[root];
+            size[label[k] as usize] += 1;
+        }
+        Components { label, size }
+    }
+
+    /// Subtracts each component's mean (in particle order: deterministic).
+    pub fn project(&self, v: &mut [V3], sums: &mut Vec<V3>) {
+        sums.clear();
+        sums.resize(self.size.len(), [0.0; 3]);
+        for (k, x) in v.iter().enumerate() {
+            let s = &mut sums[self.label[k] as usize];
+            for c in 0..3 {
+                s[c] += x[c];
+            }
+        }
+        for (k, x) in v.iter_mut().enumerate() {
+            let l = self.label[k] as usize;
+            let m = 1.0 / self.size[l] as f64;
+            for c in 0..3 {
+                x[c] -= sums[l][c] * m;
+            }
+        }
+    }
+}
+
+/// Reusable CG buffers (no allocation per solve once sized).
+#[derive(Clone, Debug, Default)]
+pub struct CgWorkspace {
+    r: Vec<V3>,
+    z: Vec<V3>,
+    p: Vec<V3>,
+    q: Vec<V3>,
+    blocks: Vec<[f64; 6]>,
+    inverse: Vec<[f64; 6]>,
+    partials: Vec<f64>,
+    sums: Vec<V3>,
+}
+
+/// Inverse of a symmetric 3×3 [xx, yy, zz, xy, xz, yz]; a tiny multiple of the trace is
+/// added to the diagonal so a rank-deficient block (a particle with one or two pairs and no
+/// background drag) still gives a usable preconditioner.
+fn symmetric_inverse(b: [f64; 6], regularise: f64) -> [f64; 6] {
+    let t = regularise * (b[0] + b[1] + b[2]) / 3.0;
+    let (a, d, f) = (b[0] + t, b[1] + t, b[2] + t);
+    let (bb, c, e) = (b[3], b[4], b[5]);
+    let c00 = d * f - e * e;
+    let c11 = a * f - c * c;
+    let c22 = a * d - bb * bb;
+    let c01 = c * e - bb * f;
+    let c02 = bb * e - c * d;
+    let c12 = bb * c - a * e;
+    let det = a * c00 + bb * c01 + c * c02;
+    if !(det.abs() > 0.0) {
+        return [0.0; 6];
+    }
+    let s = 1.0 / det;
+    [c00 * s, c11 * s, c22 * s, c01 * s, c02 * s, c12 * s]
+}
+
+#[inline]
+fn apply_block(m: &[f64; 6], v: V3) -> V3 {
+    [
+        m[0] * v[0] + m[3] * v[1] + m[4] * v[2],
+        m[3] * v[0] + m[1] * v[1] + m[5] * v[2],
+        m[4] * v[0] + m[5] * v[1] + m[2] * v[2],
+    ]
+}
+
+fn pdot(a: &[V3], b: &[V3], partials: &mut Vec<f64>) -> f64 {
+    a.par_chunks(PARTICLE_CHUNK)
+        .zip(b.par_chunks(PARTICLE_CHUNK))
+        .map(|(x, y)| x.iter().zip(y).map(|(u, v)| dot(*u, *v)).sum::<f64>())
+        .collect_into_vec(partials);
+    partials.iter().sum()
+}
+
+/// Solves R x = b by PCG, starting from the x passed in. `components` enables the
+/// zero-mode projection (use it when ζ = 0).
+pub fn solve(
+    op: &Resistance,
+    components: Option<&Components>,
+    b: &[V3],
+    x: &mut [V3],
+    tol: f64,
+    max_iterations: u32,
+    ws: &mut CgWorkspace,
+) -> Result<CgStats, SolveError> {
+    let n = b.len();
+    for v in [&mut ws.r, &mut ws.z, &mut ws.p, &mut ws.q] {
+        v.resize(n, [0.0; 3]);
+    }
+    ws.blocks.resize(n, [0.0; 6]);
+    ws.inverse.resize(n, [0.0; 6]);
+    op.diagonal_blocks(&mut ws.blocks);
+    let regularise = if op.zeta > 0.0 { 1e-12 } else { 1e-3 };
+    ws.inverse
+        .par_iter_mut()
+        .zip(ws.blocks.par_iter())
+        .for_each(|(inv, blk)| *inv = symmetric_inverse(*blk, regularise));
+
+    // r = P(b) − R x, with x projected too
+    ws.r.copy_from_slice(b);
+    if let Some(c) = components {
+        c.project(&mut ws.r, &mut ws.sums);
+        c.project(x, &mut ws.sums);
+    }
+    let b_norm = pdot(&ws.r, &ws.r, &mut ws.partials).sqrt();
+    if b_norm == 0.0 {
+        x.iter_mut().for_each(|v| *v = [0.0; 3]);
+        return Ok(CgStats {
+            iterations: 0,
+            relative_residual: 0.0,
+        });
+    }
+    op.apply(x, &mut ws.q);
+    ws.r.par_iter_mut()
+        .zip(ws.q.par_iter())
+        .for_each(|(r, q)| *r = crate::vec3::sub(*r, *q));
+    let precondition = |ws: &mut CgWorkspace| {
+        ws.z.par_iter_mut()
+            .zip(ws.r.par_iter().zip(ws.inverse.par_iter()))
+            .for_each(|(z, (r, m))| *z = apply_block(m, *r));
+        if let Some(c) = components {
+            c.project(&mut ws.z, &mut ws.sums);
+        }
+    };
+    precondition(ws);
+    ws.p.copy_from_slice(&ws.z);
+    let mut rz = pdot(&ws.r, &ws.z, &mut ws.partials);
+    let mut r_norm = pdot(&ws.r, &ws.r, &mut ws.partials).sqrt();
+    let mut it = 0u32;
+    while r_norm > tol * b_norm {
+        if it >= max_iterations {
+            return Err(SolveError::NotConverged {
+                iterations: it,
+                relative_residual: r_norm / b_norm,
+            });
+        }
+        op.apply(&ws.p, &mut ws.q);
+        let pq = pdot(&ws.p, &ws.q, &mut ws.partials);
+        let alpha = rz / pq;
+        if !alpha.is_finite() {
+            return Err(SolveError::NonFinite { iterations: it });
+        }
+        x.par_iter_mut()
+            .zip(ws.p.par_iter())
+            .for_each(|(x, p)| *x = crate::vec3::add(*x, crate::vec3::scale(alpha, *p)));
+        ws.r.par_iter_mut()
+            .zip(ws.q.par_iter())
+            .for_each(|(r, q)| *r = crate::vec3::sub(*r, crate::vec3::scale(alpha, *q)));
+        precondition(ws);
+        let rz_new = pdot(&ws.r, &ws.z, &mut ws.partials);
+        let beta = rz_new / rz;
+        rz = rz_new;
+        ws.p.par_iter_mut()
+            .zip(ws.z.par_iter())
+            .for_each(|(p, z)| *p = crate::vec3::add(*z, crate::vec3::scale(beta, *p)));
+        r_norm = pdot(&ws.r, &ws.r, &mut ws.partials).sqrt();
+        it += 1;
+        if !r_norm.is_finite() {
+            return Err(SolveError::NonFinite { iterations: it });
+        }
+    }
+    Ok(CgStats {
+        iterations: it,
+        relative_residual: r_norm / b_norm,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::resistance::PairSet;
+    use crate::vec3::{add, sub};
+
+    fn random_cluster() -> (PairSet, Vec<V3>) {
+        let law = crate::laws::PairLaw::from_model(&crate::config::ModelConfig::default());
+        let lengths = [4.2; 3];
+        let pos = crate::init::random_packing(60, lengths, 0.005, 11).unwrap();
+        let b = crate::LeesEdwardsBox::new(lengths);
+        let list = crate::neighbours::build_verlet_list(&b, &pos, 1.35);
+        let mut ps = PairSet::default();
+        ps.update(&list, &b, &pos, &law);
+        (ps, pos)
+    }
+
+    #[test]
+    fn pcg_solves_with_background_drag() {
+        let (ps, _) = random_cluster();
+        let op = Resistance {
+            pairs: &ps,
+            zeta: 0.04,
+        };
+        let n = 60;
+        let mut f = vec![[0.0; 3]; n];
+        ps.deterministic_forcing(1000.0, &mut f);
+        let mut x = vec![[0.0; 3]; n];
+        let mut ws = CgWorkspace::default();
+        let st = solve(&op, None, &f, &mut x, 1e-10, 10_000, &mut ws).unwrap();
+        assert!(st.iterations > 0 && st.relative_residual <= 1e-10);
+        let mut rx = vec![[0.0; 3]; n];
+        op.apply(&x, &mut rx);
+        let err: f64 = rx
+            .iter()
+            .zip(&f)
+            .map(|(a, b)| crate::vec3::norm(sub(*a, *b)))
+            .sum();
+        let scale: f64 = f.iter().map(|v| crate::vec3::norm(*v)).sum();
+        assert!(err / scale < 1e-8, "{}", err / scale);
+        // warm start from the solution converges at once
+        let st2 = solve(&op, None, &f, &mut x, 1e-8, 10_000, &mut ws).unwrap();
+        assert!(st2.iterations <= 2, "{st2:?}");
+    }
+
+    #[test]
+    fn zero_mode_projection_without_background_drag() {
+        let (ps, _) = random_cluster();
+        let n = 60;
+        let comps = Components::from_pairs(n, ps.pairs.iter().map(|p| (p.i, p.j)));
+        let op = Resistance {
+            pairs: &ps,
+            zeta: 0.0,
+        };
+        let mut f = vec![[0.0; 3]; n];
+        ps.deterministic_forcing(100.0, &mut f);
+        // add a uniform force: it is a pure zero-mode component and must be projected away
+        let f_shifted: Vec<V3> = f.iter().map(|v| add(*v, [1.0, 2.0, 3.0])).collect();
+        let mut x = vec![[0.5; 3]; n];
+        let mut ws = CgWorkspace::default();
+        solve(
+            &op,
+            Some(&comps),
+            &f_shifted,
+            &mut x,
+            1e-10,
+            20_000,
+            &mut ws,
+        )
+        .unwrap();
+        // the mean velocity of each component is zero
+        let mut sums = vec![[0.0; 3]; comps.size.len()];
+        for (k, v) in x.iter().enumerate() {
+            sums[comps.label[k] as usize] = add(sums[comps.label[k] as usize], *v);
+        }
+        assert!(sums.iter().flatten().all(|c| c.abs() < 1e-9), "{sums:?}");
+        let mut rx = vec![[0.0; 3]; n];
+        op.apply(&x, &mut rx);
+        let err: f64 = rx
+            .iter()
+            .zip(&f)
+            .map(|(a, b)| crate::vec3::norm(sub(*a, *b)))
+            .sum();
+        let scale: f64 = f.iter().map(|v| crate::vec3::norm(*v)).sum();
+        assert!(err / scale < 1e-7, "{}", err / scale);
+    }
+
+    #[test]
+    fn components_label_connected_sets() {
+        let c = Components::from_pairs(5, [(0, 1), (3, 4), (1, 0)].into_iter());
+        assert_eq!(c.label, vec![0, 0, 1, 2, 2]);
+        assert_eq!(c.size, vec![2, 1, 2]);
+        let mut v = vec![
+            [1.0, 0.0, 0.0],
+            [3.0, 0.0, 0.0],
+            [5.0, 1.0, 1.0],
+            [0.0; 3],
+            [2.0, 2.0, 2.0],
+        ];
+        c.project(&mut v, &mut vec![]);
+        assert_eq!(v[0], [-1.0, 0.0, 0.0]);
+        assert_eq!(v[2], [0.0; 3]);
+        assert_eq!(v[4], [1.0, 1.0, 1.0]);
+    }
+
+    #[test]
+    fn block_inverse() {
+        let b = [4.0, 5.0, 6.0, 1.0, 0.5, -0.3];
+        let inv = symmetric_inverse(b, 0.0);
+        for e in [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] {
+            let back = apply_block(&b, apply_block(&inv, e));
+            assert!(sub(back, e).iter().all(|c| c.abs() < 1e-14));
+        }
+    }
+}

@@ -1,0 +1,81 @@
+//! # pairdrag-io
+//!
+//! Parquet tables, JSON records and the `DONE` marker of a pairdrag run folder
+//! (design.md §5). [`RunWriters`] is an [`pairdrag_core::Observer`] that streams samples into
+//! the three tables below; [`write_json_atomic`] and [`write_done`] write the JSON records and
+//! the completion marker; [`read_stress`], [`count_rows`] and [`read_metadata`] read files back.
+//!
+//! ## Units
+//!
+//! Lengths in d, forces in kT/d, time in τ_a = 6πηa³/kT (a = d/2), stress in kT/d³
+//! (design.md §6). `viscosity` = σxy/Pe, N₁ = σxx − σyy, N₂ = σyy − σzz.
+//!
+//! ## `stress.parquet`: one row per sample
+//!
+//! | column | type | meaning |
+//! |---|---|---|
+//! | `sample` | u64 | sample index 0, 1, 2, … |
+//! | `strain`, `time`, `dt` | f64 | strain γ̇t and time (τ_a) at the start of the sampled step, its time step |
+//! | `step` | u64 | accepted steps so far |
+//! | `sxx`, `syy`, `szz`, `sxy`, `sxz`, `syz` | f64 | total particle stress |
+//! | `coat_lub_s**`, `outer_lub_s**`, `spring_s**`, `brownian_s**` | f64 | the same six components for each part: coat lubrication, outer lubrication, springs, Brownian (+ kinetic) |
+//! | `viscosity`, `n1_over_pe`, `n2_over_pe` | f64 | σxy/Pe, N₁/Pe, N₂/Pe |
+//! | `solver_iterations` | f64 | mean CG iterations per solve since the previous sample |
+//! | `rejected_steps` | u64 | rejected steps so far |
+//!
+//! ## `bonds.parquet`: one row per bond (pair inside the drag cutoff) per sample
+//!
+//! | column | type | meaning |
+//! |---|---|---|
+//! | `sample` | u64 | sample index |
+//! | `strain` | f64 | strain of the sample |
+//! | `i`, `j` | u32 | particle ids |
+//! | `gap` | f64 | surface gap h = r − d |
+//! | `nx`, `ny`, `nz` | f64 | unit vector from i to j (minimum image) |
+//! | `f_lub`, `f_spring`, `f_total` | f64 | normal forces, positive = pushes the pair apart |
+//! | `in_contact` | bool | coats touch (h < 2δ) |
+//! | `class` | utf8 | `"compression"` or `"extension"` (dictionary-encoded in Parquet) |
+//! | `sxy`, `n1` | f64 | the bond's contribution to V·σxy and V·(σxx − σyy) |
+//!
+//! ## `frames.parquet`: one row per particle per frame (samples that carry a frame)
+//!
+//! | column | type | meaning |
+//! |---|---|---|
+//! | `sample` | u64 | sample index |
+//! | `strain`, `lees_edwards_offset` | f64 | strain and Lees–Edwards image offset |
+//! | `particle` | u32 | particle id |
+//! | `x`, `y`, `z` | f64 | position wrapped into the box |
+//! | `ux`, `uy`, `uz` | f64 | non-affine velocity u = v − γ̇ y e_x |
+//!
+//! All columns are non-nullable. Every file carries key-value metadata (see
+//! [`standard_metadata`]): `pairdrag.schema_version`, `pairdrag.units.{length,force,time,stress}`,
+//! `pairdrag.pe_convention` and `pairdrag.run_config` (the resolved run config as JSON).
+//! `stress.parquet` closes a row group every 4096 rows, the others every `row_group_rows` rows,
+//! so writer memory is bounded.
+//!
+//! ## Temporary names
+//!
+//! Every file is written as `<name>.tmp` in its final folder and renamed to `<name>` only once it
+//! is complete (Parquet footer written, fsynced), so a reader never sees a truncated file. A
+//! `.tmp` left behind marks a run that crashed or whose writer failed. `DONE` is written last.
+
+mod error;
+mod json;
+mod reader;
+mod schema;
+mod writer;
+
+#[cfg(test)]
+mod tests;
+
+pub use error::IoError;
+pub use json::{is_done, read_json, tmp_path, write_bytes_atomic, write_done, write_json_atomic};
+pub use pairdrag_core::config::Compression;
+pub use reader::{
+    count_row_groups, count_rows, read_metadata, read_metadata_value, read_stress, StressRow,
+};
+pub use schema::{
+    bonds_schema, frames_schema, standard_metadata, stress_schema, BONDS_FILE, DONE_FILE,
+    FRAMES_FILE, SCHEMA_VERSION, STRESS_FILE, STRESS_ROWS_PER_GROUP, TMP_SUFFIX,
+};
+pub use writer::{RunWriters, WriterOptions};

@@ -1,0 +1,128 @@
+//! Arrow schemas of the three Parquet tables, file names and the key-value metadata
+//! (design.md §5, §6). The column lists here are the contract; see the crate docs.
+
+use std::sync::Arc;
+
+use arrow_schema::{DataType, Field, Schema, SchemaRef};
+
+/// Version of the table layout, stored as `pairdrag.schema_version`.
+pub const SCHEMA_VERSION: &str = "1";
+
+pub const STRESS_FILE: &str = "stress.parquet";
+pub const BONDS_FILE: &str = "bonds.parquet";
+pub const FRAMES_FILE: &str = "frames.parquet";
+pub const DONE_FILE: &str = "DONE";
+
+/// Suffix of the temporary name a file carries until it is complete.
+pub const TMP_SUFFIX: &str = ".tmp";
+
+/// Rows per row group of `stress.parquet`.
+pub const STRESS_ROWS_PER_GROUP: usize = 4096;
+
+/// Column-name prefixes of the stress parts, in file order (the total has no prefix).
+pub const STRESS_PART_PREFIXES: [&str; 4] = ["coat_lub_", "outer_lub_", "spring_", "brownian_"];
+
+/// Tensor component suffixes, in file order.
+pub const TENSOR_COMPONENTS: [&str; 6] = ["xx", "yy", "zz", "xy", "xz", "yz"];
+
+fn field(name: impl Into<String>, data_type: DataType) -> Field {
+    Field::new(name, data_type, false)
+}
+
+/// `stress.parquet`: one row per sample.
+pub fn stress_schema() -> SchemaRef {
+    let mut fields = vec![
+        field("sample", DataType::UInt64),
+        field("strain", DataType::Float64),
+        field("time", DataType::Float64),
+        field("dt", DataType::Float64),
+        field("step", DataType::UInt64),
+    ];
+    for prefix in std::iter::once("").chain(STRESS_PART_PREFIXES) {
+        for c in TENSOR_COMPONENTS {
+            fields.push(field(format!("{prefix}s{c}"), DataType::Float64));
+        }
+    }
+    fields.extend([
+        field("viscosity", DataType::Float64),
+        field("n1_over_pe", DataType::Float64),
+        field("n2_over_pe", DataType::Float64),
+        field("solver_iterations", DataType::Float64),
+        field("rejected_steps", DataType::UInt64),
+    ]);
+    Arc::new(Schema::new(fields))
+}
+
+/// `bonds.parquet`: one row per bond per sample.
+pub fn bonds_schema() -> SchemaRef {
+    Arc::new(Schema::new(vec![
+        field("sample", DataType::UInt64),
+        field("strain", DataType::Float64),
+        field("i", DataType::UInt32),
+        field("j", DataType::UInt32),
+        field("gap", DataType::Float64),
+        field("nx", DataType::Float64),
+        field("ny", DataType::Float64),
+        field("nz", DataType::Float64),
+        field("f_lub", DataType::Float64),
+        field("f_spring", DataType::Float64),
+        field("f_total", DataType::Float64),
+        field("in_contact", DataType::Boolean),
+        field("class", DataType::Utf8),
+        field("sxy", DataType::Float64),
+        field("n1", DataType::Float64),
+    ]))
+}
+
+/// `frames.parquet`: one row per particle per frame.
+pub fn frames_schema() -> SchemaRef {
+    Arc::new(Schema::new(vec![
+        field("sample", DataType::UInt64),
+        field("strain", DataType::Float64),
+        field("lees_edwards_offset", DataType::Float64),
+        field("particle", DataType::UInt32),
+        field("x", DataType::Float64),
+        field("y", DataType::Float64),
+        field("z", DataType::Float64),
+        field("ux", DataType::Float64),
+        field("uy", DataType::Float64),
+        field("uz", DataType::Float64),
+    ]))
+}
+
+/// The key-value metadata every Parquet file of a run carries: schema version, units
+/// (design.md §6), the Pe convention and the resolved run config as JSON.
+pub fn standard_metadata(config_json: &str, pe_convention: &str) -> Vec<(String, String)> {
+    [
+        ("pairdrag.schema_version", SCHEMA_VERSION),
+        ("pairdrag.units.length", "d"),
+        ("pairdrag.units.force", "kT/d"),
+        ("pairdrag.units.time", "6 pi eta a^3 / kT"),
+        ("pairdrag.units.stress", "kT/d^3"),
+        ("pairdrag.pe_convention", pe_convention),
+        ("pairdrag.run_config", config_json),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v.to_string()))
+    .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stress_schema_has_all_columns_in_order() {
+        let s = stress_schema();
+        let names: Vec<&str> = s.fields().iter().map(|f| f.name().as_str()).collect();
+        assert_eq!(names.len(), 5 + 5 * 6 + 5);
+        assert_eq!(
+            &names[..6],
+            &["sample", "strain", "time", "dt", "step", "sxx"]
+        );
+        assert!(names.contains(&"coat_lub_sxy"));
+        assert!(names.contains(&"brownian_syz"));
+        assert_eq!(names.last(), Some(&"rejected_steps"));
+        assert!(s.fields().iter().all(|f| !f.is_nullable()));
+    }
+}

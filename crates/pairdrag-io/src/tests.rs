@@ -1,0 +1,571 @@
+//! Write synthetic samples, finish, and read the files back with the parquet crate.
+
+use std::fs::File;
+use std::path::Path;
+
+use arrow_array::{
+    Array, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
+};
+use pairdrag_core::{Bond, BondClass, Frame, Observer, Sample, StressParts, StressTensor};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+
+use crate::*;
+
+const PE: f64 = 50.0;
+const N_PARTICLES: usize = 12;
+const BONDS_PER_SAMPLE: usize = 7;
+
+fn tensor(seed: f64) -> StressTensor {
+    StressTensor {
+        xx: seed + 0.1,
+        yy: seed - 0.2,
+        zz: seed + 0.3,
+        xy: 2.0 * seed + 0.5,
+        xz: -seed,
+        yz: 0.25 * seed,
+    }
+}
+
+fn parts(index: u64) -> StressParts {
+    let s = index as f64;
+    StressParts {
+        coat_lubrication: tensor(s),
+        outer_lubrication: tensor(0.5 * s + 1.0),
+        spring: tensor(-0.25 * s),
+        brownian: tensor(0.125 * s - 3.0),
+    }
+}
+
+fn bond(index: u64, k: usize) -> Bond {
+    let s = index as f64;
+    let kk = k as f64;
+    let f_lub = 10.0 * kk - 3.0 * s;
+    let f_spring = 0.5 * kk;
+    Bond {
+        i: k as u32,
+        j: (k + 1 + index as usize) as u32,
+        gap: 0.001 * (kk + 1.0) + 1e-5 * s,
+        n: [0.6, -0.8 * (kk / 10.0), 0.1 * s],
+        f_lub,
+        f_spring,
+        in_contact: k % 3 == 0,
+        class: if (k + index as usize) % 2 == 0 {
+            BondClass::Compression
+        } else {
+            BondClass::Extension
+        },
+        sxy: -(f_lub + f_spring) * 0.48,
+        n1: (f_lub + f_spring) * 0.11,
+    }
+}
+
+fn bonds(index: u64, count: usize) -> Vec<Bond> {
+    (0..count).map(|k| bond(index, k)).collect()
+}
+
+fn frame(index: u64) -> Frame {
+    let s = index as f64;
+    Frame {
+        lees_edwards_offset: 0.75 * s,
+        positions: (0..N_PARTICLES)
+            .map(|p| [p as f64, s, -(p as f64) * 0.5])
+            .collect(),
+        velocities: (0..N_PARTICLES)
+            .map(|p| [0.01 * p as f64, -s, 1.0])
+            .collect(),
+    }
+}
+
+fn sample<'a>(index: u64, bonds: &'a [Bond], frame: Option<&'a Frame>) -> Sample<'a> {
+    Sample {
+        index,
+        strain: 0.01 * index as f64,
+        time: 0.01 * index as f64 / PE,
+        dt: 1e-5 * (1.0 + index as f64),
+        step: 10 * index,
+        pe: PE,
+        stress: parts(index),
+        solver_iterations: 12.5 + index as f64,
+        rejected_steps: index / 3,
+        bonds,
+        frame,
+    }
+}
+
+fn has_frame(index: u64) -> bool {
+    index % 2 == 0
+}
+
+/// Feeds samples `0..n` (bonds every sample, frames on even samples) to `obs`.
+fn feed(obs: &mut impl Observer, n: u64) {
+    for index in 0..n {
+        let b = bonds(index, BONDS_PER_SAMPLE);
+        let f = frame(index);
+        let s = sample(index, &b, has_frame(index).then_some(&f));
+        obs.sample(&s).unwrap();
+    }
+}
+
+fn options(row_group_rows: usize) -> WriterOptions {
+    let config = serde_json::json!({"flow": {"pe": PE}, "system": {"n": N_PARTICLES}});
+    WriterOptions {
+        stress: true,
+        bonds: true,
+        frames: true,
+        compression: Compression::Zstd,
+        row_group_rows,
+        metadata: standard_metadata(&config.to_string(), "6pi_eta_a3"),
+    }
+}
+
+fn read_batches(path: &Path) -> (Vec<RecordBatch>, usize) {
+    let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path).unwrap()).unwrap();
+    let row_groups = builder.metadata().num_row_groups();
+    let batches = builder
+        .build()
+        .unwrap()
+        .collect::<Result<Vec<_>, _>>()
+        .unwrap();
+    (batches, row_groups)
+}
+
+fn f64s(batches: &[RecordBatch], name: &str) -> Vec<f64> {
+    batches
+        .iter()
+        .flat_map(|b| {
+            let col = b
+                .column_by_name(name)
+                .unwrap_or_else(|| panic!("column {name}"));
+            assert_eq!(col.null_count(), 0);
+            col.as_any()
+                .downcast_ref::<Float64Array>()
+                .unwrap()
+                .values()
+                .to_vec()
+        })
+        .collect()
+}
+
+fn u64s(batches: &[RecordBatch], name: &str) -> Vec<u64> {
+    batches
+        .iter()
+        .flat_map(|b| {
+            let col = b.column_by_name(name).unwrap();
+            col.as_any()
+                .downcast_ref::<UInt64Array>()
+                .unwrap()
+                .values()
+                .to_vec()
+        })
+        .collect()
+}
+
+fn u32s(batches: &[RecordBatch], name: &str) -> Vec<u32> {
+    batches
+        .iter()
+        .flat_map(|b| {
+            let col = b.column_by_name(name).unwrap();
+            col.as_any()
+                .downcast_ref::<UInt32Array>()
+                .unwrap()
+                .values()
+                .to_vec()
+        })
+        .collect()
+}
+
+fn bools(batches: &[RecordBatch], name: &str) -> Vec<bool> {
+    batches
+        .iter()
+        .flat_map(|b| {
+            let col = b.column_by_name(name).unwrap();
+            let arr = col.as_any().downcast_ref::<BooleanArray>().unwrap();
+            (0..arr.len()).map(|r| arr.value(r)).collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+fn strings(batches: &[RecordBatch], name: &str) -> Vec<String> {
+    batches
+        .iter()
+        .flat_map(|b| {
+            let col = b.column_by_name(name).unwrap();
+            let arr = col.as_any().downcast_ref::<StringArray>().unwrap();
+            (0..arr.len())
+                .map(|r| arr.value(r).to_string())
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+fn file_names(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+fn assert_standard_metadata(path: &Path) {
+    let meta = read_metadata(path).unwrap();
+    let get = |key: &str| {
+        meta.iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.clone())
+            .unwrap_or_else(|| panic!("{}: no metadata key {key}", path.display()))
+    };
+    assert_eq!(get("pairdrag.schema_version"), "1");
+    assert_eq!(get("pairdrag.units.length"), "d");
+    assert_eq!(get("pairdrag.units.force"), "kT/d");
+    assert_eq!(get("pairdrag.units.time"), "6 pi eta a^3 / kT");
+    assert_eq!(get("pairdrag.units.stress"), "kT/d^3");
+    assert_eq!(get("pairdrag.pe_convention"), "6pi_eta_a3");
+    let config: serde_json::Value = serde_json::from_str(&get("pairdrag.run_config")).unwrap();
+    assert_eq!(config["flow"]["pe"], PE);
+}
+
+#[test]
+fn writes_three_tables_with_several_row_groups() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("phi=0.5/pe=50/n=12/rep=0");
+    let rows_per_group = 16;
+    let n_samples = 6u64;
+    let mut writers = RunWriters::create(&run, &options(rows_per_group)).unwrap();
+    feed(&mut writers, n_samples);
+
+    // Before finish: only temporary names.
+    assert_eq!(
+        file_names(&run),
+        [
+            "bonds.parquet.tmp",
+            "frames.parquet.tmp",
+            "stress.parquet.tmp"
+        ]
+    );
+    writers.finish().unwrap();
+    assert_eq!(
+        file_names(&run),
+        ["bonds.parquet", "frames.parquet", "stress.parquet"]
+    );
+
+    // bonds: 6 x 7 = 42 rows in groups of 16, 16, 10.
+    let bonds_path = run.join(BONDS_FILE);
+    let (b, groups) = read_batches(&bonds_path);
+    let n_bonds = n_samples as usize * BONDS_PER_SAMPLE;
+    assert_eq!(count_rows(&bonds_path).unwrap(), n_bonds);
+    assert_eq!(groups, 3);
+    assert_eq!(count_row_groups(&bonds_path).unwrap(), 3);
+    let expected: Vec<(u64, Bond)> = (0..n_samples)
+        .flat_map(|s| (0..BONDS_PER_SAMPLE).map(move |k| (s, bond(s, k))))
+        .collect();
+    assert_eq!(
+        u64s(&b, "sample"),
+        expected.iter().map(|(s, _)| *s).collect::<Vec<_>>()
+    );
+    let strain: Vec<f64> = expected.iter().map(|(s, _)| 0.01 * *s as f64).collect();
+    assert_eq!(f64s(&b, "strain"), strain);
+    let col = |f: fn(&Bond) -> f64| expected.iter().map(|(_, b)| f(b)).collect::<Vec<f64>>();
+    assert_eq!(
+        u32s(&b, "i"),
+        expected.iter().map(|(_, b)| b.i).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        u32s(&b, "j"),
+        expected.iter().map(|(_, b)| b.j).collect::<Vec<_>>()
+    );
+    assert_eq!(f64s(&b, "gap"), col(|b| b.gap));
+    assert_eq!(f64s(&b, "nx"), col(|b| b.n[0]));
+    assert_eq!(f64s(&b, "ny"), col(|b| b.n[1]));
+    assert_eq!(f64s(&b, "nz"), col(|b| b.n[2]));
+    assert_eq!(f64s(&b, "f_lub"), col(|b| b.f_lub));
+    assert_eq!(f64s(&b, "f_spring"), col(|b| b.f_spring));
+    assert_eq!(f64s(&b, "f_total"), col(|b| b.f_lub + b.f_spring));
+    assert_eq!(f64s(&b, "sxy"), col(|b| b.sxy));
+    assert_eq!(f64s(&b, "n1"), col(|b| b.n1));
+    assert_eq!(
+        bools(&b, "in_contact"),
+        expected
+            .iter()
+            .map(|(_, b)| b.in_contact)
+            .collect::<Vec<_>>()
+    );
+    let class = strings(&b, "class");
+    assert_eq!(
+        class,
+        expected
+            .iter()
+            .map(|(_, b)| b.class.as_str().to_string())
+            .collect::<Vec<_>>()
+    );
+    assert!(class.iter().any(|c| c == "compression"));
+    assert!(class.iter().any(|c| c == "extension"));
+    assert!(b[0].schema().fields().iter().all(|f| !f.is_nullable()));
+
+    // frames: samples 0, 2, 4 x 12 particles = 36 rows in groups of 16, 16, 4.
+    let frames_path = run.join(FRAMES_FILE);
+    let (f, groups) = read_batches(&frames_path);
+    assert_eq!(count_rows(&frames_path).unwrap(), 36);
+    assert_eq!(groups, 3);
+    let frame_samples: Vec<u64> = (0..n_samples).filter(|s| has_frame(*s)).collect();
+    let per_row = |g: &dyn Fn(u64, usize) -> f64| {
+        frame_samples
+            .iter()
+            .flat_map(|&s| (0..N_PARTICLES).map(move |p| (s, p)))
+            .map(|(s, p)| g(s, p))
+            .collect::<Vec<f64>>()
+    };
+    assert_eq!(
+        u64s(&f, "sample"),
+        frame_samples
+            .iter()
+            .flat_map(|&s| std::iter::repeat_n(s, N_PARTICLES))
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(
+        u32s(&f, "particle"),
+        frame_samples
+            .iter()
+            .flat_map(|_| 0..N_PARTICLES as u32)
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(f64s(&f, "strain"), per_row(&|s, _| 0.01 * s as f64));
+    assert_eq!(
+        f64s(&f, "lees_edwards_offset"),
+        per_row(&|s, _| frame(s).lees_edwards_offset)
+    );
+    for (k, name) in ["x", "y", "z"].iter().enumerate() {
+        assert_eq!(
+            f64s(&f, name),
+            per_row(&|s, p| frame(s).positions[p][k]),
+            "{name}"
+        );
+    }
+    for (k, name) in ["ux", "uy", "uz"].iter().enumerate() {
+        assert_eq!(
+            f64s(&f, name),
+            per_row(&|s, p| frame(s).velocities[p][k]),
+            "{name}"
+        );
+    }
+
+    // stress: one row per sample, exact values.
+    let stress_path = run.join(STRESS_FILE);
+    let rows = read_stress(&stress_path).unwrap();
+    assert_eq!(rows.len(), n_samples as usize);
+    for (r, row) in rows.iter().enumerate() {
+        let b = bonds(r as u64, BONDS_PER_SAMPLE);
+        let s = sample(r as u64, &b, None);
+        assert_eq!(row.sample, r as u64);
+        assert_eq!(row.strain, s.strain);
+        assert_eq!(row.time, s.time);
+        assert_eq!(row.dt, s.dt);
+        assert_eq!(row.step, s.step);
+        assert_eq!(row.total, s.stress.total());
+        assert_eq!(row.parts, s.stress);
+        assert_eq!(row.viscosity, s.viscosity());
+        assert_eq!(row.viscosity, s.stress.total().xy / PE);
+        assert_eq!(row.n1_over_pe, s.n1_over_pe());
+        assert_eq!(row.n2_over_pe, s.n2_over_pe());
+        assert_eq!(row.solver_iterations, s.solver_iterations);
+        assert_eq!(row.rejected_steps, s.rejected_steps);
+    }
+    let (st, _) = read_batches(&stress_path);
+    assert_eq!(
+        f64s(&st, "coat_lub_sxy"),
+        (0..n_samples)
+            .map(|i| parts(i).coat_lubrication.xy)
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(
+        f64s(&st, "brownian_szz"),
+        (0..n_samples)
+            .map(|i| parts(i).brownian.zz)
+            .collect::<Vec<_>>()
+    );
+    let names: Vec<String> = st[0]
+        .schema()
+        .fields()
+        .iter()
+        .map(|f| f.name().clone())
+        .collect();
+    assert_eq!(
+        names,
+        stress_schema()
+            .fields()
+            .iter()
+            .map(|f| f.name().clone())
+            .collect::<Vec<_>>()
+    );
+
+    for path in [&stress_path, &bonds_path, &frames_path] {
+        assert_standard_metadata(path);
+    }
+}
+
+#[test]
+fn stress_closes_a_row_group_every_4096_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let opts = WriterOptions {
+        bonds: false,
+        frames: false,
+        compression: Compression::None,
+        ..options(1024)
+    };
+    let mut writers = RunWriters::create(dir.path(), &opts).unwrap();
+    let n = 2 * STRESS_ROWS_PER_GROUP as u64 + 100;
+    for index in 0..n {
+        writers.write_sample(&sample(index, &[], None)).unwrap();
+    }
+    writers.finish().unwrap();
+    assert_eq!(file_names(dir.path()), ["stress.parquet"]);
+    let path = dir.path().join(STRESS_FILE);
+    assert_eq!(count_rows(&path).unwrap(), n as usize);
+    assert_eq!(count_row_groups(&path).unwrap(), 3);
+    let rows = read_stress(&path).unwrap();
+    assert!(rows
+        .iter()
+        .enumerate()
+        .all(|(r, row)| row.sample == r as u64));
+    assert_eq!(rows[4100].total, parts(4100).total());
+    assert_standard_metadata(&path);
+}
+
+#[test]
+fn bond_rows_split_exactly_at_the_row_group_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let opts = WriterOptions {
+        stress: false,
+        frames: false,
+        ..options(10)
+    };
+    let mut writers = RunWriters::create(dir.path(), &opts).unwrap();
+    // One sample with 25 bonds: row groups of 10, 10, 5.
+    let b = bonds(0, 25);
+    writers.write_sample(&sample(0, &b, None)).unwrap();
+    writers.finish().unwrap();
+    let path = dir.path().join(BONDS_FILE);
+    let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(&path).unwrap()).unwrap();
+    let sizes: Vec<i64> = builder
+        .metadata()
+        .row_groups()
+        .iter()
+        .map(|g| g.num_rows())
+        .collect();
+    assert_eq!(sizes, [10, 10, 5]);
+}
+
+#[test]
+fn dropped_writers_leave_only_tmp_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut writers = RunWriters::create(dir.path(), &options(16)).unwrap();
+    feed(&mut writers, 3);
+    drop(writers);
+    assert_eq!(
+        file_names(dir.path()),
+        [
+            "bonds.parquet.tmp",
+            "frames.parquet.tmp",
+            "stress.parquet.tmp"
+        ]
+    );
+}
+
+/// A stand-in for a simulation that fails after `fail_at` samples.
+fn failing_run(obs: &mut impl Observer, fail_at: u64) -> Result<(), String> {
+    for index in 0..100 {
+        if index == fail_at {
+            return Err(format!("step rejected too often at sample {index}"));
+        }
+        let b = bonds(index, BONDS_PER_SAMPLE);
+        let f = frame(index);
+        obs.sample(&sample(index, &b, has_frame(index).then_some(&f)))
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+#[test]
+fn finish_after_a_failed_run_keeps_the_rows_so_far() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut writers = RunWriters::create(dir.path(), &options(16)).unwrap();
+    assert!(failing_run(&mut writers, 5).is_err());
+    writers.finish().unwrap();
+    assert_eq!(count_rows(&dir.path().join(STRESS_FILE)).unwrap(), 5);
+    assert_eq!(
+        count_rows(&dir.path().join(BONDS_FILE)).unwrap(),
+        5 * BONDS_PER_SAMPLE
+    );
+    assert_eq!(
+        count_rows(&dir.path().join(FRAMES_FILE)).unwrap(),
+        3 * N_PARTICLES
+    );
+}
+
+#[test]
+fn empty_run_gives_empty_readable_files() {
+    let dir = tempfile::tempdir().unwrap();
+    RunWriters::create(dir.path(), &options(16))
+        .unwrap()
+        .finish()
+        .unwrap();
+    for name in [STRESS_FILE, BONDS_FILE, FRAMES_FILE] {
+        let path = dir.path().join(name);
+        assert_eq!(count_rows(&path).unwrap(), 0);
+        assert_standard_metadata(&path);
+    }
+    assert!(read_stress(&dir.path().join(STRESS_FILE))
+        .unwrap()
+        .is_empty());
+}
+
+#[test]
+fn disabled_tables_write_no_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let opts = WriterOptions {
+        stress: false,
+        bonds: false,
+        frames: false,
+        ..options(16)
+    };
+    let mut writers = RunWriters::create(dir.path(), &opts).unwrap();
+    feed(&mut writers, 4);
+    writers.finish().unwrap();
+    assert!(file_names(dir.path()).is_empty());
+}
+
+#[test]
+fn bad_input_errors_name_the_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let e = RunWriters::create(dir.path(), &options(0)).err().unwrap();
+    assert_eq!(e.path(), dir.path());
+
+    let mut writers = RunWriters::create(dir.path(), &options(16)).unwrap();
+    let mut f = frame(0);
+    f.velocities.pop();
+    let e = writers.write_sample(&sample(0, &[], Some(&f))).unwrap_err();
+    assert_eq!(e.path(), dir.path().join(FRAMES_FILE));
+    assert!(e.to_string().contains("frames.parquet"), "{e}");
+    writers.finish().unwrap();
+
+    let missing = dir.path().join("nope.parquet");
+    let e = read_stress(&missing).unwrap_err();
+    assert!(e.to_string().contains("nope.parquet"), "{e}");
+    // A bonds file is not a stress file.
+    let e = read_stress(&dir.path().join(BONDS_FILE)).unwrap_err();
+    assert!(matches!(e, IoError::Invalid { .. }), "{e}");
+}
+
+#[test]
+fn options_follow_the_output_config() {
+    let out = pairdrag_core::config::OutputConfig {
+        frames: false,
+        compression: Compression::None,
+        ..Default::default()
+    };
+    let o = WriterOptions::from_output(&out, standard_metadata("{}", "x"));
+    assert!(o.stress && o.bonds && !o.frames);
+    assert_eq!(o.compression, Compression::None);
+    assert_eq!(o.row_group_rows, 65536);
+    assert_eq!(o.metadata.len(), 7);
+}

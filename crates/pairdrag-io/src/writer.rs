@@ -1,0 +1,525 @@
+//! Streaming Parquet writers for one run: `stress.parquet`, `bonds.parquet`, `frames.parquet`.
+//!
+//! [`RunWriters`] is an [`Observer`]: every [`Sample`] appends rows to in-memory column buffers;
+//! when a buffer holds a row group's worth of rows it becomes one `RecordBatch`, is written and
+//! closes a row group, so memory is bounded by the row-group size and never grows with the run.
+//! Files live at `<name>.tmp` until [`RunWriters::finish`] writes the footers, fsyncs and renames
+//! them.
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use arrow_array::{
+    ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
+};
+use arrow_schema::SchemaRef;
+use pairdrag_core::config::{Compression, OutputConfig};
+use pairdrag_core::{Observer, ObserverError, Sample, StressTensor};
+use parquet::arrow::ArrowWriter;
+use parquet::basic::ZstdLevel;
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+use parquet::schema::types::ColumnPath;
+
+use crate::error::IoError;
+use crate::json::{publish, tmp_path};
+use crate::schema::{
+    bonds_schema, frames_schema, stress_schema, BONDS_FILE, FRAMES_FILE, STRESS_FILE,
+    STRESS_ROWS_PER_GROUP,
+};
+
+/// Zstd level used for `Compression::Zstd` (the zstd command-line default).
+const ZSTD_LEVEL: i32 = 3;
+
+/// What [`RunWriters`] writes and how.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WriterOptions {
+    /// Write `stress.parquet`.
+    pub stress: bool,
+    /// Write `bonds.parquet`.
+    pub bonds: bool,
+    /// Write `frames.parquet`.
+    pub frames: bool,
+    pub compression: Compression,
+    /// Rows per row group of `bonds.parquet` and `frames.parquet` (at least 1; the run-config
+    /// validator asks users for at least 1024). `stress.parquet` uses
+    /// [`STRESS_ROWS_PER_GROUP`].
+    pub row_group_rows: usize,
+    /// Key-value metadata stored in every file, e.g. [`crate::standard_metadata`].
+    pub metadata: Vec<(String, String)>,
+}
+
+impl WriterOptions {
+    /// Options from the run config's `[output]` section plus the file metadata.
+    pub fn from_output(output: &OutputConfig, metadata: Vec<(String, String)>) -> WriterOptions {
+        WriterOptions {
+            stress: output.stress,
+            bonds: output.bonds,
+            frames: output.frames,
+            compression: output.compression,
+            row_group_rows: output.row_group_rows,
+            metadata,
+        }
+    }
+}
+
+impl Default for WriterOptions {
+    fn default() -> Self {
+        WriterOptions::from_output(&OutputConfig::default(), Vec::new())
+    }
+}
+
+/// One Parquet file being written at its temporary name.
+struct TableFile {
+    tmp: PathBuf,
+    path: PathBuf,
+    schema: SchemaRef,
+    writer: ArrowWriter<File>,
+    poisoned: bool,
+}
+
+impl TableFile {
+    fn create(
+        path: PathBuf,
+        schema: SchemaRef,
+        props: WriterProperties,
+    ) -> Result<TableFile, IoError> {
+        let tmp = tmp_path(&path);
+        let file = File::create(&tmp).map_err(|e| IoError::io(&tmp, e))?;
+        let writer = ArrowWriter::try_new(file, schema.clone(), Some(props))
+            .map_err(|e| IoError::parquet(&tmp, e))?;
+        Ok(TableFile {
+            tmp,
+            path,
+            schema,
+            writer,
+            poisoned: false,
+        })
+    }
+
+    /// Writes the columns as one batch and closes the row group. A failure poisons the file.
+    fn write_row_group(&mut self, columns: Vec<ArrayRef>) -> Result<(), IoError> {
+        if self.poisoned {
+            return Err(IoError::Poisoned {
+                path: self.tmp.clone(),
+            });
+        }
+        let result = RecordBatch::try_new(self.schema.clone(), columns)
+            .map_err(|e| IoError::arrow(&self.tmp, e))
+            .and_then(|batch| {
+                self.writer
+                    .write(&batch)
+                    .map_err(|e| IoError::parquet(&self.tmp, e))?;
+                self.writer
+                    .flush()
+                    .map_err(|e| IoError::parquet(&self.tmp, e))
+            });
+        if result.is_err() {
+            self.poisoned = true;
+        }
+        result
+    }
+
+    /// Writes the footer, fsyncs and renames onto the final name.
+    fn finish(self) -> Result<(), IoError> {
+        if self.poisoned {
+            return Err(IoError::Poisoned { path: self.tmp });
+        }
+        let file = self
+            .writer
+            .into_inner()
+            .map_err(|e| IoError::parquet(&self.tmp, e))?;
+        file.sync_all().map_err(|e| IoError::io(&self.tmp, e))?;
+        drop(file);
+        publish(&self.tmp, &self.path)
+    }
+}
+
+/// Column buffers of one table; `take_columns` empties them in schema order.
+trait RowBuffer: Default {
+    fn len(&self) -> usize;
+    fn take_columns(&mut self) -> Vec<ArrayRef>;
+}
+
+/// A file plus the rows not yet written to it.
+struct Table<B: RowBuffer> {
+    file: TableFile,
+    rows: B,
+    rows_per_group: usize,
+}
+
+impl<B: RowBuffer> Table<B> {
+    fn new(file: TableFile, rows_per_group: usize) -> Table<B> {
+        Table {
+            file,
+            rows: B::default(),
+            rows_per_group,
+        }
+    }
+
+    fn check(&self) -> Result<(), IoError> {
+        if self.file.poisoned {
+            return Err(IoError::Poisoned {
+                path: self.file.tmp.clone(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Writes a row group once the buffer is full.
+    fn flush_if_full(&mut self) -> Result<(), IoError> {
+        if self.rows.len() >= self.rows_per_group {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    fn flush(&mut self) -> Result<(), IoError> {
+        if self.rows.len() == 0 {
+            return Ok(());
+        }
+        let columns = self.rows.take_columns();
+        self.file.write_row_group(columns)
+    }
+
+    fn finish(mut self) -> Result<(), IoError> {
+        self.flush()?;
+        self.file.finish()
+    }
+}
+
+fn f64s(v: &mut Vec<f64>) -> ArrayRef {
+    Arc::new(Float64Array::from(std::mem::take(v)))
+}
+fn u64s(v: &mut Vec<u64>) -> ArrayRef {
+    Arc::new(UInt64Array::from(std::mem::take(v)))
+}
+fn u32s(v: &mut Vec<u32>) -> ArrayRef {
+    Arc::new(UInt32Array::from(std::mem::take(v)))
+}
+
+/// Six f64 columns of a stress tensor, in `TENSOR_COMPONENTS` order.
+#[derive(Default)]
+struct TensorColumns([Vec<f64>; 6]);
+
+impl TensorColumns {
+    fn push(&mut self, t: &StressTensor) {
+        for (col, value) in self.0.iter_mut().zip(t.components()) {
+            col.push(value);
+        }
+    }
+    fn take_into(&mut self, out: &mut Vec<ArrayRef>) {
+        out.extend(self.0.iter_mut().map(f64s));
+    }
+}
+
+#[derive(Default)]
+struct StressRows {
+    sample: Vec<u64>,
+    strain: Vec<f64>,
+    time: Vec<f64>,
+    dt: Vec<f64>,
+    step: Vec<u64>,
+    total: TensorColumns,
+    coat_lub: TensorColumns,
+    outer_lub: TensorColumns,
+    spring: TensorColumns,
+    brownian: TensorColumns,
+    viscosity: Vec<f64>,
+    n1_over_pe: Vec<f64>,
+    n2_over_pe: Vec<f64>,
+    solver_iterations: Vec<f64>,
+    rejected_steps: Vec<u64>,
+}
+
+impl StressRows {
+    fn push(&mut self, s: &Sample) {
+        self.sample.push(s.index);
+        self.strain.push(s.strain);
+        self.time.push(s.time);
+        self.dt.push(s.dt);
+        self.step.push(s.step);
+        self.total.push(&s.stress.total());
+        self.coat_lub.push(&s.stress.coat_lubrication);
+        self.outer_lub.push(&s.stress.outer_lubrication);
+        self.spring.push(&s.stress.spring);
+        self.brownian.push(&s.stress.brownian);
+        self.viscosity.push(s.viscosity());
+        self.n1_over_pe.push(s.n1_over_pe());
+        self.n2_over_pe.push(s.n2_over_pe());
+        self.solver_iterations.push(s.solver_iterations);
+        self.rejected_steps.push(s.rejected_steps);
+    }
+}
+
+impl RowBuffer for StressRows {
+    fn len(&self) -> usize {
+        self.sample.len()
+    }
+    fn take_columns(&mut self) -> Vec<ArrayRef> {
+        let mut out = vec![
+            u64s(&mut self.sample),
+            f64s(&mut self.strain),
+            f64s(&mut self.time),
+            f64s(&mut self.dt),
+            u64s(&mut self.step),
+        ];
+        self.total.take_into(&mut out);
+        self.coat_lub.take_into(&mut out);
+        self.outer_lub.take_into(&mut out);
+        self.spring.take_into(&mut out);
+        self.brownian.take_into(&mut out);
+        out.extend([
+            f64s(&mut self.viscosity),
+            f64s(&mut self.n1_over_pe),
+            f64s(&mut self.n2_over_pe),
+            f64s(&mut self.solver_iterations),
+            u64s(&mut self.rejected_steps),
+        ]);
+        out
+    }
+}
+
+#[derive(Default)]
+struct BondRows {
+    sample: Vec<u64>,
+    strain: Vec<f64>,
+    i: Vec<u32>,
+    j: Vec<u32>,
+    gap: Vec<f64>,
+    nx: Vec<f64>,
+    ny: Vec<f64>,
+    nz: Vec<f64>,
+    f_lub: Vec<f64>,
+    f_spring: Vec<f64>,
+    f_total: Vec<f64>,
+    in_contact: Vec<bool>,
+    class: Vec<&'static str>,
+    sxy: Vec<f64>,
+    n1: Vec<f64>,
+}
+
+impl BondRows {
+    fn push(&mut self, s: &Sample, b: &pairdrag_core::Bond) {
+        self.sample.push(s.index);
+        self.strain.push(s.strain);
+        self.i.push(b.i);
+        self.j.push(b.j);
+        self.gap.push(b.gap);
+        self.nx.push(b.n[0]);
+        self.ny.push(b.n[1]);
+        self.nz.push(b.n[2]);
+        self.f_lub.push(b.f_lub);
+        self.f_spring.push(b.f_spring);
+        self.f_total.push(b.f_total());
+        self.in_contact.push(b.in_contact);
+        self.class.push(b.class.as_str());
+        self.sxy.push(b.sxy);
+        self.n1.push(b.n1);
+    }
+}
+
+impl RowBuffer for BondRows {
+    fn len(&self) -> usize {
+        self.sample.len()
+    }
+    fn take_columns(&mut self) -> Vec<ArrayRef> {
+        let in_contact: ArrayRef =
+            Arc::new(BooleanArray::from(std::mem::take(&mut self.in_contact)));
+        let class: ArrayRef = Arc::new(StringArray::from(std::mem::take(&mut self.class)));
+        vec![
+            u64s(&mut self.sample),
+            f64s(&mut self.strain),
+            u32s(&mut self.i),
+            u32s(&mut self.j),
+            f64s(&mut self.gap),
+            f64s(&mut self.nx),
+            f64s(&mut self.ny),
+            f64s(&mut self.nz),
+            f64s(&mut self.f_lub),
+            f64s(&mut self.f_spring),
+            f64s(&mut self.f_total),
+            in_contact,
+            class,
+            f64s(&mut self.sxy),
+            f64s(&mut self.n1),
+        ]
+    }
+}
+
+#[derive(Default)]
+struct FrameRows {
+    sample: Vec<u64>,
+    strain: Vec<f64>,
+    offset: Vec<f64>,
+    particle: Vec<u32>,
+    pos: [Vec<f64>; 3],
+    vel: [Vec<f64>; 3],
+}
+
+impl FrameRows {
+    fn push(&mut self, s: &Sample, offset: f64, particle: u32, x: [f64; 3], u: [f64; 3]) {
+        self.sample.push(s.index);
+        self.strain.push(s.strain);
+        self.offset.push(offset);
+        self.particle.push(particle);
+        for k in 0..3 {
+            self.pos[k].push(x[k]);
+            self.vel[k].push(u[k]);
+        }
+    }
+}
+
+impl RowBuffer for FrameRows {
+    fn len(&self) -> usize {
+        self.sample.len()
+    }
+    fn take_columns(&mut self) -> Vec<ArrayRef> {
+        let mut out = vec![
+            u64s(&mut self.sample),
+            f64s(&mut self.strain),
+            f64s(&mut self.offset),
+            u32s(&mut self.particle),
+        ];
+        out.extend(self.pos.iter_mut().map(f64s));
+        out.extend(self.vel.iter_mut().map(f64s));
+        out
+    }
+}
+
+/// The Parquet files of one run folder. Feed it samples through [`Observer::sample`], then call
+/// [`RunWriters::finish`] (also after the simulation failed: everything sampled so far becomes
+/// a complete, readable file). Dropping it without `finish` leaves the `.tmp` files, as a crash
+/// would.
+pub struct RunWriters {
+    dir: PathBuf,
+    stress: Option<Table<StressRows>>,
+    bonds: Option<Table<BondRows>>,
+    frames: Option<Table<FrameRows>>,
+}
+
+fn writer_properties(options: &WriterOptions, max_rows: usize) -> WriterProperties {
+    let compression = match options.compression {
+        Compression::Zstd => parquet::basic::Compression::ZSTD(
+            ZstdLevel::try_new(ZSTD_LEVEL).expect("zstd level 3 is valid"),
+        ),
+        Compression::None => parquet::basic::Compression::UNCOMPRESSED,
+    };
+    let metadata = options
+        .metadata
+        .iter()
+        .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
+        .collect();
+    WriterProperties::builder()
+        .set_created_by(format!("pairdrag-io {}", env!("CARGO_PKG_VERSION")))
+        .set_compression(compression)
+        .set_max_row_group_row_count(Some(max_rows))
+        .set_key_value_metadata(Some(metadata))
+        // Floats rarely repeat: dictionary pages only help the `class` string column.
+        .set_dictionary_enabled(false)
+        .set_column_dictionary_enabled(ColumnPath::from("class"), true)
+        .build()
+}
+
+impl RunWriters {
+    /// Creates `dir` if needed and opens the selected files at their temporary names.
+    pub fn create(dir: &Path, options: &WriterOptions) -> Result<RunWriters, IoError> {
+        if options.row_group_rows == 0 {
+            return Err(IoError::invalid(dir, "row_group_rows must be at least 1"));
+        }
+        std::fs::create_dir_all(dir).map_err(|e| IoError::io(dir, e))?;
+        let open = |name: &str, schema: SchemaRef, rows: usize| {
+            TableFile::create(dir.join(name), schema, writer_properties(options, rows))
+        };
+        let rows = options.row_group_rows;
+        let stress = match options.stress {
+            true => Some(Table::new(
+                open(STRESS_FILE, stress_schema(), STRESS_ROWS_PER_GROUP)?,
+                STRESS_ROWS_PER_GROUP,
+            )),
+            false => None,
+        };
+        let bonds = match options.bonds {
+            true => Some(Table::new(open(BONDS_FILE, bonds_schema(), rows)?, rows)),
+            false => None,
+        };
+        let frames = match options.frames {
+            true => Some(Table::new(open(FRAMES_FILE, frames_schema(), rows)?, rows)),
+            false => None,
+        };
+        Ok(RunWriters {
+            dir: dir.to_path_buf(),
+            stress,
+            bonds,
+            frames,
+        })
+    }
+
+    /// The run folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Appends one sample's rows; writes a row group whenever a buffer is full.
+    pub fn write_sample(&mut self, s: &Sample) -> Result<(), IoError> {
+        if let (Some(frame), Some(_)) = (s.frame, &self.frames) {
+            if frame.positions.len() != frame.velocities.len() {
+                return Err(IoError::invalid(
+                    self.dir.join(FRAMES_FILE),
+                    format!(
+                        "sample {}: frame has {} positions but {} velocities",
+                        s.index,
+                        frame.positions.len(),
+                        frame.velocities.len()
+                    ),
+                ));
+            }
+            if u32::try_from(frame.positions.len()).is_err() {
+                return Err(IoError::invalid(
+                    self.dir.join(FRAMES_FILE),
+                    format!("sample {}: too many particles for u32 ids", s.index),
+                ));
+            }
+        }
+        if let Some(t) = &mut self.stress {
+            t.check()?;
+            t.rows.push(s);
+            t.flush_if_full()?;
+        }
+        if let Some(t) = &mut self.bonds {
+            t.check()?;
+            for b in s.bonds {
+                t.rows.push(s, b);
+                t.flush_if_full()?;
+            }
+        }
+        if let (Some(t), Some(frame)) = (&mut self.frames, s.frame) {
+            t.check()?;
+            let particles = frame.positions.iter().zip(&frame.velocities);
+            for (p, (x, u)) in (0u32..).zip(particles) {
+                t.rows.push(s, frame.lees_edwards_offset, p, *x, *u);
+                t.flush_if_full()?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes the remaining rows and the footers, fsyncs, and renames every file from
+    /// `<name>.tmp` to `<name>`. All files are attempted; the first error is returned, and a
+    /// file that failed keeps its temporary name.
+    pub fn finish(self) -> Result<(), IoError> {
+        let results = [
+            self.stress.map(Table::finish),
+            self.bonds.map(Table::finish),
+            self.frames.map(Table::finish),
+        ];
+        results.into_iter().flatten().collect()
+    }
+}
+
+impl Observer for RunWriters {
+    fn sample(&mut self, s: &Sample) -> Result<(), ObserverError> {
+        self.write_sample(s).map_err(Into::into)
+    }
+}

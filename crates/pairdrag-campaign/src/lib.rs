@@ -1,1 +1,9 @@
+//! # pairdrag-campaign
+//!
+//! Runs state points. [`run::run_point`] takes one run config to a finished run folder
+//! (run.json, the Parquet files, summary.json, DONE); the campaign scheduler (grids, replicas,
+//! shards, resume) builds on it.
 
+pub mod run;
+
+pub use run::{load_config, run_point, RunError, RunOptions, RunSummary};

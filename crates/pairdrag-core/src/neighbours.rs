@@ -165,6 +165,7 @@ impl RebuildTracker {
     pub fn add(&mut self, step: &[V3]) {
         self.displacement
             .par_iter_mut()
+            .with_min_len(256)
             .zip(step.par_iter())
             .for_each(|(d, s)| *d = crate::vec3::add(*d, *s));
     }

@@ -175,11 +175,14 @@ impl PairSet {
         );
         if zeta > 0.0 {
             let amp = (2.0 * zeta).sqrt();
-            out.par_iter_mut().enumerate().for_each(|(k, f)| {
-                for (c, fc) in f.iter_mut().enumerate() {
-                    *fc += amp * normal_for(&[seed, step, k as u64, n + c as u64]);
-                }
-            });
+            out.par_iter_mut()
+                .with_min_len(PARTICLE_CHUNK)
+                .enumerate()
+                .for_each(|(k, f)| {
+                    for (c, fc) in f.iter_mut().enumerate() {
+                        *fc += amp * normal_for(&[seed, step, k as u64, n + c as u64]);
+                    }
+                });
         }
     }
 }
@@ -217,20 +220,23 @@ impl Resistance<'_> {
     /// The 3×3 diagonal blocks ζI + Σ α nnᵀ, stored as [xx, yy, zz, xy, xz, yz].
     pub fn diagonal_blocks(&self, out: &mut [[f64; 6]]) {
         let ps = self.pairs;
-        out.par_iter_mut().enumerate().for_each(|(k, d)| {
-            let mut b = [self.zeta, self.zeta, self.zeta, 0.0, 0.0, 0.0];
-            for &(p, _) in ps.edges_of(k) {
-                let pair = &ps.pairs[p as usize];
-                let (a, n) = (pair.terms.alpha, pair.n);
-                b[0] += a * n[0] * n[0];
-                b[1] += a * n[1] * n[1];
-                b[2] += a * n[2] * n[2];
-                b[3] += a * n[0] * n[1];
-                b[4] += a * n[0] * n[2];
-                b[5] += a * n[1] * n[2];
-            }
-            *d = b;
-        });
+        out.par_iter_mut()
+            .with_min_len(PARTICLE_CHUNK)
+            .enumerate()
+            .for_each(|(k, d)| {
+                let mut b = [self.zeta, self.zeta, self.zeta, 0.0, 0.0, 0.0];
+                for &(p, _) in ps.edges_of(k) {
+                    let pair = &ps.pairs[p as usize];
+                    let (a, n) = (pair.terms.alpha, pair.n);
+                    b[0] += a * n[0] * n[0];
+                    b[1] += a * n[1] * n[1];
+                    b[2] += a * n[2] * n[2];
+                    b[3] += a * n[0] * n[1];
+                    b[4] += a * n[0] * n[2];
+                    b[5] += a * n[1] * n[2];
+                }
+                *d = b;
+            });
     }
 }
 

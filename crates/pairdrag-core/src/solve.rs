@@ -161,6 +161,7 @@ pub fn solve(
     let regularise = if op.zeta > 0.0 { 1e-12 } else { 1e-3 };
     ws.inverse
         .par_iter_mut()
+        .with_min_len(PARTICLE_CHUNK)
         .zip(ws.blocks.par_iter())
         .for_each(|(inv, blk)| *inv = symmetric_inverse(*blk, regularise));
 
@@ -180,10 +181,12 @@ pub fn solve(
     }
     op.apply(x, &mut ws.q);
     ws.r.par_iter_mut()
+        .with_min_len(PARTICLE_CHUNK)
         .zip(ws.q.par_iter())
         .for_each(|(r, q)| *r = crate::vec3::sub(*r, *q));
     let precondition = |ws: &mut CgWorkspace| {
         ws.z.par_iter_mut()
+            .with_min_len(PARTICLE_CHUNK)
             .zip(ws.r.par_iter().zip(ws.inverse.par_iter()))
             .for_each(|(z, (r, m))| *z = apply_block(m, *r));
         if let Some(c) = components {
@@ -209,9 +212,11 @@ pub fn solve(
             return Err(SolveError::NonFinite { iterations: it });
         }
         x.par_iter_mut()
+            .with_min_len(PARTICLE_CHUNK)
             .zip(ws.p.par_iter())
             .for_each(|(x, p)| *x = crate::vec3::add(*x, crate::vec3::scale(alpha, *p)));
         ws.r.par_iter_mut()
+            .with_min_len(PARTICLE_CHUNK)
             .zip(ws.q.par_iter())
             .for_each(|(r, q)| *r = crate::vec3::sub(*r, crate::vec3::scale(alpha, *q)));
         precondition(ws);
@@ -219,6 +224,7 @@ pub fn solve(
         let beta = rz_new / rz;
         rz = rz_new;
         ws.p.par_iter_mut()
+            .with_min_len(PARTICLE_CHUNK)
             .zip(ws.z.par_iter())
             .for_each(|(p, z)| *p = crate::vec3::add(*z, crate::vec3::scale(beta, *p)));
         r_norm = pdot(&ws.r, &ws.r, &mut ws.partials).sqrt();

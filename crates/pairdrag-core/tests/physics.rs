@@ -1,0 +1,272 @@
+//! Physics validation of the whole solver that runs in CI (a few seconds each).
+
+use pairdrag_core::config::{LawKind, RunConfig};
+use pairdrag_core::laws::PairLaw;
+use pairdrag_core::neighbours::build_verlet_list;
+use pairdrag_core::resistance::{PairSet, Resistance};
+use pairdrag_core::summary::SummaryAccumulator;
+use pairdrag_core::vec3::{cross, sub, V3};
+use pairdrag_core::{LeesEdwardsBox, Observer, ObserverError, Sample, Simulation};
+
+fn quiet_config() -> RunConfig {
+    let mut c = RunConfig::default();
+    c.model.brownian = false;
+    c
+}
+
+/// Two spheres along x pushed apart by a Hookean spring through regularised Reynolds drag:
+/// the gap obeys (α(h) + ζ/2) ḣ = k (R − h) with α = 1/(2(h + ε)) − s, whose solution is
+///   t(h) = [ln((h+ε)/(h₀+ε)) − ln((R−h)/(R−h₀))] / (2k(R+ε)) − (ζ/2 − s)/k · ln((R−h)/(R−h₀)).
+/// The simulated gap at time T must match the analytic inverse.
+#[test]
+fn two_sphere_squeeze_against_analytic_reynolds() {
+    let mut c = quiet_config();
+    c.model.law = LawKind::HardSphere;
+    c.model.hs_spring_range = 0.2;
+    c.model.hs_spring_k = 100.0;
+    c.flow.pe = 1.0; // the pair lies along x, so the shear does not act on it (n_x n_y = 0)
+    c.run.strain = 0.05;
+    c.run.warmup_strain = 0.0;
+    c.run.sample_every = 0.05;
+    c.run.frames_every = 0.0;
+    c.run.dt_max_strain = 1e-4;
+    let h0 = 0.05;
+    let pos = vec![[5.0, 5.0, 5.0], [6.0 + h0, 5.0, 5.0]];
+    let mut sim = Simulation::from_positions(&c, [10.0; 3], pos).unwrap();
+    sim.run(&mut ()).unwrap();
+    let p = sim.positions();
+    let h_sim = p[1][0] - p[0][0] - 1.0;
+    assert!(
+        (p[1][1] - p[0][1]).abs() < 1e-12,
+        "no motion off the line of centres"
+    );
+
+    let (eps, range, k) = (5e-4, 0.2, 100.0);
+    let zeta = 0.01 * 4.0;
+    let shift = 1.0 / (2.0 * (0.25 + eps));
+    let t_of = |h: f64| {
+        let lr = ((range - h) / (range - h0)).ln();
+        (((h + eps) / (h0 + eps)).ln() - lr) / (2.0 * k * (range + eps))
+            - (zeta / 2.0 - shift) / k * lr
+    };
+    // invert t(h) = T by bisection
+    let t_end = sim.time();
+    let (mut lo, mut hi) = (h0, range);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if t_of(mid) < t_end {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    let h_exact = 0.5 * (lo + hi);
+    assert!(
+        h_exact - h0 > 0.05,
+        "the pair must separate substantially: {h_exact}"
+    );
+    assert!(
+        ((h_sim - h_exact) / (h_exact - h0)).abs() < 1e-4,
+        "h_sim = {h_sim}, exact = {h_exact}, T = {t_end}"
+    );
+}
+
+fn cluster(n: usize, seed: u64) -> (PairSet, Vec<V3>, LeesEdwardsBox) {
+    let l = pairdrag_core::units::cubic_box_length(n, 0.5);
+    let pos = pairdrag_core::init::random_packing(n, [l; 3], 0.005, seed).unwrap();
+    let b = LeesEdwardsBox {
+        lengths: [l; 3],
+        offset: 0.3 * l,
+    };
+    let law = PairLaw::from_model(&RunConfig::default().model);
+    let list = build_verlet_list(&b, &pos, 1.35);
+    let mut ps = PairSet::default();
+    ps.update(&list, &b, &pos, &law);
+    (ps, pos, b)
+}
+
+/// ⟨F_B F_Bᵀ⟩ = 2kT R/Δt (physics.md §5.1), element by element within sampling error.
+#[test]
+fn pair_noise_covariance_is_twice_the_resistance() {
+    let n = 24;
+    let (ps, _, _) = cluster(n, 3);
+    let zeta = 0.04;
+    let dim = 3 * n;
+    // R column by column
+    let op = Resistance { pairs: &ps, zeta };
+    let mut r = vec![vec![0.0; dim]; dim];
+    let mut e = vec![[0.0; 3]; n];
+    let mut col = vec![[0.0; 3]; n];
+    for c in 0..dim {
+        e.iter_mut().for_each(|v| *v = [0.0; 3]);
+        e[c / 3][c % 3] = 1.0;
+        op.apply(&e, &mut col);
+        for row in 0..dim {
+            r[row][c] = col[row / 3][row % 3];
+        }
+    }
+    let samples = 40_000u64;
+    let mut cov = vec![vec![0.0; dim]; dim];
+    let mut f = vec![[0.0; 3]; n];
+    for step in 0..samples {
+        ps.brownian_forcing_unit(99, step, zeta, &mut f); // Δt = 1
+        let flat: Vec<f64> = f.iter().flatten().copied().collect();
+        for a in 0..dim {
+            for b in 0..dim {
+                cov[a][b] += flat[a] * flat[b];
+            }
+        }
+    }
+    let mut worst: f64 = 0.0;
+    for a in 0..dim {
+        for b in 0..dim {
+            let got = cov[a][b] / samples as f64;
+            let want = 2.0 * r[a][b];
+            // sampling standard deviation of a product mean of Gaussians
+            let sd = ((4.0 * r[a][a] * r[b][b] + want * want) / samples as f64).sqrt();
+            worst = worst.max((got - want).abs() / sd);
+        }
+    }
+    // 72² correlated elements: the largest deviation of a correct generator stays below ~5 sd
+    assert!(worst < 5.5, "largest deviation {worst} sd");
+    assert!(ps.pairs.len() > 20, "the test needs a connected cluster");
+}
+
+/// Frame invariance (physics.md §5.3): adding a rigid translation and rotation to the
+/// non-affine velocities changes no pair force; with u = 0 (pure affine motion) every pair
+/// force equals the affine forcing.
+#[test]
+fn pair_forces_ignore_rigid_motion() {
+    let (ps, pos, _) = cluster(40, 8);
+    let n = pos.len();
+    let base: Vec<V3> = (0..n)
+        .map(|k| {
+            [
+                0.01 * k as f64,
+                -0.02 * (k % 7) as f64,
+                0.005 * (k % 3) as f64,
+            ]
+        })
+        .collect();
+    let omega = [0.3, -1.1, 0.7];
+    let centre = [1.0, 2.0, 0.5];
+    // a rigid rotation must use the same (minimum-image) geometry as the pair: rotate
+    // about the pair's own separation, so use u_j − u_i = Ω × r_ij for each pair
+    let rate = 500.0;
+    for p in &ps.pairs {
+        let ui = base[p.i as usize];
+        let uj = base[p.j as usize];
+        let rij = pairdrag_core::vec3::scale(p.r, p.n);
+        let shift = [0.4, -0.3, 0.9];
+        let rot_i = cross(omega, sub(pos[p.i as usize], centre));
+        let rot_j = pairdrag_core::vec3::add(rot_i, cross(omega, rij));
+        let moved = vec![
+            pairdrag_core::vec3::add(pairdrag_core::vec3::add(ui, shift), rot_i),
+            pairdrag_core::vec3::add(pairdrag_core::vec3::add(uj, shift), rot_j),
+        ];
+        let mut q = *p;
+        q.i = 0;
+        q.j = 1;
+        let f0 = q.lubrication_force(&[ui, uj], rate);
+        let f1 = q.lubrication_force(&moved, rate);
+        assert!((f0 - f1).abs() < 1e-9 * f0.abs().max(1.0), "{f0} vs {f1}");
+        // pure affine motion: f = α γ̇ r n_x n_y·(−1)… i.e. minus the affine forcing along n
+        let fa = q.lubrication_force(&[[0.0; 3], [0.0; 3]], rate);
+        let want = -p.terms.alpha * rate * p.r * p.n[0] * p.n[1];
+        assert!((fa - want).abs() < 1e-12 * want.abs().max(1.0));
+    }
+}
+
+#[derive(Default)]
+struct Record {
+    rows: Vec<(u64, [f64; 6], f64, usize)>,
+}
+
+impl Observer for Record {
+    fn sample(&mut self, s: &Sample) -> Result<(), ObserverError> {
+        let bonds_checksum: f64 = s.bonds.iter().map(|b| b.f_lub * (b.i as f64 + 1.0)).sum();
+        self.rows.push((
+            s.index,
+            s.stress.total().components(),
+            bonds_checksum,
+            s.bonds.len(),
+        ));
+        Ok(())
+    }
+}
+
+fn run_in_pool(threads: usize, cfg: &RunConfig) -> (Record, Vec<V3>) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut sim = Simulation::new(cfg).unwrap();
+        let mut rec = Record::default();
+        sim.run(&mut rec).unwrap();
+        (rec, sim.positions().to_vec())
+    })
+}
+
+/// Same seed, 1 or 2 threads: bit-identical stress, bond forces and positions. N = 600 so
+/// that every per-particle and per-pair loop is split across threads.
+#[test]
+fn bit_identical_for_one_and_two_threads() {
+    let mut c = RunConfig::default();
+    c.system.n = 600;
+    c.flow.pe = 300.0;
+    c.run.strain = 0.004;
+    c.run.warmup_strain = 0.0;
+    c.run.sample_every = 0.002;
+    let (a, pa) = run_in_pool(1, &c);
+    let (b, pb) = run_in_pool(2, &c);
+    assert_eq!(a.rows.len(), 2);
+    for (x, y) in a.rows.iter().zip(&b.rows) {
+        assert_eq!(x.0, y.0);
+        for k in 0..6 {
+            assert_eq!(x.1[k].to_bits(), y.1[k].to_bits());
+        }
+        assert_eq!(x.2.to_bits(), y.2.to_bits());
+        assert_eq!(x.3, y.3);
+    }
+    for (p, q) in pa.iter().zip(&pb) {
+        for k in 0..3 {
+            assert_eq!(p[k].to_bits(), q[k].to_bits());
+        }
+    }
+}
+
+fn short_run(dt_scale: f64) -> (f64, f64) {
+    let mut c = RunConfig::default();
+    c.system.n = 64;
+    c.system.seed = 4;
+    c.flow.pe = 1000.0;
+    c.run.strain = 2.0;
+    c.run.warmup_strain = 0.5;
+    c.run.sample_every = 0.01;
+    c.run.frames_every = 0.0;
+    c.run.dt_max_strain *= dt_scale;
+    c.run.dt_gap_fraction *= dt_scale;
+    c.run.dt_spring_fraction *= dt_scale;
+    c.run.dt_brownian_fraction *= dt_scale;
+    let mut sim = Simulation::new(&c).unwrap();
+    let mut acc = SummaryAccumulator::new(c.run.warmup_strain, 64);
+    sim.run(&mut acc).unwrap();
+    let v = acc.numbers().viscosity;
+    (v.mean, v.err)
+}
+
+/// Halving every time-step limit changes the viscosity of a short run by less than the
+/// statistical error of the difference (2 combined standard errors: the two runs follow
+/// different noise histories, so their difference is a random variable).
+#[test]
+fn halving_the_time_step_leaves_the_viscosity_unchanged() {
+    let (v1, e1) = short_run(1.0);
+    let (v2, e2) = short_run(0.5);
+    let combined = (e1 * e1 + e2 * e2).sqrt();
+    assert!(v1 > 0.0 && v2 > 0.0);
+    assert!(
+        (v1 - v2).abs() < 2.0 * combined,
+        "dt: {v1} ± {e1}; dt/2: {v2} ± {e2}"
+    );
+}

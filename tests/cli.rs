@@ -1,0 +1,199 @@
+//! End-to-end tests of the `pairdrag` binary: a tiny run writes every file of design.md §5,
+//! and bad input exits with code 2 and a message naming the key or path, leaving nothing.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn pairdrag(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pairdrag"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn write_config(dir: &Path, body: &str) -> PathBuf {
+    let p = dir.join("run.toml");
+    std::fs::write(&p, body).unwrap();
+    p
+}
+
+const TINY: &str = r#"
+[system]
+n = 64
+phi = 0.54
+seed = 3
+[flow]
+pe = 1000.0
+[run]
+strain = 0.06
+warmup_strain = 0.02
+sample_every = 0.01
+frames_every = 0.03
+"#;
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn tiny_run_writes_all_outputs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), TINY);
+    let out = tmp.path().join("out");
+    let o = pairdrag(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--threads",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in [
+        "run.json",
+        "stress.parquet",
+        "bonds.parquet",
+        "frames.parquet",
+        "summary.json",
+        "DONE",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    assert!(!out.join("stress.parquet.tmp").exists());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "viscosity",
+        "viscosity_err",
+        "relative_viscosity",
+        "n1_over_pe",
+        "n2_over_pe",
+        "contact_fraction",
+        "contact_coordination",
+        "strain",
+        "steps",
+        "rejected_steps",
+        "wall_seconds",
+        "status",
+    ] {
+        assert!(summary.get(key).is_some(), "summary.json lacks {key}");
+    }
+    assert_eq!(summary["status"], "done");
+    assert!((summary["strain"].as_f64().unwrap() - 0.06).abs() < 1e-12);
+    // 6 samples at strain 0, 0.01, …, 0.05; frames at 0 and 0.03
+    let stress = pairdrag_io::read_stress(&out.join("stress.parquet")).unwrap();
+    assert_eq!(stress.len(), 6);
+    for (k, row) in stress.iter().enumerate() {
+        assert!((row.strain - 0.01 * k as f64).abs() < 1e-12);
+        assert!((row.viscosity - row.total.xy / 1000.0).abs() < 1e-12);
+    }
+    assert_eq!(
+        pairdrag_io::count_rows(&out.join("frames.parquet")).unwrap(),
+        2 * 64
+    );
+    assert!(pairdrag_io::count_rows(&out.join("bonds.parquet")).unwrap() > 6 * 64);
+    let conv =
+        pairdrag_io::read_metadata_value(&out.join("bonds.parquet"), "pairdrag.pe_convention")
+            .unwrap();
+    assert_eq!(conv.as_deref(), Some("6pi_eta_a3"));
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run["config"]["model"]["coat_thickness"], 0.01);
+    assert_eq!(run["seed"], 3);
+}
+
+fn expect_bad_input(body: &str, needle: &str) {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), body);
+    let out = tmp.path().join("out");
+    let o = pairdrag(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(needle),
+        "message lacks {needle}: {}",
+        stderr(&o)
+    );
+    assert!(!out.exists(), "nothing may be written for bad input");
+}
+
+#[test]
+fn bad_input_exits_2_naming_the_key() {
+    expect_bad_input("[system]\nphii = 0.5\n", "phii");
+    expect_bad_input("[system]\nphi = 0.65\n", "system.phi");
+    expect_bad_input("[flow]\npe = -5.0\n", "flow.pe");
+    expect_bad_input("[system]\nn = 1\n", "system.n");
+    expect_bad_input("[model]\ncoat_thickness = 0.13\n", "model.coat_thickness");
+    expect_bad_input("[model\n", "run.toml");
+}
+
+#[test]
+fn unwritable_output_exits_2_naming_the_path() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), TINY);
+    let blocker = tmp.path().join("a-file");
+    std::fs::write(&blocker, "x").unwrap();
+    let out = blocker.join("out");
+    let o = pairdrag(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains(out.to_str().unwrap()), "{}", stderr(&o));
+}
+
+/// Spheres without a repulsive spring and with a soft regularisation run into each other;
+/// the time step collapses and the run must stop with exit 1, naming step and pair, with the
+/// Parquet files written so far readable and no DONE.
+#[test]
+fn unrecoverable_overlap_exits_1_and_keeps_what_was_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let body = r#"
+[system]
+n = 64
+seed = 5
+[flow]
+pe = 1000.0
+[model]
+law = "hard_sphere"
+hs_spring_k = 0.0
+regularisation = 0.1
+brownian = false
+[run]
+strain = 5.0
+warmup_strain = 0.0
+sample_every = 0.001
+dt_min = 1e-7
+"#;
+    let cfg = write_config(tmp.path(), body);
+    let out = tmp.path().join("out");
+    let o = pairdrag(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--threads",
+        "1",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let msg = stderr(&o);
+    assert!(msg.contains("step") && msg.contains("pair ("), "{msg}");
+    assert!(!out.join("DONE").exists());
+    let rows = pairdrag_io::read_stress(&out.join("stress.parquet")).unwrap();
+    assert!(!rows.is_empty());
+    assert!(pairdrag_io::count_rows(&out.join("bonds.parquet")).unwrap() > 0);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "failed");
+}
+
+#[test]
+fn refuses_a_non_empty_output_folder() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), TINY);
+    let out = tmp.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("keep.txt"), "mine").unwrap();
+    let o = pairdrag(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(
+        std::fs::read_to_string(out.join("keep.txt")).unwrap(),
+        "mine"
+    );
+}

@@ -61,6 +61,10 @@ pub struct PairSet {
     /// (pair index, sign): sign +1 when k is the pair's i, −1 when it is j.
     row_start: Vec<usize>,
     edges: Vec<(u32, f64)>,
+    /// Per edge, the partner particle and g = √α n: the off-diagonal block of R is −g gᵀ,
+    /// stored compactly (rank one) for the R·u product.
+    edge_partner: Vec<u32>,
+    edge_g: Vec<V3>,
     slots: Vec<(f64, Option<ActivePair>)>,
     pub closest: Option<ClosestPair>,
 }
@@ -126,6 +130,19 @@ impl PairSet {
             self.edges[fill[p.j as usize]] = (idx as u32, -1.0);
             fill[p.j as usize] += 1;
         }
+        let pairs = &self.pairs;
+        self.edge_partner.resize(self.edges.len(), 0);
+        self.edge_g.resize(self.edges.len(), [0.0; 3]);
+        self.edge_partner
+            .par_iter_mut()
+            .zip(self.edge_g.par_iter_mut())
+            .zip(self.edges.par_iter())
+            .with_min_len(4096)
+            .for_each(|((partner, g), &(p, sign))| {
+                let pair = &pairs[p as usize];
+                *partner = if sign > 0.0 { pair.j } else { pair.i };
+                *g = scale(pair.terms.alpha.sqrt(), pair.n);
+            });
     }
 
     pub fn n_particles(&self) -> usize {
@@ -196,7 +213,9 @@ pub struct Resistance<'a> {
 }
 
 impl Resistance<'_> {
-    /// y = R u, matrix-free over each particle's edges (parallel over particles).
+    /// y = R u over each particle's edges (parallel over particles), with the off-diagonal
+    /// blocks in the rank-one form −g gᵀ, g = √α n (assembled with the pair set). Measured
+    /// against an assembled 3×3 BSR product in `benches/matvec.rs`.
     pub fn apply(&self, u: &[V3], y: &mut [V3]) {
         let ps = self.pairs;
         y.par_chunks_mut(PARTICLE_CHUNK)
@@ -206,11 +225,10 @@ impl Resistance<'_> {
                     let k = chunk * PARTICLE_CHUNK + o;
                     let uk = u[k];
                     let mut acc = scale(self.zeta, uk);
-                    for &(p, sign) in ps.edges_of(k) {
-                        let pair = &ps.pairs[p as usize];
-                        let other = if sign > 0.0 { pair.j } else { pair.i };
-                        let c = pair.terms.alpha * dot(sub(uk, u[other as usize]), pair.n);
-                        acc = add(acc, scale(c, pair.n));
+                    let edges = ps.row_start[k]..ps.row_start[k + 1];
+                    for (&other, &g) in ps.edge_partner[edges.clone()].iter().zip(&ps.edge_g[edges])
+                    {
+                        acc = add(acc, scale(dot(sub(uk, u[other as usize]), g), g));
                     }
                     *row = acc;
                 }

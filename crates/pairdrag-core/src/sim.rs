@@ -121,6 +121,9 @@ pub struct Simulation {
     x_new: Vec<V3>,
     disp: Vec<V3>,
     bonds: Vec<Bond>,
+    /// Drag-graph components of each stage, only without background drag (§6.3).
+    comps0: Option<Components>,
+    comps1: Option<Components>,
     cg: CgWorkspace,
     iterations_since_sample: u64,
     solves_since_sample: u64,
@@ -223,6 +226,8 @@ impl Simulation {
             x_new: zero.clone(),
             disp: zero,
             bonds: Vec::new(),
+            comps0: None,
+            comps1: None,
             cg: CgWorkspace::default(),
             iterations_since_sample: 0,
             solves_since_sample: 0,
@@ -394,16 +399,17 @@ impl Simulation {
         } else {
             x.iter_mut().for_each(|v| *v = [0.0; 3]);
         }
-        let comps = (self.zeta == 0.0).then(|| {
-            Components::from_pairs(pairs.n_particles(), pairs.pairs.iter().map(|p| (p.i, p.j)))
-        });
+        let comps = match which {
+            Stage::Zero => self.comps0.as_ref(),
+            Stage::One => self.comps1.as_ref(),
+        };
         let op = Resistance {
             pairs,
             zeta: self.zeta,
         };
         let st = solve(
             &op,
-            comps.as_ref(),
+            comps,
             &self.rhs,
             x,
             self.cfg.run.cg_tolerance,
@@ -421,6 +427,16 @@ impl Simulation {
         self.solves_since_sample += 1;
         self.iterations_since_sample += st.iterations as u64;
         Ok(())
+    }
+
+    fn components_of(&self, which: Stage) -> Option<Components> {
+        let pairs = match which {
+            Stage::Zero => &self.st0,
+            Stage::One => &self.st1,
+        };
+        (self.zeta == 0.0).then(|| {
+            Components::from_pairs(pairs.n_particles(), pairs.pairs.iter().map(|p| (p.i, p.j)))
+        })
     }
 
     /// One accepted step (with as many rejected attempts as needed).
@@ -450,6 +466,7 @@ impl Simulation {
                 dt: 0.0,
             });
         }
+        self.comps0 = self.components_of(Stage::Zero);
         self.st0.deterministic_forcing(rate, &mut self.fc0);
         let brownian = self.cfg.model.brownian;
         if brownian {
@@ -519,6 +536,7 @@ impl Simulation {
             self.st1.update(&self.list, &b1, &self.x_pred, &self.law);
             let mut overlap = self.st1.closest.filter(|c| c.gap <= self.law.min_gap);
             if overlap.is_none() {
+                self.comps1 = self.components_of(Stage::One);
                 self.st1.deterministic_forcing(rate, &mut self.fc1);
                 if sampling {
                     self.solve_into(STAGE1, Stage::One, Rhs::Deterministic, Out::U1, true)?;

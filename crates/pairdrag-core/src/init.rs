@@ -49,11 +49,12 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 
 use crate::lees_edwards::LeesEdwardsBox;
+use crate::neighbours::build_verlet_list;
 use crate::rng::{hash_words, SplitMix64};
 use crate::vec3::{dot, sub, V3};
 
 /// The generator refuses φ = Nπ/(6V) at or above random close packing.
-pub const PHI_MAX: f64 = 0.64;
+pub const PHI_MAX: f64 = crate::config::PHI_RCP;
 
 /// Relative margin of the minimiser's contact distance σ over the target 1 + min_gap.
 pub const SIGMA_MARGIN: f64 = 1e-3;
@@ -160,23 +161,7 @@ fn check_lengths(lengths: V3, contact: f64) -> Result<(), InitError> {
     Ok(())
 }
 
-/// Periodic minimum image without shear offset (the hot-loop version of
-/// [`LeesEdwardsBox::minimum_image`] with offset 0).
-///
-/// Rounds with the 1.5·2⁵² trick (exact round-to-nearest for |x| < 2⁵¹): `f64::round` is a
-/// library call on baseline x86-64 and dominated the pair loop.
-#[inline]
-fn min_image(mut d: V3, l: V3, inv_l: V3) -> V3 {
-    const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
-    for k in 0..3 {
-        let q = d[k] * inv_l[k];
-        d[k] -= l[k] * ((q + MAGIC) - MAGIC);
-    }
-    d
-}
-
-/// A Verlet neighbour list in compressed rows: the neighbours of i are
-/// `list[start[i]..start[i + 1]]`.
+/// A neighbour list in compressed rows: the neighbours of i are `list[start[i]..start[i + 1]]`.
 struct NeighbourList {
     start: Vec<usize>,
     list: Vec<u32>,
@@ -189,109 +174,30 @@ impl NeighbourList {
     }
 }
 
-/// Builds, for every i, the list of j with minimum-image distance below `cutoff`. With `half`
-/// only j > i is kept. Uses a periodic cell list with cells at least `cutoff` wide, or brute
-/// force when some axis has fewer than 3 cells. Each particle's list order depends only on the
-/// positions.
+/// For every i, the j with minimum-image distance below `cutoff` (only j > i with `half`),
+/// sorted by index: the simulation's cell list with a zero shear offset.
 fn build_neighbours(pos: &[V3], lengths: V3, cutoff: f64, half: bool) -> NeighbourList {
-    let n = pos.len();
-    let inv_l = [1.0 / lengths[0], 1.0 / lengths[1], 1.0 / lengths[2]];
-    let rc2 = cutoff * cutoff;
-    let nc: [usize; 3] = [0, 1, 2].map(|k| ((lengths[k] / cutoff).floor() as usize).max(1));
-    let rows: Vec<Vec<u32>> = if nc.iter().any(|&c| c < 3) {
-        (0..n)
-            .into_par_iter()
-            .with_min_len(PAR_MIN_LEN)
-            .map(|i| {
-                let lo = if half { i + 1 } else { 0 };
-                (lo..n)
-                    .filter(|&j| {
-                        j != i && {
-                            let d = min_image(sub(pos[j], pos[i]), lengths, inv_l);
-                            dot(d, d) < rc2
-                        }
-                    })
-                    .map(|j| j as u32)
-                    .collect()
-            })
-            .collect()
+    let verlet = build_verlet_list(&LeesEdwardsBox::new(lengths), pos, cutoff);
+    if half {
+        NeighbourList {
+            start: verlet.starts,
+            list: verlet.partners,
+        }
     } else {
-        let ncell = nc[0] * nc[1] * nc[2];
-        let cell_coords = |p: V3| -> [usize; 3] {
-            [0, 1, 2].map(|k| {
-                let f = (p[k] * inv_l[k]).rem_euclid(1.0);
-                ((f * nc[k] as f64) as usize).min(nc[k] - 1)
-            })
-        };
-        let cell_index = |c: [usize; 3]| (c[0] * nc[1] + c[1]) * nc[2] + c[2];
-        let cells: Vec<usize> = pos.iter().map(|&p| cell_index(cell_coords(p))).collect();
-        // counting sort of particles by cell (stable: index order within a cell)
-        let mut cell_start = vec![0usize; ncell + 1];
-        for &c in &cells {
-            cell_start[c + 1] += 1;
-        }
-        for c in 0..ncell {
-            cell_start[c + 1] += cell_start[c];
-        }
-        let mut fill = cell_start.clone();
-        let mut members = vec![0u32; n];
-        for (i, &c) in cells.iter().enumerate() {
-            members[fill[c]] = i as u32;
-            fill[c] += 1;
-        }
-        (0..n)
-            .into_par_iter()
-            .with_min_len(PAR_MIN_LEN)
-            .map(|i| {
-                let c = cell_coords(pos[i]);
-                let mut row = Vec::new();
-                for dx in 0..3 {
-                    let cx = (c[0] + nc[0] + dx - 1) % nc[0];
-                    for dy in 0..3 {
-                        let cy = (c[1] + nc[1] + dy - 1) % nc[1];
-                        for dz in 0..3 {
-                            let cz = (c[2] + nc[2] + dz - 1) % nc[2];
-                            let cell = cell_index([cx, cy, cz]);
-                            for &j in &members[cell_start[cell]..cell_start[cell + 1]] {
-                                let ju = j as usize;
-                                if ju == i || (half && ju < i) {
-                                    continue;
-                                }
-                                let d = min_image(sub(pos[ju], pos[i]), lengths, inv_l);
-                                if dot(d, d) < rc2 {
-                                    row.push(j);
-                                }
-                            }
-                        }
-                    }
-                }
-                row
-            })
-            .collect()
-    };
-    let mut start = Vec::with_capacity(n + 1);
-    start.push(0);
-    let mut total = 0;
-    for r in &rows {
-        total += r.len();
-        start.push(total);
+        let (start, list) = verlet.full_rows();
+        NeighbourList { start, list }
     }
-    let mut list = Vec::with_capacity(total);
-    for r in rows {
-        list.extend_from_slice(&r);
-    }
-    NeighbourList { start, list }
 }
 
 /// Smallest minimum-image centre distance over all pairs closer than `cutoff`, or `cutoff` if
 /// none is.
 fn min_pair_distance(pos: &[V3], lengths: V3, cutoff: f64) -> f64 {
-    let inv_l = [1.0 / lengths[0], 1.0 / lengths[1], 1.0 / lengths[2]];
+    let bx = LeesEdwardsBox::new(lengths);
     let nl = build_neighbours(pos, lengths, cutoff, true);
     let mut rmin = cutoff;
     for (i, &pi) in pos.iter().enumerate() {
         for &j in nl.of(i) {
-            let d = min_image(sub(pos[j as usize], pi), lengths, inv_l);
+            let d = bx.minimum_image(sub(pos[j as usize], pi));
             rmin = rmin.min(dot(d, d).sqrt());
         }
     }
@@ -309,7 +215,7 @@ fn soft_forces(
     force: &mut [V3],
     rmin: &mut [f64],
 ) {
-    let inv_l = [1.0 / lengths[0], 1.0 / lengths[1], 1.0 / lengths[2]];
+    let bx = LeesEdwardsBox::new(lengths);
     let s2 = sigma * sigma;
     force
         .par_iter_mut()
@@ -321,7 +227,7 @@ fn soft_forces(
             let mut acc = [0.0; 3];
             let mut m = sigma;
             for &j in nl.of(i) {
-                let d = min_image(sub(pos[j as usize], pi), lengths, inv_l);
+                let d = bx.minimum_image(sub(pos[j as usize], pi));
                 let r2 = dot(d, d);
                 if r2 < s2 && r2 > 0.0 {
                     let r = r2.sqrt();

@@ -2,6 +2,14 @@
 //! The image lattice is a₁ = (Lx,0,0), a₂ = (Δx, Ly, 0), a₃ = (0,0,Lz), with the offset
 //! Δx(t) = (γ̇ Ly t) mod Lx.
 
+/// Round to nearest by the 1.5·2⁵² trick (exact for |x| < 2⁵¹); `f64::round` is a library
+/// call on baseline x86-64 and dominated the pair loops.
+#[inline]
+pub fn round_nearest(x: f64) -> f64 {
+    const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
+    (x + MAGIC) - MAGIC
+}
+
 /// The box and its current image offset.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LeesEdwardsBox {
@@ -46,8 +54,8 @@ impl LeesEdwardsBox {
             d[1] += ly;
             d[0] += self.offset;
         }
-        d[0] -= lx * (d[0] / lx).round();
-        d[2] -= lz * (d[2] / lz).round();
+        d[0] -= lx * round_nearest(d[0] / lx);
+        d[2] -= lz * round_nearest(d[2] / lz);
         d
     }
 

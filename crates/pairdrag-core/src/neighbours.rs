@@ -35,6 +35,31 @@ impl VerletList {
     pub fn is_empty(&self) -> bool {
         self.partners.is_empty()
     }
+
+    /// The symmetric (full) list: for each i all partners, sorted by index, as
+    /// (row starts, partners).
+    pub fn full_rows(&self) -> (Vec<usize>, Vec<u32>) {
+        let n = self.starts.len() - 1;
+        let mut start = vec![0usize; n + 1];
+        for (&i, &j) in self.owner.iter().zip(&self.partners) {
+            start[i as usize + 1] += 1;
+            start[j as usize + 1] += 1;
+        }
+        for k in 1..=n {
+            start[k] += start[k - 1];
+        }
+        let mut fill = start[..n].to_vec();
+        let mut list = vec![0u32; 2 * self.partners.len()];
+        // pairs come in (i, j) order, so row k receives its partners below k (as j) in
+        // increasing order before those above k (as i)
+        for (&i, &j) in self.owner.iter().zip(&self.partners) {
+            list[fill[i as usize]] = j;
+            fill[i as usize] += 1;
+            list[fill[j as usize]] = i;
+            fill[j as usize] += 1;
+        }
+        (start, list)
+    }
 }
 
 /// Builds the list of pairs with minimum-image distance below `range`. Parallel over
@@ -60,7 +85,7 @@ pub fn build_verlet_list(b: &LeesEdwardsBox, pos: &[V3], range: f64) -> VerletLi
         let flat = |c: [usize; 3]| (c[2] * ncell[1] + c[1]) * ncell[0] + c[0];
         // counting sort of particles into cells
         let mut head = vec![0usize; ncell[0] * ncell[1] * ncell[2] + 1];
-        let cells: Vec<usize> = pos.iter().map(|&p| flat(cell_of(p))).collect();
+        let cells: Vec<usize> = pos.iter().map(|&p| flat(cell_of(b.wrap(p)))).collect();
         for &c in &cells {
             head[c + 1] += 1;
         }
@@ -77,7 +102,7 @@ pub fn build_verlet_list(b: &LeesEdwardsBox, pos: &[V3], range: f64) -> VerletLi
         (0..n)
             .into_par_iter()
             .map(|i| {
-                let p = pos[i];
+                let p = b.wrap(pos[i]); // cells need wrapped coordinates
                 let c = cell_of(p);
                 let mut out = Vec::with_capacity(32);
                 for dy in [-1i64, 0, 1] {
@@ -104,7 +129,7 @@ pub fn build_verlet_list(b: &LeesEdwardsBox, pos: &[V3], range: f64) -> VerletLi
                             let cell = flat([cx, cy, cz]);
                             for &j in &members[head[cell]..head[cell + 1]] {
                                 if (j as usize) > i
-                                    && norm(b.minimum_image(sub(pos[j as usize], p))) < range
+                                    && norm(b.minimum_image(sub(pos[j as usize], pos[i]))) < range
                                 {
                                     out.push(j);
                                 }
@@ -232,6 +257,33 @@ mod tests {
         };
         let l = build_verlet_list(&b, &pos, 1.35);
         assert_eq!(pairs(&l), brute(&b, &pos, 1.35));
+    }
+
+    #[test]
+    fn full_rows_are_symmetric_and_sorted() {
+        let lengths = [6.0; 3];
+        let mut rng = SplitMix64::new(2);
+        // unwrapped coordinates are accepted
+        let pos: Vec<V3> = (0..120)
+            .map(|_| [0, 1, 2].map(|d| (rng.uniform() * 3.0 - 1.0) * lengths[d]))
+            .collect();
+        let b = LeesEdwardsBox {
+            lengths,
+            offset: 1.7,
+        };
+        let l = build_verlet_list(&b, &pos, 1.35);
+        assert_eq!(pairs(&l), brute(&b, &pos, 1.35));
+        let (start, list) = l.full_rows();
+        for i in 0..pos.len() {
+            let row = &list[start[i]..start[i + 1]];
+            assert!(row.windows(2).all(|w| w[0] < w[1]));
+            let want: Vec<u32> = (0..pos.len() as u32)
+                .filter(|&j| {
+                    j as usize != i && norm(b.minimum_image(sub(pos[j as usize], pos[i]))) < 1.35
+                })
+                .collect();
+            assert_eq!(row, &want[..]);
+        }
     }
 
     #[test]

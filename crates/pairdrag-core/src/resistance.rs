@@ -217,22 +217,25 @@ impl Resistance<'_> {
     /// blocks in the rank-one form −g gᵀ, g = √α n (assembled with the pair set). Measured
     /// against an assembled 3×3 BSR product in `benches/matvec.rs`.
     pub fn apply(&self, u: &[V3], y: &mut [V3]) {
-        let ps = self.pairs;
         y.par_chunks_mut(PARTICLE_CHUNK)
             .enumerate()
-            .for_each(|(chunk, rows)| {
-                for (o, row) in rows.iter_mut().enumerate() {
-                    let k = chunk * PARTICLE_CHUNK + o;
-                    let uk = u[k];
-                    let mut acc = scale(self.zeta, uk);
-                    let edges = ps.row_start[k]..ps.row_start[k + 1];
-                    for (&other, &g) in ps.edge_partner[edges.clone()].iter().zip(&ps.edge_g[edges])
-                    {
-                        acc = add(acc, scale(dot(sub(uk, u[other as usize]), g), g));
-                    }
-                    *row = acc;
-                }
-            });
+            .for_each(|(chunk, rows)| self.apply_rows(u, chunk * PARTICLE_CHUNK, rows));
+    }
+
+    /// Rows `first..first + out.len()` of R u.
+    #[inline]
+    pub fn apply_rows(&self, u: &[V3], first: usize, out: &mut [V3]) {
+        let ps = self.pairs;
+        for (o, row) in out.iter_mut().enumerate() {
+            let k = first + o;
+            let uk = u[k];
+            let mut acc = scale(self.zeta, uk);
+            let edges = ps.row_start[k]..ps.row_start[k + 1];
+            for (&other, &g) in ps.edge_partner[edges.clone()].iter().zip(&ps.edge_g[edges]) {
+                acc = add(acc, scale(dot(sub(uk, u[other as usize]), g), g));
+            }
+            *row = acc;
+        }
     }
 
     /// The 3×3 diagonal blocks ζI + Σ α nnᵀ, stored as [xx, yy, zz, xy, xz, yz].

@@ -8,7 +8,7 @@
 //! result does not depend on the number of threads.
 
 use crate::resistance::{Resistance, PARTICLE_CHUNK};
-use crate::vec3::{dot, V3};
+use crate::vec3::{add, dot, scale, sub, V3};
 use rayon::prelude::*;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -116,7 +116,7 @@ fn symmetric_inverse(b: [f64; 6], regularise: f64) -> [f64; 6] {
     let c02 = bb * e - c * d;
     let c12 = bb * c - a * e;
     let det = a * c00 + bb * c01 + c * c02;
-    if !(det.abs() > 0.0) {
+    if det.is_nan() || det.abs() == 0.0 {
         return [0.0; 6];
     }
     let s = 1.0 / det;
@@ -135,13 +135,24 @@ fn apply_block(m: &[f64; 6], v: V3) -> V3 {
 fn pdot(a: &[V3], b: &[V3], partials: &mut Vec<f64>) -> f64 {
     a.par_chunks(PARTICLE_CHUNK)
         .zip(b.par_chunks(PARTICLE_CHUNK))
+        .with_min_len(CHUNKS_PER_TASK)
         .map(|(x, y)| x.iter().zip(y).map(|(u, v)| dot(*u, *v)).sum::<f64>())
         .collect_into_vec(partials);
     partials.iter().sum()
 }
 
+/// Chunks of [`PARTICLE_CHUNK`] particles per parallel task in the CG passes: a CG iteration
+/// is only a few microseconds of work at N ≈ 500, so splitting it finer costs more in
+/// synchronisation than it gains on 2 cores. The partition into chunks, and so every partial
+/// sum, does not depend on this.
+const CHUNKS_PER_TASK: usize = 16;
+
 /// Solves R x = b by PCG, starting from the x passed in. `components` enables the
 /// zero-mode projection (use it when ζ = 0).
+///
+/// Each iteration is three fused parallel passes over fixed chunks of particles:
+/// (1) q = R p with the partial sums of p·q; (2) x += αp, r −= αq, z = M⁻¹r with the partial
+/// sums of r·z and r·r; (3) p = z + βp.
 pub fn solve(
     op: &Resistance,
     components: Option<&Components>,
@@ -180,24 +191,20 @@ pub fn solve(
         });
     }
     op.apply(x, &mut ws.q);
-    ws.r.par_iter_mut()
-        .with_min_len(PARTICLE_CHUNK)
-        .zip(ws.q.par_iter())
-        .for_each(|(r, q)| *r = crate::vec3::sub(*r, *q));
-    let precondition = |ws: &mut CgWorkspace| {
-        ws.z.par_iter_mut()
-            .with_min_len(PARTICLE_CHUNK)
-            .zip(ws.r.par_iter().zip(ws.inverse.par_iter()))
-            .for_each(|(z, (r, m))| *z = apply_block(m, *r));
-        if let Some(c) = components {
-            c.project(&mut ws.z, &mut ws.sums);
-        }
-    };
-    precondition(ws);
+    for (r, q) in ws.r.iter_mut().zip(&ws.q) {
+        *r = sub(*r, *q);
+    }
+    for ((z, r), m) in ws.z.iter_mut().zip(&ws.r).zip(&ws.inverse) {
+        *z = apply_block(m, *r);
+    }
+    if let Some(c) = components {
+        c.project(&mut ws.z, &mut ws.sums);
+    }
     ws.p.copy_from_slice(&ws.z);
     let mut rz = pdot(&ws.r, &ws.z, &mut ws.partials);
     let mut r_norm = pdot(&ws.r, &ws.r, &mut ws.partials).sqrt();
     let mut it = 0u32;
+    let mut pairs_partials: Vec<(f64, f64)> = Vec::new();
     while r_norm > tol * b_norm {
         if it >= max_iterations {
             return Err(SolveError::NotConverged {
@@ -205,33 +212,66 @@ pub fn solve(
                 relative_residual: r_norm / b_norm,
             });
         }
-        op.apply(&ws.p, &mut ws.q);
-        let pq = pdot(&ws.p, &ws.q, &mut ws.partials);
+        // (1) q = R p and p·q
+        let p = &ws.p;
+        ws.q.par_chunks_mut(PARTICLE_CHUNK)
+            .enumerate()
+            .with_min_len(CHUNKS_PER_TASK)
+            .map(|(c, q)| {
+                op.apply_rows(p, c * PARTICLE_CHUNK, q);
+                let first = c * PARTICLE_CHUNK;
+                q.iter()
+                    .zip(&p[first..first + q.len()])
+                    .map(|(a, b)| dot(*a, *b))
+                    .sum::<f64>()
+            })
+            .collect_into_vec(&mut ws.partials);
+        let pq: f64 = ws.partials.iter().sum();
         let alpha = rz / pq;
         if !alpha.is_finite() {
             return Err(SolveError::NonFinite { iterations: it });
         }
-        x.par_iter_mut()
-            .with_min_len(PARTICLE_CHUNK)
-            .zip(ws.p.par_iter())
-            .for_each(|(x, p)| *x = crate::vec3::add(*x, crate::vec3::scale(alpha, *p)));
-        ws.r.par_iter_mut()
-            .with_min_len(PARTICLE_CHUNK)
-            .zip(ws.q.par_iter())
-            .for_each(|(r, q)| *r = crate::vec3::sub(*r, crate::vec3::scale(alpha, *q)));
-        precondition(ws);
-        let rz_new = pdot(&ws.r, &ws.z, &mut ws.partials);
-        let beta = rz_new / rz;
-        rz = rz_new;
-        ws.p.par_iter_mut()
-            .with_min_len(PARTICLE_CHUNK)
-            .zip(ws.z.par_iter())
-            .for_each(|(p, z)| *p = crate::vec3::add(*z, crate::vec3::scale(beta, *p)));
-        r_norm = pdot(&ws.r, &ws.r, &mut ws.partials).sqrt();
+        // (2) x += αp, r −= αq, z = M⁻¹ r, with r·z and r·r
+        x.par_chunks_mut(PARTICLE_CHUNK)
+            .zip(ws.r.par_chunks_mut(PARTICLE_CHUNK))
+            .zip(ws.z.par_chunks_mut(PARTICLE_CHUNK))
+            .zip(ws.p.par_chunks(PARTICLE_CHUNK))
+            .zip(ws.q.par_chunks(PARTICLE_CHUNK))
+            .zip(ws.inverse.par_chunks(PARTICLE_CHUNK))
+            .with_min_len(CHUNKS_PER_TASK)
+            .map(|(((((x, r), z), p), q), m)| {
+                let (mut rz, mut rr) = (0.0, 0.0);
+                for k in 0..x.len() {
+                    x[k] = add(x[k], scale(alpha, p[k]));
+                    r[k] = sub(r[k], scale(alpha, q[k]));
+                    z[k] = apply_block(&m[k], r[k]);
+                    rz += dot(r[k], z[k]);
+                    rr += dot(r[k], r[k]);
+                }
+                (rz, rr)
+            })
+            .collect_into_vec(&mut pairs_partials);
+        let mut rz_new: f64 = pairs_partials.iter().map(|t| t.0).sum();
+        r_norm = pairs_partials.iter().map(|t| t.1).sum::<f64>().sqrt();
+        if let Some(c) = components {
+            c.project(&mut ws.z, &mut ws.sums);
+            rz_new = pdot(&ws.r, &ws.z, &mut ws.partials);
+        }
         it += 1;
         if !r_norm.is_finite() {
             return Err(SolveError::NonFinite { iterations: it });
         }
+        // (3) p = z + βp
+        let beta = rz_new / rz;
+        rz = rz_new;
+        ws.p.par_chunks_mut(PARTICLE_CHUNK)
+            .zip(ws.z.par_chunks(PARTICLE_CHUNK))
+            .with_min_len(CHUNKS_PER_TASK)
+            .for_each(|(p, z)| {
+                for (pk, zk) in p.iter_mut().zip(z) {
+                    *pk = add(*zk, scale(beta, *pk));
+                }
+            });
     }
     Ok(CgStats {
         iterations: it,
@@ -243,7 +283,6 @@ pub fn solve(
 mod tests {
     use super::*;
     use crate::resistance::PairSet;
-    use crate::vec3::{add, sub};
 
     fn random_cluster() -> (PairSet, Vec<V3>) {
         let law = crate::laws::PairLaw::from_model(&crate::config::ModelConfig::default());

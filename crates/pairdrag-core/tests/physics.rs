@@ -208,12 +208,12 @@ fn run_in_pool(threads: usize, cfg: &RunConfig) -> (Record, Vec<V3>) {
     })
 }
 
-/// Same seed, 1 or 2 threads: bit-identical stress, bond forces and positions. N = 600 so
+/// Same seed, 1 or 2 threads: bit-identical stress, bond forces and positions. N = 1100 so
 /// that every per-particle and per-pair loop is split across threads.
 #[test]
 fn bit_identical_for_one_and_two_threads() {
     let mut c = RunConfig::default();
-    c.system.n = 600;
+    c.system.n = 1100;
     c.flow.pe = 300.0;
     c.run.strain = 0.004;
     c.run.warmup_strain = 0.0;

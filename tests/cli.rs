@@ -197,3 +197,29 @@ fn refuses_a_non_empty_output_folder() {
         "mine"
     );
 }
+
+#[test]
+fn starts_from_a_csv_configuration() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("pair.csv"), "x,y,z\n2.0,5.0,5.0\n3.05,5.0,5.0\n").unwrap();
+    let body = r#"
+[system]
+init = "pair.csv"
+box = [10.0, 10.0, 10.0]
+[model]
+brownian = false
+[run]
+strain = 0.01
+warmup_strain = 0.0
+sample_every = 0.005
+"#;
+    let cfg = write_config(tmp.path(), body);
+    let out = tmp.path().join("out");
+    let o = pairdrag(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run["n"], 2);
+    // one pair along x at gap 0.05: two samples with one bond each
+    assert_eq!(pairdrag_io::count_rows(&out.join("bonds.parquet")).unwrap(), 2);
+}

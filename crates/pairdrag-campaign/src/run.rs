@@ -120,6 +120,8 @@ pub struct RunSummary {
     pub contact_coordination: f64,
     pub contact_coordination_err: f64,
     pub bonds_per_particle: f64,
+    /// Background-drag power over shear power σxy·γ̇ (should be ≪ 1, physics.md §4).
+    pub background_drag_power_fraction: f64,
     pub production_samples: usize,
     pub warmup_strain: f64,
     pub strain: f64,
@@ -268,6 +270,7 @@ pub fn run_point(
         contact_coordination,
         contact_coordination_err,
         bonds_per_particle: nums.bonds_per_particle.mean,
+        background_drag_power_fraction: nums.background_drag_power_fraction,
         production_samples: nums.samples,
         warmup_strain: cfg.run.warmup_strain,
         strain,

@@ -161,6 +161,9 @@ pub struct Sample<'a> {
     pub solver_iterations: f64,
     /// Rejected steps so far (cumulative).
     pub rejected_steps: u64,
+    /// Power per volume dissipated by the background drag, ζ Σ|u_i|²/V (deterministic
+    /// velocities at the step start), in kT/(d³τ_a); compare with σxy·γ̇ (physics.md §4).
+    pub background_drag_power: f64,
     pub bonds: &'a [Bond],
     /// Present every `frames_every` strain units.
     pub frame: Option<&'a Frame>,

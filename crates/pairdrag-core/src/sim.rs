@@ -694,6 +694,8 @@ impl Simulation {
             stress,
             solver_iterations,
             rejected_steps: self.stats.rejected_steps,
+            background_drag_power: self.zeta * self.u0.iter().map(|u| dot(*u, *u)).sum::<f64>()
+                / volume,
             bonds: &self.bonds,
             frame: frame_data.as_ref(),
         };

@@ -58,6 +58,9 @@ pub struct SummaryAccumulator {
     pub contact_fraction: Vec<f64>,
     pub contact_coordination: Vec<f64>,
     pub bonds_per_particle: Vec<f64>,
+    pub background_drag_power: Vec<f64>,
+    /// σxy·γ̇: the power the imposed shear puts in (per volume).
+    pub shear_power: Vec<f64>,
 }
 
 /// The means written to summary.json.
@@ -71,6 +74,8 @@ pub struct SummaryNumbers {
     pub contact_fraction: Estimate,
     pub contact_coordination: Estimate,
     pub bonds_per_particle: Estimate,
+    /// Mean background-drag power over mean shear power σxy·γ̇ (physics.md §4 diagnostic).
+    pub background_drag_power_fraction: f64,
     pub samples: usize,
 }
 
@@ -99,6 +104,8 @@ impl SummaryAccumulator {
             contact_fraction: batch_means(&self.contact_fraction, BLOCKS),
             contact_coordination: batch_means(&self.contact_coordination, BLOCKS),
             bonds_per_particle: batch_means(&self.bonds_per_particle, BLOCKS),
+            background_drag_power_fraction: batch_means(&self.background_drag_power, BLOCKS).mean
+                / batch_means(&self.shear_power, BLOCKS).mean,
             samples: self.viscosity.len(),
         }
     }
@@ -121,6 +128,8 @@ impl Observer for SummaryAccumulator {
             .push(2.0 * contacts / self.n_particles as f64);
         self.bonds_per_particle
             .push(2.0 * bonds / self.n_particles as f64);
+        self.background_drag_power.push(s.background_drag_power);
+        self.shear_power.push(s.stress.total().xy * s.pe);
         Ok(())
     }
 }

@@ -270,3 +270,21 @@ fn halving_the_time_step_leaves_the_viscosity_unchanged() {
         "dt: {v1} ± {e1}; dt/2: {v2} ± {e2}"
     );
 }
+
+/// Without background drag the solver projects out the per-component translations
+/// (physics.md §6.3); a short Brownian run must still go through with finite stress.
+#[test]
+fn runs_without_background_drag() {
+    let mut c = RunConfig::default();
+    c.system.n = 64;
+    c.model.background_drag = 0.0;
+    c.flow.pe = 500.0;
+    c.run.strain = 0.05;
+    c.run.warmup_strain = 0.0;
+    let mut sim = Simulation::new(&c).unwrap();
+    let mut acc = SummaryAccumulator::new(0.0, 64);
+    sim.run(&mut acc).unwrap();
+    let v = acc.numbers().viscosity;
+    assert!(v.mean.is_finite() && v.mean > 0.0, "{v:?}");
+    assert_eq!(acc.numbers().background_drag_power_fraction, 0.0);
+}

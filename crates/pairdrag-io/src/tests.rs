@@ -87,6 +87,7 @@ fn sample<'a>(index: u64, bonds: &'a [Bond], frame: Option<&'a Frame>) -> Sample
         stress: parts(index),
         solver_iterations: 12.5 + index as f64,
         rejected_steps: index / 3,
+        background_drag_power: 0.5,
         bonds,
         frame,
     }

@@ -3,7 +3,7 @@
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use pairdrag_campaign::{load_config, run_point, RunOptions};
+use pairdrag_campaign::{load_config, run_point, RunOptions, RunOutcome};
 use pairdrag_core::{Observer, ObserverError, Sample};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -103,12 +103,17 @@ fn main() {
             }
             Ok(cfg) => {
                 let mut progress = Progress::new(cfg.run.strain);
-                let result = run_point(&cfg, &out, &RunOptions { threads }, &mut progress);
+                let opts = RunOptions {
+                    threads,
+                    ..RunOptions::default()
+                };
+                let result = run_point(&cfg, &out, &opts, &mut progress);
                 if let Some(b) = &progress.bar {
                     b.finish_and_clear();
                 }
                 match result {
-                    Ok(s) => {
+                    Ok(RunOutcome::AlreadyDone) => 0,
+                    Ok(RunOutcome::Finished(s)) => {
                         println!(
                             "{}: viscosity (sigma_xy/Pe) = {:.4} ± {:.4}, N1/Pe = {:.4}, N2/Pe = {:.4}, \
                              contact coordination = {:.2}, {} steps, {} rejected, {:.1} s",

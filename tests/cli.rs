@@ -201,7 +201,11 @@ fn refuses_a_non_empty_output_folder() {
 #[test]
 fn starts_from_a_csv_configuration() {
     let tmp = tempfile::tempdir().unwrap();
-    std::fs::write(tmp.path().join("pair.csv"), "x,y,z\n2.0,5.0,5.0\n3.05,5.0,5.0\n").unwrap();
+    std::fs::write(
+        tmp.path().join("pair.csv"),
+        "x,y,z\n2.0,5.0,5.0\n3.05,5.0,5.0\n",
+    )
+    .unwrap();
     let body = r#"
 [system]
 init = "pair.csv"
@@ -221,5 +225,8 @@ sample_every = 0.005
         serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
     assert_eq!(run["n"], 2);
     // one pair along x at gap 0.05: two samples with one bond each
-    assert_eq!(pairdrag_io::count_rows(&out.join("bonds.parquet")).unwrap(), 2);
+    assert_eq!(
+        pairdrag_io::count_rows(&out.join("bonds.parquet")).unwrap(),
+        2
+    );
 }

@@ -5,5 +5,6 @@
 //! shards, resume) builds on it.
 
 pub mod run;
+pub mod spec;
 
-pub use run::{load_config, run_point, RunError, RunOptions, RunSummary};
+pub use run::{load_config, run_point, RunError, RunOptions, RunOutcome, RunSummary};

@@ -5,11 +5,23 @@
 //! that fails later (overlap, non-finite value, I/O error) still closes its Parquet files so
 //! that everything written so far is readable, writes summary.json with `status = "failed"`
 //! and the message, and writes no DONE.
+//!
+//! Resume (design.md §5 `checkpoint.bin`): the Parquet tables are written in segments
+//! (`pairdrag_io::SegmentedWriters`); a checkpoint closes the current segment and then
+//! records the simulation snapshot, the summary series and the number of complete segments.
+//! On resume, segments after the checkpoint are deleted and the run continues from the
+//! snapshot; the final merge re-cuts rows into fixed row groups, so the files come out
+//! bit-identical to an uninterrupted run. Order at the end: merge, summary.json, DONE, then
+//! remove the checkpoint and segments (a kill at any point leaves a resumable folder).
 
 use pairdrag_core::config::{PeConvention, RunConfig};
 use pairdrag_core::summary::{Estimate, SummaryAccumulator};
 use pairdrag_core::{Observer, ObserverError, Sample, SimError, Simulation};
-use pairdrag_io::{standard_metadata, write_done, write_json_atomic, RunWriters, WriterOptions};
+use pairdrag_io::{
+    is_done, read_checkpoint, remove_segments, segments_complete, standard_metadata,
+    write_checkpoint, write_done, write_json_atomic, Checkpoint, SegmentedWriters, WriterOptions,
+    CHECKPOINT_FILE,
+};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -63,6 +75,20 @@ pub fn pe_convention_name(c: PeConvention) -> &'static str {
 pub struct RunOptions {
     /// Threads of this run's rayon pool (0 = rayon's default).
     pub threads: usize,
+    /// Continue a run already in the folder (campaigns) instead of refusing a non-empty one.
+    pub resume: bool,
+    /// Wall seconds between checkpoints (besides the one at every bond row-group boundary).
+    pub checkpoint_seconds: f64,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            threads: 0,
+            resume: false,
+            checkpoint_seconds: 300.0,
+        }
+    }
 }
 
 /// run.json: what was run, by what, when.
@@ -142,57 +168,155 @@ fn est(e: Estimate) -> (f64, f64) {
     (e.mean, e.err)
 }
 
-/// Counts samples for progress reporting and forwards them.
+/// Forwards every sample to the writers, the summary and the progress observer, and counts
+/// bond rows (a checkpoint is due whenever they cross a row-group boundary).
 struct Tee<'a> {
-    writers: &'a mut RunWriters,
+    writers: &'a mut SegmentedWriters,
     summary: &'a mut SummaryAccumulator,
     progress: &'a mut (dyn Observer + Send),
+    bond_rows: u64,
 }
 
 impl Observer for Tee<'_> {
     fn sample(&mut self, s: &Sample) -> Result<(), ObserverError> {
         self.writers.sample(s)?;
         self.summary.sample(s)?;
+        self.bond_rows += s.bonds.len() as u64;
         self.progress.sample(s)
     }
 }
 
-/// Runs one state point into `out` (which must be absent or empty). `progress` sees every
-/// sample (pass `&mut ()` for none).
+/// How a call to [`run_point`] ended when it did not fail.
+#[derive(Clone, Debug)]
+pub enum RunOutcome {
+    /// The run ran (from the start or from its checkpoint) to completion.
+    Finished(RunSummary),
+    /// The folder already held a finished run (`DONE`); nothing was done.
+    AlreadyDone,
+}
+
+fn bad(msg: String) -> RunError {
+    RunError::BadInput(msg)
+}
+
+/// What an existing run folder holds, for resuming.
+enum Existing {
+    Nothing,
+    Done,
+    Failed(String),
+    /// Started; maybe with a checkpoint.
+    Incomplete(Option<Checkpoint>),
+}
+
+fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Existing, RunError> {
+    if !out.exists() {
+        return Ok(Existing::Nothing);
+    }
+    let entries: Vec<String> = std::fs::read_dir(out)
+        .map_err(|e| bad(format!("{}: cannot read output folder: {e}", out.display())))?
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .collect();
+    if entries.is_empty() {
+        return Ok(Existing::Nothing);
+    }
+    if !resume {
+        return Err(bad(format!(
+            "{}: output folder is not empty; choose a new folder (nothing was written)",
+            out.display()
+        )));
+    }
+    let run_json = out.join("run.json");
+    if !run_json.exists() {
+        // killed before run.json was complete: only temporary files can be there
+        if entries.iter().all(|e| e.ends_with(".tmp")) {
+            return Ok(Existing::Nothing);
+        }
+        return Err(bad(format!(
+            "{}: folder holds files but no run.json; it is not a pairdrag run folder",
+            out.display()
+        )));
+    }
+    let record: serde_json::Value =
+        pairdrag_io::read_json(&run_json).map_err(|e| bad(e.to_string()))?;
+    let same = record
+        .get("config")
+        .map(|c| c.to_string() == config_json)
+        .unwrap_or(false);
+    if !same {
+        return Err(bad(format!(
+            "{}: holds a run of a different configuration; it is left untouched",
+            out.display()
+        )));
+    }
+    if is_done(out) {
+        return Ok(Existing::Done);
+    }
+    if let Ok(summary) = pairdrag_io::read_json::<serde_json::Value>(&out.join("summary.json")) {
+        if summary["status"] == "failed" {
+            let msg = summary["error"].as_str().unwrap_or("failed").to_string();
+            return Ok(Existing::Failed(msg));
+        }
+    }
+    let ckpt = read_checkpoint(out).map_err(|e| bad(e.to_string()))?;
+    let ckpt = match ckpt {
+        Some(c)
+            if c.config_json == config_json
+                && segments_complete(out, c.segments).unwrap_or(false) =>
+        {
+            Some(c)
+        }
+        _ => None,
+    };
+    Ok(Existing::Incomplete(ckpt))
+}
+
+/// Runs one state point into `out`.
+///
+/// Without `opts.resume` the folder must be absent or empty. With it (the campaign runner),
+/// a folder holding the same config is continued: `DONE` means nothing to do; a failed run
+/// is reported again, not rerun; an incomplete one continues from `checkpoint.bin` (or starts
+/// over if it has none) and ends bit-identical to an uninterrupted run. A checkpoint is
+/// written whenever the bond rows cross a row-group boundary and every
+/// `opts.checkpoint_seconds` of wall time. `progress` sees every sample (`&mut ()` for none).
 pub fn run_point(
     cfg: &RunConfig,
     out: &Path,
     opts: &RunOptions,
     progress: &mut (dyn Observer + Send),
-) -> Result<RunSummary, RunError> {
-    cfg.validate()
-        .map_err(|e| RunError::BadInput(e.to_string()))?;
-    if out.exists() {
-        let non_empty = std::fs::read_dir(out)
-            .map_err(|e| {
-                RunError::BadInput(format!("{}: cannot read output folder: {e}", out.display()))
-            })?
-            .next()
-            .is_some();
-        if non_empty {
-            return Err(RunError::BadInput(format!(
-                "{}: output folder is not empty; choose a new folder (nothing was written)",
-                out.display()
-            )));
-        }
-    }
+) -> Result<RunOutcome, RunError> {
+    cfg.validate().map_err(|e| bad(e.to_string()))?;
+    let config_json = serde_json::to_string(cfg).expect("config serialises");
+    let existing = inspect(out, &config_json, opts.resume)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads)
         .build()
-        .map_err(|e| RunError::BadInput(format!("--threads {}: {e}", opts.threads)))?;
+        .map_err(|e| bad(format!("--threads {}: {e}", opts.threads)))?;
     let threads = pool.current_num_threads();
     let start = Instant::now();
-    let mut sim = pool
-        .install(|| Simulation::new(cfg))
-        .map_err(|e| RunError::BadInput(e.to_string()))?;
+    let (mut sim, ckpt) = match existing {
+        Existing::Done => return Ok(RunOutcome::AlreadyDone),
+        Existing::Failed(message) => {
+            return Err(RunError::Failed {
+                dir: out.to_path_buf(),
+                message,
+            })
+        }
+        Existing::Incomplete(Some(c)) => {
+            let sim = pool
+                .install(|| Simulation::restore(cfg, c.snapshot.clone()))
+                .map_err(|e| bad(e.to_string()))?;
+            (sim, Some(c))
+        }
+        Existing::Nothing | Existing::Incomplete(None) => {
+            let sim = pool
+                .install(|| Simulation::new(cfg))
+                .map_err(|e| bad(e.to_string()))?;
+            (sim, None)
+        }
+    };
     let created = !out.exists();
     std::fs::create_dir_all(out).map_err(|e| {
-        RunError::BadInput(format!(
+        bad(format!(
             "{}: cannot create output folder: {e}",
             out.display()
         ))
@@ -201,48 +325,111 @@ pub fn run_point(
         if created {
             let _ = std::fs::remove_dir_all(out);
         }
-        RunError::BadInput(msg)
+        bad(msg)
     };
-    let config_json = serde_json::to_string(cfg).expect("config serialises");
-    let record = RunRecord {
-        config: cfg,
-        seed: cfg.system.seed,
-        shear_rate: sim.shear_rate(),
-        pe_convention: pe_convention_name(cfg.flow.pe_convention),
-        pe_definition: cfg.flow.pe_convention.describe(),
-        n: sim.n_particles(),
-        phi: sim.volume_fraction(),
-        box_lengths: sim.box_lengths(),
-        program: "pairdrag",
-        version: env!("CARGO_PKG_VERSION"),
-        git_commit: env!("PAIRDRAG_GIT_COMMIT"),
-        threads,
-        start_unix_seconds: std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_secs())
-            .unwrap_or(0),
-        units: UNITS,
-    };
-    write_json_atomic(&out.join("run.json"), &record).map_err(|e| cleanup(e.to_string()))?;
+    if ckpt.is_none() {
+        let record = RunRecord {
+            config: cfg,
+            seed: cfg.system.seed,
+            shear_rate: sim.shear_rate(),
+            pe_convention: pe_convention_name(cfg.flow.pe_convention),
+            pe_definition: cfg.flow.pe_convention.describe(),
+            n: sim.n_particles(),
+            phi: sim.volume_fraction(),
+            box_lengths: sim.box_lengths(),
+            program: "pairdrag",
+            version: env!("CARGO_PKG_VERSION"),
+            git_commit: env!("PAIRDRAG_GIT_COMMIT"),
+            threads,
+            start_unix_seconds: std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.as_secs())
+                .unwrap_or(0),
+            units: UNITS,
+        };
+        write_json_atomic(&out.join("run.json"), &record).map_err(|e| cleanup(e.to_string()))?;
+    }
     let meta = standard_metadata(&config_json, pe_convention_name(cfg.flow.pe_convention));
-    let mut writers = RunWriters::create(out, &WriterOptions::from_output(&cfg.output, meta))
-        .map_err(|e| cleanup(e.to_string()))?;
-    let mut summary = SummaryAccumulator::new(cfg.run.warmup_strain, sim.n_particles());
-    let result = pool.install(|| {
-        sim.run(&mut Tee {
+    let options = WriterOptions::from_output(&cfg.output, meta);
+    let first_segment = ckpt.as_ref().map_or(0, |c| c.segments);
+    let mut writers =
+        SegmentedWriters::open(out, &options, first_segment).map_err(|e| cleanup(e.to_string()))?;
+    let n = sim.n_particles();
+    let mut summary = match &ckpt {
+        Some(c) => {
+            SummaryAccumulator::from_series(cfg.run.warmup_strain, n, c.summary_series.clone())
+                .ok_or_else(|| bad(format!("{}: checkpoint summary is damaged", out.display())))?
+        }
+        None => SummaryAccumulator::new(cfg.run.warmup_strain, n),
+    };
+    let wall_before = ckpt.as_ref().map_or(0.0, |c| c.wall_seconds);
+    let mut bond_rows = ckpt.as_ref().map_or(0, |c| c.bond_rows);
+    let rows_per_group = cfg.output.row_group_rows as u64;
+    let end = cfg.run.strain;
+    let mut last_checkpoint = Instant::now();
+    let result: Result<(), String> = pool.install(|| loop {
+        let mut tee = Tee {
             writers: &mut writers,
             summary: &mut summary,
-            progress,
-        })
+            progress: &mut *progress,
+            bond_rows,
+        };
+        let stepped = sim.advance(end, &mut tee).map_err(|e| e.to_string())?;
+        let rows_after = tee.bond_rows;
+        let Some(sampled) = stepped else {
+            return Ok(());
+        };
+        let crossed = cfg.output.bonds && rows_after / rows_per_group > bond_rows / rows_per_group;
+        bond_rows = rows_after;
+        let due = last_checkpoint.elapsed().as_secs_f64() >= opts.checkpoint_seconds;
+        if sampled && (crossed || due) {
+            let segments = writers.close_segment().map_err(|e| e.to_string())?;
+            let c = Checkpoint {
+                config_json: config_json.clone(),
+                segments,
+                bond_rows,
+                wall_seconds: wall_before + start.elapsed().as_secs_f64(),
+                snapshot: sim.snapshot(),
+                summary_series: summary.to_series(),
+            };
+            write_checkpoint(out, &c).map_err(|e| e.to_string())?;
+            last_checkpoint = Instant::now();
+        }
     });
-    // close the files whatever happened, so what was written stays readable
+    // close and merge the files whatever happened, so what was written stays readable
     let closed = writers.finish();
-    let wall = start.elapsed().as_secs_f64();
+    let wall = wall_before + start.elapsed().as_secs_f64();
     let error: Option<String> = match (&result, &closed) {
-        (Err(e), _) => Some(e.to_string()),
+        (Err(e), _) => Some(e.clone()),
         (Ok(_), Err(e)) => Some(e.to_string()),
         _ => None,
     };
+    let s = summarise(cfg, &sim, &summary, wall, threads, error.clone());
+    let failed = |message: String| RunError::Failed {
+        dir: out.to_path_buf(),
+        message,
+    };
+    write_json_atomic(&out.join("summary.json"), &s).map_err(|e| failed(e.to_string()))?;
+    if let Some(message) = error {
+        // the merged files are the record now; the checkpoint and segments would not match
+        let _ = std::fs::remove_file(out.join(CHECKPOINT_FILE));
+        let _ = remove_segments(out);
+        return Err(failed(message));
+    }
+    write_done(out).map_err(|e| failed(e.to_string()))?;
+    let _ = std::fs::remove_file(out.join(CHECKPOINT_FILE));
+    remove_segments(out).map_err(|e| failed(e.to_string()))?;
+    Ok(RunOutcome::Finished(s))
+}
+
+fn summarise(
+    cfg: &RunConfig,
+    sim: &Simulation,
+    summary: &SummaryAccumulator,
+    wall: f64,
+    threads: usize,
+    error: Option<String>,
+) -> RunSummary {
     let stats = sim.stats();
     let nums = summary.numbers();
     let (viscosity, viscosity_err) = est(nums.viscosity);
@@ -252,9 +439,9 @@ pub fn run_point(
     let (contact_fraction, contact_fraction_err) = est(nums.contact_fraction);
     let (contact_coordination, contact_coordination_err) = est(nums.contact_coordination);
     let strain = sim.strain();
-    let s = RunSummary {
+    RunSummary {
         status: if error.is_none() { "done" } else { "failed" }.into(),
-        error: error.clone(),
+        error,
         viscosity,
         viscosity_err,
         relative_viscosity,
@@ -285,17 +472,7 @@ pub fn run_point(
         pe: sim.shear_rate(),
         n: sim.n_particles(),
         phi: sim.volume_fraction(),
-    };
-    let failed = |message: String| RunError::Failed {
-        dir: out.to_path_buf(),
-        message,
-    };
-    write_json_atomic(&out.join("summary.json"), &s).map_err(|e| failed(e.to_string()))?;
-    if let Some(message) = error {
-        return Err(failed(message));
     }
-    write_done(out).map_err(|e| failed(e.to_string()))?;
-    Ok(s)
 }
 
 /// Whether a simulation error is the user's input rather than the run's dynamics.

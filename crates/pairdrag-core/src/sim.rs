@@ -82,6 +82,24 @@ pub struct RunStats {
     pub samples: u64,
 }
 
+/// Everything needed to continue a run bit-identically (design.md §5 `checkpoint.bin`):
+/// positions, the warm start of the solver, counters and the sampling schedule. The Verlet
+/// list is rebuilt on restore; results do not depend on when it was built.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    pub lengths: [f64; 3],
+    pub positions: Vec<V3>,
+    pub u_prev: Vec<V3>,
+    pub strain: f64,
+    pub time: f64,
+    pub step: u64,
+    pub stats: RunStats,
+    pub next_sample: f64,
+    pub next_frame: f64,
+    pub iterations_since_sample: u64,
+    pub solves_since_sample: u64,
+}
+
 /// Which limit of §6.4 set a time step, and at which pair.
 #[derive(Clone, Copy, Debug)]
 struct DtChoice {
@@ -235,6 +253,46 @@ impl Simulation {
         })
     }
 
+    /// The state at the current step boundary.
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            lengths: self.lengths,
+            positions: self.pos.clone(),
+            u_prev: self.u_prev.clone(),
+            strain: self.strain,
+            time: self.time,
+            step: self.step,
+            stats: self.stats,
+            next_sample: self.next_sample,
+            next_frame: self.next_frame,
+            iterations_since_sample: self.iterations_since_sample,
+            solves_since_sample: self.solves_since_sample,
+        }
+    }
+
+    /// Continues from a snapshot taken with the same config.
+    pub fn restore(cfg: &RunConfig, snap: Snapshot) -> Result<Simulation, SimError> {
+        let mut sim = Self::from_positions(cfg, snap.lengths, snap.positions)?;
+        if snap.u_prev.len() != sim.pos.len() {
+            return Err(SimError::NonFinite {
+                step: snap.step,
+                strain: snap.strain,
+                what: "snapshot (velocity count differs from particle count)",
+            });
+        }
+        sim.u_prev = snap.u_prev;
+        sim.strain = snap.strain;
+        sim.time = snap.time;
+        sim.step = snap.step;
+        sim.stats = snap.stats;
+        sim.next_sample = snap.next_sample;
+        sim.next_frame = snap.next_frame;
+        sim.iterations_since_sample = snap.iterations_since_sample;
+        sim.solves_since_sample = snap.solves_since_sample;
+        sim.tracker.reset(sim.strain);
+        Ok(sim)
+    }
+
     pub fn config(&self) -> &RunConfig {
         &self.cfg
     }
@@ -284,30 +342,42 @@ impl Simulation {
         until: f64,
         observer: &mut dyn Observer,
     ) -> Result<RunStats, SimError> {
+        while self.advance(until, observer)?.is_some() {}
+        Ok(self.stats)
+    }
+
+    /// Takes one step towards strain `until`: `Ok(None)` once there, otherwise whether the
+    /// step emitted a sample. The state between two calls is a valid checkpoint.
+    pub fn advance(
+        &mut self,
+        until: f64,
+        observer: &mut dyn Observer,
+    ) -> Result<Option<bool>, SimError> {
         let every = self.cfg.run.sample_every;
         let tiny = 1e-9 * every;
-        while self.strain < until - tiny {
-            let sampling = self.strain >= self.next_sample - tiny;
-            let frame = sampling
-                && self.cfg.run.frames_every > 0.0
-                && self.strain >= self.next_frame - tiny;
-            let boundary = if sampling {
-                self.next_sample + every
-            } else {
-                self.next_sample
-            }
-            .min(until);
-            self.step(sampling, frame, boundary, observer)?;
-            if sampling {
-                self.stats.samples += 1;
-                self.next_sample = self.stats.samples as f64 * every;
-            }
-            if frame {
-                self.next_frame += self.cfg.run.frames_every;
-            }
+        if self.strain >= until - tiny {
+            self.stats.strain = self.strain;
+            return Ok(None);
+        }
+        let sampling = self.strain >= self.next_sample - tiny;
+        let frame =
+            sampling && self.cfg.run.frames_every > 0.0 && self.strain >= self.next_frame - tiny;
+        let boundary = if sampling {
+            self.next_sample + every
+        } else {
+            self.next_sample
+        }
+        .min(until);
+        self.step(sampling, frame, boundary, observer)?;
+        if sampling {
+            self.stats.samples += 1;
+            self.next_sample = self.stats.samples as f64 * every;
+        }
+        if frame {
+            self.next_frame += self.cfg.run.frames_every;
         }
         self.stats.strain = self.strain;
-        Ok(self.stats)
+        Ok(Some(sampling))
     }
 
     /// The largest Δt allowed by physics.md §6.4 at the stage-0 pairs, with ḣ from the

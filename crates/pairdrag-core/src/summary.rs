@@ -90,6 +90,42 @@ impl SummaryAccumulator {
         }
     }
 
+    fn series_mut(&mut self) -> [&mut Vec<f64>; 9] {
+        [
+            &mut self.viscosity,
+            &mut self.n1_over_pe,
+            &mut self.n2_over_pe,
+            &mut self.brownian_viscosity,
+            &mut self.contact_fraction,
+            &mut self.contact_coordination,
+            &mut self.bonds_per_particle,
+            &mut self.background_drag_power,
+            &mut self.shear_power,
+        ]
+    }
+
+    /// The collected series, for a checkpoint.
+    pub fn to_series(&self) -> Vec<Vec<f64>> {
+        let mut me = self.clone();
+        me.series_mut().into_iter().map(std::mem::take).collect()
+    }
+
+    /// Rebuilds an accumulator from [`Self::to_series`]; `None` if the count does not match.
+    pub fn from_series(
+        warmup_strain: f64,
+        n_particles: usize,
+        series: Vec<Vec<f64>>,
+    ) -> Option<Self> {
+        let mut acc = SummaryAccumulator::new(warmup_strain, n_particles);
+        if series.len() != 9 {
+            return None;
+        }
+        for (dst, src) in acc.series_mut().into_iter().zip(series) {
+            *dst = src;
+        }
+        Some(acc)
+    }
+
     pub fn numbers(&self) -> SummaryNumbers {
         let v = batch_means(&self.viscosity, BLOCKS);
         SummaryNumbers {

@@ -288,3 +288,37 @@ fn runs_without_background_drag() {
     assert!(v.mean.is_finite() && v.mean > 0.0, "{v:?}");
     assert_eq!(acc.numbers().background_drag_power_fraction, 0.0);
 }
+
+/// A run continued from a snapshot ends bit-identical to one that was never interrupted.
+#[test]
+fn restore_from_snapshot_is_bit_identical() {
+    let mut c = RunConfig::default();
+    c.system.n = 64;
+    c.run.strain = 0.04;
+    c.run.warmup_strain = 0.0;
+    c.run.sample_every = 0.01;
+    let mut whole = Simulation::new(&c).unwrap();
+    let mut rec_whole = Record::default();
+    whole.run(&mut rec_whole).unwrap();
+
+    let mut first = Simulation::new(&c).unwrap();
+    let mut rec = Record::default();
+    for _ in 0..17 {
+        first.advance(c.run.strain, &mut rec).unwrap();
+    }
+    let snap = first.snapshot();
+    drop(first);
+    let mut second = Simulation::restore(&c, snap).unwrap();
+    second.run(&mut rec).unwrap();
+    assert_eq!(rec.rows.len(), rec_whole.rows.len());
+    for (x, y) in rec.rows.iter().zip(&rec_whole.rows) {
+        assert_eq!(x.1.map(f64::to_bits), y.1.map(f64::to_bits));
+        assert_eq!(x.2.to_bits(), y.2.to_bits());
+    }
+    let (a, b) = (second.positions(), whole.positions());
+    assert!(a
+        .iter()
+        .zip(b)
+        .all(|(p, q)| p.map(f64::to_bits) == q.map(f64::to_bits)));
+    assert_eq!(second.stats(), whole.stats());
+}

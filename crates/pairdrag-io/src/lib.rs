@@ -59,15 +59,21 @@
 //! is complete (Parquet footer written, fsynced), so a reader never sees a truncated file. A
 //! `.tmp` left behind marks a run that crashed or whose writer failed. `DONE` is written last.
 
+mod checkpoint;
 mod error;
 mod json;
 mod reader;
 mod schema;
+mod segments;
 mod writer;
 
 #[cfg(test)]
 mod tests;
 
+pub use checkpoint::{
+    decode_checkpoint, encode_checkpoint, read_checkpoint, write_checkpoint, Checkpoint,
+    CHECKPOINT_FILE,
+};
 pub use error::IoError;
 pub use json::{is_done, read_json, tmp_path, write_bytes_atomic, write_done, write_json_atomic};
 pub use pairdrag_core::config::Compression;
@@ -78,4 +84,5 @@ pub use schema::{
     bonds_schema, frames_schema, standard_metadata, stress_schema, BONDS_FILE, DONE_FILE,
     FRAMES_FILE, SCHEMA_VERSION, STRESS_FILE, STRESS_ROWS_PER_GROUP, TMP_SUFFIX,
 };
+pub use segments::{remove_segments, segments_complete, SegmentedWriters, PARTS_DIR};
 pub use writer::{RunWriters, WriterOptions};

@@ -570,3 +570,53 @@ fn options_follow_the_output_config() {
     assert_eq!(o.row_group_rows, 65536);
     assert_eq!(o.metadata.len(), 7);
 }
+
+/// Feeds samples `range` (as `feed` does) to `obs`.
+fn feed_range(obs: &mut impl Observer, range: std::ops::Range<u64>) {
+    for index in range {
+        let b = bonds(index, BONDS_PER_SAMPLE);
+        let f = frame(index);
+        let s = sample(index, &b, has_frame(index).then_some(&f));
+        obs.sample(&s).unwrap();
+    }
+}
+
+/// Segments closed at arbitrary samples, and a crash that loses the rows after the last
+/// checkpoint, merge into files byte-identical to an uninterrupted single segment.
+#[test]
+fn segmented_output_is_independent_of_checkpoints_and_crashes() {
+    let opts = options(16);
+    let once = tempfile::tempdir().unwrap();
+    let mut w = SegmentedWriters::open(once.path(), &opts, 0).unwrap();
+    feed_range(&mut w, 0..40);
+    w.finish().unwrap();
+
+    let cut = tempfile::tempdir().unwrap();
+    let mut w = SegmentedWriters::open(cut.path(), &opts, 0).unwrap();
+    feed_range(&mut w, 0..5);
+    assert_eq!(w.close_segment().unwrap(), 1);
+    feed_range(&mut w, 5..23);
+    assert_eq!(w.close_segment().unwrap(), 2);
+    // rows 23..30 go into segment 2, then the process "dies" before the next checkpoint
+    feed_range(&mut w, 23..30);
+    drop(w);
+    // resume from the checkpoint that recorded 2 segments: samples 23.. are written again
+    let mut w = SegmentedWriters::open(cut.path(), &opts, 2).unwrap();
+    feed_range(&mut w, 23..40);
+    w.finish().unwrap();
+
+    for name in [STRESS_FILE, BONDS_FILE, FRAMES_FILE] {
+        let a = std::fs::read(once.path().join(name)).unwrap();
+        let b = std::fs::read(cut.path().join(name)).unwrap();
+        assert!(a == b, "{name} differs");
+    }
+    assert!(segments_complete(cut.path(), 3).unwrap());
+    remove_segments(cut.path()).unwrap();
+    assert!(!cut.path().join(PARTS_DIR).exists());
+    let (_, groups) = read_batches(&cut.path().join(BONDS_FILE));
+    assert_eq!(groups, (40 * BONDS_PER_SAMPLE).div_ceil(16));
+    assert_eq!(
+        count_rows(&cut.path().join(BONDS_FILE)).unwrap(),
+        40 * BONDS_PER_SAMPLE
+    );
+}

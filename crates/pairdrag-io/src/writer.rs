@@ -399,7 +399,7 @@ pub struct RunWriters {
     frames: Option<Table<FrameRows>>,
 }
 
-fn writer_properties(options: &WriterOptions, max_rows: usize) -> WriterProperties {
+pub(crate) fn writer_properties(options: &WriterOptions, max_rows: usize) -> WriterProperties {
     let compression = match options.compression {
         Compression::Zstd => parquet::basic::Compression::ZSTD(
             ZstdLevel::try_new(ZSTD_LEVEL).expect("zstd level 3 is valid"),

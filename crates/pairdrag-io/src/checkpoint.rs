@@ -1,0 +1,250 @@
+//! `checkpoint.bin`: the state that lets a run continue bit-identically (design.md §5).
+//!
+//! Layout, all little-endian: magic `PDCKPT01`; the resolved run config as JSON (u64 length +
+//! bytes), to refuse a checkpoint of a different config; the number of complete output
+//! segments (u32), of bond rows written (u64) and the wall seconds so far (f64); the simulation [`Snapshot`] (box lengths,
+//! N, positions, solver warm start, strain, time, step, run counters, sampling schedule); the
+//! summary accumulator's series (count, then length + values each); finally an FNV-1a 64
+//! checksum of everything before it, so a truncated or damaged file is detected. Floats are
+//! stored as their bit patterns: restoring is exact.
+
+use std::path::Path;
+
+use pairdrag_core::{RunStats, Snapshot};
+
+use crate::error::IoError;
+use crate::json::write_bytes_atomic;
+
+pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
+const MAGIC: &[u8; 8] = b"PDCKPT01";
+
+/// What a checkpoint holds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Checkpoint {
+    pub config_json: String,
+    pub segments: u32,
+    pub bond_rows: u64,
+    /// Wall-clock seconds spent on the run before this checkpoint.
+    pub wall_seconds: f64,
+    pub snapshot: Snapshot,
+    pub summary_series: Vec<Vec<f64>>,
+}
+
+fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+struct Enc(Vec<u8>);
+
+impl Enc {
+    fn u64(&mut self, v: u64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn f64(&mut self, v: f64) {
+        self.u64(v.to_bits());
+    }
+    fn f64s(&mut self, v: &[f64]) {
+        self.u64(v.len() as u64);
+        v.iter().for_each(|x| self.f64(*x));
+    }
+    fn v3s(&mut self, v: &[[f64; 3]]) {
+        self.u64(v.len() as u64);
+        v.iter().flatten().for_each(|x| self.f64(*x));
+    }
+}
+
+struct Dec<'a> {
+    b: &'a [u8],
+    at: usize,
+}
+
+impl Dec<'_> {
+    fn take(&mut self, n: usize) -> Option<&[u8]> {
+        let s = self.b.get(self.at..self.at.checked_add(n)?)?;
+        self.at += n;
+        Some(s)
+    }
+    fn u64(&mut self) -> Option<u64> {
+        Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
+    }
+    fn f64(&mut self) -> Option<f64> {
+        self.u64().map(f64::from_bits)
+    }
+    fn len(&mut self) -> Option<usize> {
+        let n = self.u64()? as usize;
+        // a length can never exceed the bytes left
+        (n <= self.b.len()).then_some(n)
+    }
+    fn f64s(&mut self) -> Option<Vec<f64>> {
+        let n = self.len()?;
+        (0..n).map(|_| self.f64()).collect()
+    }
+    fn v3s(&mut self) -> Option<Vec<[f64; 3]>> {
+        let n = self.len()?;
+        (0..n)
+            .map(|_| Some([self.f64()?, self.f64()?, self.f64()?]))
+            .collect()
+    }
+}
+
+pub fn encode_checkpoint(c: &Checkpoint) -> Vec<u8> {
+    let mut e = Enc(MAGIC.to_vec());
+    e.u64(c.config_json.len() as u64);
+    e.0.extend_from_slice(c.config_json.as_bytes());
+    e.u64(c.segments as u64);
+    e.u64(c.bond_rows);
+    e.f64(c.wall_seconds);
+    let s = &c.snapshot;
+    s.lengths.iter().for_each(|l| e.f64(*l));
+    e.v3s(&s.positions);
+    e.v3s(&s.u_prev);
+    e.f64(s.strain);
+    e.f64(s.time);
+    e.u64(s.step);
+    let st = &s.stats;
+    for v in [st.steps, st.rejected_steps, st.solves, st.cg_iterations] {
+        e.u64(v);
+    }
+    e.f64(st.strain);
+    e.u64(st.samples);
+    e.f64(s.next_sample);
+    e.f64(s.next_frame);
+    e.u64(s.iterations_since_sample);
+    e.u64(s.solves_since_sample);
+    e.u64(c.summary_series.len() as u64);
+    c.summary_series.iter().for_each(|v| e.f64s(v));
+    let sum = fnv1a64(&e.0);
+    e.u64(sum);
+    e.0
+}
+
+pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
+    let (body, tail) = bytes.split_at_checked(bytes.len().checked_sub(8)?)?;
+    if !body.starts_with(MAGIC) || u64::from_le_bytes(tail.try_into().ok()?) != fnv1a64(body) {
+        return None;
+    }
+    let mut d = Dec { b: body, at: 8 };
+    let n = d.len()?;
+    let config_json = String::from_utf8(d.take(n)?.to_vec()).ok()?;
+    let segments = u32::try_from(d.u64()?).ok()?;
+    let bond_rows = d.u64()?;
+    let wall_seconds = d.f64()?;
+    let lengths = [d.f64()?, d.f64()?, d.f64()?];
+    let positions = d.v3s()?;
+    let u_prev = d.v3s()?;
+    let strain = d.f64()?;
+    let time = d.f64()?;
+    let step = d.u64()?;
+    let stats = RunStats {
+        steps: d.u64()?,
+        rejected_steps: d.u64()?,
+        solves: d.u64()?,
+        cg_iterations: d.u64()?,
+        strain: d.f64()?,
+        samples: d.u64()?,
+    };
+    let snapshot = Snapshot {
+        lengths,
+        positions,
+        u_prev,
+        strain,
+        time,
+        step,
+        stats,
+        next_sample: d.f64()?,
+        next_frame: d.f64()?,
+        iterations_since_sample: d.u64()?,
+        solves_since_sample: d.u64()?,
+    };
+    let k = d.len()?;
+    let summary_series = (0..k).map(|_| d.f64s()).collect::<Option<Vec<_>>>()?;
+    (d.at == body.len()).then_some(Checkpoint {
+        config_json,
+        segments,
+        bond_rows,
+        wall_seconds,
+        snapshot,
+        summary_series,
+    })
+}
+
+/// Writes `checkpoint.bin` atomically (temporary name, fsync, rename).
+pub fn write_checkpoint(dir: &Path, c: &Checkpoint) -> Result<(), IoError> {
+    write_bytes_atomic(&dir.join(CHECKPOINT_FILE), &encode_checkpoint(c))
+}
+
+/// Reads `checkpoint.bin`: `Ok(None)` when there is none, an error when it is damaged.
+pub fn read_checkpoint(dir: &Path) -> Result<Option<Checkpoint>, IoError> {
+    let path = dir.join(CHECKPOINT_FILE);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let bytes = std::fs::read(&path).map_err(|e| IoError::io(&path, e))?;
+    decode_checkpoint(&bytes)
+        .map(Some)
+        .ok_or_else(|| IoError::invalid(&path, "damaged or truncated checkpoint"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> Checkpoint {
+        Checkpoint {
+            config_json: "{\"a\":1}".into(),
+            segments: 3,
+            bond_rows: 123_456,
+            wall_seconds: 12.5,
+            snapshot: Snapshot {
+                lengths: [5.0, 5.5, 6.0],
+                positions: vec![[0.1, 0.2, 0.3], [1.0 / 3.0, -0.0, 4.0]],
+                u_prev: vec![[1e-300, f64::MIN_POSITIVE, -2.5], [0.0; 3]],
+                strain: 0.37,
+                time: 0.00037,
+                step: 991,
+                stats: RunStats {
+                    steps: 991,
+                    rejected_steps: 2,
+                    solves: 2000,
+                    cg_iterations: 1_234_567,
+                    strain: 0.37,
+                    samples: 38,
+                },
+                next_sample: 0.38,
+                next_frame: 0.5,
+                iterations_since_sample: 17,
+                solves_since_sample: 2,
+            },
+            summary_series: vec![vec![1.5, 2.5], vec![], vec![f64::NAN]],
+        }
+    }
+
+    #[test]
+    fn round_trip_is_exact() {
+        let c = sample();
+        let back = decode_checkpoint(&encode_checkpoint(&c)).unwrap();
+        assert_eq!(back.snapshot, c.snapshot);
+        assert_eq!(back.config_json, c.config_json);
+        assert_eq!((back.segments, back.bond_rows), (3, 123_456));
+        assert_eq!(back.summary_series[0], vec![1.5, 2.5]);
+        assert!(back.summary_series[2][0].is_nan());
+        assert_eq!(back.snapshot.positions[1][1].to_bits(), (-0.0f64).to_bits());
+    }
+
+    #[test]
+    fn damage_is_detected() {
+        let bytes = encode_checkpoint(&sample());
+        assert!(decode_checkpoint(&bytes[..bytes.len() - 1]).is_none());
+        let mut flipped = bytes.clone();
+        flipped[40] ^= 1;
+        assert!(decode_checkpoint(&flipped).is_none());
+        assert!(decode_checkpoint(&[]).is_none());
+        let dir = tempfile::tempdir().unwrap();
+        assert!(read_checkpoint(dir.path()).unwrap().is_none());
+        std::fs::write(dir.path().join(CHECKPOINT_FILE), &bytes[..20]).unwrap();
+        let e = read_checkpoint(dir.path()).unwrap_err();
+        assert!(e.to_string().contains("checkpoint.bin"), "{e}");
+    }
+}

@@ -1,0 +1,205 @@
+//! Resumable output: a run writes its Parquet tables in segments, one folder per checkpoint
+//! interval (`_parts/00000/stress.parquet`, …, each a complete file written with
+//! [`RunWriters`]), and merges them into the final `stress.parquet`, `bonds.parquet`,
+//! `frames.parquet` when it ends. The merge re-cuts the rows into batches and row groups of a
+//! fixed size counted from the first row, so the final files depend only on the rows, never
+//! on where checkpoints (or crashes) fell: a resumed run's files are bit-identical to those
+//! of an uninterrupted one. `_parts` starts with an underscore, so dataset readers
+//! (pyarrow, polars, DuckDB globs on `**/bonds.parquet`) do not pick the segments up.
+
+use std::path::{Path, PathBuf};
+
+use arrow_array::RecordBatch;
+use arrow_schema::SchemaRef;
+use pairdrag_core::{Observer, ObserverError, Sample};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::arrow::ArrowWriter;
+
+use crate::error::IoError;
+use crate::json::{publish, tmp_path};
+use crate::schema::{
+    bonds_schema, frames_schema, stress_schema, BONDS_FILE, FRAMES_FILE, STRESS_FILE,
+    STRESS_ROWS_PER_GROUP,
+};
+use crate::writer::{writer_properties, RunWriters, WriterOptions};
+
+/// Folder of the segments inside a run folder.
+pub const PARTS_DIR: &str = "_parts";
+
+fn segment_dir(dir: &Path, index: u32) -> PathBuf {
+    dir.join(PARTS_DIR).join(format!("{index:05}"))
+}
+
+/// Segment numbers present under `dir/_parts`, ascending.
+fn segment_indices(dir: &Path) -> Result<Vec<u32>, IoError> {
+    let parts = dir.join(PARTS_DIR);
+    if !parts.exists() {
+        return Ok(vec![]);
+    }
+    let mut v: Vec<u32> = std::fs::read_dir(&parts)
+        .map_err(|e| IoError::io(&parts, e))?
+        .filter_map(|e| e.ok()?.file_name().to_str()?.parse().ok())
+        .collect();
+    v.sort_unstable();
+    Ok(v)
+}
+
+/// The Parquet output of one run, written segment by segment.
+pub struct SegmentedWriters {
+    dir: PathBuf,
+    options: WriterOptions,
+    /// Index of the segment being (or next to be) written.
+    index: u32,
+    current: Option<RunWriters>,
+}
+
+impl SegmentedWriters {
+    /// Opens the output of `dir`, keeping segments `0..first_segment` (those a checkpoint
+    /// vouches for) and deleting any later ones, which hold rows written after the last
+    /// checkpoint.
+    pub fn open(dir: &Path, options: &WriterOptions, first_segment: u32) -> Result<Self, IoError> {
+        for k in segment_indices(dir)? {
+            if k >= first_segment {
+                let d = segment_dir(dir, k);
+                std::fs::remove_dir_all(&d).map_err(|e| IoError::io(&d, e))?;
+            }
+        }
+        Ok(SegmentedWriters {
+            dir: dir.to_path_buf(),
+            options: options.clone(),
+            index: first_segment,
+            current: None,
+        })
+    }
+
+    /// Closes the current segment (if it holds anything) and returns the number of complete
+    /// segments: the value a checkpoint records.
+    pub fn close_segment(&mut self) -> Result<u32, IoError> {
+        if let Some(w) = self.current.take() {
+            w.finish()?;
+            self.index += 1;
+        }
+        Ok(self.index)
+    }
+
+    /// Closes the last segment and merges all segments into the final files (also after a
+    /// failed run, so that what was written stays readable). The segments stay until
+    /// [`remove_segments`]: a run killed after the merge but before it is marked done can
+    /// still be resumed from its checkpoint.
+    pub fn finish(mut self) -> Result<(), IoError> {
+        self.close_segment()?;
+        let segments = segment_indices(&self.dir)?;
+        let o = &self.options;
+        let tables: [(bool, &str, SchemaRef, usize); 3] = [
+            (
+                o.stress,
+                STRESS_FILE,
+                stress_schema(),
+                STRESS_ROWS_PER_GROUP,
+            ),
+            (o.bonds, BONDS_FILE, bonds_schema(), o.row_group_rows),
+            (o.frames, FRAMES_FILE, frames_schema(), o.row_group_rows),
+        ];
+        for (on, name, schema, rows) in tables {
+            if on {
+                let parts: Vec<PathBuf> = segments
+                    .iter()
+                    .map(|&k| segment_dir(&self.dir, k).join(name))
+                    .filter(|p| p.exists())
+                    .collect();
+                merge(&parts, &self.dir.join(name), schema, rows, o)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Removes the segments of a finished run.
+pub fn remove_segments(dir: &Path) -> Result<(), IoError> {
+    let parts = dir.join(PARTS_DIR);
+    if parts.exists() {
+        std::fs::remove_dir_all(&parts).map_err(|e| IoError::io(&parts, e))?;
+    }
+    Ok(())
+}
+
+/// Whether segments `0..count` are all present (what a checkpoint relies on).
+pub fn segments_complete(dir: &Path, count: u32) -> Result<bool, IoError> {
+    let have = segment_indices(dir)?;
+    Ok((0..count).all(|k| have.binary_search(&k).is_ok()))
+}
+
+impl Observer for SegmentedWriters {
+    fn sample(&mut self, s: &Sample) -> Result<(), ObserverError> {
+        if self.current.is_none() {
+            self.current = Some(RunWriters::create(
+                &segment_dir(&self.dir, self.index),
+                &self.options,
+            )?);
+        }
+        self.current.as_mut().expect("opened above").sample(s)
+    }
+}
+
+/// Concatenates `parts` into `out` (temporary name, then rename) in batches and row groups
+/// of exactly `group` rows counted from the first row.
+fn merge(
+    parts: &[PathBuf],
+    out: &Path,
+    schema: SchemaRef,
+    group: usize,
+    options: &WriterOptions,
+) -> Result<(), IoError> {
+    let tmp = tmp_path(out);
+    let file = std::fs::File::create(&tmp).map_err(|e| IoError::io(&tmp, e))?;
+    let mut writer = ArrowWriter::try_new(
+        file,
+        schema.clone(),
+        Some(writer_properties(options, group)),
+    )
+    .map_err(|e| IoError::parquet(&tmp, e))?;
+    let mut pending: Vec<RecordBatch> = Vec::new();
+    let mut pending_rows = 0usize;
+    let emit = |batches: &[RecordBatch], writer: &mut ArrowWriter<std::fs::File>| {
+        let joined = arrow_select::concat::concat_batches(&schema, batches)
+            .map_err(|e| IoError::arrow(out, e))?;
+        writer
+            .write(&joined)
+            .map_err(|e| IoError::parquet(&tmp, e))?;
+        writer.flush().map_err(|e| IoError::parquet(&tmp, e))
+    };
+    for part in parts {
+        let f = std::fs::File::open(part).map_err(|e| IoError::io(part, e))?;
+        let reader = ParquetRecordBatchReaderBuilder::try_new(f)
+            .map_err(|e| IoError::parquet(part, e))?
+            .with_batch_size(group.min(65536))
+            .build()
+            .map_err(|e| IoError::parquet(part, e))?;
+        for batch in reader {
+            let batch = batch.map_err(|e| IoError::arrow(part, e))?;
+            // re-attach the canonical schema (the reader's may differ in metadata only)
+            let batch = RecordBatch::try_new(schema.clone(), batch.columns().to_vec())
+                .map_err(|e| IoError::arrow(part, e))?;
+            let mut rest = batch;
+            while pending_rows + rest.num_rows() >= group {
+                let take = group - pending_rows;
+                pending.push(rest.slice(0, take));
+                emit(&pending, &mut writer)?;
+                pending.clear();
+                pending_rows = 0;
+                rest = rest.slice(take, rest.num_rows() - take);
+            }
+            if rest.num_rows() > 0 {
+                pending_rows += rest.num_rows();
+                pending.push(rest);
+            }
+        }
+    }
+    if pending_rows > 0 {
+        emit(&pending, &mut writer)?;
+    }
+    let file = writer.into_inner().map_err(|e| IoError::parquet(&tmp, e))?;
+    file.sync_all().map_err(|e| IoError::io(&tmp, e))?;
+    drop(file);
+    publish(&tmp, out)
+}

@@ -2,11 +2,19 @@
 //! (0 success, 1 a failed run, 2 bad input).
 
 use clap::{Parser, Subcommand};
+use indicatif::MultiProgress;
 use indicatif::{ProgressBar, ProgressStyle};
+use pairdrag_campaign::campaign::{
+    campaign_status, default_jobs, prepare_folder, run_campaign, slurm_script, CampaignOptions,
+    CampaignProgress, RunState,
+};
+use pairdrag_campaign::spec::{Campaign, RunSpec, Shard};
 use pairdrag_campaign::{load_config, run_point, RunOptions, RunOutcome};
 use pairdrag_core::{Observer, ObserverError, Sample};
+use std::collections::HashMap;
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 #[derive(Parser)]
@@ -33,6 +41,363 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         threads: usize,
     },
+    /// Run (or resume) a campaign: a grid of state points × replicas.
+    Campaign {
+        /// Campaign file (TOML: name, replicas, seed, [grid], [base]).
+        file: PathBuf,
+        /// Results root; the campaign goes to OUT/<name>/.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Runs at once (default: cores / threads-per-run).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Threads inside each run.
+        #[arg(long, default_value_t = 1)]
+        threads_per_run: usize,
+        /// Only runs with index mod N == K (Slurm array tasks).
+        #[arg(long, default_value = "0/1")]
+        shard: Shard,
+        /// Print the expanded runs and the estimated cost; run nothing.
+        #[arg(long)]
+        dry_run: bool,
+        /// Wall seconds between checkpoints of a run.
+        #[arg(long, default_value_t = 300.0)]
+        checkpoint_every: f64,
+    },
+    /// Table of a campaign's runs: done / running / interrupted / failed / pending.
+    Status {
+        /// Campaign folder (OUT/<name>).
+        dir: PathBuf,
+    },
+    /// Write an sbatch script that runs the campaign as a job array of shards.
+    Slurm {
+        file: PathBuf,
+        /// Array tasks (shards).
+        #[arg(long)]
+        tasks: usize,
+        /// Script path (default: stdout).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Results root used by the tasks.
+        #[arg(long, default_value = "results")]
+        results: PathBuf,
+        /// Runs at once inside each task.
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        #[arg(long, default_value_t = 1)]
+        threads_per_run: usize,
+    },
+}
+
+/// Campaign display: an overall bar and one line per active run on a terminal, plain log
+/// lines otherwise.
+struct CampaignDisplay {
+    total_runs: usize,
+    total_strain: f64,
+    multi: Option<MultiProgress>,
+    overall: Option<ProgressBar>,
+    state: Mutex<DisplayState>,
+    start: Instant,
+}
+
+#[derive(Default)]
+struct DisplayState {
+    lines: HashMap<usize, ProgressBar>,
+    strain: HashMap<usize, f64>,
+    finished_strain: f64,
+    finished: usize,
+    last_log: Option<Instant>,
+}
+
+impl CampaignDisplay {
+    fn new(runs: &[&RunSpec]) -> Self {
+        let total_strain = runs.iter().map(|s| s.config.run.strain).sum();
+        let terminal = std::io::stderr().is_terminal();
+        let multi = terminal.then(MultiProgress::new);
+        let overall = multi.as_ref().map(|m| {
+            let b = m.add(ProgressBar::new(runs.len() as u64));
+            b.set_style(
+                ProgressStyle::with_template(
+                    "{bar:30} {pos}/{len} runs, {msg} [{elapsed_precise} < {eta_precise}]",
+                )
+                .expect("template"),
+            );
+            b
+        });
+        CampaignDisplay {
+            total_runs: runs.len(),
+            total_strain,
+            multi,
+            overall,
+            state: Mutex::new(DisplayState::default()),
+            start: Instant::now(),
+        }
+    }
+
+    fn strain_done(st: &DisplayState) -> f64 {
+        st.finished_strain + st.strain.values().sum::<f64>()
+    }
+}
+
+impl CampaignProgress for CampaignDisplay {
+    fn started(&self, spec: &RunSpec) {
+        let mut st = self.state.lock().unwrap();
+        if let Some(m) = &self.multi {
+            let line = m.add(ProgressBar::new_spinner());
+            line.set_message(format!("{} starting", spec.id));
+            st.lines.insert(spec.index, line);
+        } else {
+            eprintln!(
+                "[{:>7.1} s] start {}",
+                self.start.elapsed().as_secs_f64(),
+                spec.id
+            );
+        }
+    }
+
+    fn sample(&self, spec: &RunSpec, strain: f64, steps_per_second: f64) {
+        let mut st = self.state.lock().unwrap();
+        st.strain.insert(spec.index, strain);
+        let done = Self::strain_done(&st);
+        if let Some(line) = st.lines.get(&spec.index) {
+            line.set_message(format!(
+                "{}  strain {:.3}/{}  {:.0} steps/s",
+                spec.id, strain, spec.config.run.strain, steps_per_second
+            ));
+            line.tick();
+            if let Some(o) = &self.overall {
+                o.set_message(format!("strain {done:.1}/{:.1}", self.total_strain));
+            }
+        } else if st
+            .last_log
+            .is_none_or(|t| t.elapsed() > Duration::from_secs(30))
+        {
+            st.last_log = Some(Instant::now());
+            eprintln!(
+                "[{:>7.1} s] {} strain {:.3}/{} ({:.0} steps/s); campaign strain {done:.1}/{:.1}",
+                self.start.elapsed().as_secs_f64(),
+                spec.id,
+                strain,
+                spec.config.run.strain,
+                steps_per_second,
+                self.total_strain
+            );
+        }
+    }
+
+    fn finished(&self, spec: &RunSpec, state: RunState, message: Option<&str>) {
+        let mut st = self.state.lock().unwrap();
+        st.strain.remove(&spec.index);
+        st.finished += 1;
+        st.finished_strain += spec.config.run.strain;
+        if let Some(line) = st.lines.remove(&spec.index) {
+            line.finish_and_clear();
+        }
+        let text = format!(
+            "[{:>7.1} s] {} {} ({}/{} runs){}",
+            self.start.elapsed().as_secs_f64(),
+            state.as_str(),
+            spec.id,
+            st.finished,
+            self.total_runs,
+            message.map(|m| format!(": {m}")).unwrap_or_default()
+        );
+        match (&self.multi, &self.overall) {
+            (Some(m), Some(o)) => {
+                o.inc(1);
+                let _ = m.println(text);
+            }
+            _ => eprintln!("{text}"),
+        }
+    }
+}
+
+fn campaign_command(
+    file: PathBuf,
+    out: PathBuf,
+    jobs: Option<usize>,
+    threads_per_run: usize,
+    shard: Shard,
+    dry_run: bool,
+    checkpoint_every: f64,
+) -> i32 {
+    let campaign = match Campaign::load(&file) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return e.exit_code();
+        }
+    };
+    let jobs = jobs.unwrap_or_else(|| default_jobs(threads_per_run));
+    let mine: Vec<&RunSpec> = campaign
+        .runs()
+        .iter()
+        .filter(|s| shard.contains(s.index))
+        .collect();
+    if dry_run {
+        println!(
+            "{:>5}  {:<48} {:>6} {:>8} {:>12}",
+            "index", "run", "N", "strain", "core-hours"
+        );
+        for s in &mine {
+            println!(
+                "{:>5}  {:<48} {:>6} {:>8} {:>12.3}",
+                s.index,
+                s.id,
+                s.particles,
+                s.config.run.strain,
+                Campaign::estimated_cost(s) / 3600.0
+            );
+        }
+        let total: f64 = mine.iter().map(|s| Campaign::estimated_cost(s)).sum();
+        println!(
+            "{} runs (shard {shard} of {} in all), estimated {:.2} core-hours, about {:.2} h wall with {jobs} jobs × {threads_per_run} threads",
+            mine.len(),
+            campaign.len(),
+            total / 3600.0,
+            total / 3600.0 / jobs.max(1) as f64
+        );
+        return 0;
+    }
+    let text = match std::fs::read_to_string(&file) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: {}: {e}", file.display());
+            return 2;
+        }
+    };
+    let dir = match prepare_folder(&campaign, &text, &out) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return e.exit_code();
+        }
+    };
+    let display = CampaignDisplay::new(&mine);
+    let opts = CampaignOptions {
+        out_root: out,
+        jobs,
+        threads_per_run,
+        shard,
+        checkpoint_seconds: checkpoint_every,
+    };
+    match run_campaign(&campaign, &dir, &opts, &display) {
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+        Ok(r) => {
+            if let Some(o) = &display.overall {
+                o.finish_and_clear();
+            }
+            println!(
+                "{}: {} runs finished, {} already done, {} failed",
+                dir.display(),
+                r.done,
+                r.skipped,
+                r.failed.len()
+            );
+            for (id, msg) in &r.failed {
+                println!("  failed {id}: {msg}");
+            }
+            if r.failed.is_empty() {
+                0
+            } else {
+                1
+            }
+        }
+    }
+}
+
+fn status_command(dir: PathBuf) -> i32 {
+    match campaign_status(&dir) {
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+        Ok(m) => {
+            println!("{:<12} {:>14}  {}", "status", "strain", "run");
+            let mut counts: HashMap<&str, usize> = HashMap::new();
+            for e in &m.runs {
+                *counts.entry(e.status.as_str()).or_default() += 1;
+                println!(
+                    "{:<12} {:>6.2}/{:<7} {}{}",
+                    e.status.as_str(),
+                    e.strain,
+                    e.strain_target,
+                    e.id,
+                    e.error
+                        .as_deref()
+                        .map(|m| format!("  ({m})"))
+                        .unwrap_or_default()
+                );
+            }
+            let order = ["done", "running", "interrupted", "failed", "pending"];
+            let summary: Vec<String> = order
+                .iter()
+                .map(|k| format!("{} {k}", counts.get(k).copied().unwrap_or(0)))
+                .collect();
+            println!(
+                "{}: {} runs: {}",
+                m.campaign,
+                m.runs.len(),
+                summary.join(", ")
+            );
+            i32::from(counts.contains_key("failed"))
+        }
+    }
+}
+
+fn slurm_command(
+    file: PathBuf,
+    tasks: usize,
+    out: Option<PathBuf>,
+    results: PathBuf,
+    jobs: usize,
+    threads_per_run: usize,
+) -> i32 {
+    let campaign = match Campaign::load(&file) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return e.exit_code();
+        }
+    };
+    if tasks == 0 {
+        eprintln!("error: --tasks must be at least 1");
+        return 2;
+    }
+    let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let binary = std::env::current_exe().unwrap_or_else(|_| PathBuf::from("pairdrag"));
+    let script = slurm_script(
+        &campaign,
+        &abs(&file),
+        &abs(&results),
+        tasks,
+        jobs,
+        threads_per_run,
+        &binary,
+    );
+    match out {
+        None => {
+            print!("{script}");
+            0
+        }
+        Some(path) => match std::fs::write(&path, script) {
+            Ok(()) => {
+                eprintln!(
+                    "wrote {} (submit with: sbatch {})",
+                    path.display(),
+                    path.display()
+                );
+                0
+            }
+            Err(e) => {
+                eprintln!("error: {}: {e}", path.display());
+                2
+            }
+        },
+    }
 }
 
 /// Progress: an indicatif bar on a terminal, plain lines every ~10 s otherwise.
@@ -136,6 +501,32 @@ fn main() {
                 }
             }
         },
+        Command::Campaign {
+            file,
+            out,
+            jobs,
+            threads_per_run,
+            shard,
+            dry_run,
+            checkpoint_every,
+        } => campaign_command(
+            file,
+            out,
+            jobs,
+            threads_per_run,
+            shard,
+            dry_run,
+            checkpoint_every,
+        ),
+        Command::Status { dir } => status_command(dir),
+        Command::Slurm {
+            file,
+            tasks,
+            out,
+            results,
+            jobs,
+            threads_per_run,
+        } => slurm_command(file, tasks, out, results, jobs, threads_per_run),
     };
     std::process::exit(code);
 }

@@ -238,10 +238,8 @@ fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Existing, RunE
     }
     let record: serde_json::Value =
         pairdrag_io::read_json(&run_json).map_err(|e| bad(e.to_string()))?;
-    let same = record
-        .get("config")
-        .map(|c| c.to_string() == config_json)
-        .unwrap_or(false);
+    let ours: serde_json::Value = serde_json::from_str(config_json).expect("config JSON parses");
+    let same = record.get("config") == Some(&ours);
     if !same {
         return Err(bad(format!(
             "{}: holds a run of a different configuration; it is left untouched",

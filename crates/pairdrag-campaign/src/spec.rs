@@ -408,6 +408,15 @@ impl Campaign {
             let key =
                 match canonical_key(written) {
                     Some(k) => k.to_string(),
+                    None if matches!(defaults.get(written.as_str()), Some(Value::Table(_))) => {
+                        return Err(err(
+                            gkey,
+                            format!(
+                                "[{written}] is a table of the run config, not a scalar field; \
+                                 name a field such as \"{written}.<field>\""
+                            ),
+                        ))
+                    }
                     None => return Err(err(
                         gkey,
                         "not a run-config field; grid keys are phi, pe, n or quoted dotted paths \
@@ -529,7 +538,7 @@ impl Campaign {
                 folder_key: String::new(),
             });
         }
-        axes.sort_by(|a, b| axis_rank(&a.key).cmp(&axis_rank(&b.key)));
+        axes.sort_by_key(|a| axis_rank(&a.key));
         assign_folder_keys(&mut axes);
 
         // ---- size
@@ -557,14 +566,14 @@ impl Campaign {
         let mut idx = vec![0usize; axes.len()];
         for _ in 0..points {
             let point_desc = if axes.is_empty() {
-                "the base config (no grid)".to_string()
+                "in the base config, no grid".to_string()
             } else {
                 let parts: Vec<String> = axes
                     .iter()
                     .zip(&idx)
                     .map(|(a, &i)| format!("{}={}", a.key, a.labels[i]))
                     .collect();
-                format!("grid point {}", parts.join(", "))
+                format!("at grid point {}", parts.join(", "))
             };
             let mut t = file.base.clone();
             for (a, &i) in axes.iter().zip(&idx) {
@@ -589,7 +598,7 @@ impl Campaign {
                 } else {
                     err(
                         format!("base.{}", e.key),
-                        format!("{} (at {point_desc})", e.message),
+                        format!("{} ({point_desc})", e.message),
                     )
                 }
             };

@@ -289,6 +289,8 @@ impl Simulation {
         sim.next_frame = snap.next_frame;
         sim.iterations_since_sample = snap.iterations_since_sample;
         sim.solves_since_sample = snap.solves_since_sample;
+        // the list must see the images at the snapshot's Lees–Edwards offset
+        sim.list = build_verlet_list(&sim.le_box(sim.strain), &sim.pos, sim.list.range);
         sim.tracker.reset(sim.strain);
         Ok(sim)
     }
@@ -556,9 +558,12 @@ impl Simulation {
             lands = true;
         }
         let mut halvings = 0u32;
+        // the pair behind the latest rejection, else the one that set Δt
+        let mut culprit = choice.pair;
         loop {
-            if dt < self.cfg.run.dt_min {
-                let (i, j, gap) = choice.pair.unwrap_or((0, 0, f64::NAN));
+            // a step clipped short to land on a sample boundary is not a collapse
+            if dt < self.cfg.run.dt_min && !(lands && halvings == 0) {
+                let (i, j, gap) = culprit.unwrap_or((0, 0, f64::NAN));
                 return Err(SimError::TimeStepCollapsed {
                     step: self.step,
                     strain: self.strain,
@@ -633,6 +638,7 @@ impl Simulation {
                     closest_gap(&self.list, &b1, &self.x_new).filter(|c| c.gap <= self.law.min_gap);
             }
             if let Some(c) = overlap {
+                culprit = Some((c.i, c.j, c.gap));
                 halvings += 1;
                 self.stats.rejected_steps += 1;
                 if halvings > self.cfg.run.max_rejections {

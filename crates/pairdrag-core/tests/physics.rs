@@ -294,7 +294,8 @@ fn runs_without_background_drag() {
 fn restore_from_snapshot_is_bit_identical() {
     let mut c = RunConfig::default();
     c.system.n = 64;
-    c.run.strain = 0.04;
+    c.flow.pe = 100.0;
+    c.run.strain = 0.3;
     c.run.warmup_strain = 0.0;
     c.run.sample_every = 0.01;
     let mut whole = Simulation::new(&c).unwrap();
@@ -303,7 +304,8 @@ fn restore_from_snapshot_is_bit_identical() {
 
     let mut first = Simulation::new(&c).unwrap();
     let mut rec = Record::default();
-    for _ in 0..17 {
+    // far enough for the Lees–Edwards offset to have moved by much more than the skin
+    while first.strain() < 0.2 {
         first.advance(c.run.strain, &mut rec).unwrap();
     }
     let snap = first.snapshot();

@@ -1,0 +1,390 @@
+//! Many runs: a campaign's expanded runs on a rayon pool, resumable, shardable.
+//!
+//! * Folder: `OUT/<name>/` holds `campaign.toml` (the file as given), `manifest.json` (every
+//!   run of the campaign, all shards, with its status) and the run folders
+//!   `phi=…/pe=…/n=…/…/rep=…/`. A folder holding a *different* campaign (by
+//!   [`Campaign::canonical_text`]) is refused before anything runs.
+//! * Order: runs of this shard (`index mod N == K`) sorted by estimated cost, largest first,
+//!   then by index; `jobs` workers take the next run from that list, each run in its own
+//!   rayon pool of `threads_per_run` threads.
+//! * Resume is the default: `DONE` runs are skipped, incomplete ones continue from their
+//!   checkpoint, failed ones are reported again (not rerun). A failed run never stops the
+//!   others; the report lists it and the binary exits 1.
+//! * Status is read from the run folders themselves (DONE, summary.json, progress.json), so
+//!   several processes (Slurm array tasks) can share one campaign folder; `manifest.json` is
+//!   rewritten from that scan with a per-process temporary name and an atomic rename.
+
+use crate::run::{run_point, RunError, RunOptions, RunOutcome};
+use crate::spec::{Campaign, RunSpec, Shard};
+use pairdrag_core::{Observer, ObserverError, Sample};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant, SystemTime};
+
+pub const CAMPAIGN_COPY: &str = "campaign.toml";
+pub const MANIFEST: &str = "manifest.json";
+pub const PROGRESS: &str = "progress.json";
+/// A run whose progress.json is younger than this counts as running.
+pub const RUNNING_WINDOW: Duration = Duration::from_secs(120);
+
+#[derive(Clone, Debug)]
+pub struct CampaignOptions {
+    /// Results root; the campaign lives in `out_root/<name>`.
+    pub out_root: PathBuf,
+    pub jobs: usize,
+    pub threads_per_run: usize,
+    pub shard: Shard,
+    pub checkpoint_seconds: f64,
+}
+
+/// Default concurrency: J = cores / T runs at once, so J × T ≤ cores.
+pub fn default_jobs(threads_per_run: usize) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    (cores / threads_per_run.max(1)).max(1)
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunState {
+    Pending,
+    Running,
+    /// Started, not running now, not finished: resumable.
+    Interrupted,
+    Done,
+    Failed,
+}
+
+impl RunState {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RunState::Pending => "pending",
+            RunState::Running => "running",
+            RunState::Interrupted => "interrupted",
+            RunState::Done => "done",
+            RunState::Failed => "failed",
+        }
+    }
+}
+
+/// One line of manifest.json.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ManifestEntry {
+    pub index: usize,
+    pub id: String,
+    pub folder: PathBuf,
+    pub grid_point: Vec<(String, String)>,
+    pub replica: u32,
+    pub seed: u64,
+    pub strain_target: f64,
+    pub status: RunState,
+    pub strain: f64,
+    pub error: Option<String>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Manifest {
+    pub campaign: String,
+    pub runs: Vec<ManifestEntry>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct ProgressRecord {
+    strain: f64,
+    step: u64,
+}
+
+/// The state of one run folder.
+pub fn run_state(dir: &Path) -> (RunState, f64, Option<String>) {
+    let summary = || pairdrag_io::read_json::<serde_json::Value>(&dir.join("summary.json")).ok();
+    if pairdrag_io::is_done(dir) {
+        let strain = summary()
+            .and_then(|s| s["strain"].as_f64())
+            .unwrap_or(f64::NAN);
+        return (RunState::Done, strain, None);
+    }
+    if let Some(s) = summary().filter(|s| s["status"] == "failed") {
+        let strain = s["strain"].as_f64().unwrap_or(f64::NAN);
+        return (
+            RunState::Failed,
+            strain,
+            s["error"].as_str().map(String::from),
+        );
+    }
+    if !dir.join("run.json").exists() {
+        return (RunState::Pending, 0.0, None);
+    }
+    let progress = dir.join(PROGRESS);
+    let strain = pairdrag_io::read_json::<ProgressRecord>(&progress)
+        .map(|p| p.strain)
+        .unwrap_or(0.0);
+    let fresh = std::fs::metadata(&progress)
+        .and_then(|m| m.modified())
+        .ok()
+        .and_then(|t| SystemTime::now().duration_since(t).ok())
+        .is_some_and(|age| age < RUNNING_WINDOW);
+    let state = if fresh {
+        RunState::Running
+    } else {
+        RunState::Interrupted
+    };
+    (state, strain, None)
+}
+
+fn entry(campaign_dir: &Path, spec: &RunSpec) -> ManifestEntry {
+    let (status, strain, error) = run_state(&campaign_dir.join(&spec.folder));
+    ManifestEntry {
+        index: spec.index,
+        id: spec.id.clone(),
+        folder: spec.folder.clone(),
+        grid_point: spec.grid_point.clone(),
+        replica: spec.replica,
+        seed: spec.seed,
+        strain_target: spec.config.run.strain,
+        status,
+        strain,
+        error,
+    }
+}
+
+/// Writes manifest.json from a scan of the run folders (per-process temporary name, rename).
+pub fn write_manifest(campaign_dir: &Path, campaign: &Campaign) -> Result<Manifest, RunError> {
+    let manifest = Manifest {
+        campaign: campaign.name().to_string(),
+        runs: campaign
+            .runs()
+            .iter()
+            .map(|s| entry(campaign_dir, s))
+            .collect(),
+    };
+    let path = campaign_dir.join(MANIFEST);
+    let tmp = campaign_dir.join(format!("{MANIFEST}.{}.tmp", std::process::id()));
+    let text = serde_json::to_vec_pretty(&manifest).expect("manifest serialises");
+    std::fs::write(&tmp, text)
+        .and_then(|_| std::fs::rename(&tmp, &path))
+        .map_err(|e| RunError::BadInput(format!("{}: cannot write: {e}", path.display())))?;
+    Ok(manifest)
+}
+
+/// Reads manifest.json and refreshes every status from the run folders.
+pub fn campaign_status(campaign_dir: &Path) -> Result<Manifest, RunError> {
+    let path = campaign_dir.join(MANIFEST);
+    let mut m: Manifest = pairdrag_io::read_json(&path).map_err(|e| {
+        RunError::BadInput(format!(
+            "{e} (is {} a campaign folder?)",
+            campaign_dir.display()
+        ))
+    })?;
+    for e in &mut m.runs {
+        let (status, strain, error) = run_state(&campaign_dir.join(&e.folder));
+        e.status = status;
+        e.strain = strain;
+        e.error = error;
+    }
+    Ok(m)
+}
+
+/// Creates `out_root/<name>` with a copy of the campaign file, or checks that an existing
+/// one holds the same campaign. Returns the campaign folder.
+pub fn prepare_folder(
+    campaign: &Campaign,
+    source_text: &str,
+    out_root: &Path,
+) -> Result<PathBuf, RunError> {
+    let dir = out_root.join(campaign.name());
+    let copy = dir.join(CAMPAIGN_COPY);
+    if copy.exists() {
+        let text = std::fs::read_to_string(&copy)
+            .map_err(|e| RunError::BadInput(format!("{}: {e}", copy.display())))?;
+        let theirs = crate::spec::CampaignFile::from_toml(&text, &copy.to_string_lossy())
+            .map(|f| f.canonical_text())
+            .unwrap_or_default();
+        if theirs != campaign.canonical_text() {
+            return Err(RunError::BadInput(format!(
+                "{}: holds results of a different campaign file ({} differs from {}); \
+                 nothing was changed: choose another --out or rename the campaign",
+                dir.display(),
+                copy.display(),
+                campaign.source
+            )));
+        }
+        return Ok(dir);
+    }
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| RunError::BadInput(format!("{}: cannot create: {e}", dir.display())))?;
+    // several shards may start at once: per-process temporary name, atomic rename, then
+    // check that what landed is this campaign
+    let tmp = dir.join(format!("{CAMPAIGN_COPY}.{}.tmp", std::process::id()));
+    std::fs::write(&tmp, source_text)
+        .and_then(|_| std::fs::rename(&tmp, &copy))
+        .map_err(|e| RunError::BadInput(format!("{}: cannot write: {e}", copy.display())))?;
+    prepare_folder(campaign, source_text, out_root)
+}
+
+/// What a campaign driver shows while it runs.
+pub trait CampaignProgress: Sync {
+    fn started(&self, spec: &RunSpec);
+    fn sample(&self, spec: &RunSpec, strain: f64, steps_per_second: f64);
+    /// `strain` is what the run added to the campaign's total (its target strain on success).
+    fn finished(&self, spec: &RunSpec, state: RunState, message: Option<&str>);
+}
+
+/// No display.
+pub struct Silent;
+
+impl CampaignProgress for Silent {
+    fn started(&self, _: &RunSpec) {}
+    fn sample(&self, _: &RunSpec, _: f64, _: f64) {}
+    fn finished(&self, _: &RunSpec, _: RunState, _: Option<&str>) {}
+}
+
+/// Per-run observer: forwards progress and keeps progress.json fresh (every ~5 s).
+struct RunProgress<'a> {
+    spec: &'a RunSpec,
+    dir: PathBuf,
+    shown: &'a dyn CampaignProgress,
+    last_write: Instant,
+    last_step: (Instant, u64),
+}
+
+impl Observer for RunProgress<'_> {
+    fn sample(&mut self, s: &Sample) -> Result<(), ObserverError> {
+        let (t0, step0) = self.last_step;
+        let dt = t0.elapsed().as_secs_f64();
+        let rate = if dt > 0.0 {
+            s.step.saturating_sub(step0) as f64 / dt
+        } else {
+            0.0
+        };
+        self.last_step = (Instant::now(), s.step);
+        self.shown.sample(self.spec, s.strain, rate);
+        if self.last_write.elapsed() > Duration::from_secs(5) || s.index == 0 {
+            let rec = ProgressRecord {
+                strain: s.strain,
+                step: s.step,
+            };
+            pairdrag_io::write_json_atomic(&self.dir.join(PROGRESS), &rec)?;
+            self.last_write = Instant::now();
+        }
+        Ok(())
+    }
+}
+
+/// How a campaign (or one shard of it) ended.
+#[derive(Clone, Debug, Default)]
+pub struct CampaignReport {
+    pub done: usize,
+    pub skipped: usize,
+    pub failed: Vec<(String, String)>,
+}
+
+/// Runs this shard's runs of the campaign in `dir` (from [`prepare_folder`]).
+pub fn run_campaign(
+    campaign: &Campaign,
+    dir: &Path,
+    opts: &CampaignOptions,
+    shown: &dyn CampaignProgress,
+) -> Result<CampaignReport, RunError> {
+    write_manifest(dir, campaign)?;
+    let mut todo: Vec<&RunSpec> = campaign
+        .runs()
+        .iter()
+        .filter(|s| opts.shard.contains(s.index))
+        .collect();
+    todo.sort_by(|a, b| {
+        Campaign::estimated_cost(b)
+            .total_cmp(&Campaign::estimated_cost(a))
+            .then(a.index.cmp(&b.index))
+    });
+    let next = AtomicUsize::new(0);
+    let report = Mutex::new(CampaignReport::default());
+    let manifest_lock = Mutex::new(());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.jobs.max(1))
+        .build()
+        .map_err(|e| RunError::BadInput(format!("--jobs {}: {e}", opts.jobs)))?;
+    pool.scope(|scope| {
+        for _ in 0..opts.jobs.max(1) {
+            scope.spawn(|_| loop {
+                let k = next.fetch_add(1, Ordering::SeqCst);
+                let Some(spec) = todo.get(k) else { return };
+                let run_dir = dir.join(&spec.folder);
+                shown.started(spec);
+                let mut progress = RunProgress {
+                    spec,
+                    dir: run_dir.clone(),
+                    shown,
+                    last_write: Instant::now(),
+                    last_step: (Instant::now(), 0),
+                };
+                let run_opts = RunOptions {
+                    threads: opts.threads_per_run,
+                    resume: true,
+                    checkpoint_seconds: opts.checkpoint_seconds,
+                };
+                let result = run_point(&spec.config, &run_dir, &run_opts, &mut progress);
+                let _ = std::fs::remove_file(run_dir.join(PROGRESS));
+                let mut r = report.lock().expect("report lock");
+                match result {
+                    Ok(RunOutcome::Finished(_)) => {
+                        r.done += 1;
+                        shown.finished(spec, RunState::Done, None);
+                    }
+                    Ok(RunOutcome::AlreadyDone) => {
+                        r.skipped += 1;
+                        shown.finished(spec, RunState::Done, Some("already done"));
+                    }
+                    Err(e) => {
+                        let msg = e.to_string();
+                        r.failed.push((spec.id.clone(), msg.clone()));
+                        shown.finished(spec, RunState::Failed, Some(&msg));
+                    }
+                }
+                drop(r);
+                let _guard = manifest_lock.lock().expect("manifest lock");
+                let _ = write_manifest(dir, campaign);
+            });
+        }
+    });
+    write_manifest(dir, campaign)?;
+    let mut r = report.into_inner().expect("report lock");
+    r.failed.sort();
+    Ok(r)
+}
+
+/// The sbatch script for a campaign as a job array of `tasks` shards.
+pub fn slurm_script(
+    campaign: &Campaign,
+    campaign_file: &Path,
+    out_root: &Path,
+    tasks: usize,
+    jobs: usize,
+    threads_per_run: usize,
+    binary: &Path,
+) -> String {
+    let cpus = jobs * threads_per_run;
+    let logs = out_root.join(campaign.name()).join("slurm");
+    format!(
+        "#!/bin/bash\n\
+         # Campaign '{name}' ({runs} runs) as a Slurm job array: task K runs shard K/{tasks}\n\
+         # (runs with index mod {tasks} == K). Resubmitting resumes: finished runs are skipped,\n\
+         # interrupted ones continue from their checkpoints. Written by `pairdrag slurm`.\n\
+         #SBATCH --job-name=pairdrag-{name}\n\
+         #SBATCH --array=0-{last}\n\
+         #SBATCH --ntasks=1\n\
+         #SBATCH --cpus-per-task={cpus}\n\
+         #SBATCH --output={logs}/task-%a.out\n\
+         set -euo pipefail\n\
+         mkdir -p {logs}\n\
+         exec {bin} campaign {file} --out {out} --shard \"${{SLURM_ARRAY_TASK_ID}}/{tasks}\" \\\n    \
+         --jobs {jobs} --threads-per-run {threads_per_run}\n",
+        name = campaign.name(),
+        runs = campaign.len(),
+        last = tasks.saturating_sub(1),
+        logs = logs.display(),
+        bin = binary.display(),
+        file = campaign_file.display(),
+        out = out_root.display(),
+    )
+}

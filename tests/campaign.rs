@@ -1,0 +1,335 @@
+//! End-to-end tests of `pairdrag campaign` / `status` / `slurm`: resume after SIGKILL gives
+//! bit-identical files, shards add up to the whole, bad campaign files are refused, a failed
+//! run does not stop the others.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_pairdrag"))
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+const TINY: &str = r#"
+name = "tiny"
+replicas = 2
+seed = 5
+[grid]
+pe = [300.0, 1000.0]
+n = [64]
+[base.run]
+strain = 0.5
+warmup_strain = 0.1
+sample_every = 0.01
+frames_every = 0.1
+[base.output]
+row_group_rows = 1024
+"#;
+
+fn write(dir: &Path, name: &str, body: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, body).unwrap();
+    p
+}
+
+/// Every file under `root` with the given extension, relative path → bytes.
+fn files(root: &Path, ext: &str) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = vec![];
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == ext) {
+                out.push((
+                    p.strip_prefix(root).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                ));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+fn physics(summary: &Path) -> Vec<String> {
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(summary).unwrap()).unwrap();
+    [
+        "viscosity",
+        "n1_over_pe",
+        "n2_over_pe",
+        "contact_coordination",
+        "steps",
+        "rejected_steps",
+        "strain",
+    ]
+    .iter()
+    .map(|k| v[k].to_string())
+    .collect()
+}
+
+fn assert_same_results(a: &Path, b: &Path) {
+    let (fa, fb) = (files(a, "parquet"), files(b, "parquet"));
+    assert_eq!(fa.len(), 4 * 3, "3 Parquet files per run");
+    assert_eq!(fa.len(), fb.len());
+    for ((pa, ba), (pb, bb)) in fa.iter().zip(&fb) {
+        assert_eq!(pa, pb);
+        assert!(ba == bb, "{} differs", pa.display());
+    }
+    for (p, _) in files(a, "json")
+        .iter()
+        .filter(|(p, _)| p.ends_with("summary.json"))
+    {
+        assert_eq!(physics(&a.join(p)), physics(&b.join(p)), "{}", p.display());
+    }
+}
+
+/// Whether a checkpoint.bin exists under `root`; tolerant of folders vanishing meanwhile
+/// (the campaign is running).
+fn any_checkpoint(root: &Path) -> bool {
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.file_name().is_some_and(|n| n == "checkpoint.bin") {
+                return true;
+            }
+            if p.is_dir() {
+                stack.push(p);
+            }
+        }
+    }
+    false
+}
+
+#[test]
+fn killed_campaign_resumes_bit_identical_and_shards_add_up() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = write(tmp.path(), "tiny.toml", TINY);
+    let f = file.to_str().unwrap();
+    let reference = tmp.path().join("ref");
+    let o = run(&[
+        "campaign",
+        f,
+        "--out",
+        reference.to_str().unwrap(),
+        "--jobs",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+
+    // kill with SIGKILL at several moments, each time resuming with the same command
+    let killed = tmp.path().join("killed");
+    let k = killed.to_str().unwrap();
+    let mut interrupted = 0;
+    for extra_ms in [0u64, 30, 150, 400] {
+        let mut child = bin()
+            .args([
+                "campaign",
+                f,
+                "--out",
+                k,
+                "--jobs",
+                "2",
+                "--checkpoint-every",
+                "0.05",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let t0 = Instant::now();
+        while !any_checkpoint(&killed) && t0.elapsed() < Duration::from_secs(20) {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        std::thread::sleep(Duration::from_millis(extra_ms));
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        let o = run(&["status", killed.join("tiny").to_str().unwrap()]);
+        interrupted += usize::from(text(&o).contains("interrupted"));
+    }
+    assert!(interrupted > 0, "no kill landed inside a run");
+    let o = run(&["campaign", f, "--out", k, "--jobs", "2"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_same_results(&reference.join("tiny"), &killed.join("tiny"));
+    // nothing of the resume machinery is left behind
+    assert!(!any_checkpoint(&killed));
+
+    // two shards running at the same time in one folder equal the unsharded campaign
+    let sharded = tmp.path().join("sharded");
+    let s = sharded.to_str().unwrap();
+    let children: Vec<_> = ["0/2", "1/2"]
+        .iter()
+        .map(|sh| {
+            bin()
+                .args(["campaign", f, "--out", s, "--jobs", "1", "--shard", sh])
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    for c in children {
+        let o = c.wait_with_output().unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    assert_same_results(&reference.join("tiny"), &sharded.join("tiny"));
+    let o = run(&["status", sharded.join("tiny").to_str().unwrap()]);
+    assert!(text(&o).contains("4 done"), "{}", text(&o));
+
+    // a finished campaign run again does nothing and succeeds
+    let o = run(&["campaign", f, "--out", reference.to_str().unwrap()]);
+    assert!(
+        o.status.success() && text(&o).contains("4 already done"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn bad_campaign_files_are_refused_before_anything_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let cases = [
+        (TINY.replace("seed = 5", "seed = 5\ncolour = 1"), "colour"),
+        (TINY.replace("pe = [300.0, 1000.0]", "pe = []"), "grid.pe"),
+        (TINY.replace("n = [64]", "n = [64]\nfoo = [1]"), "grid.foo"),
+        (
+            TINY.replace("pe = [300.0, 1000.0]", "pe = [300.0, -1.0]"),
+            "grid.pe",
+        ),
+        (TINY.replace("replicas = 2", "replicas = 0"), "replicas"),
+        (
+            TINY.replace("strain = 0.5", "strain = 0.5\ncutof = 1"),
+            "cutof",
+        ),
+    ];
+    for (body, key) in cases {
+        let file = write(tmp.path(), "bad.toml", &body);
+        let o = run(&[
+            "campaign",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{key}: {}", text(&o));
+        assert!(text(&o).contains(key), "message lacks {key}: {}", text(&o));
+        assert!(!out.exists(), "{key}: nothing may be written");
+    }
+}
+
+#[test]
+fn a_different_campaign_never_overwrites_results() {
+    let tmp = tempfile::tempdir().unwrap();
+    let body = TINY
+        .replace("strain = 0.5", "strain = 0.02")
+        .replace("warmup_strain = 0.1", "warmup_strain = 0.0")
+        .replace("replicas = 2", "replicas = 1");
+    let file = write(tmp.path(), "a.toml", &body);
+    let out = tmp.path().join("out");
+    let o = run(&[
+        "campaign",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let before = files(&out, "parquet");
+    let other = write(tmp.path(), "b.toml", &body.replace("seed = 5", "seed = 6"));
+    let o = run(&[
+        "campaign",
+        other.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("different campaign"), "{}", text(&o));
+    assert!(before == files(&out, "parquet"));
+}
+
+#[test]
+fn a_failed_run_is_isolated_and_reported() {
+    let tmp = tempfile::tempdir().unwrap();
+    // without a spring, soft-regularised hard spheres run into each other: the hard-sphere
+    // run fails (time step collapse), the coated one finishes
+    let body = r#"
+name = "mixed"
+replicas = 1
+seed = 1
+[grid]
+n = [64]
+"model.law" = ["coated", "hard_sphere"]
+[base.model]
+hs_spring_k = 0.0
+regularisation = 0.1
+brownian = false
+[base.run]
+strain = 0.3
+warmup_strain = 0.0
+sample_every = 0.01
+"#;
+    let file = write(tmp.path(), "mixed.toml", body);
+    let out = tmp.path().join("out");
+    let o = run(&[
+        "campaign",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--jobs",
+        "2",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let o = run(&["status", out.join("mixed").to_str().unwrap()]);
+    let t = text(&o);
+    assert!(t.contains("1 done") && t.contains("1 failed"), "{t}");
+    assert!(t.contains("time step"), "the failure names its cause: {t}");
+    let manifest: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("mixed").join("manifest.json")).unwrap(),
+    )
+    .unwrap();
+    let failed: Vec<_> = manifest["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| r["status"] == "failed")
+        .collect();
+    assert_eq!(failed.len(), 1);
+    assert!(failed[0]["error"].as_str().unwrap().contains("step"));
+}
+
+#[test]
+fn slurm_script_runs_one_shard_per_array_task() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = write(tmp.path(), "tiny.toml", TINY);
+    let o = run(&[
+        "slurm",
+        file.to_str().unwrap(),
+        "--tasks",
+        "3",
+        "--results",
+        "/scratch/r",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let s = String::from_utf8_lossy(&o.stdout);
+    assert!(s.starts_with("#!/bin/bash"));
+    assert!(s.contains("#SBATCH --array=0-2"), "{s}");
+    assert!(s.contains("--shard \"${SLURM_ARRAY_TASK_ID}/3\""), "{s}");
+    assert!(s.contains("--out /scratch/r"), "{s}");
+}

@@ -511,6 +511,38 @@ impl Simulation {
         })
     }
 
+    /// Solves a stage: on sampling steps the deterministic and the Brownian parts apart (the
+    /// bonds and the stress split need them), otherwise their sum in one solve.
+    fn solve_stage(&mut self, which: Stage, sampling: bool) -> Result<(), SimError> {
+        let (name, out, out_b) = match which {
+            Stage::Zero => (STAGE0, Out::U0, Out::U0B),
+            Stage::One => (STAGE1, Out::U1, Out::U1B),
+        };
+        if sampling {
+            self.solve_into(name, which, Rhs::Deterministic, out, true)?;
+            if self.cfg.model.brownian {
+                self.solve_into(name, which, Rhs::Brownian, out_b, false)?;
+            }
+            Ok(())
+        } else {
+            self.solve_into(name, which, Rhs::Total, out, true)
+        }
+    }
+
+    /// Total non-affine velocity of particle k at a stage (`split`: solved in two parts).
+    #[inline]
+    fn total_velocity(&self, which: Stage, split: bool, k: usize) -> V3 {
+        let (u, u_b) = match which {
+            Stage::Zero => (&self.u0, &self.u0_b),
+            Stage::One => (&self.u1, &self.u1_b),
+        };
+        if split {
+            add(u[k], u_b[k])
+        } else {
+            u[k]
+        }
+    }
+
     /// One accepted step (with as many rejected attempts as needed).
     fn step(
         &mut self,
@@ -581,25 +613,14 @@ impl Simulation {
                     [0.0; 3]
                 };
             }
-            // stage 0
-            if sampling {
-                self.solve_into(STAGE0, Stage::Zero, Rhs::Deterministic, Out::U0, true)?;
-                if brownian {
-                    self.solve_into(STAGE0, Stage::Zero, Rhs::Brownian, Out::U0B, false)?;
-                }
-            } else {
-                self.solve_into(STAGE0, Stage::Zero, Rhs::Total, Out::U0, true)?;
-            }
-            let u0_total = |s: &Self, k: usize| {
-                if sampling && brownian {
-                    add(s.u0[k], s.u0_b[k])
-                } else {
-                    s.u0[k]
-                }
-            };
+            let split = sampling && brownian;
+            self.solve_stage(Stage::Zero, sampling)?;
             for k in 0..n {
                 let p = self.pos[k];
-                let v = add(u0_total(self, k), [rate * p[1], 0.0, 0.0]);
+                let v = add(
+                    self.total_velocity(Stage::Zero, split, k),
+                    [rate * p[1], 0.0, 0.0],
+                );
                 self.x_pred[k] = add(p, scale(dt, v));
             }
             let strain1 = if lands {
@@ -613,21 +634,15 @@ impl Simulation {
             if overlap.is_none() {
                 self.comps1 = self.components_of(Stage::One);
                 self.st1.deterministic_forcing(rate, &mut self.fc1);
-                if sampling {
-                    self.solve_into(STAGE1, Stage::One, Rhs::Deterministic, Out::U1, true)?;
-                    if brownian {
-                        self.solve_into(STAGE1, Stage::One, Rhs::Brownian, Out::U1B, false)?;
-                    }
-                } else {
-                    self.solve_into(STAGE1, Stage::One, Rhs::Total, Out::U1, true)?;
-                }
+                self.solve_stage(Stage::One, sampling)?;
                 for k in 0..n {
-                    let u1 = if sampling && brownian {
-                        add(self.u1[k], self.u1_b[k])
-                    } else {
-                        self.u1[k]
-                    };
-                    let u_mean = scale(0.5, add(u0_total(self, k), u1));
+                    let u_mean = scale(
+                        0.5,
+                        add(
+                            self.total_velocity(Stage::Zero, split, k),
+                            self.total_velocity(Stage::One, split, k),
+                        ),
+                    );
                     let y_mean = 0.5 * (self.pos[k][1] + self.x_pred[k][1]);
                     let d = scale(dt, add(u_mean, [rate * y_mean, 0.0, 0.0]));
                     self.x_new[k] = add(self.pos[k], d);
@@ -661,11 +676,7 @@ impl Simulation {
                 self.emit_sample(dt, frame, observer)?;
             }
             for k in 0..n {
-                self.u_prev[k] = if sampling && brownian {
-                    add(self.u1[k], self.u1_b[k])
-                } else {
-                    self.u1[k]
-                };
+                self.u_prev[k] = self.total_velocity(Stage::One, split, k);
             }
             if self.u_prev.iter().flatten().any(|c| !c.is_finite()) {
                 return Err(SimError::NonFinite {

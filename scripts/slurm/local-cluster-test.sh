@@ -10,7 +10,9 @@
 # 3. builds the release binary, runs a tiny campaign locally (`campaign --jobs 1`), runs the
 #    same campaign as a 2-task job array (`pairdrag slurm ... --tasks 2`, `sbatch --wait`);
 # 4. checks that both produced the same Parquet files byte for byte (2 runs x 3 files) and
-#    that `pairdrag status` reports 2 done.
+#    that `pairdrag status` reports 2 done;
+# 5. resubmits the same script and checks that both tasks skip their (DONE) run and that no
+#    Parquet file changes.
 # The cluster is shut down and STATE removed on exit, pass or fail. Safe to run repeatedly.
 # Environment: CTLD_PORT (6817), SLURMD_PORT (6818), JOB_TIMEOUT seconds (3600),
 # KEEP_STATE=1 to keep STATE for inspection (the daemons are still stopped).
@@ -161,6 +163,13 @@ for i in $(seq 60); do
 done
 [[ $state == idle ]] || die "node $NODE not idle after 30 s (state: '${state:-no answer}')"
 log "cluster up: node $NODE idle"
+# Only loopback: every listener on the two ports must be bound to 127.0.0.1.
+for p in "$CTLD_PORT" "$SLURMD_PORT"; do
+    bad=$(awk -v port=":$(printf '%04X' "$p")" \
+        'FNR > 1 && $4 == "0A" && substr($2, length($2) - 4) == port && $2 != "0100007F" port { print $2 }' \
+        /proc/net/tcp /proc/net/tcp6 2>/dev/null || true)
+    [[ -z $bad ]] || die "port $p is listening on a non-loopback address ($bad)"
+done
 
 # --- 3. build, campaign locally, campaign on Slurm ----------------------------------------
 log "cargo build --release (waits if another build holds the lock)"
@@ -199,7 +208,8 @@ JOB=$WORK/job.sbatch
 # submission (the script's own `mkdir -p` comes too late: the tasks die with signal 53,
 # "Could not open stdout file"). Create it, as a user must (README).
 logdir=$(sed -n 's|^#SBATCH --output=\(.*\)/[^/]*$|\1|p' "$JOB")
-if [[ -n $logdir && ! -d $logdir ]]; then
+[[ -n $logdir ]] || die "no '#SBATCH --output=DIR/FILE' line in $JOB"
+if [[ ! -d $logdir ]]; then
     log "note: creating the --output folder $logdir before sbatch (pairdrag slurm does not)"
     mkdir -p "$logdir"
 fi
@@ -226,6 +236,19 @@ while IFS= read -r f; do
     cmp "$LOCAL/slurmtest/$f" "$SLURMOUT/slurmtest/$f" || die "$f differs between local and Slurm runs"
 done <<<"$local_files"
 log "6 parquet files identical (local vs Slurm)"
+
+# --- 5. resume: resubmitting the same script skips the DONE runs, rewrites nothing ---------
+log "resubmitting $JOB (every run is DONE: nothing to do)"
+if ! timeout "$JOB_TIMEOUT" sbatch --wait "$JOB"; then
+    die "second sbatch --wait $JOB failed"
+fi
+for k in 0 1; do
+    grep -q '0 runs finished, 1 already done, 0 failed' "$logdir/task-$k.out" ||
+        die "task $k of the resubmitted job did not report its run as already done"
+done
+while IFS= read -r f; do
+    cmp "$LOCAL/slurmtest/$f" "$SLURMOUT/slurmtest/$f" || die "$f changed on resubmission"
+done <<<"$local_files"
 
 status=$("$BIN" status "$SLURMOUT/slurmtest") || { echo "$status" >&2; die "pairdrag status exited non-zero"; }
 echo "$status"

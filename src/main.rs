@@ -369,6 +369,15 @@ fn slurm_command(
     }
     let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
     let binary = std::env::current_exe().unwrap_or_else(|_| PathBuf::from("pairdrag"));
+    // Slurm opens the --output file before the script runs, so its folder must exist now
+    let logs = abs(&results).join(campaign.name()).join("slurm");
+    if let Err(e) = std::fs::create_dir_all(&logs) {
+        eprintln!(
+            "error: {}: cannot create the log folder: {e}",
+            logs.display()
+        );
+        return 2;
+    }
     let script = slurm_script(
         &campaign,
         &abs(&file),

@@ -331,5 +331,7 @@ fn slurm_script_runs_one_shard_per_array_task() {
     assert!(s.starts_with("#!/bin/bash"));
     assert!(s.contains("#SBATCH --array=0-2"), "{s}");
     assert!(s.contains("--shard \"${SLURM_ARRAY_TASK_ID}/3\""), "{s}");
-    assert!(s.contains("--out /scratch/r"), "{s}");
+    assert!(s.contains(&format!("--out {}", results.display())), "{s}");
+    // Slurm opens the log file before the script runs: its folder must exist already
+    assert!(results.join("tiny").join("slurm").is_dir());
 }

@@ -318,13 +318,14 @@ sample_every = 0.01
 fn slurm_script_runs_one_shard_per_array_task() {
     let tmp = tempfile::tempdir().unwrap();
     let file = write(tmp.path(), "tiny.toml", TINY);
+    let results = tmp.path().join("r");
     let o = run(&[
         "slurm",
         file.to_str().unwrap(),
         "--tasks",
         "3",
         "--results",
-        "/scratch/r",
+        results.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o));
     let s = String::from_utf8_lossy(&o.stdout);

@@ -160,6 +160,9 @@ pub struct ModelConfig {
     pub spring_p: f64,
     /// Pair drag acts for gaps h < cutoff (default 0.25 d = LF_DEM's 0.5 a) [ASSUMED].
     pub cutoff: f64,
+    /// Shift α by α(h_c) so that it vanishes continuously at the cutoff (default true; false
+    /// leaves a jump in R there, physics.md §2.4) [ASSUMED].
+    pub cutoff_shift: bool,
     /// One-body drag relative to the affine flow, as a fraction of Stokes drag 6πηa
     /// (default 0.01; 0 switches it off and uses the zero-mode projection) [ASSUMED].
     pub background_drag: f64,
@@ -195,6 +198,7 @@ impl Default for ModelConfig {
             spring_k: 1e5,
             spring_p: 1.0,
             cutoff: 0.25,
+            cutoff_shift: true,
             background_drag: 0.01,
             brownian: true,
             shear_modes: false,
@@ -210,7 +214,8 @@ impl Default for ModelConfig {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct RunControl {
-    /// Total strain γ̇t to simulate (default 5).
+    /// Total strain γ̇t to simulate (default 5: a short run; production runs per physics.md
+    /// §9.1 set 60 with warmup 10, as `campaigns/melrose2000.toml` does).
     pub strain: f64,
     /// Strain before the production window of summary.json (default 1).
     pub warmup_strain: f64,

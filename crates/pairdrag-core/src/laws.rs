@@ -270,7 +270,7 @@ pub struct PairLaw {
     pub contact_range: f64,
     /// Drag cutoff h_c.
     pub cutoff: f64,
-    /// α(h_c) subtracted below the cutoff (§2.4).
+    /// α(h_c) subtracted below the cutoff (§2.4); 0 with `cutoff_shift = false`.
     pub shift: f64,
     /// Inner guard h_min (§2.5): gaps are evaluated at max(h, h_min).
     pub min_gap: f64,
@@ -325,7 +325,9 @@ impl PairLaw {
             shift: 0.0,
             min_gap: m.min_gap,
         };
-        law.shift = law.alpha_unshifted(m.cutoff);
+        if m.cutoff_shift {
+            law.shift = law.alpha_unshifted(m.cutoff);
+        }
         law
     }
 
@@ -379,11 +381,12 @@ impl PairLaw {
         }
     }
 
-    /// Coat relaxation time τ_c(h) = α(h)/k(h) (physics.md §3.3), ∞ without a spring.
+    /// Coat relaxation time τ_c(h) = α_c(h)/k(h) (physics.md §3.3, unshifted α), ∞ without
+    /// a spring.
     pub fn relaxation_time(&self, h: f64) -> f64 {
         let k = self.spring(h).stiffness;
         if k > 0.0 {
-            self.eval(h).alpha / k
+            self.alpha_unshifted(h) / k
         } else {
             f64::INFINITY
         }
@@ -470,6 +473,17 @@ mod tests {
         assert!(law.eval(0.25 - 1e-9).alpha < 1e-6);
         assert_eq!(law.eval(0.25).alpha, 0.0);
         assert!(rel(law.eval(0.1).alpha, 5.0 - 2.0) < 1e-12);
+    }
+
+    #[test]
+    fn cutoff_shift_can_be_switched_off() {
+        let law = PairLaw::from_model(&ModelConfig {
+            cutoff_shift: false,
+            ..ModelConfig::default()
+        });
+        assert_eq!(law.shift, 0.0);
+        assert!(rel(law.eval(0.1).alpha, 5.0) < 1e-12);
+        assert_eq!(law.eval(0.25).alpha, 0.0); // a jump at the cutoff
     }
 
     #[test]

@@ -194,14 +194,28 @@ impl RebuildTracker {
             .zip(step.par_iter())
             .for_each(|(d, s)| *d = crate::vec3::add(*d, *s));
     }
-    pub fn needs_rebuild(&self, strain: f64) -> bool {
+    /// Bound on how much any pair separation has changed since the build, at `strain`.
+    pub fn bound(&self, strain: f64) -> f64 {
         let max_d = self
             .displacement
             .iter()
             .map(|&d| norm(d))
             .fold(0.0, f64::max);
         2.0 * max_d + (self.range + self.skin) * (strain - self.strain_at_build).abs()
-            >= 0.5 * self.skin
+    }
+
+    pub fn needs_rebuild(&self, strain: f64) -> bool {
+        self.bound(strain) >= 0.5 * self.skin
+    }
+
+    /// Whether the list still holds every pair within `range − skin` after a further step
+    /// with non-affine displacements up to `step_max` reaching `strain`.
+    pub fn covers_step(&self, strain: f64, step_max: f64) -> bool {
+        self.bound(strain) + 2.0 * step_max < self.skin
+    }
+
+    pub fn skin(&self) -> f64 {
+        self.skin
     }
 }
 

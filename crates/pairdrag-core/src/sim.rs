@@ -445,10 +445,6 @@ impl Simulation {
         out: Out,
         warm: bool,
     ) -> Result<(), SimError> {
-        let pairs = match which {
-            Stage::Zero => &self.st0,
-            Stage::One => &self.st1,
-        };
         let fc = match which {
             Stage::Zero => &self.fc0,
             Stage::One => &self.fc1,
@@ -460,14 +456,17 @@ impl Simulation {
                 Rhs::Total => add(fc[k], self.fb[k]),
             };
         }
-        let x = match out {
-            Out::U0 => &mut self.u0,
-            Out::U1 => &mut self.u1,
-            Out::U0B => &mut self.u0_b,
-            Out::U1B => &mut self.u1_b,
-        };
-        if warm {
-            x.copy_from_slice(&self.u_prev);
+        // warm start: the predictor from the previous step's velocities, the corrector from
+        // the predictor's; without background drag cold, so that null modes (rattlers,
+        // floppy modes, rotations of finite clusters) carry no velocity (the ζ → 0⁺ limit)
+        let mut x = std::mem::take(self.velocity_mut(out));
+        if warm && self.zeta > 0.0 {
+            let src = match (which, out) {
+                (Stage::Zero, _) => &self.u_prev,
+                (Stage::One, Out::U1) => &self.u0,
+                (Stage::One, _) => &self.u0_b,
+            };
+            x.copy_from_slice(src);
         } else {
             x.iter_mut().for_each(|v| *v = [0.0; 3]);
         }
@@ -476,19 +475,23 @@ impl Simulation {
             Stage::One => self.comps1.as_ref(),
         };
         let op = Resistance {
-            pairs,
+            pairs: match which {
+                Stage::Zero => &self.st0,
+                Stage::One => &self.st1,
+            },
             zeta: self.zeta,
         };
-        let st = solve(
+        let result = solve(
             &op,
             comps,
             &self.rhs,
-            x,
+            &mut x,
             self.cfg.run.cg_tolerance,
             self.cfg.run.cg_max_iterations,
             &mut self.cg,
-        )
-        .map_err(|source| SimError::Solver {
+        );
+        *self.velocity_mut(out) = x;
+        let st = result.map_err(|source| SimError::Solver {
             step: self.step,
             strain: self.strain,
             stage,
@@ -501,6 +504,15 @@ impl Simulation {
         Ok(())
     }
 
+    fn velocity_mut(&mut self, out: Out) -> &mut Vec<V3> {
+        match out {
+            Out::U0 => &mut self.u0,
+            Out::U1 => &mut self.u1,
+            Out::U0B => &mut self.u0_b,
+            Out::U1B => &mut self.u1_b,
+        }
+    }
+
     fn components_of(&self, which: Stage) -> Option<Components> {
         let pairs = match which {
             Stage::Zero => &self.st0,
@@ -509,6 +521,11 @@ impl Simulation {
         (self.zeta == 0.0).then(|| {
             Components::from_pairs(pairs.n_particles(), pairs.pairs.iter().map(|p| (p.i, p.j)))
         })
+    }
+
+    fn rebuild_list(&mut self, b: &LeesEdwardsBox) {
+        self.list = build_verlet_list(b, &self.pos, self.list.range);
+        self.tracker.reset(self.strain);
     }
 
     /// Solves a stage: on sampling steps the deterministic and the Brownian parts apart (the
@@ -555,8 +572,7 @@ impl Simulation {
         let rate = self.rate;
         let b0 = self.le_box(self.strain);
         if self.tracker.needs_rebuild(self.strain) {
-            self.list = build_verlet_list(&b0, &self.pos, self.list.range);
-            self.tracker.reset(self.strain);
+            self.rebuild_list(&b0);
         }
         self.st0.update(&self.list, &b0, &self.pos, &self.law);
         if let Some(c) = self.st0.closest.filter(|c| c.gap <= self.law.min_gap) {
@@ -588,7 +604,11 @@ impl Simulation {
         if dt >= remaining * (1.0 - 1e-9) {
             dt = remaining;
             lands = true;
+        } else if dt > 0.5 * remaining {
+            // split what is left evenly rather than leave a sliver step
+            dt = 0.5 * remaining;
         }
+        let mut list_fresh = false;
         let mut halvings = 0u32;
         // the pair behind the latest rejection, else the one that set Δt
         let mut culprit = choice.pair;
@@ -651,6 +671,31 @@ impl Simulation {
                 }
                 overlap =
                     closest_gap(&self.list, &b1, &self.x_new).filter(|c| c.gap <= self.law.min_gap);
+                // the Verlet list must still hold every pair that can be in range at X' and X1
+                let step_max = (0..n)
+                    .map(|k| {
+                        let pred = sub(
+                            sub(self.x_pred[k], self.pos[k]),
+                            [rate * dt * self.pos[k][1], 0.0, 0.0],
+                        );
+                        norm(pred).max(norm(self.disp[k]))
+                    })
+                    .fold(0.0, f64::max);
+                if overlap.is_none() && !self.tracker.covers_step(strain1, step_max) {
+                    if !list_fresh && 2.0 * step_max < 0.5 * self.tracker.skin() {
+                        // rebuild at X0 and redo the attempt with the same Δt
+                        self.rebuild_list(&b0);
+                        list_fresh = true;
+                        self.st0.update(&self.list, &b0, &self.pos, &self.law);
+                        continue;
+                    }
+                    // one step moves particles by more than the skin allows: shorten it
+                    halvings += 1;
+                    self.stats.rejected_steps += 1;
+                    dt *= 0.5;
+                    lands = false;
+                    continue;
+                }
             }
             if let Some(c) = overlap {
                 culprit = Some((c.i, c.j, c.gap));

@@ -148,7 +148,8 @@ fn pdot(a: &[V3], b: &[V3], partials: &mut Vec<f64>) -> f64 {
 const CHUNKS_PER_TASK: usize = 16;
 
 /// Solves R x = b by PCG, starting from the x passed in. `components` enables the
-/// zero-mode projection (use it when ζ = 0).
+/// zero-mode projection (use it when ζ = 0). On convergence the true residual b − Rx is
+/// recomputed; the reported residual is that one (accepted up to 10·tol).
 ///
 /// Each iteration is three fused parallel passes over fixed chunks of particles:
 /// (1) q = R p with the partial sums of p·q; (2) x += αp, r −= αq, z = M⁻¹r with the partial
@@ -205,7 +206,32 @@ pub fn solve(
     let mut r_norm = pdot(&ws.r, &ws.r, &mut ws.partials).sqrt();
     let mut it = 0u32;
     let mut pairs_partials: Vec<(f64, f64)> = Vec::new();
-    while r_norm > tol * b_norm {
+    let mut restarts = 0;
+    loop {
+        if r_norm <= tol * b_norm {
+            // the recursively updated residual drifts in long, ill-conditioned solves:
+            // check the true one, and restart from it (at most twice) if it is too large
+            op.apply(x, &mut ws.q);
+            for ((r, q), bk) in ws.r.iter_mut().zip(&ws.q).zip(b) {
+                *r = sub(*bk, *q);
+            }
+            if let Some(c) = components {
+                c.project(&mut ws.r, &mut ws.sums);
+            }
+            r_norm = pdot(&ws.r, &ws.r, &mut ws.partials).sqrt();
+            if r_norm <= 10.0 * tol * b_norm || restarts == 2 {
+                break;
+            }
+            restarts += 1;
+            for ((z, r), m) in ws.z.iter_mut().zip(&ws.r).zip(&ws.inverse) {
+                *z = apply_block(m, *r);
+            }
+            if let Some(c) = components {
+                c.project(&mut ws.z, &mut ws.sums);
+            }
+            ws.p.copy_from_slice(&ws.z);
+            rz = pdot(&ws.r, &ws.z, &mut ws.partials);
+        }
         if it >= max_iterations {
             return Err(SolveError::NotConverged {
                 iterations: it,

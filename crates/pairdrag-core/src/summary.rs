@@ -1,7 +1,8 @@
 //! Online accumulator of the production-window means reported in summary.json
 //! (design.md §5). Samples with strain ≥ warmup_strain are kept as scalar series; the standard
 //! error of each mean is from batch means: the series is cut into B = 10 contiguous blocks
-//! (fewer when there are fewer samples), SE = sd(block means)/√B, which accounts for the
+//! (fewer when there are fewer than 20 samples: every block holds at least two; below four
+//! samples the error is NaN), SE = sd(block means)/√B, which accounts for the
 //! correlation between neighbouring samples as long as a block is longer than the
 //! correlation strain.
 
@@ -25,7 +26,8 @@ pub fn batch_means(series: &[f64], blocks: usize) -> Estimate {
         };
     }
     let mean = series.iter().sum::<f64>() / n as f64;
-    let b = blocks.min(n);
+    // at least two samples per block, so a block mean is never a single correlated sample
+    let b = blocks.min(n / 2);
     if b < 2 {
         return Estimate {
             mean,
@@ -184,5 +186,9 @@ mod tests {
         let want = 2.0 * (55.0f64 / 6.0).sqrt() / 10f64.sqrt();
         assert!((e.err - want).abs() < 1e-12);
         assert!(batch_means(&[1.0], 10).err.is_nan());
+        assert!(batch_means(&[1.0, 2.0, 3.0], 10).err.is_nan());
+        // 5 samples: 2 blocks [0, 1] and [2, 3, 4], means 0.5 and 3: SE = |3 − 0.5|/2
+        let e = batch_means(&[0.0, 1.0, 2.0, 3.0, 4.0], 10);
+        assert!((e.err - 1.25).abs() < 1e-12, "{e:?}");
     }
 }

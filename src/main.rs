@@ -37,7 +37,7 @@ enum Command {
         /// Output folder (created; must be absent or empty).
         #[arg(long)]
         out: PathBuf,
-        /// Threads for this run (default: all cores).
+        /// Threads for this run (default 0: one per 4000 particles, up to the cores).
         #[arg(long, default_value_t = 0)]
         threads: usize,
     },
@@ -316,7 +316,7 @@ fn status_command(dir: PathBuf) -> i32 {
             e.exit_code()
         }
         Ok(m) => {
-            println!("{:<12} {:>14}  {}", "status", "strain", "run");
+            println!("{:<12} {:>14}  run", "status", "strain");
             let mut counts: HashMap<&str, usize> = HashMap::new();
             for e in &m.runs {
                 *counts.entry(e.status.as_str()).or_default() += 1;

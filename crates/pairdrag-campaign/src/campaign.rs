@@ -5,8 +5,8 @@
 //!   `phi=…/pe=…/n=…/…/rep=…/`. A folder holding a *different* campaign (by
 //!   [`Campaign::canonical_text`]) is refused before anything runs.
 //! * Order: runs of this shard (`index mod N == K`) sorted by estimated cost, largest first,
-//!   then by index; `jobs` workers take the next run from that list, each run in its own
-//!   rayon pool of `threads_per_run` threads.
+//!   then by index; `jobs` worker threads take the next run from that list, each run in its
+//!   own rayon pool of `threads_per_run` threads.
 //! * Resume is the default: `DONE` runs are skipped, incomplete ones continue from their
 //!   checkpoint, failed ones are reported again (not rerun). A failed run never stops the
 //!   others; the report lists it and the binary exits 1.
@@ -300,13 +300,12 @@ pub fn run_campaign(
     let next = AtomicUsize::new(0);
     let report = Mutex::new(CampaignReport::default());
     let manifest_lock = Mutex::new(());
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.jobs.max(1))
-        .build()
-        .map_err(|e| RunError::BadInput(format!("--jobs {}: {e}", opts.jobs)))?;
-    pool.scope(|scope| {
+    // J plain threads take runs from the list; each run installs its own rayon pool of T
+    // threads. (An outer rayon pool would busy-wait in `install` across pools: measured,
+    // --jobs 2 then ran slower than --jobs 1 on 2 cores.)
+    std::thread::scope(|scope| {
         for _ in 0..opts.jobs.max(1) {
-            scope.spawn(|_| loop {
+            scope.spawn(|| loop {
                 let k = next.fetch_add(1, Ordering::SeqCst);
                 let Some(spec) = todo.get(k) else { return };
                 let run_dir = dir.join(&spec.folder);

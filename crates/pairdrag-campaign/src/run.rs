@@ -16,7 +16,7 @@
 
 use pairdrag_core::config::{PeConvention, RunConfig};
 use pairdrag_core::summary::{Estimate, SummaryAccumulator};
-use pairdrag_core::{Observer, ObserverError, Sample, SimError, Simulation};
+use pairdrag_core::{Observer, ObserverError, Sample, Simulation};
 use pairdrag_io::{
     is_done, read_checkpoint, remove_segments, segments_complete, standard_metadata,
     write_checkpoint, write_done, write_json_atomic, Checkpoint, SegmentedWriters, WriterOptions,
@@ -73,7 +73,7 @@ pub fn pe_convention_name(c: PeConvention) -> &'static str {
 
 #[derive(Clone, Debug)]
 pub struct RunOptions {
-    /// Threads of this run's rayon pool (0 = rayon's default).
+    /// Threads of this run's rayon pool (0 = [`auto_threads`]).
     pub threads: usize,
     /// Continue a run already in the folder (campaigns) instead of refusing a non-empty one.
     pub resume: bool,
@@ -190,7 +190,7 @@ impl Observer for Tee<'_> {
 #[derive(Clone, Debug)]
 pub enum RunOutcome {
     /// The run ran (from the start or from its checkpoint) to completion.
-    Finished(RunSummary),
+    Finished(Box<RunSummary>),
     /// The folder already held a finished run (`DONE`); nothing was done.
     AlreadyDone,
 }
@@ -205,7 +205,7 @@ enum Existing {
     Done,
     Failed(String),
     /// Started; maybe with a checkpoint.
-    Incomplete(Option<Checkpoint>),
+    Incomplete(Option<Box<Checkpoint>>),
 }
 
 fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Existing, RunError> {
@@ -261,11 +261,23 @@ fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Existing, RunE
             if c.config_json == config_json
                 && segments_complete(out, c.segments).unwrap_or(false) =>
         {
-            Some(c)
+            Some(Box::new(c))
         }
         _ => None,
     };
     Ok(Existing::Incomplete(ckpt))
+}
+
+/// Threads for a run: `requested`, or with 0 one per 4000 particles up to the core count.
+/// On 2 cores a second thread did not pay at N ≤ 2000 (scripts/bench-run.sh, two runs:
+/// N = 500: 27.0 / 25.6 s per strain unit on 1 thread, 39.6 / 31.4 on 2; N = 2000: 200 / 211
+/// on 1, 178 / 225 on 2): the CG, which dominates, stays serial below 4096 particles.
+pub fn auto_threads(requested: usize, cfg: &RunConfig) -> usize {
+    if requested > 0 {
+        return requested;
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    (cfg.system.n / 4000).clamp(1, cores)
 }
 
 /// Runs one state point into `out`.
@@ -286,7 +298,7 @@ pub fn run_point(
     let config_json = serde_json::to_string(cfg).expect("config serialises");
     let existing = inspect(out, &config_json, opts.resume)?;
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads)
+        .num_threads(auto_threads(opts.threads, cfg))
         .build()
         .map_err(|e| bad(format!("--threads {}: {e}", opts.threads)))?;
     let threads = pool.current_num_threads();
@@ -417,7 +429,7 @@ pub fn run_point(
     write_done(out).map_err(|e| failed(e.to_string()))?;
     let _ = std::fs::remove_file(out.join(CHECKPOINT_FILE));
     remove_segments(out).map_err(|e| failed(e.to_string()))?;
-    Ok(RunOutcome::Finished(s))
+    Ok(RunOutcome::Finished(Box::new(s)))
 }
 
 fn summarise(
@@ -471,9 +483,4 @@ fn summarise(
         n: sim.n_particles(),
         phi: sim.volume_fraction(),
     }
-}
-
-/// Whether a simulation error is the user's input rather than the run's dynamics.
-pub fn is_input_error(e: &SimError) -> bool {
-    matches!(e, SimError::Config(_) | SimError::Init(_))
 }

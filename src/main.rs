@@ -363,8 +363,8 @@ fn slurm_command(
             return e.exit_code();
         }
     };
-    if tasks == 0 {
-        eprintln!("error: --tasks must be at least 1");
+    if tasks == 0 || jobs == 0 || threads_per_run == 0 {
+        eprintln!("error: --tasks, --jobs and --threads-per-run must be at least 1");
         return 2;
     }
     let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());

@@ -194,10 +194,89 @@ fn killed_campaign_resumes_bit_identical_and_shards_add_up() {
     let o = run(&["status", sharded.join("tiny").to_str().unwrap()]);
     assert!(text(&o).contains("4 done"), "{}", text(&o));
 
-    // a finished campaign run again does nothing and succeeds
+    // a finished campaign run again does nothing and succeeds, and sweeps what a kill
+    // between DONE and the clean-up would have left
+    let leftover = reference.join("tiny/phi=0.54/pe=300/n=64/rep=0");
+    std::fs::write(leftover.join("checkpoint.bin"), "x").unwrap();
+    std::fs::create_dir_all(leftover.join("_parts/00000")).unwrap();
     let o = run(&["campaign", f, "--out", reference.to_str().unwrap()]);
     assert!(
         o.status.success() && text(&o).contains("4 already done"),
+        "{}",
+        text(&o)
+    );
+    assert!(!leftover.join("checkpoint.bin").exists() && !leftover.join("_parts").exists());
+}
+
+#[test]
+fn adding_grid_values_extends_a_campaign_in_place() {
+    let tmp = tempfile::tempdir().unwrap();
+    let small = TINY
+        .replace("pe = [300.0, 1000.0]", "pe = [300.0]")
+        .replace("replicas = 2", "replicas = 1")
+        .replace("strain = 0.5", "strain = 0.05")
+        .replace("warmup_strain = 0.1", "warmup_strain = 0.0");
+    let file = write(tmp.path(), "tiny.toml", &small);
+    let out = tmp.path().join("out");
+    let o = run(&[
+        "campaign",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let before = files(&out.join("tiny/phi=0.54/pe=300"), "parquet");
+    let bigger = write(
+        tmp.path(),
+        "tiny2.toml",
+        &small.replace("pe = [300.0]", "pe = [300.0, 1000.0]"),
+    );
+    let o = run(&[
+        "campaign",
+        bigger.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("1 runs finished, 1 already done"),
+        "{}",
+        text(&o)
+    );
+    assert!(before == files(&out.join("tiny/phi=0.54/pe=300"), "parquet"));
+}
+
+#[test]
+fn a_run_held_by_another_process_is_skipped_and_shown_running() {
+    let tmp = tempfile::tempdir().unwrap();
+    let body = TINY
+        .replace("replicas = 2", "replicas = 1")
+        .replace("strain = 0.5", "strain = 0.05")
+        .replace("warmup_strain = 0.1", "warmup_strain = 0.0");
+    let file = write(tmp.path(), "tiny.toml", &body);
+    let out = tmp.path().join("out");
+    // run 0 (pe = 300) is "being run" by this test process
+    std::fs::create_dir_all(out.join("tiny/_locks")).unwrap();
+    let lock = std::fs::File::create(out.join("tiny/_locks/0.lock")).unwrap();
+    lock.lock().unwrap();
+    let o = run(&[
+        "campaign",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("running in another process"),
+        "{}",
+        text(&o)
+    );
+    let o = run(&["status", out.join("tiny").to_str().unwrap()]);
+    assert!(text(&o).contains("1 done, 1 running"), "{}", text(&o));
+    drop(lock);
+    let o = run(&["status", out.join("tiny").to_str().unwrap()]);
+    assert!(
+        text(&o).contains("1 done, 0 running, 0 interrupted, 0 failed, 1 pending"),
         "{}",
         text(&o)
     );

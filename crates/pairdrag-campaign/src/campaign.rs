@@ -10,9 +10,13 @@
 //! * Resume is the default: `DONE` runs are skipped, incomplete ones continue from their
 //!   checkpoint, failed ones are reported again (not rerun). A failed run never stops the
 //!   others; the report lists it and the binary exits 1.
-//! * Status is read from the run folders themselves (DONE, summary.json, progress.json), so
-//!   several processes (Slurm array tasks) can share one campaign folder; `manifest.json` is
-//!   rewritten from that scan with a per-process temporary name and an atomic rename.
+//! * Status is read from the run folders themselves (DONE, summary.json, progress.json), the
+//!   run locks (`_locks/<index>.lock`, flock held while a process runs it: running) and the
+//!   failure records (`_failures/<index>.json`, for runs that failed before writing their
+//!   own summary), so several processes (Slurm array tasks) can share one campaign folder;
+//!   `manifest.json` is rewritten from that scan with a unique temporary name and a rename.
+//! * A campaign file that only adds grid values or replicas to the one in the folder takes
+//!   it over: the runs already there keep their ids, seeds and configs.
 
 use crate::run::{run_point, RunError, RunOptions, RunOutcome};
 use crate::spec::{Campaign, RunSpec, Shard};
@@ -26,6 +30,42 @@ use std::time::{Duration, Instant, SystemTime};
 pub const CAMPAIGN_COPY: &str = "campaign.toml";
 pub const MANIFEST: &str = "manifest.json";
 pub const PROGRESS: &str = "progress.json";
+/// `_locks/<index>.lock`: held (flock) by the process running that run.
+pub const LOCKS: &str = "_locks";
+/// `_failures/<index>.json`: why a run failed before it could write its own summary.json.
+pub const FAILURES: &str = "_failures";
+
+/// A temporary name no other process (on any host sharing the folder) will pick.
+fn unique_tmp(path: &Path) -> PathBuf {
+    let nanos = SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    let host = std::fs::read_to_string("/etc/hostname").unwrap_or_default();
+    let tag = pairdrag_core::rng::hash_words(&[
+        std::process::id() as u64,
+        nanos as u64,
+        crate::spec::fnv1a64(host.trim().as_bytes()),
+    ]);
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(format!(".{tag:016x}.tmp"));
+    path.with_file_name(name)
+}
+
+fn lock_path(campaign_dir: &Path, index: usize) -> PathBuf {
+    campaign_dir.join(LOCKS).join(format!("{index}.lock"))
+}
+
+fn failure_path(campaign_dir: &Path, index: usize) -> PathBuf {
+    campaign_dir.join(FAILURES).join(format!("{index}.json"))
+}
+
+/// Whether another process holds the run's lock right now.
+fn locked_elsewhere(campaign_dir: &Path, index: usize) -> bool {
+    let Ok(f) = std::fs::File::open(lock_path(campaign_dir, index)) else {
+        return false;
+    };
+    matches!(f.try_lock(), Err(std::fs::TryLockError::WouldBlock))
+}
 /// A run whose progress.json is younger than this counts as running.
 pub const RUNNING_WINDOW: Duration = Duration::from_secs(120);
 
@@ -132,8 +172,29 @@ pub fn run_state(dir: &Path) -> (RunState, f64, Option<String>) {
     (state, strain, None)
 }
 
+/// The state of a campaign's run: its folder, plus the run lock (running) and the campaign's
+/// failure record (failed before the folder could say so).
+fn campaign_run_state(
+    campaign_dir: &Path,
+    index: usize,
+    folder: &Path,
+) -> (RunState, f64, Option<String>) {
+    let (mut state, strain, mut error) = run_state(&campaign_dir.join(folder));
+    if matches!(state, RunState::Pending | RunState::Interrupted) {
+        if locked_elsewhere(campaign_dir, index) {
+            state = RunState::Running;
+        } else if let Ok(v) =
+            pairdrag_io::read_json::<serde_json::Value>(&failure_path(campaign_dir, index))
+        {
+            state = RunState::Failed;
+            error = v["error"].as_str().map(String::from);
+        }
+    }
+    (state, strain, error)
+}
+
 fn entry(campaign_dir: &Path, spec: &RunSpec) -> ManifestEntry {
-    let (status, strain, error) = run_state(&campaign_dir.join(&spec.folder));
+    let (status, strain, error) = campaign_run_state(campaign_dir, spec.index, &spec.folder);
     ManifestEntry {
         index: spec.index,
         id: spec.id.clone(),
@@ -159,7 +220,7 @@ pub fn write_manifest(campaign_dir: &Path, campaign: &Campaign) -> Result<Manife
             .collect(),
     };
     let path = campaign_dir.join(MANIFEST);
-    let tmp = campaign_dir.join(format!("{MANIFEST}.{}.tmp", std::process::id()));
+    let tmp = unique_tmp(&path);
     let text = serde_json::to_vec_pretty(&manifest).expect("manifest serialises");
     std::fs::write(&tmp, text)
         .and_then(|_| std::fs::rename(&tmp, &path))
@@ -177,7 +238,7 @@ pub fn campaign_status(campaign_dir: &Path) -> Result<Manifest, RunError> {
         ))
     })?;
     for e in &mut m.runs {
-        let (status, strain, error) = run_state(&campaign_dir.join(&e.folder));
+        let (status, strain, error) = campaign_run_state(campaign_dir, e.index, &e.folder);
         e.status = status;
         e.strain = strain;
         e.error = error;
@@ -197,10 +258,16 @@ pub fn prepare_folder(
     if copy.exists() {
         let text = std::fs::read_to_string(&copy)
             .map_err(|e| RunError::BadInput(format!("{}: {e}", copy.display())))?;
-        let theirs = crate::spec::CampaignFile::from_toml(&text, &copy.to_string_lossy())
-            .map(|f| f.canonical_text())
-            .unwrap_or_default();
-        if theirs != campaign.canonical_text() {
+        let theirs = crate::spec::CampaignFile::from_toml(&text, &copy.to_string_lossy()).ok();
+        let same = theirs
+            .as_ref()
+            .is_some_and(|f| f.canonical_text() == campaign.canonical_text());
+        if !same && theirs.as_ref().is_some_and(|f| extends(&campaign.file, f)) {
+            // more grid values or replicas: existing runs keep their ids, seeds and configs
+            write_copy(&dir, source_text)?;
+            return Ok(dir);
+        }
+        if !same {
             return Err(RunError::BadInput(format!(
                 "{}: holds results of a different campaign file ({} differs from {}); \
                  nothing was changed: choose another --out or rename the campaign",
@@ -213,13 +280,41 @@ pub fn prepare_folder(
     }
     std::fs::create_dir_all(&dir)
         .map_err(|e| RunError::BadInput(format!("{}: cannot create: {e}", dir.display())))?;
-    // several shards may start at once: per-process temporary name, atomic rename, then
-    // check that what landed is this campaign
-    let tmp = dir.join(format!("{CAMPAIGN_COPY}.{}.tmp", std::process::id()));
+    // several shards may start at once: unique temporary name, atomic rename, then check
+    // that what landed is this campaign
+    write_copy(&dir, source_text)?;
+    prepare_folder(campaign, source_text, out_root)
+}
+
+fn write_copy(dir: &Path, source_text: &str) -> Result<(), RunError> {
+    let copy = dir.join(CAMPAIGN_COPY);
+    let tmp = unique_tmp(&copy);
     std::fs::write(&tmp, source_text)
         .and_then(|_| std::fs::rename(&tmp, &copy))
-        .map_err(|e| RunError::BadInput(format!("{}: cannot write: {e}", copy.display())))?;
-    prepare_folder(campaign, source_text, out_root)
+        .map_err(|e| RunError::BadInput(format!("{}: cannot write: {e}", copy.display())))
+}
+
+/// Whether `new` only adds to `old`: same name, seed and base, the same grid keys with every
+/// old value still present, and at least as many replicas. Such a file may take over the
+/// folder; the runs already there keep their ids, seeds and configs.
+fn extends(new: &crate::spec::CampaignFile, old: &crate::spec::CampaignFile) -> bool {
+    let json = |v: &toml::Value| serde_json::to_string(v).unwrap_or_default();
+    let grid_ok = new.grid.len() == old.grid.len()
+        && old.grid.iter().all(|(k, old_values)| {
+            let (Some(toml::Value::Array(nv)), toml::Value::Array(ov)) =
+                (new.grid.get(k), old_values)
+            else {
+                return false;
+            };
+            let have: Vec<String> = nv.iter().map(json).collect();
+            ov.iter().all(|v| have.contains(&json(v)))
+        });
+    new.name == old.name
+        && new.seed == old.seed
+        && new.replicas >= old.replicas
+        && json(&toml::Value::Table(new.base.clone()))
+            == json(&toml::Value::Table(old.base.clone()))
+        && grid_ok
 }
 
 /// What a campaign driver shows while it runs.
@@ -264,7 +359,8 @@ impl Observer for RunProgress<'_> {
                 strain: s.strain,
                 step: s.step,
             };
-            pairdrag_io::write_json_atomic(&self.dir.join(PROGRESS), &rec)?;
+            // a progress file is a courtesy: failing to write it must not fail the run
+            let _ = pairdrag_io::write_json_atomic(&self.dir.join(PROGRESS), &rec);
             self.last_write = Instant::now();
         }
         Ok(())
@@ -309,6 +405,24 @@ pub fn run_campaign(
                 let k = next.fetch_add(1, Ordering::SeqCst);
                 let Some(spec) = todo.get(k) else { return };
                 let run_dir = dir.join(&spec.folder);
+                // one process per run at a time (a local campaign beside a Slurm array, a
+                // resubmission while old tasks live): skip a run another process holds
+                let lock = std::fs::create_dir_all(dir.join(LOCKS))
+                    .and_then(|_| {
+                        std::fs::OpenOptions::new()
+                            .create(true)
+                            .truncate(false)
+                            .write(true)
+                            .open(lock_path(dir, spec.index))
+                    })
+                    .ok();
+                if let Some(f) = &lock {
+                    if matches!(f.try_lock(), Err(std::fs::TryLockError::WouldBlock)) {
+                        report.lock().expect("report lock").skipped += 1;
+                        shown.finished(spec, RunState::Running, Some("running in another process"));
+                        continue;
+                    }
+                }
                 shown.started(spec);
                 let mut progress = RunProgress {
                     spec,
@@ -324,6 +438,21 @@ pub fn run_campaign(
                 };
                 let result = run_point(&spec.config, &run_dir, &run_opts, &mut progress);
                 let _ = std::fs::remove_file(run_dir.join(PROGRESS));
+                let failure = failure_path(dir, spec.index);
+                match &result {
+                    // record failures the run folder cannot show (it may not be ours to write)
+                    Err(e) => {
+                        let _ = std::fs::create_dir_all(dir.join(FAILURES));
+                        let _ = pairdrag_io::write_json_atomic(
+                            &failure,
+                            &serde_json::json!({"id": spec.id, "error": e.to_string()}),
+                        );
+                    }
+                    Ok(_) => {
+                        let _ = std::fs::remove_file(&failure);
+                    }
+                }
+                drop(lock);
                 let mut r = report.lock().expect("report lock");
                 match result {
                     Ok(RunOutcome::Finished(_)) => {

@@ -280,6 +280,20 @@ pub fn auto_threads(requested: usize, cfg: &RunConfig) -> usize {
     (cfg.system.n / 4000).clamp(1, cores)
 }
 
+/// Removes what a kill between DONE (or a failure record) and the final clean-up left: the
+/// checkpoint, the segments and temporary files.
+fn remove_leftovers(out: &Path) {
+    let _ = std::fs::remove_file(out.join(CHECKPOINT_FILE));
+    let _ = remove_segments(out);
+    if let Ok(entries) = std::fs::read_dir(out) {
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().ends_with(".tmp") {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
 /// Runs one state point into `out`.
 ///
 /// Without `opts.resume` the folder must be absent or empty. With it (the campaign runner),
@@ -304,12 +318,16 @@ pub fn run_point(
     let threads = pool.current_num_threads();
     let start = Instant::now();
     let (mut sim, ckpt) = match existing {
-        Existing::Done => return Ok(RunOutcome::AlreadyDone),
+        Existing::Done => {
+            remove_leftovers(out);
+            return Ok(RunOutcome::AlreadyDone);
+        }
         Existing::Failed(message) => {
+            remove_leftovers(out);
             return Err(RunError::Failed {
                 dir: out.to_path_buf(),
                 message,
-            })
+            });
         }
         Existing::Incomplete(Some(c)) => {
             let sim = pool

@@ -6,7 +6,6 @@
 use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::time::{SystemTime, UNIX_EPOCH};
 
 use serde::de::DeserializeOwned;
 use serde::Serialize;
@@ -73,14 +72,11 @@ pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, IoError> {
 }
 
 /// Writes the `DONE` marker of a run folder atomically; its content is one line,
-/// `ok unix_seconds=<seconds since 1970>`. Returns the marker's path.
+/// `ok`. Returns the marker's path.
 pub fn write_done(dir: &Path) -> Result<PathBuf, IoError> {
     let path = dir.join(DONE_FILE);
-    let seconds = SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_secs())
-        .unwrap_or(0);
-    write_bytes_atomic(&path, format!("ok unix_seconds={seconds}\n").as_bytes())?;
+    // constant content: a resumed run's folder is byte-identical to an uninterrupted one's
+    write_bytes_atomic(&path, b"ok\n")?;
     Ok(path)
 }
 

@@ -1,11 +1,10 @@
 //! Resumable output: a run writes its Parquet tables in segments, one folder per checkpoint
-//! interval (`_parts/00000/stress.parquet`, …, each a complete file written with
-//! [`RunWriters`]), and merges them into the final `stress.parquet`, `bonds.parquet`,
+//! interval (`_parts/00000/stress.seg`, …, each a complete Parquet file written with
+//! [`RunWriters`] and renamed so that `**/stress.parquet` globs never match it), and merges them into the final `stress.parquet`, `bonds.parquet`,
 //! `frames.parquet` when it ends. The merge re-cuts the rows into batches and row groups of a
 //! fixed size counted from the first row, so the final files depend only on the rows, never
 //! on where checkpoints (or crashes) fell: a resumed run's files are bit-identical to those
-//! of an uninterrupted one. `_parts` starts with an underscore, so dataset readers
-//! (pyarrow, polars, DuckDB globs on `**/bonds.parquet`) do not pick the segments up.
+//! of an uninterrupted one.
 
 use std::path::{Path, PathBuf};
 
@@ -28,6 +27,11 @@ pub const PARTS_DIR: &str = "_parts";
 
 fn segment_dir(dir: &Path, index: u32) -> PathBuf {
     dir.join(PARTS_DIR).join(format!("{index:05}"))
+}
+
+/// A closed segment's table: `stress.parquet` → `stress.seg` (a Parquet file).
+fn segment_file(segment: &Path, name: &str) -> PathBuf {
+    segment.join(name.replace(".parquet", ".seg"))
 }
 
 /// Segment numbers present under `dir/_parts`, ascending.
@@ -77,6 +81,15 @@ impl SegmentedWriters {
     pub fn close_segment(&mut self) -> Result<u32, IoError> {
         if let Some(w) = self.current.take() {
             w.finish()?;
+            // rename the finished tables so that readers globbing `**/bonds.parquet` never
+            // pick a segment up
+            let d = segment_dir(&self.dir, self.index);
+            for name in [STRESS_FILE, BONDS_FILE, FRAMES_FILE] {
+                let p = d.join(name);
+                if p.exists() {
+                    publish(&p, &segment_file(&d, name))?;
+                }
+            }
             self.index += 1;
         }
         Ok(self.index)
@@ -104,7 +117,7 @@ impl SegmentedWriters {
             if on {
                 let parts: Vec<PathBuf> = segments
                     .iter()
-                    .map(|&k| segment_dir(&self.dir, k).join(name))
+                    .map(|&k| segment_file(&segment_dir(&self.dir, k), name))
                     .filter(|p| p.exists())
                     .collect();
                 merge(&parts, &self.dir.join(name), schema, rows, o)?;

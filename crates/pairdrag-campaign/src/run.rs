@@ -52,15 +52,27 @@ pub fn load_config(path: &Path) -> Result<RunConfig, RunError> {
     let mut cfg = RunConfig::from_toml(&text)
         .map_err(|e| RunError::BadInput(format!("{}: {}", path.display(), e.message.trim())))?;
     if let Some(init) = &cfg.system.init {
-        let p = Path::new(init);
-        if p.is_relative() {
-            let base = path.parent().unwrap_or(Path::new("."));
-            cfg.system.init = Some(base.join(p).to_string_lossy().into_owned());
-        }
+        cfg.system.init = Some(resolve_path(path.parent().unwrap_or(Path::new(".")), init));
     }
     cfg.validate()
         .map_err(|e| RunError::BadInput(format!("{}: {e}", path.display())))?;
     Ok(cfg)
+}
+
+/// `file` relative to `dir` (if relative), made canonical when it exists, so the resolved
+/// config (run.json, Parquet metadata, the resume check) does not depend on the working
+/// directory it was started from.
+pub fn resolve_path(dir: &Path, file: &str) -> String {
+    let p = Path::new(file);
+    let joined = if p.is_relative() {
+        dir.join(p)
+    } else {
+        p.to_path_buf()
+    };
+    std::fs::canonicalize(&joined)
+        .unwrap_or(joined)
+        .to_string_lossy()
+        .into_owned()
 }
 
 pub fn pe_convention_name(c: PeConvention) -> &'static str {

@@ -926,10 +926,7 @@ fn assign_folder_keys(axes: &mut [GridAxis]) {
 
 fn resolve_init(cfg: &mut RunConfig, dir: &Path) {
     if let Some(init) = &cfg.system.init {
-        let p = Path::new(init);
-        if p.is_relative() {
-            cfg.system.init = Some(dir.join(p).to_string_lossy().into_owned());
-        }
+        cfg.system.init = Some(crate::run::resolve_path(dir, init));
     }
 }
 

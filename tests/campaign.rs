@@ -38,6 +38,23 @@ frames_every = 0.1
 row_group_rows = 1024
 "#;
 
+/// TINY cut down to one replica and a very short strain (for tests about folders, not physics).
+fn tiny_short() -> String {
+    TINY.replace("replicas = 2", "replicas = 1")
+        .replace("strain = 0.5", "strain = 0.05")
+        .replace("warmup_strain = 0.1", "warmup_strain = 0.0")
+}
+
+/// `pairdrag campaign FILE --out OUT`.
+fn campaign(file: &Path, out: &Path) -> Output {
+    run(&[
+        "campaign",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
 fn write(dir: &Path, name: &str, body: &str) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, body).unwrap();
@@ -211,19 +228,10 @@ fn killed_campaign_resumes_bit_identical_and_shards_add_up() {
 #[test]
 fn adding_grid_values_extends_a_campaign_in_place() {
     let tmp = tempfile::tempdir().unwrap();
-    let small = TINY
-        .replace("pe = [300.0, 1000.0]", "pe = [300.0]")
-        .replace("replicas = 2", "replicas = 1")
-        .replace("strain = 0.5", "strain = 0.05")
-        .replace("warmup_strain = 0.1", "warmup_strain = 0.0");
+    let small = tiny_short().replace("pe = [300.0, 1000.0]", "pe = [300.0]");
     let file = write(tmp.path(), "tiny.toml", &small);
     let out = tmp.path().join("out");
-    let o = run(&[
-        "campaign",
-        file.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = campaign(&file, &out);
     assert!(o.status.success(), "{}", text(&o));
     let before = files(&out.join("tiny/phi=0.54/pe=300"), "parquet");
     let bigger = write(
@@ -249,11 +257,7 @@ fn adding_grid_values_extends_a_campaign_in_place() {
 #[test]
 fn a_run_held_by_another_process_is_skipped_and_shown_running() {
     let tmp = tempfile::tempdir().unwrap();
-    let body = TINY
-        .replace("replicas = 2", "replicas = 1")
-        .replace("strain = 0.5", "strain = 0.05")
-        .replace("warmup_strain = 0.1", "warmup_strain = 0.0");
-    let file = write(tmp.path(), "tiny.toml", &body);
+    let file = write(tmp.path(), "tiny.toml", &tiny_short());
     let out = tmp.path().join("out");
     // run 0 (pe = 300) is "being run" by this test process
     std::fs::create_dir_all(out.join("tiny/_locks")).unwrap();
@@ -317,18 +321,10 @@ fn bad_campaign_files_are_refused_before_anything_runs() {
 #[test]
 fn a_different_campaign_never_overwrites_results() {
     let tmp = tempfile::tempdir().unwrap();
-    let body = TINY
-        .replace("strain = 0.5", "strain = 0.02")
-        .replace("warmup_strain = 0.1", "warmup_strain = 0.0")
-        .replace("replicas = 2", "replicas = 1");
+    let body = tiny_short();
     let file = write(tmp.path(), "a.toml", &body);
     let out = tmp.path().join("out");
-    let o = run(&[
-        "campaign",
-        file.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = campaign(&file, &out);
     assert!(o.status.success(), "{}", text(&o));
     let before = files(&out, "parquet");
     let other = write(tmp.path(), "b.toml", &body.replace("seed = 5", "seed = 6"));

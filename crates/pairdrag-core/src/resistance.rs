@@ -66,6 +66,7 @@ pub struct PairSet {
     edge_partner: Vec<u32>,
     edge_g: Vec<V3>,
     slots: Vec<(f64, Option<ActivePair>)>,
+    fill: Vec<usize>,
     pub closest: Option<ClosestPair>,
 }
 
@@ -123,12 +124,13 @@ impl PairSet {
         }
         self.edges.clear();
         self.edges.resize(2 * self.pairs.len(), (0, 0.0));
-        let mut fill: Vec<usize> = self.row_start[..n].to_vec();
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.row_start[..n]);
         for (idx, p) in self.pairs.iter().enumerate() {
-            self.edges[fill[p.i as usize]] = (idx as u32, 1.0);
-            fill[p.i as usize] += 1;
-            self.edges[fill[p.j as usize]] = (idx as u32, -1.0);
-            fill[p.j as usize] += 1;
+            self.edges[self.fill[p.i as usize]] = (idx as u32, 1.0);
+            self.fill[p.i as usize] += 1;
+            self.edges[self.fill[p.j as usize]] = (idx as u32, -1.0);
+            self.fill[p.j as usize] += 1;
         }
         let pairs = &self.pairs;
         self.edge_partner.resize(self.edges.len(), 0);

@@ -99,6 +99,7 @@ pub struct CgWorkspace {
     blocks: Vec<[f64; 6]>,
     inverse: Vec<[f64; 6]>,
     partials: Vec<f64>,
+    pair_partials: Vec<(f64, f64)>,
     sums: Vec<V3>,
 }
 
@@ -205,7 +206,7 @@ pub fn solve(
     let mut rz = pdot(&ws.r, &ws.z, &mut ws.partials);
     let mut r_norm = pdot(&ws.r, &ws.r, &mut ws.partials).sqrt();
     let mut it = 0u32;
-    let mut pairs_partials: Vec<(f64, f64)> = Vec::new();
+    let mut pairs_partials = std::mem::take(&mut ws.pair_partials);
     let mut restarts = 0;
     loop {
         if r_norm <= tol * b_norm {
@@ -299,6 +300,7 @@ pub fn solve(
                 }
             });
     }
+    ws.pair_partials = pairs_partials;
     Ok(CgStats {
         iterations: it,
         relative_residual: r_norm / b_norm,

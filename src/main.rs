@@ -42,51 +42,57 @@ enum Command {
         threads: usize,
     },
     /// Run (or resume) a campaign: a grid of state points × replicas.
-    Campaign {
-        /// Campaign file (TOML: name, replicas, seed, [grid], [base]).
-        file: PathBuf,
-        /// Results root; the campaign goes to OUT/<name>/.
-        #[arg(long, default_value = "results")]
-        out: PathBuf,
-        /// Runs at once (default: cores / threads-per-run).
-        #[arg(long)]
-        jobs: Option<usize>,
-        /// Threads inside each run.
-        #[arg(long, default_value_t = 1)]
-        threads_per_run: usize,
-        /// Only runs with index mod N == K (Slurm array tasks).
-        #[arg(long, default_value = "0/1")]
-        shard: Shard,
-        /// Print the expanded runs and the estimated cost; run nothing.
-        #[arg(long)]
-        dry_run: bool,
-        /// Wall seconds between checkpoints of a run.
-        #[arg(long, default_value_t = 300.0)]
-        checkpoint_every: f64,
-    },
+    Campaign(CampaignArgs),
     /// Table of a campaign's runs: done / running / interrupted / failed / pending.
     Status {
         /// Campaign folder (OUT/<name>).
         dir: PathBuf,
     },
     /// Write an sbatch script that runs the campaign as a job array of shards.
-    Slurm {
-        file: PathBuf,
-        /// Array tasks (shards).
-        #[arg(long)]
-        tasks: usize,
-        /// Script path (default: stdout).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Results root used by the tasks.
-        #[arg(long, default_value = "results")]
-        results: PathBuf,
-        /// Runs at once inside each task.
-        #[arg(long, default_value_t = 1)]
-        jobs: usize,
-        #[arg(long, default_value_t = 1)]
-        threads_per_run: usize,
-    },
+    Slurm(SlurmArgs),
+}
+
+#[derive(clap::Args)]
+struct CampaignArgs {
+    /// Campaign file (TOML: name, replicas, seed, [grid], [base]).
+    file: PathBuf,
+    /// Results root; the campaign goes to OUT/<name>/.
+    #[arg(long, default_value = "results")]
+    out: PathBuf,
+    /// Runs at once (default: cores / threads-per-run).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Threads inside each run.
+    #[arg(long, default_value_t = 1)]
+    threads_per_run: usize,
+    /// Only runs with index mod N == K (Slurm array tasks).
+    #[arg(long, default_value = "0/1")]
+    shard: Shard,
+    /// Print the expanded runs and the estimated cost; run nothing.
+    #[arg(long)]
+    dry_run: bool,
+    /// Wall seconds between checkpoints of a run.
+    #[arg(long, default_value_t = 300.0)]
+    checkpoint_every: f64,
+}
+
+#[derive(clap::Args)]
+struct SlurmArgs {
+    file: PathBuf,
+    /// Array tasks (shards).
+    #[arg(long)]
+    tasks: usize,
+    /// Script path (default: stdout).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Results root used by the tasks.
+    #[arg(long, default_value = "results")]
+    results: PathBuf,
+    /// Runs at once inside each task.
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    #[arg(long, default_value_t = 1)]
+    threads_per_run: usize,
 }
 
 /// Campaign display: an overall bar and one line per active run on a terminal, plain log
@@ -212,15 +218,16 @@ impl CampaignProgress for CampaignDisplay {
     }
 }
 
-fn campaign_command(
-    file: PathBuf,
-    out: PathBuf,
-    jobs: Option<usize>,
-    threads_per_run: usize,
-    shard: Shard,
-    dry_run: bool,
-    checkpoint_every: f64,
-) -> i32 {
+fn campaign_command(args: CampaignArgs) -> i32 {
+    let CampaignArgs {
+        file,
+        out,
+        jobs,
+        threads_per_run,
+        shard,
+        dry_run,
+        checkpoint_every,
+    } = args;
     let campaign = match Campaign::load(&file) {
         Ok(c) => c,
         Err(e) => {
@@ -348,14 +355,15 @@ fn status_command(dir: PathBuf) -> i32 {
     }
 }
 
-fn slurm_command(
-    file: PathBuf,
-    tasks: usize,
-    out: Option<PathBuf>,
-    results: PathBuf,
-    jobs: usize,
-    threads_per_run: usize,
-) -> i32 {
+fn slurm_command(args: SlurmArgs) -> i32 {
+    let SlurmArgs {
+        file,
+        tasks,
+        out,
+        results,
+        jobs,
+        threads_per_run,
+    } = args;
     let campaign = match Campaign::load(&file) {
         Ok(c) => c,
         Err(e) => {
@@ -510,32 +518,9 @@ fn main() {
                 }
             }
         },
-        Command::Campaign {
-            file,
-            out,
-            jobs,
-            threads_per_run,
-            shard,
-            dry_run,
-            checkpoint_every,
-        } => campaign_command(
-            file,
-            out,
-            jobs,
-            threads_per_run,
-            shard,
-            dry_run,
-            checkpoint_every,
-        ),
+        Command::Campaign(args) => campaign_command(args),
         Command::Status { dir } => status_command(dir),
-        Command::Slurm {
-            file,
-            tasks,
-            out,
-            results,
-            jobs,
-            threads_per_run,
-        } => slurm_command(file, tasks, out, results, jobs, threads_per_run),
+        Command::Slurm(args) => slurm_command(args),
     };
     std::process::exit(code);
 }

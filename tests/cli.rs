@@ -11,6 +11,13 @@ fn pairdrag(args: &[&str]) -> Output {
         .expect("binary runs")
 }
 
+/// `pairdrag run CONFIG --out OUT` (+ extra arguments).
+fn run_config(cfg: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    pairdrag(&args)
+}
+
 fn write_config(dir: &Path, body: &str) -> PathBuf {
     let p = dir.join("run.toml");
     std::fs::write(&p, body).unwrap();
@@ -40,14 +47,7 @@ fn tiny_run_writes_all_outputs() {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = write_config(tmp.path(), TINY);
     let out = tmp.path().join("out");
-    let o = pairdrag(&[
-        "run",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--threads",
-        "1",
-    ]);
+    let o = run_config(&cfg, &out, &["--threads", "1"]);
     assert!(o.status.success(), "{}", stderr(&o));
     for f in [
         "run.json",
@@ -106,7 +106,7 @@ fn expect_bad_input(body: &str, needle: &str) {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = write_config(tmp.path(), body);
     let out = tmp.path().join("out");
-    let o = pairdrag(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = run_config(&cfg, &out, &[]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(
         stderr(&o).contains(needle),
@@ -133,7 +133,7 @@ fn unwritable_output_exits_2_naming_the_path() {
     let blocker = tmp.path().join("a-file");
     std::fs::write(&blocker, "x").unwrap();
     let out = blocker.join("out");
-    let o = pairdrag(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = run_config(&cfg, &out, &[]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains(out.to_str().unwrap()), "{}", stderr(&o));
 }
@@ -163,14 +163,7 @@ dt_min = 1e-7
 "#;
     let cfg = write_config(tmp.path(), body);
     let out = tmp.path().join("out");
-    let o = pairdrag(&[
-        "run",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--threads",
-        "1",
-    ]);
+    let o = run_config(&cfg, &out, &["--threads", "1"]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let msg = stderr(&o);
     assert!(msg.contains("step") && msg.contains("pair ("), "{msg}");
@@ -190,7 +183,7 @@ fn refuses_a_non_empty_output_folder() {
     let out = tmp.path().join("out");
     std::fs::create_dir(&out).unwrap();
     std::fs::write(out.join("keep.txt"), "mine").unwrap();
-    let o = pairdrag(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = run_config(&cfg, &out, &[]);
     assert_eq!(o.status.code(), Some(2));
     assert_eq!(
         std::fs::read_to_string(out.join("keep.txt")).unwrap(),
@@ -219,7 +212,7 @@ sample_every = 0.005
 "#;
     let cfg = write_config(tmp.path(), body);
     let out = tmp.path().join("out");
-    let o = pairdrag(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = run_config(&cfg, &out, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let run: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();

@@ -11,14 +11,6 @@ use rayon::prelude::*;
 
 const PAIR_CHUNK: usize = 1024;
 
-/// V·σ contribution of one pair carrying normal force f: −r f n n.
-#[inline]
-pub fn pair_virial(pair: &ActivePair, f: f64) -> StressTensor {
-    let mut s = StressTensor::default();
-    s.add_dyad(-pair.r * f, pair.n, pair.n);
-    s
-}
-
 /// Sums (1/V)·(−r f n n) over pairs for the normal force `force(p)`, separately for pairs in
 /// contact (h < contact_range) and the rest. Fixed chunks, summed in order: deterministic.
 pub fn split_virial(

@@ -106,7 +106,8 @@ impl SummaryAccumulator {
         ]
     }
 
-    /// The collected series, for a checkpoint.
+    /// The collected series, for a checkpoint (in [`Self::series_mut`]'s order, the one
+    /// place that lists them).
     pub fn to_series(&self) -> Vec<Vec<f64>> {
         let mut me = self.clone();
         me.series_mut().into_iter().map(std::mem::take).collect()

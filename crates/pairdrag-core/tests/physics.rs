@@ -170,7 +170,7 @@ fn pair_forces_ignore_rigid_motion() {
         let f0 = q.lubrication_force(&[ui, uj], rate);
         let f1 = q.lubrication_force(&moved, rate);
         assert!((f0 - f1).abs() < 1e-9 * f0.abs().max(1.0), "{f0} vs {f1}");
-        // pure affine motion: f = α γ̇ r n_x n_y·(−1)… i.e. minus the affine forcing along n
+        // pure affine motion (u = 0): f = −α γ̇ r n_x n_y, the affine forcing on the pair
         let fa = q.lubrication_force(&[[0.0; 3], [0.0; 3]], rate);
         let want = -p.terms.alpha * rate * p.r * p.n[0] * p.n[1];
         assert!((fa - want).abs() < 1e-12 * want.abs().max(1.0));

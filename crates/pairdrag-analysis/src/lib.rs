@@ -1,1 +1,8 @@
+//! # pairdrag-analysis
+//!
+//! Pure functions over pairdrag samples (bonds, frames): the measurements of physics.md §7.4
+//! and §8. No file I/O here: `pairdrag-campaign::analyze` reads the Parquet files and feeds these.
 
+pub mod tensor;
+
+pub use tensor::Sym3;

@@ -1,15 +1,20 @@
 //! Readers for the run's Parquet files (tests, `pairdrag analyze`, status checks).
 
+use std::collections::VecDeque;
 use std::fs::File;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use arrow_array::{Array, Float64Array, RecordBatch, UInt64Array};
+use arrow_array::{
+    Array, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
+};
 use arrow_schema::Schema;
-use pairdrag_core::{StressParts, StressTensor};
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use pairdrag_core::{Bond, BondClass, Frame, StressParts, StressTensor};
+use parquet::arrow::arrow_reader::{ParquetRecordBatchReader, ParquetRecordBatchReaderBuilder};
 
 use crate::error::IoError;
-use crate::schema::{stress_schema, STRESS_PART_PREFIXES, TENSOR_COMPONENTS};
+use crate::schema::{
+    bonds_schema, frames_schema, stress_schema, STRESS_PART_PREFIXES, TENSOR_COMPONENTS,
+};
 
 /// One row of `stress.parquet`.
 #[derive(Clone, Debug, PartialEq)]
@@ -196,4 +201,221 @@ pub fn read_metadata_value(path: &Path, key: &str) -> Result<Option<String>, IoE
         .into_iter()
         .find(|(k, _)| k == key)
         .map(|(_, v)| v))
+}
+
+/// Rows per record batch when streaming the large tables: bounds reader memory.
+const STREAM_BATCH_ROWS: usize = 65_536;
+
+/// All bonds of one sample of `bonds.parquet`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SampleBonds {
+    pub sample: u64,
+    pub strain: f64,
+    pub bonds: Vec<Bond>,
+}
+
+/// One frame of `frames.parquet`: positions (wrapped) and non-affine velocities, by particle id.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SampleFrame {
+    pub sample: u64,
+    pub strain: f64,
+    pub frame: Frame,
+}
+
+/// Streams a table sample by sample (rows are stored in sample order), holding one record batch
+/// and the samples it completes: memory is bounded by the batch size plus one sample.
+pub struct SampleStream<T> {
+    path: PathBuf,
+    batches: ParquetRecordBatchReader,
+    ready: VecDeque<T>,
+    current: Option<T>,
+    done: bool,
+    parse: fn(&RecordBatch, &Path, &mut Option<T>, &mut VecDeque<T>) -> Result<(), IoError>,
+}
+
+impl<T> Iterator for SampleStream<T> {
+    type Item = Result<T, IoError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        loop {
+            if let Some(t) = self.ready.pop_front() {
+                return Some(Ok(t));
+            }
+            if self.done {
+                return self.current.take().map(Ok);
+            }
+            match self.batches.next() {
+                None => self.done = true,
+                Some(Err(e)) => {
+                    self.done = true;
+                    self.current = None;
+                    return Some(Err(IoError::arrow(&self.path, e)));
+                }
+                Some(Ok(batch)) => {
+                    if let Err(e) =
+                        (self.parse)(&batch, &self.path, &mut self.current, &mut self.ready)
+                    {
+                        self.done = true;
+                        self.current = None;
+                        self.ready.clear();
+                        return Some(Err(e));
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn stream<T>(
+    path: &Path,
+    expected: &Schema,
+    parse: fn(&RecordBatch, &Path, &mut Option<T>, &mut VecDeque<T>) -> Result<(), IoError>,
+) -> Result<SampleStream<T>, IoError> {
+    let builder = open(path)?;
+    check_schema(builder.schema(), expected, path)?;
+    let batches = builder
+        .with_batch_size(STREAM_BATCH_ROWS)
+        .build()
+        .map_err(|e| IoError::parquet(path, e))?;
+    Ok(SampleStream {
+        path: path.to_path_buf(),
+        batches,
+        ready: VecDeque::new(),
+        current: None,
+        done: false,
+        parse,
+    })
+}
+
+/// Streams `bonds.parquet` one sample at a time.
+pub fn read_bond_samples(path: &Path) -> Result<SampleStream<SampleBonds>, IoError> {
+    stream(path, &bonds_schema(), parse_bonds)
+}
+
+/// Streams `frames.parquet` one frame at a time.
+pub fn read_frames(path: &Path) -> Result<SampleStream<SampleFrame>, IoError> {
+    stream(path, &frames_schema(), parse_frames)
+}
+
+fn out_of_order(path: &Path, previous: u64, found: u64) -> IoError {
+    IoError::invalid(
+        path,
+        format!("rows are not in sample order: sample {found} after {previous}"),
+    )
+}
+
+fn parse_bonds(
+    batch: &RecordBatch,
+    path: &Path,
+    current: &mut Option<SampleBonds>,
+    ready: &mut VecDeque<SampleBonds>,
+) -> Result<(), IoError> {
+    let sample = u64_col(batch, "sample", path)?;
+    let strain = f64_col(batch, "strain", path)?;
+    let i = column::<UInt32Array>(batch, "i", path)?.values();
+    let j = column::<UInt32Array>(batch, "j", path)?.values();
+    let gap = f64_col(batch, "gap", path)?;
+    let n = [
+        f64_col(batch, "nx", path)?,
+        f64_col(batch, "ny", path)?,
+        f64_col(batch, "nz", path)?,
+    ];
+    let f_lub = f64_col(batch, "f_lub", path)?;
+    let f_spring = f64_col(batch, "f_spring", path)?;
+    let in_contact = column::<BooleanArray>(batch, "in_contact", path)?;
+    let class = column::<StringArray>(batch, "class", path)?;
+    let sxy = f64_col(batch, "sxy", path)?;
+    let n1 = f64_col(batch, "n1", path)?;
+    for r in 0..batch.num_rows() {
+        let class = match class.value(r) {
+            "compression" => BondClass::Compression,
+            "extension" => BondClass::Extension,
+            other => {
+                return Err(IoError::invalid(
+                    path,
+                    format!("column `class` holds {other:?}, expected compression or extension"),
+                ))
+            }
+        };
+        let bond = Bond {
+            i: i[r],
+            j: j[r],
+            gap: gap[r],
+            n: [n[0][r], n[1][r], n[2][r]],
+            f_lub: f_lub[r],
+            f_spring: f_spring[r],
+            in_contact: in_contact.value(r),
+            class,
+            sxy: sxy[r],
+            n1: n1[r],
+        };
+        match current {
+            Some(c) if c.sample == sample[r] => c.bonds.push(bond),
+            _ => {
+                if let Some(c) = current.take() {
+                    if sample[r] < c.sample {
+                        return Err(out_of_order(path, c.sample, sample[r]));
+                    }
+                    ready.push_back(c);
+                }
+                *current = Some(SampleBonds {
+                    sample: sample[r],
+                    strain: strain[r],
+                    bonds: vec![bond],
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+fn parse_frames(
+    batch: &RecordBatch,
+    path: &Path,
+    current: &mut Option<SampleFrame>,
+    ready: &mut VecDeque<SampleFrame>,
+) -> Result<(), IoError> {
+    let sample = u64_col(batch, "sample", path)?;
+    let strain = f64_col(batch, "strain", path)?;
+    let offset = f64_col(batch, "lees_edwards_offset", path)?;
+    let particle = column::<UInt32Array>(batch, "particle", path)?.values();
+    let cols = ["x", "y", "z", "ux", "uy", "uz"];
+    let mut c: [&[f64]; 6] = [&[]; 6];
+    for (slot, name) in c.iter_mut().zip(cols) {
+        *slot = f64_col(batch, name, path)?;
+    }
+    for r in 0..batch.num_rows() {
+        if !matches!(current, Some(f) if f.sample == sample[r]) {
+            if let Some(f) = current.take() {
+                if sample[r] < f.sample {
+                    return Err(out_of_order(path, f.sample, sample[r]));
+                }
+                ready.push_back(f);
+            }
+            *current = Some(SampleFrame {
+                sample: sample[r],
+                strain: strain[r],
+                frame: Frame {
+                    lees_edwards_offset: offset[r],
+                    positions: Vec::new(),
+                    velocities: Vec::new(),
+                },
+            });
+        }
+        let f = current.as_mut().expect("set above");
+        if particle[r] as usize != f.frame.positions.len() {
+            return Err(IoError::invalid(
+                path,
+                format!(
+                    "frame of sample {}: particle {} where {} was expected",
+                    f.sample,
+                    particle[r],
+                    f.frame.positions.len()
+                ),
+            ));
+        }
+        f.frame.positions.push([c[0][r], c[1][r], c[2][r]]);
+        f.frame.velocities.push([c[3][r], c[4][r], c[5][r]]);
+    }
+    Ok(())
 }

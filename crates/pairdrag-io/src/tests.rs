@@ -620,3 +620,49 @@ fn segmented_output_is_independent_of_checkpoints_and_crashes() {
         40 * BONDS_PER_SAMPLE
     );
 }
+
+#[test]
+fn bond_and_frame_streams_give_back_each_sample_whole() {
+    // Row groups of 5 rows split samples of 7 bonds across groups; the stream must regroup them.
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let n_samples = 9u64;
+    let mut writers = RunWriters::create(&run, &options(5)).unwrap();
+    feed(&mut writers, n_samples);
+    writers.finish().unwrap();
+
+    let got: Vec<SampleBonds> = read_bond_samples(&run.join(BONDS_FILE))
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap();
+    assert_eq!(got.len(), n_samples as usize);
+    for (index, s) in (0..n_samples).zip(&got) {
+        assert_eq!(s.sample, index);
+        assert_eq!(s.strain, 0.01 * index as f64);
+        assert_eq!(s.bonds, bonds(index, BONDS_PER_SAMPLE));
+    }
+
+    let frames: Vec<SampleFrame> = read_frames(&run.join(FRAMES_FILE))
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap();
+    let expected: Vec<u64> = (0..n_samples).filter(|&i| has_frame(i)).collect();
+    assert_eq!(frames.iter().map(|f| f.sample).collect::<Vec<_>>(), expected);
+    for f in &frames {
+        assert_eq!(f.frame, frame(f.sample));
+    }
+}
+
+#[test]
+fn streams_refuse_a_file_of_the_wrong_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let mut writers = RunWriters::create(&run, &options(5)).unwrap();
+    feed(&mut writers, 2);
+    writers.finish().unwrap();
+    let err = read_bond_samples(&run.join(FRAMES_FILE))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(err.contains("frames.parquet") && err.contains("column"), "{err}");
+}

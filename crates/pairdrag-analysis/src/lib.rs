@@ -3,6 +3,10 @@
 //! Pure functions over pairdrag samples (bonds, frames): the measurements of physics.md §7.4
 //! and §8. No file I/O here: `pairdrag-campaign::analyze` reads the Parquet files and feeds these.
 
+pub mod fit;
+pub mod partial;
+pub mod particle_stress;
+pub mod structure;
 pub mod tensor;
 
 pub use tensor::Sym3;

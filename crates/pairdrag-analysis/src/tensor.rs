@@ -108,7 +108,10 @@ mod tests {
         let h = std::f64::consts::FRAC_1_SQRT_2;
         let f = Sym3::dyad(1.0, [h, -h, 0.0], [h, -h, 0.0]);
         let axis = f.principal_axis();
-        assert!((axis[0] + h).abs() < 1e-12 && (axis[1] - h).abs() < 1e-12, "{axis:?}");
+        assert!(
+            (axis[0] + h).abs() < 1e-12 && (axis[1] - h).abs() < 1e-12,
+            "{axis:?}"
+        );
     }
 
     #[test]

@@ -3,7 +3,10 @@
 //! Pure functions over pairdrag samples (bonds, frames): the measurements of physics.md §7.4
 //! and §8. No file I/O here: `pairdrag-campaign::analyze` reads the Parquet files and feeds these.
 
+pub mod clusters;
+pub mod deformation;
 pub mod fit;
+pub mod network;
 pub mod partial;
 pub mod particle_stress;
 pub mod structure;

@@ -11,5 +11,6 @@ pub mod partial;
 pub mod particle_stress;
 pub mod structure;
 pub mod tensor;
+pub mod voronoi;
 
 pub use tensor::Sym3;

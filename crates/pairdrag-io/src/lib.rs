@@ -78,8 +78,9 @@ pub use error::IoError;
 pub use json::{is_done, read_json, tmp_path, write_bytes_atomic, write_done, write_json_atomic};
 pub use pairdrag_core::config::Compression;
 pub use reader::{
-    count_row_groups, count_rows, read_bond_samples, read_frames, read_metadata,
-    read_metadata_value, read_stress, SampleBonds, SampleFrame, SampleStream, StressRow,
+    count_row_groups, count_rows, for_each_f64_columns, read_bond_samples, read_frames,
+    read_metadata, read_metadata_value, read_stress, SampleBonds, SampleFrame, SampleStream,
+    StressRow,
 };
 pub use schema::{
     bonds_schema, frames_schema, standard_metadata, stress_schema, BONDS_FILE, DONE_FILE,

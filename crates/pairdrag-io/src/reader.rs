@@ -419,3 +419,36 @@ fn parse_frames(
     }
     Ok(())
 }
+
+/// Streams some f64 columns of any table, one record batch at a time (only those columns are
+/// decoded): `visit` gets the columns in the order asked for.
+pub fn for_each_f64_columns<E: From<IoError>>(
+    path: &Path,
+    columns: &[&str],
+    mut visit: impl FnMut(&[&[f64]]) -> Result<(), E>,
+) -> Result<(), E> {
+    let builder = open(path)?;
+    let schema = builder.parquet_schema();
+    let mut leaves = Vec::new();
+    for name in columns {
+        let leaf = (0..schema.num_columns())
+            .find(|&k| schema.column(k).name() == *name)
+            .ok_or_else(|| IoError::invalid(path, format!("no column `{name}`")))?;
+        leaves.push(leaf);
+    }
+    let mask = parquet::arrow::ProjectionMask::leaves(schema, leaves);
+    let reader = builder
+        .with_projection(mask)
+        .with_batch_size(STREAM_BATCH_ROWS)
+        .build()
+        .map_err(|e| IoError::parquet(path, e))?;
+    for batch in reader {
+        let batch = batch.map_err(|e| IoError::arrow(path, e))?;
+        let cols = columns
+            .iter()
+            .map(|c| f64_col(&batch, c, path))
+            .collect::<Result<Vec<_>, _>>()?;
+        visit(&cols)?;
+    }
+    Ok(())
+}

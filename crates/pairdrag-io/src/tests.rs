@@ -647,7 +647,10 @@ fn bond_and_frame_streams_give_back_each_sample_whole() {
         .collect::<Result<_, _>>()
         .unwrap();
     let expected: Vec<u64> = (0..n_samples).filter(|&i| has_frame(i)).collect();
-    assert_eq!(frames.iter().map(|f| f.sample).collect::<Vec<_>>(), expected);
+    assert_eq!(
+        frames.iter().map(|f| f.sample).collect::<Vec<_>>(),
+        expected
+    );
     for f in &frames {
         assert_eq!(f.frame, frame(f.sample));
     }
@@ -664,5 +667,35 @@ fn streams_refuse_a_file_of_the_wrong_table() {
         .err()
         .unwrap()
         .to_string();
-    assert!(err.contains("frames.parquet") && err.contains("column"), "{err}");
+    assert!(
+        err.contains("frames.parquet") && err.contains("column"),
+        "{err}"
+    );
+}
+
+#[test]
+fn column_stream_reads_only_the_asked_columns_in_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let mut writers = RunWriters::create(&run, &options(5)).unwrap();
+    feed(&mut writers, 4);
+    writers.finish().unwrap();
+    let mut got: Vec<(f64, f64)> = Vec::new();
+    for_each_f64_columns::<IoError>(&run.join(BONDS_FILE), &["f_lub", "strain"], |c| {
+        got.extend(c[0].iter().zip(c[1]).map(|(a, b)| (*a, *b)));
+        Ok(())
+    })
+    .unwrap();
+    let expected: Vec<(f64, f64)> = (0..4u64)
+        .flat_map(|s| {
+            bonds(s, BONDS_PER_SAMPLE)
+                .into_iter()
+                .map(move |b| (b.f_lub, 0.01 * s as f64))
+        })
+        .collect();
+    assert_eq!(got, expected);
+    let err = for_each_f64_columns::<IoError>(&run.join(BONDS_FILE), &["nope"], |_| Ok(()))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("no column `nope`"), "{err}");
 }

@@ -50,6 +50,27 @@ enum Command {
     },
     /// Write an sbatch script that runs the campaign as a job array of shards.
     Slurm(SlurmArgs),
+    /// Analyse a run or campaign folder: analysis.json, report.md and figures/*.png.
+    Analyze(AnalyzeArgs),
+}
+
+#[derive(clap::Args)]
+struct AnalyzeArgs {
+    /// A run folder (holding run.json) or a campaign folder (holding manifest.json).
+    dir: PathBuf,
+    /// Where to write analysis.json, report.md and figures/ (default: DIR itself).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// |f_lub| threshold in kT/d of the high-force subsets (Table 1 at low Pe, force clusters,
+    /// high-force particles); the paper's value is 2000.
+    #[arg(long, default_value_t = 2000.0)]
+    high_force: f64,
+    /// Strain window at the end of each run for the per-particle stress history.
+    #[arg(long, default_value_t = 2.0)]
+    history_window: f64,
+    /// Threads (default: all cores).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
 }
 
 #[derive(clap::Args)]
@@ -316,6 +337,57 @@ fn campaign_command(args: CampaignArgs) -> i32 {
     }
 }
 
+fn analyze_command(args: AnalyzeArgs) -> i32 {
+    use pairdrag_campaign::analyze::{analyze, AnalyzeOptions};
+    for (name, v) in [
+        ("--high-force", args.high_force),
+        ("--history-window", args.history_window),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            eprintln!("error: {name} must be a positive number, got {v}");
+            return 2;
+        }
+    }
+    let opts = AnalyzeOptions {
+        high_force: args.high_force,
+        history_window: args.history_window,
+        ..AnalyzeOptions::default()
+    };
+    let pool = match rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads)
+        .build()
+    {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: cannot start threads: {e}");
+            return 1;
+        }
+    };
+    match pool.install(|| analyze(&args.dir, args.out.as_deref(), &opts)) {
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+        Ok(a) => {
+            let out = args.out.as_deref().unwrap_or(&args.dir);
+            println!(
+                "{}: {} runs, {} grid points, {} bond rows in {:.1} s ({:.2e} rows/s) -> {}",
+                args.dir.display(),
+                a.runs.len(),
+                a.points.len(),
+                a.bond_rows,
+                a.wall_seconds,
+                a.bond_rows_per_second,
+                out.join("report.md").display()
+            );
+            for s in &a.skipped {
+                println!("skipped {}: {}", s.id, s.reason);
+            }
+            0
+        }
+    }
+}
+
 fn status_command(dir: PathBuf) -> i32 {
     match campaign_status(&dir) {
         Err(e) => {
@@ -521,6 +593,7 @@ fn main() {
         Command::Campaign(args) => campaign_command(args),
         Command::Status { dir } => status_command(dir),
         Command::Slurm(args) => slurm_command(args),
+        Command::Analyze(args) => analyze_command(args),
     };
     std::process::exit(code);
 }

@@ -4,6 +4,7 @@
 //! (run.json, the Parquet files, summary.json, DONE); the campaign scheduler (grids, replicas,
 //! shards, resume) builds on it.
 
+pub mod analyze;
 pub mod campaign;
 pub mod run;
 pub mod spec;

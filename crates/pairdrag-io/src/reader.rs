@@ -222,6 +222,11 @@ pub struct SampleFrame {
     pub frame: Frame,
 }
 
+/// Parses one record batch: rows of the current sample go into `current`; each sample that a
+/// new sample index closes moves to `ready`.
+type ParseBatch<T> =
+    fn(&RecordBatch, &Path, &mut Option<T>, &mut VecDeque<T>) -> Result<(), IoError>;
+
 /// Streams a table sample by sample (rows are stored in sample order), holding one record batch
 /// and the samples it completes: memory is bounded by the batch size plus one sample.
 pub struct SampleStream<T> {
@@ -230,7 +235,7 @@ pub struct SampleStream<T> {
     ready: VecDeque<T>,
     current: Option<T>,
     done: bool,
-    parse: fn(&RecordBatch, &Path, &mut Option<T>, &mut VecDeque<T>) -> Result<(), IoError>,
+    parse: ParseBatch<T>,
 }
 
 impl<T> Iterator for SampleStream<T> {
@@ -269,7 +274,7 @@ impl<T> Iterator for SampleStream<T> {
 fn stream<T>(
     path: &Path,
     expected: &Schema,
-    parse: fn(&RecordBatch, &Path, &mut Option<T>, &mut VecDeque<T>) -> Result<(), IoError>,
+    parse: ParseBatch<T>,
 ) -> Result<SampleStream<T>, IoError> {
     let builder = open(path)?;
     check_schema(builder.schema(), expected, path)?;

@@ -1,0 +1,356 @@
+//! `pairdrag analyze DIR`: the paper's measurements from a run folder or a campaign folder
+//! (physics.md §7.4, §8), written as `analysis.json`, `report.md` and PNG figures.
+//!
+//! Runs are streamed one sample at a time ([`run::analyze_run`]); the replicas of a grid point
+//! are merged (histograms, S(q) maps, cluster statistics) and their scalars averaged with the
+//! standard error of the replica mean. Grid points are processed in parallel, each holding one
+//! run's accumulators at a time, so memory does not grow with the campaign.
+
+pub mod figures;
+pub mod report;
+pub mod results;
+pub mod run;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::campaign::Manifest;
+use results::{aggregate, results_of, run_scalars, Estimate, Mergeable, Results};
+
+/// Settings of the analysis. Defaults are the choices documented in ARCHITECTURE.md.
+#[derive(Clone, Debug, Serialize)]
+pub struct AnalyzeOptions {
+    /// |f_lub| threshold (kT/d) of Table 1's high-force subset (the paper's Pe = 100 rows):
+    /// 2×10³ kT/d as in the paper (physics.md §7.4).
+    pub high_force: f64,
+    /// High-force particles (partial S(q), local-φ histogram, force clusters followed for the
+    /// deformation tensor) have a bond with |f_lub| above this quantile of the run's |f_lub|
+    /// distribution. A quantile, not an absolute force, because forces grow ~50-fold from
+    /// Pe = 100 to 1000 and an absolute threshold selects everyone or no one.
+    pub high_force_quantile: f64,
+    /// Thresholds of the force-cluster graphs (physics.md §8.4), as quantiles of |f_lub|.
+    pub cluster_quantiles: Vec<f64>,
+    /// Strain window at the end of each run for the per-particle stress history (Fig. 3).
+    pub history_window: f64,
+    /// Particles followed in the stress history (the most compressed at the window start).
+    pub tracked_particles: usize,
+    /// Longest frame interval (strain) over which cluster deformation is measured.
+    pub deformation_window_max: f64,
+    /// Largest |q| of the S(q) map, 1/d.
+    pub q_max: f64,
+    /// Largest |q| searched by the string order parameter, 1/d.
+    pub q_ring: f64,
+    /// The single-exponential tail fit starts at this quantile of |f|.
+    pub tail_quantile: f64,
+    /// Voronoi faces at or below this area (d²) do not make neighbours (physics.md §8.1).
+    pub min_face_area: f64,
+    /// Blocks for batch-means errors of per-sample series.
+    pub blocks: usize,
+}
+
+impl Default for AnalyzeOptions {
+    fn default() -> Self {
+        let two_pi = 2.0 * std::f64::consts::PI;
+        AnalyzeOptions {
+            high_force: 2.0e3,
+            high_force_quantile: 0.95,
+            cluster_quantiles: vec![0.9, 0.95, 0.99],
+            history_window: 2.0,
+            tracked_particles: 3,
+            deformation_window_max: 0.1,
+            q_max: 1.5 * two_pi,
+            q_ring: 1.25 * two_pi,
+            tail_quantile: 0.9,
+            min_face_area: 1e-6,
+            blocks: 10,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum AnalyzeError {
+    /// The folder or one of its files is missing or unreadable (exit code 2).
+    #[error("{path}: {message}")]
+    Input { path: PathBuf, message: String },
+    /// A measurement failed (exit code 1).
+    #[error("{}{message}", run.as_ref().map(|r| format!("run {}: ", r.display())).unwrap_or_default())]
+    Analysis {
+        run: Option<PathBuf>,
+        message: String,
+    },
+}
+
+impl AnalyzeError {
+    pub fn input(path: &Path, message: String) -> Self {
+        AnalyzeError::Input {
+            path: path.to_path_buf(),
+            message,
+        }
+    }
+
+    pub fn analysis(e: impl std::fmt::Display) -> Self {
+        AnalyzeError::Analysis {
+            run: None,
+            message: e.to_string(),
+        }
+    }
+
+    /// Names the run an error happened in.
+    pub fn in_run(self, folder: &Path) -> Self {
+        match self {
+            AnalyzeError::Analysis { run: None, message } => AnalyzeError::Analysis {
+                run: Some(folder.to_path_buf()),
+                message,
+            },
+            other => other,
+        }
+    }
+
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            AnalyzeError::Input { .. } => 2,
+            AnalyzeError::Analysis { .. } => 1,
+        }
+    }
+}
+
+/// One run to analyse.
+#[derive(Clone, Debug)]
+struct RunRef {
+    id: String,
+    folder: PathBuf,
+    grid_point: Vec<(String, String)>,
+    replica: u32,
+}
+
+/// Scalars and counts of one run.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunEntry {
+    pub id: String,
+    pub folder: PathBuf,
+    pub replica: u32,
+    pub bond_rows: u64,
+    pub samples: u64,
+    pub frames: u64,
+    pub scalars: BTreeMap<String, Estimate>,
+}
+
+/// A grid point: its replicas merged.
+#[derive(Clone, Debug, Serialize)]
+pub struct PointEntry {
+    pub grid_point: Vec<(String, String)>,
+    pub phi: f64,
+    pub pe: f64,
+    pub n: usize,
+    pub replicas: usize,
+    pub runs: Vec<String>,
+    pub results: Results,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Skipped {
+    pub id: String,
+    pub reason: String,
+}
+
+/// `analysis.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Analysis {
+    pub source: PathBuf,
+    pub campaign: Option<String>,
+    pub options: AnalyzeOptions,
+    pub bond_rows: u64,
+    pub wall_seconds: f64,
+    pub bond_rows_per_second: f64,
+    pub points: Vec<PointEntry>,
+    pub runs: Vec<RunEntry>,
+    pub skipped: Vec<Skipped>,
+}
+
+pub const ANALYSIS_FILE: &str = "analysis.json";
+pub const REPORT_FILE: &str = "report.md";
+pub const FIGURES_DIR: &str = "figures";
+
+/// The runs of a campaign folder (from manifest.json) or of a single run folder (run.json).
+fn discover(dir: &Path) -> Result<(Option<String>, Vec<RunRef>), AnalyzeError> {
+    if !dir.is_dir() {
+        return Err(AnalyzeError::input(dir, "not a folder".into()));
+    }
+    let manifest_path = dir.join("manifest.json");
+    if manifest_path.exists() {
+        let manifest: Manifest = pairdrag_io::read_json(&manifest_path)
+            .map_err(|e| AnalyzeError::input(&manifest_path, e.to_string()))?;
+        let runs = manifest
+            .runs
+            .iter()
+            .map(|r| RunRef {
+                id: r.id.clone(),
+                folder: dir.join(&r.folder),
+                grid_point: r.grid_point.clone(),
+                replica: r.replica,
+            })
+            .collect();
+        return Ok((Some(manifest.campaign), runs));
+    }
+    if dir.join("run.json").exists() {
+        let meta = run::read_meta(dir)?;
+        let grid_point = vec![
+            ("system.phi".into(), crate::spec::format_f64(meta.phi)),
+            ("flow.pe".into(), crate::spec::format_f64(meta.pe)),
+            ("system.n".into(), meta.n.to_string()),
+        ];
+        let id = dir
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| ".".into());
+        return Ok((
+            None,
+            vec![RunRef {
+                id,
+                folder: dir.to_path_buf(),
+                grid_point,
+                replica: 0,
+            }],
+        ));
+    }
+    Err(AnalyzeError::input(
+        dir,
+        "neither a campaign folder (manifest.json) nor a run folder (run.json)".into(),
+    ))
+}
+
+/// Grid points in first-appearance order, each with its runs in replica order.
+fn group(runs: Vec<RunRef>) -> Vec<Vec<RunRef>> {
+    let mut points: Vec<Vec<RunRef>> = Vec::new();
+    for r in runs {
+        match points.iter_mut().find(|p| p[0].grid_point == r.grid_point) {
+            Some(p) => p.push(r),
+            None => points.push(vec![r]),
+        }
+    }
+    for p in &mut points {
+        p.sort_by_key(|r| r.replica);
+    }
+    points
+}
+
+struct PointOutcome {
+    point: Option<PointEntry>,
+    runs: Vec<RunEntry>,
+    skipped: Vec<Skipped>,
+}
+
+fn analyze_point(refs: &[RunRef], opts: &AnalyzeOptions) -> Result<PointOutcome, AnalyzeError> {
+    let mut merged: Option<Mergeable> = None;
+    let mut runs = Vec::new();
+    let mut skipped = Vec::new();
+    let mut meta = None;
+    for r in refs {
+        if !pairdrag_io::is_done(&r.folder) {
+            skipped.push(Skipped {
+                id: r.id.clone(),
+                reason: "not finished (no DONE)".into(),
+            });
+            continue;
+        }
+        let acc = run::analyze_run(&r.folder, opts)?;
+        let scalars = run_scalars(&acc, opts)?;
+        let mut scalars_with_fits = scalars;
+        let m = Mergeable::of(&acc);
+        let own = results_of(&m, BTreeMap::new(), opts);
+        results::fit_scalars(&mut scalars_with_fits, &own);
+        runs.push(RunEntry {
+            id: r.id.clone(),
+            folder: r.folder.clone(),
+            replica: r.replica,
+            bond_rows: acc.bond_rows,
+            samples: acc.samples,
+            frames: acc.frames,
+            scalars: scalars_with_fits,
+        });
+        meta.get_or_insert(acc.meta.clone());
+        match &mut merged {
+            None => merged = Some(m),
+            Some(all) => all.merge(&m).map_err(|e| e.in_run(&r.folder))?,
+        }
+    }
+    let point = match (merged, meta) {
+        (Some(m), Some(meta)) => {
+            let scalar_maps: Vec<_> = runs.iter().map(|r| &r.scalars).collect();
+            let scalars = aggregate(&scalar_maps);
+            let mut results = results_of(&m, scalars, opts);
+            // Fits of the merged histograms replace nothing in the replica means; they are
+            // the pooled fits shown in the figures.
+            results::fit_scalars_pooled(&mut results);
+            Some(PointEntry {
+                grid_point: refs[0].grid_point.clone(),
+                phi: meta.phi,
+                pe: meta.pe,
+                n: meta.n,
+                replicas: runs.len(),
+                runs: runs.iter().map(|r| r.id.clone()).collect(),
+                results,
+            })
+        }
+        _ => None,
+    };
+    Ok(PointOutcome {
+        point,
+        runs,
+        skipped,
+    })
+}
+
+/// Analyses `dir` (a run or campaign folder) and writes analysis.json, report.md and the
+/// figures into `out` (default: `dir`).
+pub fn analyze(
+    dir: &Path,
+    out: Option<&Path>,
+    opts: &AnalyzeOptions,
+) -> Result<Analysis, AnalyzeError> {
+    let start = Instant::now();
+    let (campaign, runs) = discover(dir)?;
+    let out = out.unwrap_or(dir);
+    std::fs::create_dir_all(out.join(FIGURES_DIR))
+        .map_err(|e| AnalyzeError::input(out, format!("cannot create the output folder: {e}")))?;
+    let outcomes: Vec<PointOutcome> = group(runs)
+        .par_iter()
+        .map(|refs| analyze_point(refs, opts))
+        .collect::<Result<_, _>>()?;
+    let mut analysis = Analysis {
+        source: dir.to_path_buf(),
+        campaign,
+        options: opts.clone(),
+        bond_rows: 0,
+        wall_seconds: 0.0,
+        bond_rows_per_second: 0.0,
+        points: Vec::new(),
+        runs: Vec::new(),
+        skipped: Vec::new(),
+    };
+    for o in outcomes {
+        analysis.points.extend(o.point);
+        analysis.runs.extend(o.runs);
+        analysis.skipped.extend(o.skipped);
+    }
+    if analysis.runs.is_empty() {
+        return Err(AnalyzeError::input(
+            dir,
+            "no finished run to analyse".into(),
+        ));
+    }
+    analysis.bond_rows = analysis.runs.iter().map(|r| r.bond_rows).sum();
+    let figures = figures::draw_all(&analysis, &out.join(FIGURES_DIR))?;
+    analysis.wall_seconds = start.elapsed().as_secs_f64();
+    analysis.bond_rows_per_second = analysis.bond_rows as f64 / analysis.wall_seconds;
+    pairdrag_io::write_json_atomic(&out.join(ANALYSIS_FILE), &analysis)
+        .map_err(|e| AnalyzeError::input(out, e.to_string()))?;
+    let text = report::render(&analysis, &figures);
+    pairdrag_io::write_bytes_atomic(&out.join(REPORT_FILE), text.as_bytes())
+        .map_err(|e| AnalyzeError::input(out, e.to_string()))?;
+    Ok(analysis)
+}

@@ -1,0 +1,577 @@
+//! One run folder → its analysis: streams `bonds.parquet` and `frames.parquet` sample by sample
+//! (merge-joined on `sample`), feeds the pure functions of `pairdrag-analysis`, and keeps only
+//! accumulators (histograms, per-sample scalars, maps), so memory is bounded by one sample.
+
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+
+use pairdrag_analysis::clusters::{clusters, Cluster, GyrationAccumulator};
+use pairdrag_analysis::deformation::{affine_fit, unwrap_displacements};
+use pairdrag_analysis::fit::Histogram;
+use pairdrag_analysis::network::{contact_stats, percolation, Edge};
+use pairdrag_analysis::partial::{BondSubset, PartialStress, Split};
+use pairdrag_analysis::particle_stress::{most_stressed, particle_stresses, StressHistory};
+use pairdrag_analysis::structure::{
+    flow_gradient_wavevectors, string_order_parameter, structure_factor, SqMap,
+};
+use pairdrag_analysis::voronoi::tessellate;
+use pairdrag_core::{Bond, BondClass, LeesEdwardsBox, RunConfig};
+use pairdrag_io::{SampleBonds, SampleFrame};
+use serde::Deserialize;
+
+use super::{AnalyzeError, AnalyzeOptions};
+
+/// What run.json tells the analysis.
+#[derive(Clone, Debug)]
+pub struct RunMeta {
+    pub folder: PathBuf,
+    pub config: RunConfig,
+    pub n: usize,
+    pub phi: f64,
+    pub pe: f64,
+    pub lengths: [f64; 3],
+}
+
+impl RunMeta {
+    pub fn volume(&self) -> f64 {
+        self.lengths.iter().product()
+    }
+}
+
+#[derive(Deserialize)]
+struct RunRecord {
+    config: RunConfig,
+    n: usize,
+    phi: f64,
+    box_lengths: [f64; 3],
+}
+
+pub fn read_meta(folder: &Path) -> Result<RunMeta, AnalyzeError> {
+    let path = folder.join("run.json");
+    let record: RunRecord =
+        pairdrag_io::read_json(&path).map_err(|e| AnalyzeError::input(&path, e.to_string()))?;
+    let pe = record.config.shear_rate();
+    // The requested φ (exact, as in the grid) unless the packing came from a file.
+    let phi = if record.config.system.init.is_none() {
+        record.config.system.phi
+    } else {
+        record.phi
+    };
+    Ok(RunMeta {
+        folder: folder.to_path_buf(),
+        n: record.n,
+        phi,
+        pe,
+        lengths: record.box_lengths,
+        config: record.config,
+    })
+}
+
+/// |f| histograms of one bond set, by lubrication class (0 = compression, 1 = extension), for
+/// all bonds and for bonds with coats in contact.
+#[derive(Clone, Debug)]
+pub struct ForceHistograms {
+    pub all: [Histogram; 2],
+    pub contact: [Histogram; 2],
+}
+
+impl ForceHistograms {
+    fn new(width: f64) -> Result<Self, AnalyzeError> {
+        let h = || Histogram::new(width).map_err(AnalyzeError::analysis);
+        Ok(ForceHistograms {
+            all: [h()?, h()?],
+            contact: [h()?, h()?],
+        })
+    }
+
+    fn add(&mut self, b: &Bond) {
+        let k = class_index(b.class);
+        let f = b.f_lub.abs();
+        self.all[k].add(f);
+        if b.in_contact {
+            self.contact[k].add(f);
+        }
+    }
+
+    pub fn merge(&mut self, o: &ForceHistograms) -> Result<(), AnalyzeError> {
+        for k in 0..2 {
+            self.all[k]
+                .merge(&o.all[k])
+                .map_err(AnalyzeError::analysis)?;
+            self.contact[k]
+                .merge(&o.contact[k])
+                .map_err(AnalyzeError::analysis)?;
+        }
+        Ok(())
+    }
+}
+
+pub fn class_index(c: BondClass) -> usize {
+    match c {
+        BondClass::Compression => 0,
+        BondClass::Extension => 1,
+    }
+}
+
+/// Local volume fraction φ_i = (π d³/6)/V_i histograms (physics.md §8.8).
+pub const PHI_BIN: f64 = 0.0025;
+
+/// Everything accumulated over a run's production window.
+pub struct RunAccumulator {
+    pub meta: RunMeta,
+    opts: AnalyzeOptions,
+    /// Rows read from bonds.parquet (whole file, warm-up included).
+    pub bond_rows: u64,
+    pub samples: u64,
+    /// Pair-term bonds (every pair inside the drag cutoff), every production sample.
+    pub forces: ForceHistograms,
+    /// Voronoi neighbours carrying a pair term, on production samples with a frame.
+    pub voronoi_forces: ForceHistograms,
+    pub contact_fraction: Vec<f64>,
+    pub contact_coordination: Vec<f64>,
+    pub voronoi_contact_fraction: Vec<f64>,
+    pub voronoi_contact_coordination: Vec<f64>,
+    /// Voronoi neighbours per particle, and the fractions linking Voronoi and pair-term bonds.
+    pub voronoi_coordination: Vec<f64>,
+    pub voronoi_pairs_with_pair_term: Vec<f64>,
+    pub pair_terms_that_are_voronoi: Vec<f64>,
+    pub percolates: Vec<f64>,
+    pub percolation_dimension: Vec<f64>,
+    pub largest_contact_cluster: Vec<f64>,
+    pub partial: Vec<PartialStress>,
+    /// |f_lub| thresholds from the run's force quantiles (see [`Thresholds`]).
+    pub thresholds: Thresholds,
+    pub gyration_contact: GyrationAccumulator,
+    /// One per `thresholds.clusters`.
+    pub gyration_force: Vec<GyrationAccumulator>,
+    /// (M, affine ratio, rotation / (Δγ/2)) over one frame interval, of contact clusters [0]
+    /// and of high-force clusters [1].
+    pub deformation: [Vec<(usize, f64, f64)>; 2],
+    pub deformation_window: Vec<f64>,
+    pub history: Option<StressHistory>,
+    pub history_start: f64,
+    pub local_phi: Histogram,
+    pub local_phi_high: Histogram,
+    pub sq: SqMap,
+    pub sq_high: SqMap,
+    pub string_order: Vec<f64>,
+    pub frames: u64,
+    pending: Option<PendingClusters>,
+}
+
+/// Contact clusters fixed at one frame, followed to the next frame (physics.md §8.5).
+struct PendingClusters {
+    strain: f64,
+    bx: LeesEdwardsBox,
+    positions: Vec<[f64; 3]>,
+    clusters: [Vec<Cluster>; 2],
+}
+
+/// Force thresholds of one run, from quantiles of its production-window |f_lub| distribution.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Thresholds {
+    /// `high_force_quantile`: high-force particles and the followed force clusters.
+    pub high_particle: f64,
+    /// `cluster_quantiles`: force-cluster graphs.
+    pub clusters: Vec<f64>,
+}
+
+/// First pass: only the `strain` and `f_lub` columns, production window.
+pub fn force_thresholds(
+    bonds_path: &Path,
+    meta: &RunMeta,
+    opts: &AnalyzeOptions,
+) -> Result<Thresholds, AnalyzeError> {
+    let mut h = Histogram::new(force_bin_width(meta.pe)).map_err(AnalyzeError::analysis)?;
+    let warmup = meta.config.run.warmup_strain;
+    pairdrag_io::for_each_f64_columns(bonds_path, &["strain", "f_lub"], |c| {
+        for (strain, f) in c[0].iter().zip(c[1]) {
+            if *strain >= warmup {
+                h.add(f.abs());
+            }
+        }
+        Ok::<(), AnalyzeError>(())
+    })?;
+    let q = |q: f64| {
+        h.quantile(q)
+            .map_err(|e| AnalyzeError::analysis(format!("|f_lub| quantile {q}: {e}")))
+    };
+    Ok(Thresholds {
+        high_particle: q(opts.high_force_quantile)?,
+        clusters: opts
+            .cluster_quantiles
+            .iter()
+            .map(|&x| q(x))
+            .collect::<Result<_, _>>()?,
+    })
+}
+
+impl From<pairdrag_io::IoError> for AnalyzeError {
+    fn from(e: pairdrag_io::IoError) -> Self {
+        AnalyzeError::Input {
+            path: PathBuf::new(),
+            message: e.to_string(),
+        }
+    }
+}
+
+/// The partial-stress subsets of Table 1, in output order.
+pub fn partial_subsets(high_force: f64) -> Vec<(BondSubset, Split)> {
+    vec![
+        (BondSubset::Contact, Split::LubricationClass),
+        (BondSubset::Contact, Split::NetForceSign),
+        (BondSubset::ForceAbove(high_force), Split::LubricationClass),
+        (BondSubset::ForceAbove(high_force), Split::NetForceSign),
+    ]
+}
+
+/// Force-histogram bin width: forces scale with Pe, so Pe/100 kT/d keeps ~100 bins per decay
+/// length at every Pe (1 kT/d at Pe = 100); never below 0.01 kT/d.
+pub fn force_bin_width(pe: f64) -> f64 {
+    (pe / 100.0).max(0.01)
+}
+
+impl RunAccumulator {
+    pub fn new(
+        meta: RunMeta,
+        thresholds: Thresholds,
+        opts: &AnalyzeOptions,
+    ) -> Result<Self, AnalyzeError> {
+        let width = force_bin_width(meta.pe);
+        let hist = |w| Histogram::new(w).map_err(AnalyzeError::analysis);
+        let sq = || SqMap::new(meta.lengths, opts.q_max).map_err(AnalyzeError::analysis);
+        let partial = partial_subsets(opts.high_force)
+            .into_iter()
+            .map(|(s, p)| PartialStress::new(s, p).map_err(AnalyzeError::analysis))
+            .collect::<Result<_, _>>()?;
+        let history_start =
+            (meta.config.run.strain - opts.history_window).max(meta.config.run.warmup_strain);
+        Ok(RunAccumulator {
+            forces: ForceHistograms::new(width)?,
+            voronoi_forces: ForceHistograms::new(width)?,
+            local_phi: hist(PHI_BIN)?,
+            local_phi_high: hist(PHI_BIN)?,
+            sq: sq()?,
+            sq_high: sq()?,
+            partial,
+            opts: opts.clone(),
+            meta,
+            bond_rows: 0,
+            samples: 0,
+            contact_fraction: Vec::new(),
+            contact_coordination: Vec::new(),
+            voronoi_contact_fraction: Vec::new(),
+            voronoi_contact_coordination: Vec::new(),
+            voronoi_coordination: Vec::new(),
+            voronoi_pairs_with_pair_term: Vec::new(),
+            pair_terms_that_are_voronoi: Vec::new(),
+            percolates: Vec::new(),
+            percolation_dimension: Vec::new(),
+            largest_contact_cluster: Vec::new(),
+            gyration_contact: GyrationAccumulator::new(),
+            gyration_force: vec![GyrationAccumulator::new(); thresholds.clusters.len()],
+            thresholds,
+            deformation: [Vec::new(), Vec::new()],
+            deformation_window: Vec::new(),
+            history: None,
+            history_start,
+            string_order: Vec::new(),
+            frames: 0,
+            pending: None,
+        })
+    }
+
+    fn in_production(&self, strain: f64) -> bool {
+        strain >= self.meta.config.run.warmup_strain
+    }
+
+    /// One sample: its bonds and, when the sample carries one, its frame.
+    pub fn add(
+        &mut self,
+        s: &SampleBonds,
+        frame: Option<&SampleFrame>,
+    ) -> Result<(), AnalyzeError> {
+        self.bond_rows += s.bonds.len() as u64;
+        if !self.in_production(s.strain) {
+            return Ok(());
+        }
+        self.samples += 1;
+        let n = self.meta.n;
+        let at = |what: &str, e: String| {
+            AnalyzeError::analysis(format!("sample {} ({what}): {e}", s.sample))
+        };
+        let bx = match frame {
+            Some(f) => LeesEdwardsBox {
+                lengths: self.meta.lengths,
+                offset: f.frame.lees_edwards_offset,
+            },
+            None => LeesEdwardsBox::new(self.meta.lengths).with_strain(s.strain),
+        };
+
+        for b in &s.bonds {
+            self.forces.add(b);
+        }
+        let stats = contact_stats(&s.bonds, n).map_err(|e| at("contacts", e.to_string()))?;
+        self.contact_fraction.push(stats.contact_fraction);
+        self.contact_coordination.push(stats.contact_coordination);
+
+        let contact_edges: Vec<Edge> = s
+            .bonds
+            .iter()
+            .filter(|b| b.in_contact)
+            .map(Edge::from)
+            .collect();
+        let perc =
+            percolation(&bx, n, &contact_edges).map_err(|e| at("percolation", e.to_string()))?;
+        self.percolates
+            .push(if perc.percolates { 1.0 } else { 0.0 });
+        self.percolation_dimension.push(perc.dimension as f64);
+        self.largest_contact_cluster
+            .push(perc.largest_cluster as f64 / n as f64);
+
+        for p in &mut self.partial {
+            p.add_sample(&s.bonds)
+                .map_err(|e| at("partial stress", e.to_string()))?;
+        }
+
+        let contact_clusters =
+            clusters(n, &contact_edges, 2).map_err(|e| at("clusters", e.to_string()))?;
+        for c in &contact_clusters {
+            self.gyration_contact
+                .add(c)
+                .map_err(|e| at("gyration", e.to_string()))?;
+        }
+        for (k, &threshold) in self.thresholds.clusters.iter().enumerate() {
+            let edges: Vec<Edge> = s
+                .bonds
+                .iter()
+                .filter(|b| b.f_lub.abs() > threshold)
+                .map(Edge::from)
+                .collect();
+            for c in &clusters(n, &edges, 2).map_err(|e| at("clusters", e.to_string()))? {
+                self.gyration_force[k]
+                    .add(c)
+                    .map_err(|e| at("gyration", e.to_string()))?;
+            }
+        }
+
+        if s.strain >= self.history_start {
+            let stresses =
+                particle_stresses(n, &s.bonds).map_err(|e| at("particle stress", e.to_string()))?;
+            if self.history.is_none() {
+                let tracked = most_stressed(&stresses, self.opts.tracked_particles)
+                    .map_err(|e| at("particle stress", e.to_string()))?;
+                self.history = Some(StressHistory::new(tracked));
+            }
+            if let Some(h) = &mut self.history {
+                h.record(s.strain, &stresses)
+                    .map_err(|e| at("stress history", e.to_string()))?;
+            }
+        }
+
+        if let Some(f) = frame {
+            let force_edges: Vec<Edge> = s
+                .bonds
+                .iter()
+                .filter(|b| b.f_lub.abs() > self.thresholds.high_particle)
+                .map(Edge::from)
+                .collect();
+            let force_clusters =
+                clusters(n, &force_edges, 4).map_err(|e| at("clusters", e.to_string()))?;
+            self.add_frame(
+                s,
+                f,
+                &bx,
+                [&contact_edges, &force_edges],
+                [&contact_clusters, &force_clusters],
+            )?;
+        }
+        Ok(())
+    }
+
+    fn add_frame(
+        &mut self,
+        s: &SampleBonds,
+        f: &SampleFrame,
+        bx: &LeesEdwardsBox,
+        edges: [&[Edge]; 2],
+        graphs: [&[Cluster]; 2],
+    ) -> Result<(), AnalyzeError> {
+        let n = self.meta.n;
+        let at = |what: &str, e: String| {
+            AnalyzeError::analysis(format!("frame of sample {} ({what}): {e}", s.sample))
+        };
+        let positions = &f.frame.positions;
+        if positions.len() != n {
+            return Err(at(
+                "frame",
+                format!("{} positions for {n} particles", positions.len()),
+            ));
+        }
+        self.frames += 1;
+
+        // Voronoi neighbours and cell volumes (physics.md §8.1, §8.8).
+        let tess = tessellate(bx, positions, None, self.opts.min_face_area)
+            .map_err(|e| at("Voronoi", e.to_string()))?;
+        let pairs = tess.neighbour_pairs();
+        let is_voronoi = |b: &Bond| pairs.binary_search(&(b.i.min(b.j), b.i.max(b.j))).is_ok();
+        let voronoi_bonds: Vec<Bond> = s.bonds.iter().filter(|b| is_voronoi(b)).copied().collect();
+        for b in &voronoi_bonds {
+            self.voronoi_forces.add(b);
+        }
+        let stats = contact_stats(&voronoi_bonds, n).map_err(|e| at("contacts", e.to_string()))?;
+        self.voronoi_contact_fraction.push(stats.contact_fraction);
+        self.voronoi_contact_coordination
+            .push(stats.contact_coordination);
+        self.voronoi_coordination
+            .push(2.0 * pairs.len() as f64 / n as f64);
+        let fraction = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+        self.voronoi_pairs_with_pair_term
+            .push(fraction(voronoi_bonds.len(), pairs.len()));
+        self.pair_terms_that_are_voronoi
+            .push(fraction(voronoi_bonds.len(), s.bonds.len()));
+
+        // High-force particles: the largest |f_lub| of their bonds exceeds the threshold.
+        let mut high = vec![false; n];
+        for b in &s.bonds {
+            if b.f_lub.abs() > self.thresholds.high_particle {
+                high[b.i as usize] = true;
+                high[b.j as usize] = true;
+            }
+        }
+        let sphere = PI / 6.0;
+        for (cell, &h) in tess.cells.iter().zip(&high) {
+            let phi = sphere / cell.volume;
+            self.local_phi.add(phi);
+            if h {
+                self.local_phi_high.add(phi);
+            }
+        }
+
+        // S(q) in the flow–gradient plane, all and high-force particles (physics.md §8.7).
+        let qs = flow_gradient_wavevectors(bx, self.opts.q_max)
+            .map_err(|e| at("S(q)", e.to_string()))?;
+        let sq = structure_factor(positions, &qs).map_err(|e| at("S(q)", e.to_string()))?;
+        self.sq
+            .add(&qs, &sq)
+            .map_err(|e| at("S(q)", e.to_string()))?;
+        let high_positions: Vec<[f64; 3]> = positions
+            .iter()
+            .zip(&high)
+            .filter(|(_, &h)| h)
+            .map(|(p, _)| *p)
+            .collect();
+        if high_positions.len() >= 2 {
+            let sq =
+                structure_factor(&high_positions, &qs).map_err(|e| at("S(q)", e.to_string()))?;
+            self.sq_high
+                .add(&qs, &sq)
+                .map_err(|e| at("S(q)", e.to_string()))?;
+        }
+        self.string_order.push(
+            string_order_parameter(bx, positions, self.opts.q_ring)
+                .map_err(|e| at("string order", e.to_string()))?,
+        );
+
+        // Effective deformation of the clusters fixed at the previous frame (physics.md §8.5).
+        if let Some(p) = self.pending.take() {
+            let window = s.strain - p.strain;
+            if window > 0.0 && window <= self.opts.deformation_window_max {
+                for (g, c) in p
+                    .clusters
+                    .iter()
+                    .enumerate()
+                    .flat_map(|(g, cs)| cs.iter().map(move |c| (g, c)))
+                {
+                    let disp = unwrap_displacements(
+                        &p.bx,
+                        bx,
+                        &p.positions,
+                        positions,
+                        &c.members,
+                        &c.unwrapped,
+                    )
+                    .map_err(|e| at("deformation", e.to_string()))?;
+                    if let Some(d) = affine_fit(&c.unwrapped, &disp, window)
+                        .map_err(|e| at("deformation", e.to_string()))?
+                    {
+                        self.deformation[g].push((
+                            c.members.len(),
+                            d.affine_ratio,
+                            d.rotation_xy / (0.5 * window),
+                        ));
+                    }
+                }
+                self.deformation_window.push(window);
+            }
+        }
+        // Clusters that wrap the box have no consistent unwrapping: follow the others.
+        let mut followed = [Vec::new(), Vec::new()];
+        for g in 0..2 {
+            for c in graphs[g].iter().filter(|c| c.members.len() >= 4) {
+                let inside: Vec<Edge> = edges[g]
+                    .iter()
+                    .filter(|e| c.members.binary_search(&e.i).is_ok())
+                    .copied()
+                    .collect();
+                let wraps = percolation(bx, n, &inside)
+                    .map_err(|e| at("deformation", e.to_string()))?
+                    .percolates;
+                if !wraps {
+                    followed[g].push(c.clone());
+                }
+            }
+        }
+        self.pending = Some(PendingClusters {
+            strain: s.strain,
+            bx: *bx,
+            positions: positions.clone(),
+            clusters: followed,
+        });
+        Ok(())
+    }
+}
+
+/// Streams one run folder through a [`RunAccumulator`].
+pub fn analyze_run(folder: &Path, opts: &AnalyzeOptions) -> Result<RunAccumulator, AnalyzeError> {
+    let meta = read_meta(folder)?;
+    let bonds_path = folder.join(pairdrag_io::BONDS_FILE);
+    if !bonds_path.exists() {
+        return Err(AnalyzeError::input(
+            &bonds_path,
+            "no bonds.parquet (was [output] bonds = false?)".to_string(),
+        ));
+    }
+    let thresholds = force_thresholds(&bonds_path, &meta, opts).map_err(|e| match e {
+        AnalyzeError::Input { message, .. } => AnalyzeError::input(&bonds_path, message),
+        other => other.in_run(folder),
+    })?;
+    let mut acc = RunAccumulator::new(meta, thresholds, opts)?;
+    let frames_path = folder.join(pairdrag_io::FRAMES_FILE);
+    let mut frames = if frames_path.exists() {
+        Some(
+            pairdrag_io::read_frames(&frames_path)
+                .map_err(|e| AnalyzeError::input(&frames_path, e.to_string()))?
+                .peekable(),
+        )
+    } else {
+        None
+    };
+    let bonds = pairdrag_io::read_bond_samples(&bonds_path)
+        .map_err(|e| AnalyzeError::input(&bonds_path, e.to_string()))?;
+    for s in bonds {
+        let s = s.map_err(|e| AnalyzeError::input(&bonds_path, e.to_string()))?;
+        // Frames are a subset of the samples, both in sample order: skip frames without bonds.
+        let mut frame = None;
+        if let Some(it) = frames.as_mut() {
+            while let Some(f) = it.next_if(|f| f.as_ref().map_or(true, |f| f.sample <= s.sample)) {
+                let f = f.map_err(|e| AnalyzeError::input(&frames_path, e.to_string()))?;
+                if f.sample == s.sample {
+                    frame = Some(f);
+                }
+            }
+        }
+        acc.add(&s, frame.as_ref()).map_err(|e| e.in_run(folder))?;
+    }
+    Ok(acc)
+}

@@ -1,15 +1,21 @@
 #!/usr/bin/env python3
-"""Read a pairdrag campaign (or run) folder with pyarrow/pandas and print the flow curve.
+"""Read a pairdrag campaign (or run) folder with pyarrow/pandas: the flow curve from the Parquet
+tables, and the analysis from analysis.json (written by `pairdrag analyze DIR`).
 
     python3 scripts/read_results.py results/quick            # needs: pip install pyarrow pandas
 
 Hive-style folders (phi=…/pe=…/n=…/rep=…) become columns. Each table is read from its own
-files (stress.parquet, bonds.parquet, frames.parquet have different schemas).
+files (stress.parquet, bonds.parquet, frames.parquet have different schemas). In a notebook,
+`points(root)` gives one row per grid point with every analysis scalar (mean and error), and
+`force_density(root, pe)` the P(|f|) histogram and fit of one grid point, ready to plot.
 """
 import glob
+import json
+import math
 import os
 import sys
 
+import pandas as pd
 import pyarrow.dataset as ds
 
 
@@ -19,6 +25,42 @@ def table(root, name):
         raise SystemExit(f"no {name} under {root}")
     part = ds.partitioning(flavor="hive")
     return ds.dataset(files, format="parquet", partitioning=part, partition_base_dir=root)
+
+
+def analysis(root):
+    path = os.path.join(root, "analysis.json")
+    if not os.path.exists(path):
+        raise SystemExit(f"no {path}: run `pairdrag analyze {root}` first")
+    with open(path) as f:
+        return json.load(f)
+
+
+def points(root):
+    """One row per grid point: phi, pe, n, replicas and <key> / <key>_err for every scalar."""
+    rows = []
+    for p in analysis(root)["points"]:
+        row = {"phi": p["phi"], "pe": p["pe"], "n": p["n"], "replicas": p["replicas"]}
+        for key, e in p["results"]["scalars"].items():
+            row[key] = e["mean"]
+            row[key + "_err"] = e["err"]
+        rows.append(row)
+    return pd.DataFrame(rows).sort_values(["phi", "n", "pe"])
+
+
+def force_density(root, pe, cls="compression"):
+    """(data, fit) for one grid point: data has columns f, density; fit(f) is the
+    two-exponential density (None if the fit failed)."""
+    for p in analysis(root)["points"]:
+        if p["pe"] == pe:
+            c = next(c for c in p["results"]["forces"]["classes"] if c["class"] == cls)
+            data = pd.DataFrame(c["density"], columns=["f", "density"])
+            t = c["two_exponentials"]
+            if t is None:
+                return data, None
+            w, f1, f2, f0 = t["weight1"], t["f1"], t["f2"], t["f_min"]
+            fit = lambda f: w / f1 * math.exp(-(f - f0) / f1) + (1 - w) / f2 * math.exp(-(f - f0) / f2)
+            return data, fit
+    raise KeyError(f"no grid point with pe = {pe}")
 
 
 def main(root, warmup=None):
@@ -33,6 +75,11 @@ def main(root, warmup=None):
     print(per_run.groupby(keys).agg(["mean", "std", "count"]) if keys else per_run)
     bonds = table(root, "bonds.parquet").to_table(columns=["strain", "in_contact", "f_lub"])
     print(f"{bonds.num_rows} bond rows; contact fraction {bonds['in_contact'].to_numpy().mean():.3f}")
+    if os.path.exists(os.path.join(root, "analysis.json")):
+        cols = ["phi", "n", "pe", "viscosity", "viscosity_err", "contact_coordination",
+                "pooled.force.compression.f2", "local_phi.peak", "string_order"]
+        df = points(root)
+        print(df[[c for c in cols if c in df.columns]].to_string(index=False))
 
 
 if __name__ == "__main__":

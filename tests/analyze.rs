@@ -1,0 +1,187 @@
+//! End-to-end test of `pairdrag analyze` on a small real campaign: exit codes, the three kinds
+//! of output, the report's tables, and that the results do not depend on the thread count.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pairdrag"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+const SMALL: &str = r#"
+name = "small"
+replicas = 2
+seed = 11
+[grid]
+pe = [100.0, 1000.0]
+n = [64]
+[base.run]
+strain = 0.6
+warmup_strain = 0.1
+sample_every = 0.01
+frames_every = 0.05
+"#;
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+/// analysis.json without the timing fields.
+fn without_timing(mut v: serde_json::Value) -> serde_json::Value {
+    let o = v.as_object_mut().unwrap();
+    o.remove("wall_seconds");
+    o.remove("bond_rows_per_second");
+    o.remove("source");
+    v
+}
+
+#[test]
+fn analyze_a_campaign_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("small.toml");
+    std::fs::write(&file, SMALL).unwrap();
+    let results = dir.path().join("results");
+    let o = run(&[
+        "campaign",
+        file.to_str().unwrap(),
+        "--out",
+        results.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let camp = results.join("small");
+
+    let out1 = dir.path().join("a1");
+    let o = run(&[
+        "analyze",
+        camp.to_str().unwrap(),
+        "--out",
+        out1.to_str().unwrap(),
+        "--threads",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("4 runs, 2 grid points"), "{}", text(&o));
+
+    let a = json(&out1.join("analysis.json"));
+    assert_eq!(a["runs"].as_array().unwrap().len(), 4);
+    let points = a["points"].as_array().unwrap();
+    assert_eq!(points.len(), 2);
+    let rows: u64 = a["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["bond_rows"].as_u64().unwrap())
+        .sum();
+    assert_eq!(a["bond_rows"].as_u64().unwrap(), rows);
+    assert!(rows > 0 && a["bond_rows_per_second"].as_f64().unwrap() > 0.0);
+    for p in points {
+        assert_eq!(p["replicas"], 2);
+        let s = &p["results"]["scalars"];
+        // The replica mean of the viscosity is the mean of the two runs' summary values.
+        let runs: Vec<f64> = a["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|r| p["runs"].as_array().unwrap().contains(&r["id"]))
+            .map(|r| r["scalars"]["viscosity"]["mean"].as_f64().unwrap())
+            .collect();
+        assert_eq!(runs.len(), 2);
+        let mean = s["viscosity"]["mean"].as_f64().unwrap();
+        assert!((mean - 0.5 * (runs[0] + runs[1])).abs() < 1e-12 * mean.abs());
+        // Every pair-term bond is inside the Voronoi shell at φ = 0.54; ~14 neighbours.
+        let z_vor = s["voronoi.coordination"]["mean"].as_f64().unwrap();
+        assert!((12.0..17.0).contains(&z_vor), "{z_vor}");
+        // Local φ averages to the box φ only as a harmonic mean; the arithmetic mean is close.
+        let phi = s["local_phi.mean"]["mean"].as_f64().unwrap();
+        assert!((phi - 0.54).abs() < 0.02, "{phi}");
+        for k in [
+            "contact_fraction",
+            "contact_coordination",
+            "table1.contact.lub_class.extension.visco",
+            "string_order",
+        ] {
+            assert!(s[k]["mean"].as_f64().is_some(), "missing {k}");
+        }
+    }
+    let report = std::fs::read_to_string(out1.join("report.md")).unwrap();
+    for needle in [
+        "## Table 1",
+        "| φ | N | Pe | subset | class | N1/Pe | paper |",
+        "## Force distributions",
+        "figures/flow_curve.png",
+    ] {
+        assert!(report.contains(needle), "report lacks {needle:?}");
+    }
+    let figures: Vec<String> = std::fs::read_dir(out1.join("figures"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    for prefix in [
+        "flow_curve",
+        "forces_",
+        "sq_",
+        "local_phi_",
+        "stress_history_",
+    ] {
+        assert!(
+            figures.iter().any(|f| f.starts_with(prefix)),
+            "no {prefix} figure in {figures:?}"
+        );
+    }
+    for f in &figures {
+        let bytes = std::fs::read(out1.join("figures").join(f)).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{f} is not a PNG");
+    }
+
+    // Same numbers on 2 threads.
+    let out2 = dir.path().join("a2");
+    let o = run(&[
+        "analyze",
+        camp.to_str().unwrap(),
+        "--out",
+        out2.to_str().unwrap(),
+        "--threads",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(
+        without_timing(json(&out1.join("analysis.json"))),
+        without_timing(json(&out2.join("analysis.json")))
+    );
+
+    // One run folder on its own.
+    let one = camp.join("phi=0.54/pe=1000/n=64/rep=0");
+    let o = run(&["analyze", one.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(one.join("report.md").exists() && one.join("analysis.json").exists());
+}
+
+#[test]
+fn analyze_refuses_what_is_not_a_run_or_campaign() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&["analyze", dir.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("neither a campaign folder"),
+        "{}",
+        text(&o)
+    );
+    let missing = dir.path().join("nope");
+    let o = run(&["analyze", missing.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("nope"), "{}", text(&o));
+    let o = run(&["analyze", dir.path().to_str().unwrap(), "--high-force=-1"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--high-force"), "{}", text(&o));
+}

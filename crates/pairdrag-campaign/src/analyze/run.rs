@@ -12,7 +12,7 @@ use pairdrag_analysis::network::{contact_stats, percolation, Edge};
 use pairdrag_analysis::partial::{BondSubset, PartialStress, Split};
 use pairdrag_analysis::particle_stress::{most_stressed, particle_stresses, StressHistory};
 use pairdrag_analysis::structure::{
-    flow_gradient_wavevectors, string_order_parameter, structure_factor, SqMap,
+    flow_gradient_wavevectors, string_order_parameter, structure_factor_in_box, SqMap,
 };
 use pairdrag_analysis::voronoi::tessellate;
 use pairdrag_core::{Bond, BondClass, LeesEdwardsBox, RunConfig};
@@ -451,7 +451,8 @@ impl RunAccumulator {
         // S(q) in the flow–gradient plane, all and high-force particles (physics.md §8.7).
         let qs = flow_gradient_wavevectors(bx, self.opts.q_max)
             .map_err(|e| at("S(q)", e.to_string()))?;
-        let sq = structure_factor(positions, &qs).map_err(|e| at("S(q)", e.to_string()))?;
+        let sq =
+            structure_factor_in_box(bx, positions, &qs).map_err(|e| at("S(q)", e.to_string()))?;
         self.sq
             .add(&qs, &sq)
             .map_err(|e| at("S(q)", e.to_string()))?;
@@ -462,8 +463,8 @@ impl RunAccumulator {
             .map(|(p, _)| *p)
             .collect();
         if high_positions.len() >= 2 {
-            let sq =
-                structure_factor(&high_positions, &qs).map_err(|e| at("S(q)", e.to_string()))?;
+            let sq = structure_factor_in_box(bx, &high_positions, &qs)
+                .map_err(|e| at("S(q)", e.to_string()))?;
             self.sq_high
                 .add(&qs, &sq)
                 .map_err(|e| at("S(q)", e.to_string()))?;

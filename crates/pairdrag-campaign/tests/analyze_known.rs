@@ -471,19 +471,15 @@ fn fcc_crystal_with_equal_forces() {
     assert_eq!(bin, 287.0);
     let lp = &p.results.local_phi;
     assert_eq!(lp.particles, (N * PRODUCTION) as u64);
+    // Every cell has the same volume a³/4, so both means are φ itself (exact sums, not bins).
+    assert_close(lp.mean.unwrap(), phi, 1e-12, "local φ mean");
     assert_close(
-        lp.mean.unwrap(),
-        (bin + 0.5) * PHI_BIN,
+        lp.harmonic_mean.unwrap(),
+        phi,
         1e-12,
-        "local φ mean",
+        "local φ harmonic mean",
     );
-    assert!((lp.mean.unwrap() - phi).abs() <= 0.5 * PHI_BIN);
-    assert_close(
-        mean(&a, "local_phi.mean"),
-        (bin + 0.5) * PHI_BIN,
-        1e-12,
-        "local φ key",
-    );
+    assert_close(mean(&a, "local_phi.mean"), phi, 1e-12, "local φ key");
     // peak: the fullest 0.01-wide bin, [0.71, 0.72), centre 0.715
     assert_close(lp.peak.unwrap(), 0.715, 1e-12, "local φ peak");
     // no bond is above the 0.95 quantile of |f_lub| (all |f_lub| are in one bin, see below):
@@ -932,11 +928,21 @@ fn fcc_crystal_with_exponential_forces() {
         );
     }
 
+    // One exponential: no decisive second component, so nothing is compared with the contacts.
+    for c in &p.results.forces.classes {
+        assert!(c.contact_share_of_high_component.is_none(), "{}", c.class);
+        assert!(
+            c.high_component_responsibility_contact.is_none(),
+            "{}",
+            c.class
+        );
+    }
+
     // high-force particles exist now; their cells are the same rhombic dodecahedra, so their
-    // binned φ mean is the same bin centre as everyone's
+    // φ mean is everyone's (to the round-off of a different number of terms)
     let lp = &p.results.local_phi;
     assert!(lp.high_force_particles > 0);
-    assert_eq!(lp.high_force_mean, lp.mean);
+    assert!((lp.high_force_mean.unwrap() - lp.mean.unwrap()).abs() < 1e-12);
     // S(q) and ψ do not see forces
     assert!(p.results.structure.peak.unwrap().s < 1e-20);
     assert!(mean(a, "string_order").abs() < 1e-20);

@@ -296,8 +296,10 @@ fn forces(p: &PointEntry, k: usize, path: &Path) -> Result<Figure, AnalyzeError>
                 .draw_series(LineSeries::new(curve, color.stroke_width(2)))
                 .map_err(&e)?
                 .label(format!(
-                    "fit: w = {:.2}, f1 = {:.3e}, f2 = {:.3e}",
-                    f.weight1, f.f1, f.f2
+                    "fit: w = {}, f1 = {}, f2 = {} kT/d",
+                    tick(&f.weight1),
+                    tick(&f.f1),
+                    tick(&f.f2)
                 ))
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))

@@ -63,11 +63,15 @@ pub struct ForceResults {
 #[derive(Clone, Debug, Serialize)]
 pub struct PhiResults {
     pub particles: u64,
+    /// Arithmetic mean of φᵢ.
     pub mean: Option<f64>,
+    /// 1/⟨1/φᵢ⟩ = N (π/6) / Σ Vᵢ: exactly the box φ when the cells tile the box (a check).
+    pub harmonic_mean: Option<f64>,
     /// Centre of the fullest bin of a 0.01-wide rebinning.
     pub peak: Option<f64>,
     pub high_force_particles: u64,
     pub high_force_mean: Option<f64>,
+    pub high_force_harmonic_mean: Option<f64>,
     pub high_force_peak: Option<f64>,
     /// (φ, density) on 0.01 bins.
     pub histogram: Vec<(f64, f64)>,
@@ -127,6 +131,7 @@ pub struct Mergeable {
     pub voronoi_forces: ForceHistograms,
     pub local_phi: Histogram,
     pub local_phi_high: Histogram,
+    pub local_phi_sums: [(f64, f64); 2],
     pub sq: SqMap,
     pub sq_high: SqMap,
     pub frames: u64,
@@ -145,6 +150,7 @@ impl Mergeable {
             voronoi_forces: acc.voronoi_forces.clone(),
             local_phi: acc.local_phi.clone(),
             local_phi_high: acc.local_phi_high.clone(),
+            local_phi_sums: acc.local_phi_sums,
             sq: acc.sq.clone(),
             sq_high: acc.sq_high.clone(),
             frames: acc.frames,
@@ -168,6 +174,10 @@ impl Mergeable {
         self.local_phi_high
             .merge(&o.local_phi_high)
             .map_err(|x| e(x.to_string()))?;
+        for (a, b) in self.local_phi_sums.iter_mut().zip(o.local_phi_sums) {
+            a.0 += b.0;
+            a.1 += b.1;
+        }
         self.sq.merge(&o.sq).map_err(|x| e(x.to_string()))?;
         self.sq_high
             .merge(&o.sq_high)
@@ -243,8 +253,16 @@ fn class_fit(
         .and_then(|cut| fit_exponential(all, cut).ok());
     let contact_only = fit_exponential(contact, 0.0).ok();
     let n_contact = contact.total();
+    // Only a decisive two-component fit (finite errors, ΔAIC > 10) has a high-force component
+    // to compare with the contacts.
+    let decisive = |f: &TwoExpFit| {
+        f.delta_aic > 10.0
+            && [f.weight1_err, f.f1_err, f.f2_err]
+                .iter()
+                .all(|e| e.is_finite())
+    };
     let (share, r_contact, r_other) = match &two {
-        Some(f) if all.total() > 0 => {
+        Some(f) if all.total() > 0 && decisive(f) => {
             let high = (1.0 - f.weight1) * f.n as f64;
             let share = (high > 0.0).then(|| n_contact as f64 / high);
             // Σ_k n_k r₂(f_k) over bin centres, for contacts and for the rest.
@@ -308,13 +326,25 @@ fn peak_of(h: &Histogram) -> Option<f64> {
         .map(|p| p.0)
 }
 
-fn phi_results(all: &Histogram, high: &Histogram) -> PhiResults {
+fn phi_results(all: &Histogram, high: &Histogram, sums: &[(f64, f64); 2]) -> PhiResults {
+    let means = |h: &Histogram, (sum, inv): (f64, f64)| {
+        let n = h.total() as f64;
+        if n > 0.0 {
+            (Some(sum / n), Some(n / inv))
+        } else {
+            (None, None)
+        }
+    };
+    let (mean, harmonic_mean) = means(all, sums[0]);
+    let (high_force_mean, high_force_harmonic_mean) = means(high, sums[1]);
     PhiResults {
         particles: all.total(),
-        mean: all.mean().ok(),
+        mean,
+        harmonic_mean,
         peak: peak_of(all),
         high_force_particles: high.total(),
-        high_force_mean: high.mean().ok(),
+        high_force_mean,
+        high_force_harmonic_mean,
         high_force_peak: peak_of(high),
         histogram: rebin_to_width(all, 0.01),
         high_force_histogram: rebin_to_width(high, 0.01),
@@ -363,7 +393,7 @@ pub fn results_of(
         scalars,
         forces: force_results(&m.forces, opts),
         voronoi_forces: force_results(&m.voronoi_forces, opts),
-        local_phi: phi_results(&m.local_phi, &m.local_phi_high),
+        local_phi: phi_results(&m.local_phi, &m.local_phi_high, &m.local_phi_sums),
         structure: SqResults {
             frames: m.frames,
             peak: m.sq.peak(ring),
@@ -646,6 +676,7 @@ fn fit_scalars_prefixed(map: &mut BTreeMap<String, Estimate>, r: &Results, prefi
     let phi = &r.local_phi;
     for (key, v) in [
         ("local_phi.mean", phi.mean),
+        ("local_phi.harmonic_mean", phi.harmonic_mean),
         ("local_phi.peak", phi.peak),
         ("local_phi.high_force_mean", phi.high_force_mean),
         ("local_phi.high_force_peak", phi.high_force_peak),

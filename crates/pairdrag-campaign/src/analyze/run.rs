@@ -152,6 +152,8 @@ pub struct RunAccumulator {
     pub history_start: f64,
     pub local_phi: Histogram,
     pub local_phi_high: Histogram,
+    /// Exact sums for the means: [all, high-force] × (Σ φᵢ, Σ 1/φᵢ).
+    pub local_phi_sums: [(f64, f64); 2],
     pub sq: SqMap,
     pub sq_high: SqMap,
     pub string_order: Vec<f64>,
@@ -251,6 +253,7 @@ impl RunAccumulator {
             voronoi_forces: ForceHistograms::new(width)?,
             local_phi: hist(PHI_BIN)?,
             local_phi_high: hist(PHI_BIN)?,
+            local_phi_sums: [(0.0, 0.0); 2],
             sq: sq()?,
             sq_high: sq()?,
             partial,
@@ -443,8 +446,12 @@ impl RunAccumulator {
         for (cell, &h) in tess.cells.iter().zip(&high) {
             let phi = sphere / cell.volume;
             self.local_phi.add(phi);
+            self.local_phi_sums[0].0 += phi;
+            self.local_phi_sums[0].1 += 1.0 / phi;
             if h {
                 self.local_phi_high.add(phi);
+                self.local_phi_sums[1].0 += phi;
+                self.local_phi_sums[1].1 += 1.0 / phi;
             }
         }
 

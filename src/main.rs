@@ -61,8 +61,8 @@ struct AnalyzeArgs {
     /// Where to write analysis.json, report.md and figures/ (default: DIR itself).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// |f_lub| threshold in kT/d of the high-force subsets (Table 1 at low Pe, force clusters,
-    /// high-force particles); the paper's value is 2000.
+    /// |f_lub| threshold in kT/d of Table 1's high-force subset (used below Pe = 300); the
+    /// paper's value is 2000. Other high-force selections use quantiles (see ARCHITECTURE.md).
     #[arg(long, default_value_t = 2000.0)]
     high_force: f64,
     /// Strain window at the end of each run for the per-particle stress history.
@@ -383,7 +383,14 @@ fn analyze_command(args: AnalyzeArgs) -> i32 {
             for s in &a.skipped {
                 println!("skipped {}: {}", s.id, s.reason);
             }
-            0
+            for f in &a.failed {
+                eprintln!("error: {}: {}", f.id, f.reason);
+            }
+            if a.failed.is_empty() {
+                0
+            } else {
+                1
+            }
         }
     }
 }

@@ -115,6 +115,15 @@ fn analyze_a_campaign_end_to_end() {
         }
     }
     let report = std::fs::read_to_string(out1.join("report.md")).unwrap();
+    // Table 1 takes the force subset below Pe = 300 and the contact network above.
+    assert!(
+        report.contains("| 0.54 | 64 | 100 | high_force | compression |"),
+        "{report}"
+    );
+    assert!(
+        report.contains("| 0.54 | 64 | 1000 | contact | extension |"),
+        "{report}"
+    );
     for needle in [
         "## Table 1",
         "| φ | N | Pe | subset | class | N1/Pe | paper |",
@@ -159,6 +168,23 @@ fn analyze_a_campaign_end_to_end() {
         without_timing(json(&out1.join("analysis.json"))),
         without_timing(json(&out2.join("analysis.json")))
     );
+
+    // A broken run is reported (exit 1, named) while the others are still analysed.
+    let broken = camp.join("phi=0.54/pe=100/n=64/rep=1/bonds.parquet");
+    std::fs::write(&broken, b"not a parquet file").unwrap();
+    let out3 = dir.path().join("a3");
+    let o = run(&[
+        "analyze",
+        camp.to_str().unwrap(),
+        "--out",
+        out3.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("pe=100/n=64/rep=1"), "{}", text(&o));
+    let a3 = json(&out3.join("analysis.json"));
+    assert_eq!(a3["runs"].as_array().unwrap().len(), 3);
+    assert_eq!(a3["failed"].as_array().unwrap().len(), 1);
+    assert!(out3.join("report.md").exists());
 
     // One run folder on its own.
     let one = camp.join("phi=0.54/pe=1000/n=64/rep=0");

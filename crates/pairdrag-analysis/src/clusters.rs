@@ -1,7 +1,9 @@
 //! Clusters of a threshold graph, their gyration tensors and the scaling of the gyration
 //! eigenvalues with cluster size (physics.md §8.4).
 
-use crate::network::{spanning_forest, Edge, NetworkError};
+use pairdrag_core::LeesEdwardsBox;
+
+use crate::network::{check_box, lattice_shift, spanning_forest, Edge, NetworkError};
 use crate::tensor::Sym3;
 
 /// A connected component of a threshold graph.
@@ -13,24 +15,48 @@ pub struct Cluster {
     /// from the edge vectors along a BFS spanning tree (physics.md §8.4). For a percolating
     /// cluster this is one of many inconsistent unwrappings.
     pub unwrapped: Vec<[f64; 3]>,
+    /// The cluster wraps the periodic box: some loop of its edges closes with a nonzero lattice
+    /// shift (physics.md §8.3). Its unwrapping, gyration tensor and deformation are then
+    /// meaningless, so callers leave it out of those.
+    pub wraps: bool,
 }
 
 /// Connected components with at least `min_size` particles of the graph `edges` (physics.md
 /// §8.4). The caller selects the edges (|f_b| > f_thr, or h < h_thr); M = members.len().
 /// Each component is unwrapped by accumulating edge vectors along a BFS spanning tree from its
 /// lowest index (neighbours in edge order), so the result is deterministic. Sorted by size
-/// descending, then by smallest member. Isolated particles are clusters of size 1.
+/// descending, then by smallest member. Isolated particles are clusters of size 1. A cluster
+/// `wraps` when an edge closes a loop whose mismatch u_i + vector − u_j is a nonzero lattice
+/// vector of `bx` (as in [`crate::network::percolation`]).
+/// Errors: as `percolation` (bad box, index out of range, non-finite vector, a mismatch that is
+/// not a lattice vector of `bx`).
 pub fn clusters(
+    bx: &LeesEdwardsBox,
     n_particles: usize,
     edges: &[Edge],
     min_size: usize,
 ) -> Result<Vec<Cluster>, NetworkError> {
+    check_box(bx)?;
     let forest = spanning_forest(n_particles, edges)?;
+    let mut wraps = vec![false; forest.components.len()];
+    for e in edges {
+        let (i, j) = (e.i as usize, e.j as usize);
+        let u = forest.unwrapped[i];
+        let mismatch = [
+            u[0] + e.vector[0] - forest.unwrapped[j][0],
+            u[1] + e.vector[1] - forest.unwrapped[j][1],
+            u[2] + e.vector[2] - forest.unwrapped[j][2],
+        ];
+        if lattice_shift(bx, mismatch)? != [0, 0, 0] {
+            wraps[forest.component_of[i] as usize] = true;
+        }
+    }
     let mut out: Vec<Cluster> = forest
         .components
         .iter()
-        .filter(|m| m.len() >= min_size)
-        .map(|bfs_order| {
+        .zip(&wraps)
+        .filter(|(m, _)| m.len() >= min_size)
+        .map(|(bfs_order, &wraps)| {
             let mut members = bfs_order.clone();
             members.sort_unstable();
             let root = forest.unwrapped[members[0] as usize];
@@ -41,7 +67,11 @@ pub fn clusters(
                     [u[0] - root[0], u[1] - root[1], u[2] - root[2]]
                 })
                 .collect();
-            Cluster { members, unwrapped }
+            Cluster {
+                members,
+                unwrapped,
+                wraps,
+            }
         })
         .collect();
     // components come out in order of their smallest member; a stable sort keeps that order
@@ -386,7 +416,9 @@ mod tests {
             e(4, 2, [-1.0, -1.0, 0.0]),
             e(7, 5, [0.0, 0.0, -1.0]),
         ];
-        let cs = clusters(10, &edges, 2).unwrap();
+        let bx = LeesEdwardsBox::new([10.0, 10.0, 10.0]);
+        let cs = clusters(&bx, 10, &edges, 2).unwrap();
+        assert!(cs.iter().all(|c| !c.wraps));
         let members: Vec<&[u32]> = cs.iter().map(|c| c.members.as_slice()).collect();
         assert_eq!(members, [&[0, 8, 9][..], &[2, 3, 4], &[5, 7]]);
         // relative to member 0 (x = 0.5): 8 sits two bonds back, 9 one bond back
@@ -400,12 +432,45 @@ mod tests {
         );
         assert_eq!(cs[2].unwrapped, [[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]);
         // min_size 1 adds the isolated particles, after the larger clusters, by index
-        let all = clusters(10, &edges, 1).unwrap();
+        let all = clusters(&bx, 10, &edges, 1).unwrap();
         let singles: Vec<u32> = all[3..].iter().map(|c| c.members[0]).collect();
         assert_eq!(singles, [1, 6]);
         assert!(matches!(
-            clusters(5, &edges, 1),
+            clusters(&bx, 5, &edges, 1),
             Err(NetworkError::IndexOutOfRange { .. })
+        ));
+    }
+
+    #[test]
+    fn a_chain_closing_through_the_box_wraps() {
+        // Four particles at x = 0.5, 3, 5.5, 8 in a box of Lx = 10 with bonds of +2.5 along x:
+        // the last bond, 3 → 0, closes the ring through x = Lx (mismatch one a₁). A separate
+        // pair does not wrap.
+        let bx = LeesEdwardsBox {
+            lengths: [10.0, 6.0, 6.0],
+            offset: 1.7,
+        };
+        let e = |i, j, x| Edge {
+            i,
+            j,
+            vector: [x, 0.0, 0.0],
+        };
+        let edges = [
+            e(0, 1, 2.5),
+            e(1, 2, 2.5),
+            e(2, 3, 2.5),
+            e(3, 0, 2.5),
+            e(4, 5, 1.0),
+        ];
+        let cs = clusters(&bx, 6, &edges, 2).unwrap();
+        assert_eq!(cs.len(), 2);
+        assert!(cs[0].wraps && cs[0].members == [0, 1, 2, 3]);
+        assert!(!cs[1].wraps);
+        // a mismatch that is no lattice vector of this box is an error
+        let bad = [e(0, 1, 2.5), e(1, 0, 2.5)];
+        assert!(matches!(
+            clusters(&bx, 2, &bad, 2),
+            Err(NetworkError::NotALatticeVector { .. })
         ));
     }
 }

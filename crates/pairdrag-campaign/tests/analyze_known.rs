@@ -482,10 +482,10 @@ fn fcc_crystal_with_equal_forces() {
     assert_close(mean(&a, "local_phi.mean"), phi, 1e-12, "local φ key");
     // peak: the fullest 0.01-wide bin, [0.71, 0.72), centre 0.715
     assert_close(lp.peak.unwrap(), 0.715, 1e-12, "local φ peak");
-    // no bond is above the 0.95 quantile of |f_lub| (all |f_lub| are in one bin, see below):
-    // no high-force particles
-    assert_eq!(lp.high_force_particles, 0);
-    assert_eq!(lp.high_force_mean, None);
+    // high-force particles: the top 5 % of each frame's particles by largest bond force,
+    // ⌈0.05·108⌉ = 6 per frame (all forces tie; ties go to the lowest indices)
+    assert_eq!(lp.high_force_particles, 6 * PRODUCTION as u64);
+    assert_close(lp.high_force_mean.unwrap(), phi, 1e-12, "high-force φ");
 
     // --- Table 1 (physics.md §7.4), subset = contacts (Pe ≥ 300) ---
     // Per bond sxy = −r f n_x n_y, n1 = −r f (n_x² − n_y²), f = f_lub + S_k, r = 1.01:
@@ -715,7 +715,15 @@ fn fcc_crystal_with_equal_forces() {
         }
     }
     assert_eq!(reflections, 4);
-    assert!(st.high_force_peak.is_none() && st.high_force_map.is_empty());
+    // Cluster graphs: the contact (and gap < 0.05) graph is the whole crystal, which wraps the
+    // box, so no cluster enters the gyration fits and every particle is in a wrapping cluster.
+    for name in ["contact", "gap_below_0.05"] {
+        let g = p.results.gyration.iter().find(|g| g.name == name).unwrap();
+        assert!(g.scaling.bins.is_empty(), "{name}");
+        assert_eq!(mean(&a, &format!("clusters.{name}.wrapping_fraction")), 1.0);
+    }
+    // the 6 high-force particles per frame give a partial map
+    assert!(st.high_force_peak.is_some() && !st.high_force_map.is_empty());
 
     // --- string order ψ (physics.md §8.7) ---
     // ψ uses q = (0, q_y, q_z), which see the projection along x: the FCC sites project onto a

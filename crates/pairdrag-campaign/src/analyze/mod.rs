@@ -27,11 +27,16 @@ pub struct AnalyzeOptions {
     /// |f_lub| threshold (kT/d) of Table 1's high-force subset (the paper's Pe = 100 rows):
     /// 2×10³ kT/d as in the paper (physics.md §7.4).
     pub high_force: f64,
-    /// High-force particles (partial S(q), local-φ histogram, force clusters followed for the
-    /// deformation tensor) have a bond with |f_lub| above this quantile of the run's |f_lub|
-    /// distribution. A quantile, not an absolute force, because forces grow ~50-fold from
-    /// Pe = 100 to 1000 and an absolute threshold selects everyone or no one.
+    /// The followed force clusters of the deformation tensor are bonds with |f_lub| above this
+    /// quantile of the run's |f_lub| distribution. Quantiles, not absolute forces, because
+    /// forces grow ~50-fold from Pe = 100 to 1000 and one absolute threshold selects everyone
+    /// or no one.
     pub high_force_quantile: f64,
+    /// High-force particles (partial S(q), local-φ histogram): this fraction of the particles
+    /// of each frame, those with the largest maximum bond |f_lub|.
+    pub high_force_particle_fraction: f64,
+    /// Gap threshold (d) of the gap cluster graph h < h_thr (physics.md §8.4).
+    pub gap_threshold: f64,
     /// Thresholds of the force-cluster graphs (physics.md §8.4), as quantiles of |f_lub|.
     pub cluster_quantiles: Vec<f64>,
     /// Strain window at the end of each run for the per-particle stress history (Fig. 3).
@@ -58,10 +63,12 @@ impl Default for AnalyzeOptions {
         AnalyzeOptions {
             high_force: 2.0e3,
             high_force_quantile: 0.95,
+            high_force_particle_fraction: 0.05,
+            gap_threshold: 0.05,
             cluster_quantiles: vec![0.9, 0.95, 0.99],
             history_window: 2.0,
             tracked_particles: 3,
-            deformation_window_max: 0.1,
+            deformation_window_max: 0.05,
             q_max: 1.5 * two_pi,
             q_ring: 1.25 * two_pi,
             tail_quantile: 0.9,
@@ -137,6 +144,8 @@ pub struct RunEntry {
     pub samples: u64,
     pub frames: u64,
     pub scalars: BTreeMap<String, Estimate>,
+    /// This run alone: fits, histograms, S(q) map, clusters, deformation, stress history.
+    pub results: Results,
 }
 
 /// A grid point: its replicas merged.
@@ -168,7 +177,10 @@ pub struct Analysis {
     pub bond_rows_per_second: f64,
     pub points: Vec<PointEntry>,
     pub runs: Vec<RunEntry>,
+    /// Unfinished runs (no DONE).
     pub skipped: Vec<Skipped>,
+    /// Runs whose analysis failed (the others are still analysed; the command exits 1).
+    pub failed: Vec<Skipped>,
 }
 
 pub const ANALYSIS_FILE: &str = "analysis.json";
@@ -242,12 +254,44 @@ struct PointOutcome {
     point: Option<PointEntry>,
     runs: Vec<RunEntry>,
     skipped: Vec<Skipped>,
+    failed: Vec<Skipped>,
+}
+
+/// One run: its entry and its mergeable accumulators.
+fn analyze_one(
+    r: &RunRef,
+    opts: &AnalyzeOptions,
+) -> Result<(RunEntry, Mergeable, run::RunMeta), AnalyzeError> {
+    let acc = run::analyze_run(&r.folder, opts)?;
+    if acc.samples == 0 {
+        return Err(AnalyzeError::analysis(format!(
+            "no production samples (none at strain ≥ warmup_strain = {})",
+            acc.meta.config.run.warmup_strain
+        ))
+        .in_run(&r.folder));
+    }
+    let mut scalars = run_scalars(&acc, opts)?;
+    let m = Mergeable::of(&acc);
+    let results = results_of(&m, BTreeMap::new(), opts);
+    results::fit_scalars(&mut scalars, &results);
+    let entry = RunEntry {
+        id: r.id.clone(),
+        folder: r.folder.clone(),
+        replica: r.replica,
+        bond_rows: acc.bond_rows,
+        samples: acc.samples,
+        frames: acc.frames,
+        scalars,
+        results,
+    };
+    Ok((entry, m, acc.meta))
 }
 
 fn analyze_point(refs: &[RunRef], opts: &AnalyzeOptions) -> Result<PointOutcome, AnalyzeError> {
     let mut merged: Option<Mergeable> = None;
     let mut runs = Vec::new();
     let mut skipped = Vec::new();
+    let mut failed = Vec::new();
     let mut meta = None;
     for r in refs {
         if !pairdrag_io::is_done(&r.folder) {
@@ -257,22 +301,18 @@ fn analyze_point(refs: &[RunRef], opts: &AnalyzeOptions) -> Result<PointOutcome,
             });
             continue;
         }
-        let acc = run::analyze_run(&r.folder, opts)?;
-        let scalars = run_scalars(&acc, opts)?;
-        let mut scalars_with_fits = scalars;
-        let m = Mergeable::of(&acc);
-        let own = results_of(&m, BTreeMap::new(), opts);
-        results::fit_scalars(&mut scalars_with_fits, &own);
-        runs.push(RunEntry {
-            id: r.id.clone(),
-            folder: r.folder.clone(),
-            replica: r.replica,
-            bond_rows: acc.bond_rows,
-            samples: acc.samples,
-            frames: acc.frames,
-            scalars: scalars_with_fits,
-        });
-        meta.get_or_insert(acc.meta.clone());
+        let (entry, m, run_meta) = match analyze_one(r, opts) {
+            Ok(x) => x,
+            Err(e) => {
+                failed.push(Skipped {
+                    id: r.id.clone(),
+                    reason: e.to_string(),
+                });
+                continue;
+            }
+        };
+        runs.push(entry);
+        meta.get_or_insert(run_meta);
         match &mut merged {
             None => merged = Some(m),
             Some(all) => all.merge(&m).map_err(|e| e.in_run(&r.folder))?,
@@ -302,6 +342,7 @@ fn analyze_point(refs: &[RunRef], opts: &AnalyzeOptions) -> Result<PointOutcome,
         point,
         runs,
         skipped,
+        failed,
     })
 }
 
@@ -331,24 +372,30 @@ pub fn analyze(
         points: Vec::new(),
         runs: Vec::new(),
         skipped: Vec::new(),
+        failed: Vec::new(),
     };
     for o in outcomes {
         analysis.points.extend(o.point);
         analysis.runs.extend(o.runs);
         analysis.skipped.extend(o.skipped);
+        analysis.failed.extend(o.failed);
     }
     if analysis.runs.is_empty() {
-        return Err(AnalyzeError::input(
-            dir,
-            "no finished run to analyse".into(),
-        ));
+        return Err(match analysis.failed.first() {
+            Some(f) => AnalyzeError::Analysis {
+                run: None,
+                message: format!("every run failed; first: {}: {}", f.id, f.reason),
+            },
+            None => AnalyzeError::input(dir, "no finished run to analyse".into()),
+        });
     }
     analysis.bond_rows = analysis.runs.iter().map(|r| r.bond_rows).sum();
-    let figures = figures::draw_all(&analysis, &out.join(FIGURES_DIR))?;
     analysis.wall_seconds = start.elapsed().as_secs_f64();
     analysis.bond_rows_per_second = analysis.bond_rows as f64 / analysis.wall_seconds;
+    // The numbers first, so a figure that cannot be drawn loses nothing else.
     pairdrag_io::write_json_atomic(&out.join(ANALYSIS_FILE), &analysis)
         .map_err(|e| AnalyzeError::input(out, e.to_string()))?;
+    let figures = figures::draw_all(&analysis, &out.join(FIGURES_DIR))?;
     let text = report::render(&analysis, &figures);
     pairdrag_io::write_bytes_atomic(&out.join(REPORT_FILE), text.as_bytes())
         .map_err(|e| AnalyzeError::input(out, e.to_string()))?;

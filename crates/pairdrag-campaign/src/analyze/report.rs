@@ -107,6 +107,9 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
         );
     }
 
+    for f in &a.failed {
+        let _ = writeln!(s, "**Analysis failed** for `{}`: {}\n", f.id, f.reason);
+    }
     let _ = writeln!(s, "## Flow curve and contact network\n");
     let _ = writeln!(s, "| φ | N | Pe | reps | σxy/Pe | η_r | N1/Pe | N2/Pe | coat-lub σxy/Pe | Z_c | contact fraction | percolating | ψ strings |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
@@ -160,7 +163,9 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
         s,
         "Subset: the contact network (h < 2δ) for Pe ≥ 300, bonds with |f_lub| > {} kT/d below; \
          split by the lubrication class (approaching = compression). Paper values from \
-         physics.md §9.2; x, y are the principal fabric axis (sign y > 0).\n",
+         physics.md §9.2; x, y are the principal fabric axis (sign y > 0) of the 3D fabric, \
+         |(x, y)| < 1 when it leaves the flow–gradient plane. \"visco\" is σxy/Pe in kT/d³ \
+         (design.md §6); the kT/a³ column (÷ 8) is the other convention of physics.md §1.3.\n",
         num(a.options.high_force)
     );
     let _ = writeln!(s, "| φ | N | Pe | subset | class | N1/Pe | paper | visco | paper | x | paper | y | paper | bonds/sample |");
@@ -176,9 +181,20 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
                 .iter()
                 .find(|r| (r.0 - p.pe).abs() < 1e-9 && r.1 == class);
             let pv = |v: Option<f64>| v.map(num).unwrap_or_else(|| "–".into());
+            let visco_a3 = get(p, &format!("{k}.visco")).map(|e| Estimate {
+                mean: e.mean / 8.0,
+                err: e.err.map(|x| x / 8.0),
+            });
+            let xy = match (
+                get(p, &format!("{k}.fabric_x")),
+                get(p, &format!("{k}.fabric_y")),
+            ) {
+                (Some(x), Some(y)) => num(x.mean.hypot(y.mean)),
+                _ => "–".into(),
+            };
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 f(p.phi),
                 p.n,
                 f(p.pe),
@@ -187,11 +203,13 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
                 est(get(p, &format!("{k}.n1_over_pe"))),
                 pv(paper.map(|r| r.2)),
                 est(get(p, &format!("{k}.visco"))),
+                est(visco_a3.as_ref()),
                 pv(paper.map(|r| r.3)),
                 est(get(p, &format!("{k}.fabric_x"))),
                 pv(paper.map(|r| r.4)),
                 est(get(p, &format!("{k}.fabric_y"))),
                 pv(paper.map(|r| r.5)),
+                xy,
                 est(get(p, &format!("{k}.bonds_per_sample"))),
             );
         }
@@ -259,45 +277,42 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
     }
 
     let _ = writeln!(s, "\n## Clusters, deformation, stress history\n");
-    let quantiles: Vec<String> = a
-        .options
-        .cluster_quantiles
-        .iter()
-        .map(|q| format!("{q}"))
-        .collect();
     let _ = writeln!(
         s,
-        "Gyration eigenvalues λ₁ ≥ λ₂ ≥ λ₃ of clusters, fitted as λᵢ ∝ M^νᵢ over M-bins with M ≥ 4, \
-         for the contact graph and for graphs of bonds with |f_lub| above the {} quantiles of the \
-         run's |f_lub| (paper, high thresholds: ν₁ ≈ 1, ν₂,₃ ≈ 1/2; a percolating graph gives \
-         too few bins and no fit).\n",
-        quantiles.join(" / ")
-    );
-    let _ = write!(s, "| φ | N | Pe | contact ν₁, ν₂, ν₃ |");
-    for q in &quantiles {
-        let _ = write!(s, " |f| > q{q}: ν₁, ν₂, ν₃ |");
-    }
-    let _ = writeln!(s);
-    let _ = writeln!(s, "|---|---|---|---|{}", "---|".repeat(quantiles.len()));
-    let triple = |p: &PointEntry, key: &str| {
-        (1..=3)
-            .map(|i| est(get(p, &format!("pooled.{key}.nu{i}"))))
+        "Gyration eigenvalues λ₁ ≥ λ₂ ≥ λ₃ of clusters that do not wrap the box, fitted as \
+         λᵢ ∝ M^νᵢ over M-bins with M ≥ 4 (paper, high thresholds: ν₁ ≈ 1, ν₂,₃ ≈ 1/2), and the \
+         fraction of particles in clusters that wrap the box. Graphs: coats in contact; gap \
+         h < {} d; |f_lub| above the {} quantiles of the run's |f_lub|.\n",
+        num(a.options.gap_threshold),
+        a.options
+            .cluster_quantiles
+            .iter()
+            .map(|q| q.to_string())
             .collect::<Vec<_>>()
-            .join(", ")
-    };
+            .join(" / ")
+    );
+    let _ = writeln!(
+        s,
+        "| φ | N | Pe | graph | ν₁ | ν₂ | ν₃ | clusters (M ≥ 2) | particles in wrapping clusters |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     for p in &points {
-        let _ = write!(
-            s,
-            "| {} | {} | {} | {} |",
-            f(p.phi),
-            p.n,
-            f(p.pe),
-            triple(p, "gyration.contact")
-        );
-        for k in 0..quantiles.len() {
-            let _ = write!(s, " {} |", triple(p, &format!("gyration.force{k}")));
+        for g in &p.results.gyration {
+            let nu = |i: usize| est(get(p, &format!("pooled.gyration.{}.nu{i}", g.name)));
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                f(p.phi),
+                p.n,
+                f(p.pe),
+                g.name,
+                nu(1),
+                nu(2),
+                nu(3),
+                g.scaling.bins.iter().map(|b| b.clusters).sum::<u64>(),
+                est(get(p, &format!("clusters.{}.wrapping_fraction", g.name))),
+            );
         }
-        let _ = writeln!(s);
     }
     let _ = writeln!(
         s,
@@ -306,18 +321,19 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
          max|eig E_c|/(Δγ/2) (1 = affine, 0 = rigid; \"large\" = M ≥ 10) and the rotation \
          ½(A_xy − A_yx)/(Δγ/2) (1 = affine vorticity). Contact clusters and clusters of bonds \
          above the {} quantile. Correlation strain: where the autocorrelation of the most \
-         compressive per-particle stress eigenvalue (last {} strain units) falls below 1/e.\n",
+         compressive per-particle stress eigenvalue (last {} strain units) falls below 1/e, \
+         for the tracked particles' own λ_min (mean over them) and for the system's extreme.\n",
         a.options.deformation_window_max, a.options.high_force_quantile, a.options.history_window
     );
-    let _ = writeln!(s, "| φ | N | Pe | graph | clusters | mean window | affine ratio | large | min large | rotation ratio | correlation strain |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "| φ | N | Pe | graph | clusters | mean window | affine ratio | large | min large | rotation ratio | correlation strain | extreme's |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     for p in &points {
         for (g, name) in ["contact", "force"].iter().enumerate() {
             let d = &p.results.deformation[g];
             let k = format!("pooled.deformation.{name}");
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 f(p.phi),
                 p.n,
                 f(p.pe),
@@ -329,6 +345,7 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
                 est(get(p, &format!("{k}.min_affine_ratio_large"))),
                 est(get(p, &format!("{k}.rotation_ratio"))),
                 est(get(p, "pooled.stress_history.correlation_strain")),
+                est(get(p, "pooled.stress_history.extreme_correlation_strain")),
             );
         }
     }
@@ -337,10 +354,10 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
     let _ = writeln!(
         s,
         "Largest frame-averaged S(q) with |q| ≤ 2π/d in the flow–gradient plane (all particles and \
-         high-force particles: a bond with |f_lub| above the run's {} quantile); ψ = largest S(q)/N over gradient–vorticity \
+         high-force particles: the {} of each frame's particles with the largest maximum bond |f_lub|); ψ = largest S(q)/N over gradient–vorticity \
          wavevectors with |q| ≤ {:.2}/d (1 for strings along x on a lattice, O(1/N) for a liquid). \
          Local φᵢ = (π/6)/Vᵢ from the Voronoi cells; peak = fullest 0.01 bin.\n",
-        a.options.high_force_quantile,
+        a.options.high_force_particle_fraction,
         a.options.q_ring
     );
     let _ = writeln!(s, "| φ | N | Pe | frames | S peak | at (q_x, q_y) | S_P peak | at (q_x, q_y) | ψ | φ_local mean | peak | high-force peak | high-force particles |");

@@ -4,14 +4,14 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use pairdrag_analysis::clusters::{GyrationAccumulator, GyrationScaling};
+use pairdrag_analysis::clusters::GyrationScaling;
 use pairdrag_analysis::fit::{fit_exponential, fit_two_exponentials, ExpFit, Histogram, TwoExpFit};
 use pairdrag_analysis::partial::{batch_means, BondSubset, HalfResult, MeanErr, Split};
 use pairdrag_analysis::particle_stress::{autocorrelation_strain, StressHistory};
 use pairdrag_analysis::structure::{SqMap, SqPoint};
 use serde::Serialize;
 
-use super::run::{ForceHistograms, RunAccumulator};
+use super::run::{ForceHistograms, Graph, GraphAcc, RunAccumulator};
 use super::{AnalyzeError, AnalyzeOptions};
 
 /// A mean with its standard error (`None` when it cannot be estimated).
@@ -102,10 +102,21 @@ pub struct DeformationResults {
 }
 
 #[derive(Clone, Debug, Serialize)]
+pub struct GraphResults {
+    pub name: String,
+    pub graph: Graph,
+    /// Gyration scaling of the clusters that do not wrap the box.
+    pub scaling: GyrationScaling,
+}
+
+#[derive(Clone, Debug, Serialize)]
 pub struct HistoryResults {
     pub start_strain: f64,
-    /// Strain lag where the autocorrelation of the most compressive eigenvalue drops below 1/e.
+    /// Strain lag where the autocorrelation of a tracked particle's λ_min drops below 1/e,
+    /// averaged over the tracked particles that have one.
     pub correlation_strain: Option<f64>,
+    /// The same for the system's most compressive eigenvalue (an extreme over particles).
+    pub extreme_correlation_strain: Option<f64>,
     pub history: StressHistory,
 }
 
@@ -117,9 +128,8 @@ pub struct Results {
     pub voronoi_forces: ForceResults,
     pub local_phi: PhiResults,
     pub structure: SqResults,
-    pub gyration_contact: GyrationScaling,
-    /// One per `cluster_quantiles`.
-    pub gyration_force: Vec<GyrationScaling>,
+    /// One per cluster graph: contact, gap, force quantiles.
+    pub gyration: Vec<GraphResults>,
     /// Contact clusters, then high-force clusters.
     pub deformation: [DeformationResults; 2],
     pub stress_history: Option<HistoryResults>,
@@ -135,8 +145,7 @@ pub struct Mergeable {
     pub sq: SqMap,
     pub sq_high: SqMap,
     pub frames: u64,
-    pub gyration_contact: GyrationAccumulator,
-    pub gyration_force: Vec<GyrationAccumulator>,
+    pub graphs: Vec<GraphAcc>,
     pub deformation: [Vec<(usize, f64, f64)>; 2],
     pub deformation_window: Vec<f64>,
     pub history: Option<StressHistory>,
@@ -154,8 +163,7 @@ impl Mergeable {
             sq: acc.sq.clone(),
             sq_high: acc.sq_high.clone(),
             frames: acc.frames,
-            gyration_contact: acc.gyration_contact.clone(),
-            gyration_force: acc.gyration_force.clone(),
+            graphs: acc.graphs.clone(),
             deformation: acc.deformation.clone(),
             deformation_window: acc.deformation_window.clone(),
             history: acc.history.clone(),
@@ -183,9 +191,8 @@ impl Mergeable {
             .merge(&o.sq_high)
             .map_err(|x| e(x.to_string()))?;
         self.frames += o.frames;
-        self.gyration_contact.merge(&o.gyration_contact);
-        for (a, b) in self.gyration_force.iter_mut().zip(&o.gyration_force) {
-            a.merge(b);
+        for (a, b) in self.graphs.iter_mut().zip(&o.graphs) {
+            a.gyration.merge(&b.gyration);
         }
         for (a, b) in self.deformation.iter_mut().zip(&o.deformation) {
             a.extend_from_slice(b);
@@ -401,18 +408,31 @@ pub fn results_of(
             map: m.sq.mean(),
             high_force_map: m.sq_high.mean(),
         },
-        gyration_contact: m.gyration_contact.finish(4.0),
-        gyration_force: m.gyration_force.iter().map(|g| g.finish(4.0)).collect(),
+        gyration: m
+            .graphs
+            .iter()
+            .map(|g| GraphResults {
+                name: g.graph.name(),
+                graph: g.graph.clone(),
+                scaling: g.gyration.finish(4.0),
+            })
+            .collect(),
         deformation: [
             deformation_results(m, &m.deformation[0]),
             deformation_results(m, &m.deformation[1]),
         ],
-        stress_history: m.history.as_ref().map(|h| HistoryResults {
-            start_strain: m.history_start,
-            correlation_strain: autocorrelation_strain(&h.most_compressive_series())
-                .ok()
-                .flatten(),
-            history: h.clone(),
+        stress_history: m.history.as_ref().map(|h| {
+            let per_particle: Vec<f64> = (0..h.tracked.len())
+                .filter_map(|slot| autocorrelation_strain(&h.min_series(slot)).ok().flatten())
+                .collect();
+            HistoryResults {
+                start_strain: m.history_start,
+                correlation_strain: mean_err(&per_particle).map(|e| e.mean),
+                extreme_correlation_strain: autocorrelation_strain(&h.most_compressive_series())
+                    .ok()
+                    .flatten(),
+                history: h.clone(),
+            }
         }),
     }
 }
@@ -542,6 +562,10 @@ pub fn run_scalars(
         b,
     );
     series(&mut map, "string_order", &acc.string_order, b);
+    for g in &acc.graphs {
+        let key = format!("clusters.{}.wrapping_fraction", g.graph.name());
+        series(&mut map, &key, &g.wrapping_fraction, b);
+    }
 
     let volume = acc.meta.volume();
     for p in &acc.partial {
@@ -695,10 +719,11 @@ fn fit_scalars_prefixed(map: &mut BTreeMap<String, Estimate>, r: &Results, prefi
             put(map, format!("{prefix}{key}.qy"), exact(p.qy));
         }
     }
-    let mut graphs = vec![("gyration.contact".to_string(), &r.gyration_contact)];
-    for (k, g) in r.gyration_force.iter().enumerate() {
-        graphs.push((format!("gyration.force{k}"), g));
-    }
+    let graphs: Vec<(String, &GyrationScaling)> = r
+        .gyration
+        .iter()
+        .map(|g| (format!("gyration.{}", g.name), &g.scaling))
+        .collect();
     for (key, g) in graphs {
         for (i, fit) in g.fits.iter().enumerate() {
             if let Some(f) = fit {
@@ -724,6 +749,17 @@ fn fit_scalars_prefixed(map: &mut BTreeMap<String, Estimate>, r: &Results, prefi
         if let Some(v) = d.min_affine_ratio_large {
             put(map, format!("{k}.min_affine_ratio_large"), exact(v));
         }
+    }
+    if let Some(c) = r
+        .stress_history
+        .as_ref()
+        .and_then(|h| h.extreme_correlation_strain)
+    {
+        put(
+            map,
+            format!("{prefix}stress_history.extreme_correlation_strain"),
+            exact(c),
+        );
     }
     if let Some(c) = r.stress_history.as_ref().and_then(|h| h.correlation_strain) {
         put(

@@ -141,9 +141,10 @@ pub struct RunAccumulator {
     pub partial: Vec<PartialStress>,
     /// |f_lub| thresholds from the run's force quantiles (see [`Thresholds`]).
     pub thresholds: Thresholds,
-    pub gyration_contact: GyrationAccumulator,
-    /// One per `thresholds.clusters`.
-    pub gyration_force: Vec<GyrationAccumulator>,
+    /// Cluster graphs (contact, gap, force quantiles) with their gyration accumulators
+    /// (clusters that do not wrap the box) and, per sample, the fraction of particles in
+    /// clusters that wrap it.
+    pub graphs: Vec<GraphAcc>,
     /// (M, affine ratio, rotation / (Δγ/2)) over one frame interval, of contact clusters [0]
     /// and of high-force clusters [1].
     pub deformation: [Vec<(usize, f64, f64)>; 2],
@@ -169,9 +170,47 @@ struct PendingClusters {
     clusters: [Vec<Cluster>; 2],
 }
 
+/// Which bonds are the edges of a cluster graph (physics.md §8.4).
+#[derive(Clone, Debug, serde::Serialize)]
+pub enum Graph {
+    /// Coats in contact, h < 2δ.
+    Contact,
+    /// h below this gap (d).
+    GapBelow(f64),
+    /// |f_lub| above `threshold` kT/d, the run's `quantile` of |f_lub|.
+    ForceAbove { quantile: f64, threshold: f64 },
+}
+
+impl Graph {
+    pub fn name(&self) -> String {
+        match self {
+            Graph::Contact => "contact".into(),
+            Graph::GapBelow(h) => format!("gap_below_{h}"),
+            Graph::ForceAbove { quantile, .. } => format!("force_above_q{quantile}"),
+        }
+    }
+
+    fn has(&self, b: &Bond) -> bool {
+        match *self {
+            Graph::Contact => b.in_contact,
+            Graph::GapBelow(h) => b.gap < h,
+            Graph::ForceAbove { threshold, .. } => b.f_lub.abs() > threshold,
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct GraphAcc {
+    pub graph: Graph,
+    pub gyration: GyrationAccumulator,
+    pub wrapping_fraction: Vec<f64>,
+}
+
 /// Force thresholds of one run, from quantiles of its production-window |f_lub| distribution.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Thresholds {
+    /// Bin width of the run's force histograms, kT/d ([`force_bin_width`]).
+    pub bin_width: f64,
     /// `high_force_quantile`: high-force particles and the followed force clusters.
     pub high_particle: f64,
     /// `cluster_quantiles`: force-cluster graphs.
@@ -184,8 +223,19 @@ pub fn force_thresholds(
     meta: &RunMeta,
     opts: &AnalyzeOptions,
 ) -> Result<Thresholds, AnalyzeError> {
-    let mut h = Histogram::new(force_bin_width(meta.pe)).map_err(AnalyzeError::analysis)?;
     let warmup = meta.config.run.warmup_strain;
+    // Pass 1a: the largest force fixes the bin width (bounded bin count).
+    let mut largest = 0.0f64;
+    pairdrag_io::for_each_f64_columns(bonds_path, &["strain", "f_lub"], |c| {
+        for (strain, f) in c[0].iter().zip(c[1]) {
+            if *strain >= warmup && f.is_finite() {
+                largest = largest.max(f.abs());
+            }
+        }
+        Ok::<(), AnalyzeError>(())
+    })?;
+    let width = force_bin_width(meta.pe, largest);
+    let mut h = Histogram::new(width).map_err(AnalyzeError::analysis)?;
     pairdrag_io::for_each_f64_columns(bonds_path, &["strain", "f_lub"], |c| {
         for (strain, f) in c[0].iter().zip(c[1]) {
             if *strain >= warmup {
@@ -199,6 +249,7 @@ pub fn force_thresholds(
             .map_err(|e| AnalyzeError::analysis(format!("|f_lub| quantile {q}: {e}")))
     };
     Ok(Thresholds {
+        bin_width: width,
         high_particle: q(opts.high_force_quantile)?,
         clusters: opts
             .cluster_quantiles
@@ -227,10 +278,40 @@ pub fn partial_subsets(high_force: f64) -> Vec<(BondSubset, Split)> {
     ]
 }
 
+/// Most bins of a force histogram (2 MB of counts each).
+pub const MAX_FORCE_BINS: f64 = 262_144.0;
+
 /// Force-histogram bin width: forces scale with Pe, so Pe/100 kT/d keeps ~100 bins per decay
-/// length at every Pe (1 kT/d at Pe = 100); never below 0.01 kT/d.
-pub fn force_bin_width(pe: f64) -> f64 {
-    (pe / 100.0).max(0.01)
+/// length at every Pe (1 kT/d at Pe = 100; never below 0.01 kT/d), doubled as often as needed
+/// to keep the largest force `largest` within [`MAX_FORCE_BINS`] bins (so a few outliers
+/// cannot cost memory). Widths are the Pe rule times a power of two, so replicas merge.
+pub fn force_bin_width(pe: f64, largest: f64) -> f64 {
+    let mut w = (pe / 100.0).max(0.01);
+    while largest / w > MAX_FORCE_BINS {
+        w *= 2.0;
+    }
+    w
+}
+
+/// Merges `b` into `a`, first coarsening the finer one when their widths differ by a power of
+/// two (replicas with different largest forces).
+pub fn merge_histograms(a: &mut Histogram, b: &Histogram) -> Result<(), AnalyzeError> {
+    let coarsen = |h: &Histogram, width: f64| -> Result<Histogram, AnalyzeError> {
+        let factor = (width / h.width).round() as usize;
+        let mut out = Histogram::new(width).map_err(AnalyzeError::analysis)?;
+        out.counts = h.counts.chunks(factor).map(|c| c.iter().sum()).collect();
+        out.rejected = h.rejected;
+        Ok(out)
+    };
+    if a.width < b.width {
+        *a = coarsen(a, b.width)?;
+    }
+    if b.width < a.width {
+        a.merge(&coarsen(b, a.width)?)
+            .map_err(AnalyzeError::analysis)
+    } else {
+        a.merge(b).map_err(AnalyzeError::analysis)
+    }
 }
 
 impl RunAccumulator {
@@ -239,7 +320,7 @@ impl RunAccumulator {
         thresholds: Thresholds,
         opts: &AnalyzeOptions,
     ) -> Result<Self, AnalyzeError> {
-        let width = force_bin_width(meta.pe);
+        let width = thresholds.bin_width;
         let hist = |w| Histogram::new(w).map_err(AnalyzeError::analysis);
         let sq = || SqMap::new(meta.lengths, opts.q_max).map_err(AnalyzeError::analysis);
         let partial = partial_subsets(opts.high_force)
@@ -271,8 +352,20 @@ impl RunAccumulator {
             percolates: Vec::new(),
             percolation_dimension: Vec::new(),
             largest_contact_cluster: Vec::new(),
-            gyration_contact: GyrationAccumulator::new(),
-            gyration_force: vec![GyrationAccumulator::new(); thresholds.clusters.len()],
+            graphs: std::iter::once(Graph::Contact)
+                .chain(std::iter::once(Graph::GapBelow(opts.gap_threshold)))
+                .chain(opts.cluster_quantiles.iter().zip(&thresholds.clusters).map(
+                    |(&quantile, &threshold)| Graph::ForceAbove {
+                        quantile,
+                        threshold,
+                    },
+                ))
+                .map(|graph| GraphAcc {
+                    graph,
+                    gyration: GyrationAccumulator::new(),
+                    wrapping_fraction: Vec::new(),
+                })
+                .collect(),
             thresholds,
             deformation: [Vec::new(), Vec::new()],
             deformation_window: Vec::new(),
@@ -337,24 +430,29 @@ impl RunAccumulator {
                 .map_err(|e| at("partial stress", e.to_string()))?;
         }
 
-        let contact_clusters =
-            clusters(n, &contact_edges, 2).map_err(|e| at("clusters", e.to_string()))?;
-        for c in &contact_clusters {
-            self.gyration_contact
-                .add(c)
-                .map_err(|e| at("gyration", e.to_string()))?;
-        }
-        for (k, &threshold) in self.thresholds.clusters.iter().enumerate() {
+        // Cluster graphs: gyration of the clusters that do not wrap the box (physics.md §8.4).
+        let mut contact_clusters = Vec::new();
+        for g in &mut self.graphs {
             let edges: Vec<Edge> = s
                 .bonds
                 .iter()
-                .filter(|b| b.f_lub.abs() > threshold)
+                .filter(|b| g.graph.has(b))
                 .map(Edge::from)
                 .collect();
-            for c in &clusters(n, &edges, 2).map_err(|e| at("clusters", e.to_string()))? {
-                self.gyration_force[k]
-                    .add(c)
-                    .map_err(|e| at("gyration", e.to_string()))?;
+            let cs = clusters(&bx, n, &edges, 2).map_err(|e| at("clusters", e.to_string()))?;
+            let mut wrapping = 0;
+            for c in &cs {
+                if c.wraps {
+                    wrapping += c.members.len();
+                } else {
+                    g.gyration
+                        .add(c)
+                        .map_err(|e| at("gyration", e.to_string()))?;
+                }
+            }
+            g.wrapping_fraction.push(wrapping as f64 / n as f64);
+            if matches!(g.graph, Graph::Contact) {
+                contact_clusters = cs;
             }
         }
 
@@ -380,14 +478,8 @@ impl RunAccumulator {
                 .map(Edge::from)
                 .collect();
             let force_clusters =
-                clusters(n, &force_edges, 4).map_err(|e| at("clusters", e.to_string()))?;
-            self.add_frame(
-                s,
-                f,
-                &bx,
-                [&contact_edges, &force_edges],
-                [&contact_clusters, &force_clusters],
-            )?;
+                clusters(&bx, n, &force_edges, 4).map_err(|e| at("clusters", e.to_string()))?;
+            self.add_frame(s, f, &bx, [&contact_clusters, &force_clusters])?;
         }
         Ok(())
     }
@@ -397,7 +489,6 @@ impl RunAccumulator {
         s: &SampleBonds,
         f: &SampleFrame,
         bx: &LeesEdwardsBox,
-        edges: [&[Edge]; 2],
         graphs: [&[Cluster]; 2],
     ) -> Result<(), AnalyzeError> {
         let n = self.meta.n;
@@ -434,13 +525,21 @@ impl RunAccumulator {
         self.pair_terms_that_are_voronoi
             .push(fraction(voronoi_bonds.len(), s.bonds.len()));
 
-        // High-force particles: the largest |f_lub| of their bonds exceeds the threshold.
-        let mut high = vec![false; n];
+        // High-force particles: the `high_force_particle_fraction` of particles with the largest
+        // maximum bond |f_lub| in this frame (ties broken by index).
+        let mut largest = vec![0.0f64; n];
         for b in &s.bonds {
-            if b.f_lub.abs() > self.thresholds.high_particle {
-                high[b.i as usize] = true;
-                high[b.j as usize] = true;
+            let f = b.f_lub.abs();
+            for k in [b.i as usize, b.j as usize] {
+                largest[k] = largest[k].max(f);
             }
+        }
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| largest[b].total_cmp(&largest[a]).then(a.cmp(&b)));
+        let selected = (self.opts.high_force_particle_fraction * n as f64).ceil() as usize;
+        let mut high = vec![false; n];
+        for &k in order.iter().take(selected.min(n)) {
+            high[k] = largest[k] > 0.0;
         }
         let sphere = PI / 6.0;
         for (cell, &h) in tess.cells.iter().zip(&high) {
@@ -514,22 +613,12 @@ impl RunAccumulator {
             }
         }
         // Clusters that wrap the box have no consistent unwrapping: follow the others.
-        let mut followed = [Vec::new(), Vec::new()];
-        for g in 0..2 {
-            for c in graphs[g].iter().filter(|c| c.members.len() >= 4) {
-                let inside: Vec<Edge> = edges[g]
-                    .iter()
-                    .filter(|e| c.members.binary_search(&e.i).is_ok())
-                    .copied()
-                    .collect();
-                let wraps = percolation(bx, n, &inside)
-                    .map_err(|e| at("deformation", e.to_string()))?
-                    .percolates;
-                if !wraps {
-                    followed[g].push(c.clone());
-                }
-            }
-        }
+        let followed = graphs.map(|cs| {
+            cs.iter()
+                .filter(|c| c.members.len() >= 4 && !c.wraps)
+                .cloned()
+                .collect::<Vec<_>>()
+        });
         self.pending = Some(PendingClusters {
             strain: s.strain,
             bx: *bx,
@@ -582,4 +671,52 @@ pub fn analyze_run(folder: &Path, opts: &AnalyzeOptions) -> Result<RunAccumulato
         acc.add(&s, frame.as_ref()).map_err(|e| e.in_run(folder))?;
     }
     Ok(acc)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bin_width_follows_pe_and_caps_the_bin_count() {
+        assert_eq!(force_bin_width(100.0, 1e3), 1.0);
+        assert_eq!(force_bin_width(1000.0, 1e5), 10.0);
+        assert_eq!(force_bin_width(0.1, 1.0), 0.01);
+        // 1e7 kT/d at Pe = 1000 would need 1e6 bins of 10: doubled twice to 40 (250 000 bins).
+        assert_eq!(force_bin_width(1000.0, 1e7), 40.0);
+    }
+
+    #[test]
+    fn histograms_of_different_widths_merge_at_the_coarser() {
+        let mut a = Histogram::new(1.0).unwrap();
+        let mut b = Histogram::new(4.0).unwrap();
+        for x in [0.5, 1.5, 2.5, 3.5, 4.5, 9.0] {
+            a.add(x);
+        }
+        b.add(1.0);
+        b.add(5.0);
+        merge_histograms(&mut a, &b).unwrap();
+        assert_eq!(a.width, 4.0);
+        // a coarsened: [0,4): 4, [4,8): 1, [8,12): 1; plus b's 1 and 1
+        assert_eq!(a.counts, [5, 2, 1]);
+        let mut c = Histogram::new(1.0).unwrap();
+        c.add(6.5);
+        let mut d = Histogram::new(2.0).unwrap();
+        d.add(0.5);
+        merge_histograms(&mut d, &c).unwrap();
+        assert_eq!((d.width, d.counts.clone()), (2.0, vec![1, 0, 0, 1]));
+    }
+
+    #[test]
+    fn table1_subsets_cover_contact_and_force_with_both_splits() {
+        let subsets = partial_subsets(2000.0);
+        assert_eq!(subsets.len(), 4);
+        assert!(matches!(
+            subsets[0],
+            (BondSubset::Contact, Split::LubricationClass)
+        ));
+        assert!(
+            matches!(subsets[3], (BondSubset::ForceAbove(f), Split::NetForceSign) if f == 2000.0)
+        );
+    }
 }

@@ -126,7 +126,7 @@ fn analyze_a_campaign_end_to_end() {
     );
     for needle in [
         "## Table 1",
-        "| φ | N | Pe | subset | class | N1/Pe | paper |",
+        "| φ | N | Pe | subset | class | N1/Pe | paper | visco |",
         "## Force distributions",
         "figures/flow_curve.png",
     ] {

@@ -168,11 +168,8 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
          (design.md §6); the kT/a³ column (÷ 8) is the other convention of physics.md §1.3.\n",
         num(a.options.high_force)
     );
-    let _ = writeln!(s, "| φ | N | Pe | subset | class | N1/Pe | paper | visco | paper | x | paper | y | paper | bonds/sample |");
-    let _ = writeln!(
-        s,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
-    );
+    let _ = writeln!(s, "| φ | N | Pe | subset | class | N1/Pe | paper | visco | visco in kT/a³ | paper | x | paper | y | paper | \\|(x, y)\\| | bonds/sample |");
+    let _ = writeln!(s, "|{}", "---|".repeat(16));
     for p in &points {
         let subset = table1_subset(p.pe);
         for class in ["compression", "extension"] {

@@ -758,7 +758,7 @@ fn fcc_crystal_with_equal_forces() {
     }
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains(
-        "| φ | N | Pe | subset | class | N1/Pe | paper | visco | paper | x | paper | y | paper | bonds/sample |"
+        "| φ | N | Pe | subset | class | N1/Pe | paper | visco | visco in kT/a³ | paper | x | paper | y | paper |"
     ));
     for name in &names {
         assert!(

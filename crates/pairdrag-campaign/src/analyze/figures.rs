@@ -4,6 +4,8 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
+use plotters::coord::ranged1d::{Ranged, ValueFormatter};
+use plotters::coord::CoordTranslate;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
 
@@ -84,6 +86,52 @@ fn range_of(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     }
 }
 
+/// The legend box every figure uses.
+fn draw_legend<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate,
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .label_font((FAMILY, 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(position)
+        .draw()
+}
+
+/// Axes with short tick labels and their descriptions (`grid`: draw the mesh lines).
+fn draw_mesh<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    x_desc: &str,
+    y_desc: &str,
+    grid: bool,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    DB::ErrorType: 'static,
+{
+    let mut mesh = chart.configure_mesh();
+    if !grid {
+        mesh.disable_mesh();
+    }
+    mesh.x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .x_labels(6)
+        .y_labels(8)
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style((FAMILY, 14))
+        .draw()
+}
+
 /// Writes every figure; returns what was written, in report order.
 pub fn draw_all(a: &Analysis, dir: &Path) -> Result<Vec<Figure>, AnalyzeError> {
     ensure_font()?;
@@ -152,17 +200,7 @@ fn flow_curve(a: &Analysis, dir: &Path) -> Result<Figure, AnalyzeError> {
         macro_rules! draw {
             ($chart:expr) => {{
                 let mut chart = $chart;
-                chart
-                    .configure_mesh()
-                    .x_label_formatter(&tick)
-                    .y_label_formatter(&tick)
-                    .x_labels(6)
-                    .y_labels(8)
-                    .x_desc("Pe")
-                    .y_desc(label)
-                    .label_style((FAMILY, 13))
-                    .draw()
-                    .map_err(&e)?;
+                draw_mesh(&mut chart, "Pe", label, true).map_err(&e)?;
                 for (k, (name, pts)) in curves.iter().enumerate() {
                     let color = PALETTE[k % PALETTE.len()];
                     let line: Vec<(f64, f64)> = pts
@@ -196,14 +234,7 @@ fn flow_curve(a: &Analysis, dir: &Path) -> Result<Figure, AnalyzeError> {
                         }
                     }
                 }
-                chart
-                    .configure_series_labels()
-                    .label_font((FAMILY, 13))
-                    .background_style(WHITE.mix(0.8))
-                    .border_style(BLACK)
-                    .position(SeriesLabelPosition::UpperLeft)
-                    .draw()
-                    .map_err(&e)?;
+                draw_legend(&mut chart, SeriesLabelPosition::UpperLeft).map_err(&e)?;
             }};
         }
         if log {
@@ -253,17 +284,7 @@ fn forces(p: &PointEntry, k: usize, path: &Path) -> Result<Figure, AnalyzeError>
         .y_label_area_size(75)
         .build_cartesian_2d(0.0f64.max(x_lo)..x_hi, (y_lo..y_hi).log_scale())
         .map_err(&e)?;
-    chart
-        .configure_mesh()
-        .x_label_formatter(&tick)
-        .y_label_formatter(&tick)
-        .x_labels(6)
-        .y_labels(8)
-        .x_desc("|f_lub| (kT/d)")
-        .y_desc("P(|f|) (d/kT)")
-        .label_style((FAMILY, 14))
-        .draw()
-        .map_err(&e)?;
+    draw_mesh(&mut chart, "|f_lub| (kT/d)", "P(|f|) (d/kT)", true).map_err(&e)?;
     for (c, color) in classes.iter().zip([PALETTE[1], PALETTE[0]]) {
         chart
             .draw_series(
@@ -306,13 +327,7 @@ fn forces(p: &PointEntry, k: usize, path: &Path) -> Result<Figure, AnalyzeError>
                 });
         }
     }
-    chart
-        .configure_series_labels()
-        .label_font((FAMILY, 13))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(&e)?;
+    draw_legend(&mut chart, SeriesLabelPosition::UpperRight).map_err(&e)?;
     root.present().map_err(&e)?;
     Ok(Figure {
         file: file_name(path),
@@ -358,17 +373,7 @@ fn stress_history(p: &PointEntry, k: usize, path: &Path) -> Result<Option<Figure
         .y_label_area_size(80)
         .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)
         .map_err(&e)?;
-    chart
-        .configure_mesh()
-        .x_label_formatter(&tick)
-        .y_label_formatter(&tick)
-        .x_labels(6)
-        .y_labels(8)
-        .x_desc("strain")
-        .y_desc("eigenvalue of S_i (kT)")
-        .label_style((FAMILY, 14))
-        .draw()
-        .map_err(&e)?;
+    draw_mesh(&mut chart, "strain", "eigenvalue of S_i (kT)", true).map_err(&e)?;
     for (slot, particle) in hist.tracked.iter().enumerate() {
         let color = PALETTE[slot % PALETTE.len()];
         chart
@@ -385,13 +390,7 @@ fn stress_history(p: &PointEntry, k: usize, path: &Path) -> Result<Option<Figure
             .draw_series(LineSeries::new(hist.max_series(slot), color.mix(0.45)))
             .map_err(&e)?;
     }
-    chart
-        .configure_series_labels()
-        .label_font((FAMILY, 13))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(&e)?;
+    draw_legend(&mut chart, SeriesLabelPosition::UpperRight).map_err(&e)?;
     root.present().map_err(&e)?;
     Ok(Some(Figure {
         file: file_name(path),
@@ -447,18 +446,7 @@ fn sq_map(p: &PointEntry, k: usize, path: &Path) -> Result<Option<Figure>, Analy
         .y_label_area_size(60)
         .build_cartesian_2d(-q - dqx..q + dqx, -q - dqy..q + dqy)
         .map_err(&e)?;
-    chart
-        .configure_mesh()
-        .x_label_formatter(&tick)
-        .y_label_formatter(&tick)
-        .x_labels(6)
-        .y_labels(8)
-        .disable_mesh()
-        .x_desc("q_x d (flow)")
-        .y_desc("q_y d (gradient)")
-        .label_style((FAMILY, 14))
-        .draw()
-        .map_err(&e)?;
+    draw_mesh(&mut chart, "q_x d (flow)", "q_y d (gradient)", false).map_err(&e)?;
     chart
         .draw_series(map.iter().filter(|pt| pt.s > 0.0).map(|pt| {
             let t = (pt.s.ln() - l_lo) / (l_hi - l_lo).max(1e-12);
@@ -531,17 +519,7 @@ fn local_phi(p: &PointEntry, k: usize, path: &Path) -> Result<Option<Figure>, An
         .y_label_area_size(60)
         .build_cartesian_2d(x_lo..x_hi, 0.0..y_hi)
         .map_err(&e)?;
-    chart
-        .configure_mesh()
-        .x_label_formatter(&tick)
-        .y_label_formatter(&tick)
-        .x_labels(6)
-        .y_labels(8)
-        .x_desc("φ_i = (π/6) / V_i")
-        .y_desc("probability density")
-        .label_style((FAMILY, 14))
-        .draw()
-        .map_err(&e)?;
+    draw_mesh(&mut chart, "φ_i = (π/6) / V_i", "probability density", true).map_err(&e)?;
     for (data, color, label) in [
         (
             &phi.histogram,
@@ -562,13 +540,7 @@ fn local_phi(p: &PointEntry, k: usize, path: &Path) -> Result<Option<Figure>, An
                 PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
             });
     }
-    chart
-        .configure_series_labels()
-        .label_font((FAMILY, 13))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(&e)?;
+    draw_legend(&mut chart, SeriesLabelPosition::UpperRight).map_err(&e)?;
     root.present().map_err(&e)?;
     Ok(Some(Figure {
         file: file_name(path),

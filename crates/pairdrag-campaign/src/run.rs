@@ -170,10 +170,24 @@ pub struct RunSummary {
     pub steps_per_strain: f64,
     pub wall_seconds: f64,
     pub wall_seconds_per_strain: f64,
+    /// Wall seconds by part of the step loop (`pairdrag_core::StageTimes`), since this process
+    /// started or resumed the run.
+    pub time_split: pairdrag_core::StageTimes,
+    /// Peak resident memory of the process in MB (Linux `VmHWM`; shared by the runs of one
+    /// campaign process), when known.
+    pub peak_rss_mb: Option<f64>,
     pub threads: usize,
     pub pe: f64,
     pub n: usize,
     pub phi: f64,
+}
+
+/// The process's peak resident set size in MB, from /proc/self/status (Linux).
+pub fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
 }
 
 fn est(e: Estimate) -> (f64, f64) {
@@ -508,6 +522,8 @@ fn summarise(
         steps_per_strain: stats.steps as f64 / strain.max(f64::MIN_POSITIVE),
         wall_seconds: wall,
         wall_seconds_per_strain: wall / strain.max(f64::MIN_POSITIVE),
+        time_split: sim.stage_times(),
+        peak_rss_mb: peak_rss_mb(),
         threads,
         pe: sim.shear_rate(),
         n: sim.n_particles(),

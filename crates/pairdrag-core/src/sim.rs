@@ -82,6 +82,50 @@ pub struct RunStats {
     pub samples: u64,
 }
 
+/// Wall time spent in each part of the step loop since the simulation was built or restored
+/// (seconds). Measurement only: not part of the state, never affects results.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct StageTimes {
+    /// Verlet-list rebuilds (cell list, pair search).
+    pub neighbours: f64,
+    /// Pair set updates at X₀ and X' (gaps, pair laws, adjacency), deterministic forcing,
+    /// drag-graph components, the overlap checks.
+    pub pairs: f64,
+    /// Unit pair and one-body noise and its 1/√Δt scaling.
+    pub brownian: f64,
+    /// The time-step limits.
+    pub time_step: f64,
+    /// PCG solves (both stages, both parts on sampling steps).
+    pub solve: f64,
+    /// Position updates and the Verlet-coverage check.
+    pub integrate: f64,
+    /// Building samples: stress, bonds, frames (excluding the observer).
+    pub stress: f64,
+    /// The observer (writers, summaries) — the output cost.
+    pub output: f64,
+}
+
+impl StageTimes {
+    pub fn total(&self) -> f64 {
+        self.neighbours
+            + self.pairs
+            + self.brownian
+            + self.time_step
+            + self.solve
+            + self.integrate
+            + self.stress
+            + self.output
+    }
+}
+
+/// Adds the time since `*t` to `slot` and restarts `*t`.
+#[inline]
+fn lap(t: &mut std::time::Instant, slot: &mut f64) {
+    let now = std::time::Instant::now();
+    *slot += (now - *t).as_secs_f64();
+    *t = now;
+}
+
 /// Everything needed to continue a run bit-identically (design.md §5 `checkpoint.bin`):
 /// positions, the warm start of the solver, counters and the sampling schedule. The Verlet
 /// list is rebuilt on restore; results do not depend on when it was built.
@@ -145,6 +189,7 @@ pub struct Simulation {
     cg: CgWorkspace,
     iterations_since_sample: u64,
     solves_since_sample: u64,
+    times: StageTimes,
 }
 
 /// Stages of a step, named in solver errors.
@@ -224,6 +269,7 @@ impl Simulation {
             time: 0.0,
             step: 0,
             stats: RunStats::default(),
+            times: StageTimes::default(),
             u_prev: zero.clone(),
             tracker: RebuildTracker::new(n, cfg.run.neighbour_skin, range, 0.0),
             list,
@@ -313,6 +359,11 @@ impl Simulation {
     pub fn time(&self) -> f64 {
         self.time
     }
+    /// Where the wall time went (see [`StageTimes`]).
+    pub fn stage_times(&self) -> StageTimes {
+        self.times
+    }
+
     pub fn stats(&self) -> RunStats {
         self.stats
     }
@@ -571,9 +622,11 @@ impl Simulation {
         let n = self.pos.len();
         let rate = self.rate;
         let b0 = self.le_box(self.strain);
+        let mut t = std::time::Instant::now();
         if self.tracker.needs_rebuild(self.strain) {
             self.rebuild_list(&b0);
         }
+        lap(&mut t, &mut self.times.neighbours);
         self.st0.update(&self.list, &b0, &self.pos, &self.law);
         if let Some(c) = self.st0.closest.filter(|c| c.gap <= self.law.min_gap) {
             return Err(SimError::Overlap {
@@ -588,6 +641,7 @@ impl Simulation {
         }
         self.comps0 = self.components_of(Stage::Zero);
         self.st0.deterministic_forcing(rate, &mut self.fc0);
+        lap(&mut t, &mut self.times.pairs);
         let brownian = self.cfg.model.brownian;
         if brownian {
             self.st0.brownian_forcing_unit(
@@ -597,7 +651,9 @@ impl Simulation {
                 &mut self.fb_unit,
             );
         }
+        lap(&mut t, &mut self.times.brownian);
         let choice = self.choose_dt();
+        lap(&mut t, &mut self.times.time_step);
         let mut dt = choice.dt;
         let remaining = (boundary - self.strain) / rate;
         let mut lands = false;
@@ -634,7 +690,9 @@ impl Simulation {
                 };
             }
             let split = sampling && brownian;
+            lap(&mut t, &mut self.times.brownian);
             self.solve_stage(Stage::Zero, sampling)?;
+            lap(&mut t, &mut self.times.solve);
             for k in 0..n {
                 let p = self.pos[k];
                 let v = add(
@@ -649,12 +707,15 @@ impl Simulation {
                 self.strain + rate * dt
             };
             let b1 = self.le_box(strain1);
+            lap(&mut t, &mut self.times.integrate);
             self.st1.update(&self.list, &b1, &self.x_pred, &self.law);
             let mut overlap = self.st1.closest.filter(|c| c.gap <= self.law.min_gap);
             if overlap.is_none() {
                 self.comps1 = self.components_of(Stage::One);
                 self.st1.deterministic_forcing(rate, &mut self.fc1);
+                lap(&mut t, &mut self.times.pairs);
                 self.solve_stage(Stage::One, sampling)?;
+                lap(&mut t, &mut self.times.solve);
                 for k in 0..n {
                     let u_mean = scale(
                         0.5,
@@ -681,12 +742,15 @@ impl Simulation {
                         norm(pred).max(norm(self.disp[k]))
                     })
                     .fold(0.0, f64::max);
+                lap(&mut t, &mut self.times.integrate);
                 if overlap.is_none() && !self.tracker.covers_step(strain1, step_max) {
                     if !list_fresh && 2.0 * step_max < 0.5 * self.tracker.skin() {
                         // rebuild at X0 and redo the attempt with the same Δt
                         self.rebuild_list(&b0);
                         list_fresh = true;
+                        lap(&mut t, &mut self.times.neighbours);
                         self.st0.update(&self.list, &b0, &self.pos, &self.law);
+                        lap(&mut t, &mut self.times.pairs);
                         continue;
                     }
                     // one step moves particles by more than the skin allows: shorten it
@@ -720,6 +784,7 @@ impl Simulation {
             if sampling {
                 self.emit_sample(dt, frame, observer)?;
             }
+            t = std::time::Instant::now();
             for k in 0..n {
                 self.u_prev[k] = self.total_velocity(Stage::One, split, k);
             }
@@ -738,6 +803,7 @@ impl Simulation {
             self.time += dt;
             self.step += 1;
             self.stats.steps = self.step;
+            lap(&mut t, &mut self.times.integrate);
             return Ok(());
         }
     }
@@ -749,6 +815,7 @@ impl Simulation {
         frame: bool,
         observer: &mut dyn Observer,
     ) -> Result<(), SimError> {
+        let start = std::time::Instant::now();
         let volume = self.lengths.iter().product::<f64>();
         let contact = self.law.contact_range;
         let rate = self.rate;
@@ -831,12 +898,14 @@ impl Simulation {
             bonds: &self.bonds,
             frame: frame_data.as_ref(),
         };
-        observer
-            .sample(&sample)
-            .map_err(|source| SimError::Observer {
-                step: self.step,
-                source,
-            })?;
+        let built = std::time::Instant::now();
+        let result = observer.sample(&sample);
+        self.times.stress += (built - start).as_secs_f64();
+        self.times.output += built.elapsed().as_secs_f64();
+        result.map_err(|source| SimError::Observer {
+            step: self.step,
+            source,
+        })?;
         self.iterations_since_sample = 0;
         self.solves_since_sample = 0;
         Ok(())

@@ -173,6 +173,9 @@ pub struct RunSummary {
     /// Wall seconds by part of the step loop (`pairdrag_core::StageTimes`), since this process
     /// started or resumed the run.
     pub time_split: pairdrag_core::StageTimes,
+    /// Which physics.md §6.4 limit set the accepted steps' Δt (counts, same span as
+    /// `time_split`).
+    pub dt_limits: pairdrag_core::DtLimitCounts,
     /// Peak resident memory of the process in MB (Linux `VmHWM`; shared by the runs of one
     /// campaign process), when known.
     pub peak_rss_mb: Option<f64>,
@@ -523,6 +526,7 @@ fn summarise(
         wall_seconds: wall,
         wall_seconds_per_strain: wall / strain.max(f64::MIN_POSITIVE),
         time_split: sim.stage_times(),
+        dt_limits: sim.dt_limit_counts(),
         peak_rss_mb: peak_rss_mb(),
         threads,
         pe: sim.shear_rate(),

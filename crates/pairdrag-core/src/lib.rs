@@ -28,4 +28,4 @@ pub use lees_edwards::LeesEdwardsBox;
 pub use observe::{
     Bond, BondClass, Frame, Observer, ObserverError, Sample, StressParts, StressTensor,
 };
-pub use sim::{RunStats, SimError, Simulation, Snapshot, StageTimes};
+pub use sim::{DtLimitCounts, RunStats, SimError, Simulation, Snapshot, StageTimes};

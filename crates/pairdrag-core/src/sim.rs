@@ -149,6 +149,35 @@ pub struct Snapshot {
 struct DtChoice {
     dt: f64,
     pair: Option<(u32, u32, f64)>,
+    limit: DtLimit,
+}
+
+/// Which physics.md §6.4 limit set a step's Δt.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum DtLimit {
+    Gap,
+    Spring,
+    Brownian,
+    Strain,
+}
+
+/// How often each §6.4 limit set Δt, and how often the step was clipped to land on a sample
+/// boundary, since the simulation was built or restored. Measurement only, like
+/// [`StageTimes`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct DtLimitCounts {
+    /// 0.1 h/|ḣ| (pair approach).
+    pub gap: u64,
+    /// 0.1 α/k (coat spring stiffness).
+    pub spring: u64,
+    /// Brownian diffusion over the gap, α h².
+    pub brownian: u64,
+    /// The largest strain per step, `run.dt_max_strain`.
+    pub strain: u64,
+    /// Shortened to land on (or split evenly before) a sample boundary.
+    pub boundary: u64,
+    /// Steps halved after a rejection (overlap or list coverage).
+    pub halved: u64,
 }
 
 pub struct Simulation {
@@ -190,6 +219,7 @@ pub struct Simulation {
     iterations_since_sample: u64,
     solves_since_sample: u64,
     times: StageTimes,
+    dt_limits: DtLimitCounts,
 }
 
 /// Stages of a step, named in solver errors.
@@ -270,6 +300,7 @@ impl Simulation {
             step: 0,
             stats: RunStats::default(),
             times: StageTimes::default(),
+            dt_limits: DtLimitCounts::default(),
             u_prev: zero.clone(),
             tracker: RebuildTracker::new(n, cfg.run.neighbour_skin, range, 0.0),
             list,
@@ -359,6 +390,11 @@ impl Simulation {
     pub fn time(&self) -> f64 {
         self.time
     }
+    /// Which limit set the time steps (see [`DtLimitCounts`]).
+    pub fn dt_limit_counts(&self) -> DtLimitCounts {
+        self.dt_limits
+    }
+
     /// Where the wall time went (see [`StageTimes`]).
     pub fn stage_times(&self) -> StageTimes {
         self.times
@@ -451,21 +487,29 @@ impl Simulation {
                 let du = sub(u[p.j as usize], u[p.i as usize]);
                 let hdot = dot(du, p.n) + rate * p.r * p.n[0] * p.n[1];
                 let mut dt = f64::INFINITY;
+                let mut limit = DtLimit::Strain;
                 if hdot != 0.0 {
-                    dt = dt.min(r.dt_gap_fraction * h / hdot.abs());
+                    dt = r.dt_gap_fraction * h / hdot.abs();
+                    limit = DtLimit::Gap;
                 }
                 let k = p.terms.spring.stiffness;
                 if k > 0.0 {
-                    dt = dt.min(r.dt_spring_fraction * p.terms.alpha / k);
+                    let d = r.dt_spring_fraction * p.terms.alpha / k;
+                    if d < dt {
+                        (dt, limit) = (d, DtLimit::Spring);
+                    }
                 }
                 if brownian {
-                    dt = dt.min(r.dt_brownian_fraction * p.terms.alpha_unshifted * h * h);
+                    let d = r.dt_brownian_fraction * p.terms.alpha_unshifted * h * h;
+                    if d < dt {
+                        (dt, limit) = (d, DtLimit::Brownian);
+                    }
                 }
-                (dt, p.i, p.j, p.h)
+                (dt, p.i, p.j, p.h, limit)
             })
             // min with ties broken by pair order: deterministic
             .reduce(
-                || (f64::INFINITY, u32::MAX, u32::MAX, 0.0),
+                || (f64::INFINITY, u32::MAX, u32::MAX, 0.0, DtLimit::Strain),
                 |a, b| {
                     if b.0 < a.0 || (b.0 == a.0 && (b.1, b.2) < (a.1, a.2)) {
                         b
@@ -479,11 +523,13 @@ impl Simulation {
             DtChoice {
                 dt: best.0,
                 pair: Some((best.1, best.2, best.3)),
+                limit: best.4,
             }
         } else {
             DtChoice {
                 dt: strain_limit,
                 pair: None,
+                limit: DtLimit::Strain,
             }
         }
     }
@@ -657,12 +703,15 @@ impl Simulation {
         let mut dt = choice.dt;
         let remaining = (boundary - self.strain) / rate;
         let mut lands = false;
+        let mut clipped = false;
         if dt >= remaining * (1.0 - 1e-9) {
+            clipped = dt > remaining;
             dt = remaining;
             lands = true;
         } else if dt > 0.5 * remaining {
             // split what is left evenly rather than leave a sliver step
             dt = 0.5 * remaining;
+            clipped = true;
         }
         let mut list_fresh = false;
         let mut halvings = 0u32;
@@ -803,6 +852,15 @@ impl Simulation {
             self.time += dt;
             self.step += 1;
             self.stats.steps = self.step;
+            let counts = &mut self.dt_limits;
+            match (halvings > 0, clipped, choice.limit) {
+                (true, _, _) => counts.halved += 1,
+                (false, true, _) => counts.boundary += 1,
+                (false, false, DtLimit::Gap) => counts.gap += 1,
+                (false, false, DtLimit::Spring) => counts.spring += 1,
+                (false, false, DtLimit::Brownian) => counts.brownian += 1,
+                (false, false, DtLimit::Strain) => counts.strain += 1,
+            }
             lap(&mut t, &mut self.times.integrate);
             return Ok(());
         }

@@ -8,7 +8,9 @@
 //!
 //! The rows are the bonds of `results/quick/phi=0.54/pe=1000/n=200/rep=0/bonds.parquet` when
 //! that file exists (samples repeated with new indices and strains up to [`TARGET_ROWS`]),
-//! otherwise synthetic N = 2000-like samples. `PAIRDRAG_BENCH_ROWS` overrides the row count.
+//! otherwise synthetic N = 2000-like samples. `PAIRDRAG_BENCH_ROWS` overrides the row count,
+//! `PAIRDRAG_BENCH_KEEP=<path>` keeps a copy of the writer's `bonds.parquet`,
+//! `PAIRDRAG_BENCH_COLUMNS=1` prints bytes per row by column.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -192,6 +194,9 @@ fn bench_run_writers(rows: &Rows) -> (f64, f64) {
         bytes = std::fs::metadata(run.join("bonds.parquet"))
             .expect("bonds.parquet")
             .len();
+        if let Some(keep) = std::env::var_os("PAIRDRAG_BENCH_KEEP") {
+            std::fs::copy(run.join("bonds.parquet"), keep).expect("copy bonds.parquet");
+        }
     }
     (rows.rows as f64 / best, bytes as f64 / rows.rows as f64)
 }

@@ -699,3 +699,78 @@ fn column_stream_reads_only_the_asked_columns_in_order() {
         .to_string();
     assert!(err.contains("no column `nope`"), "{err}");
 }
+
+/// The bond table's float columns are BYTE_STREAM_SPLIT, `i` is delta-packed, `class` is
+/// dictionary-encoded, a row group is one data page per column, and every value reads back
+/// bit-exactly (including awkward floats).
+#[test]
+fn bond_columns_use_the_size_tuned_encodings_and_round_trip_exactly() {
+    use parquet::basic::Encoding;
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+
+    let dir = tempfile::tempdir().unwrap();
+    let mut odd = bonds(3, BONDS_PER_SAMPLE);
+    odd[0].gap = f64::MIN_POSITIVE;
+    odd[1].f_lub = -0.0;
+    odd[2].sxy = f64::MAX;
+    odd[3].n1 = 1e-310;
+    let mut w = RunWriters::create(dir.path(), &options(2048)).unwrap();
+    let mut written = Vec::new();
+    for index in 0..600u64 {
+        let b = if index == 3 {
+            odd.clone()
+        } else {
+            bonds(index, BONDS_PER_SAMPLE)
+        };
+        w.sample(&sample(index, &b, None)).unwrap();
+        written.push(b);
+    }
+    w.finish().unwrap();
+    let path = dir.path().join(BONDS_FILE);
+
+    let reader = SerializedFileReader::new(File::open(&path).unwrap()).unwrap();
+    let meta = reader.metadata();
+    assert_eq!(meta.num_row_groups(), 600 * BONDS_PER_SAMPLE / 2048 + 1);
+    for (k, rg) in meta.row_groups().iter().enumerate() {
+        for c in rg.columns() {
+            let name = c.column_path().string();
+            let encodings: Vec<Encoding> = c.encodings().collect();
+            match name.as_str() {
+                "gap" | "nx" | "ny" | "nz" | "f_lub" | "f_spring" | "f_total" | "sxy" | "n1" => {
+                    assert!(encodings.contains(&Encoding::BYTE_STREAM_SPLIT), "{name}")
+                }
+                "i" => assert!(encodings.contains(&Encoding::DELTA_BINARY_PACKED)),
+                "class" => assert!(encodings.contains(&Encoding::RLE_DICTIONARY)),
+                _ => assert!(encodings.contains(&Encoding::PLAIN), "{name}"),
+            }
+        }
+        let pages = reader
+            .get_row_group(k)
+            .unwrap()
+            .get_column_page_reader(4)
+            .unwrap()
+            .count();
+        assert_eq!(pages, 1, "one data page per column per row group");
+    }
+
+    let back: Vec<Vec<Bond>> = read_bond_samples(&path)
+        .unwrap()
+        .map(|s| s.unwrap().bonds)
+        .collect();
+    assert_eq!(back.len(), written.len());
+    for (a, b) in back.iter().zip(&written) {
+        for (x, y) in a.iter().zip(b) {
+            let bits = |b: &Bond| {
+                [
+                    b.gap, b.n[0], b.n[1], b.n[2], b.f_lub, b.f_spring, b.sxy, b.n1,
+                ]
+                .map(f64::to_bits)
+            };
+            assert_eq!(bits(x), bits(y));
+            assert_eq!(
+                (x.i, x.j, x.in_contact, x.class),
+                (y.i, y.j, y.in_contact, y.class)
+            );
+        }
+    }
+}

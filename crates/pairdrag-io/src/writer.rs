@@ -17,7 +17,7 @@ use arrow_schema::SchemaRef;
 use pairdrag_core::config::{Compression, OutputConfig};
 use pairdrag_core::{Observer, ObserverError, Sample, StressTensor};
 use parquet::arrow::ArrowWriter;
-use parquet::basic::ZstdLevel;
+use parquet::basic::{Encoding, ZstdLevel};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use parquet::schema::types::ColumnPath;
@@ -29,8 +29,25 @@ use crate::schema::{
     STRESS_ROWS_PER_GROUP,
 };
 
-/// Zstd level used for `Compression::Zstd` (the zstd command-line default).
-const ZSTD_LEVEL: i32 = 3;
+/// Zstd level used for `Compression::Zstd`. Level 1 encodes the bond table about a third
+/// faster than level 3 for 0.5% more bytes (`cargo bench -p pairdrag-io --bench writer`).
+const ZSTD_LEVEL: i32 = 1;
+
+/// Float columns of `bonds.parquet` written BYTE_STREAM_SPLIT: their values are full-precision
+/// and rarely repeat, and zstd compresses the split sign/exponent byte streams far better than
+/// interleaved PLAIN doubles. (`sxy` also names a `stress.parquet` column, which then gets
+/// the same lossless encoding.)
+const BYTE_STREAM_SPLIT_COLUMNS: [&str; 9] = [
+    "gap", "nx", "ny", "nz", "f_lub", "f_spring", "f_total", "sxy", "n1",
+];
+
+/// Integer columns written DELTA_BINARY_PACKED: `i` is sorted within a sample.
+const DELTA_COLUMNS: [&str; 1] = ["i"];
+
+/// Upper bound of a data page: large enough that a default row group (65536 rows) is one page
+/// per column, which gives zstd longer byte streams. Pages are buffered until their row group
+/// closes anyway, so this does not raise the writer's memory bound.
+const DATA_PAGE_BYTES: usize = 8 << 20;
 
 /// What [`RunWriters`] writes and how.
 #[derive(Clone, Debug, PartialEq)]
@@ -140,7 +157,12 @@ impl TableFile {
 trait RowBuffer: Default {
     fn len(&self) -> usize;
     fn take_columns(&mut self) -> Vec<ArrayRef>;
+    /// Reserves room for `rows` more rows (avoids regrowing the buffers of every row group).
+    fn reserve(&mut self, _rows: usize) {}
 }
+
+/// Most rows a buffer reserves at once; bigger row groups grow past it as needed.
+const RESERVE_ROWS: usize = 1 << 16;
 
 /// A file plus the rows not yet written to it.
 struct Table<B: RowBuffer> {
@@ -151,9 +173,11 @@ struct Table<B: RowBuffer> {
 
 impl<B: RowBuffer> Table<B> {
     fn new(file: TableFile, rows_per_group: usize) -> Table<B> {
+        let mut rows = B::default();
+        rows.reserve(rows_per_group.min(RESERVE_ROWS));
         Table {
             file,
-            rows: B::default(),
+            rows,
             rows_per_group,
         }
     }
@@ -180,6 +204,7 @@ impl<B: RowBuffer> Table<B> {
             return Ok(());
         }
         let columns = self.rows.take_columns();
+        self.rows.reserve(self.rows_per_group.min(RESERVE_ROWS));
         self.file.write_row_group(columns)
     }
 
@@ -346,6 +371,27 @@ impl RowBuffer for BondRows {
             f64s(&mut self.n1),
         ]
     }
+    fn reserve(&mut self, rows: usize) {
+        self.sample.reserve(rows);
+        self.strain.reserve(rows);
+        self.i.reserve(rows);
+        self.j.reserve(rows);
+        for v in [
+            &mut self.gap,
+            &mut self.nx,
+            &mut self.ny,
+            &mut self.nz,
+            &mut self.f_lub,
+            &mut self.f_spring,
+            &mut self.f_total,
+            &mut self.sxy,
+            &mut self.n1,
+        ] {
+            v.reserve(rows);
+        }
+        self.in_contact.reserve(rows);
+        self.class.reserve(rows);
+    }
 }
 
 #[derive(Default)]
@@ -402,7 +448,7 @@ pub struct RunWriters {
 pub(crate) fn writer_properties(options: &WriterOptions, max_rows: usize) -> WriterProperties {
     let compression = match options.compression {
         Compression::Zstd => parquet::basic::Compression::ZSTD(
-            ZstdLevel::try_new(ZSTD_LEVEL).expect("zstd level 3 is valid"),
+            ZstdLevel::try_new(ZSTD_LEVEL).expect("zstd level 1 is valid"),
         ),
         Compression::None => parquet::basic::Compression::UNCOMPRESSED,
     };
@@ -411,15 +457,24 @@ pub(crate) fn writer_properties(options: &WriterOptions, max_rows: usize) -> Wri
         .iter()
         .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
         .collect();
-    WriterProperties::builder()
+    let mut builder = WriterProperties::builder()
         .set_created_by(format!("pairdrag-io {}", env!("CARGO_PKG_VERSION")))
         .set_compression(compression)
         .set_max_row_group_row_count(Some(max_rows))
         .set_key_value_metadata(Some(metadata))
+        .set_data_page_size_limit(DATA_PAGE_BYTES)
+        .set_data_page_row_count_limit(max_rows)
         // Floats rarely repeat: dictionary pages only help the `class` string column.
         .set_dictionary_enabled(false)
-        .set_column_dictionary_enabled(ColumnPath::from("class"), true)
-        .build()
+        .set_column_dictionary_enabled(ColumnPath::from("class"), true);
+    for name in BYTE_STREAM_SPLIT_COLUMNS {
+        builder = builder.set_column_encoding(ColumnPath::from(name), Encoding::BYTE_STREAM_SPLIT);
+    }
+    for name in DELTA_COLUMNS {
+        builder =
+            builder.set_column_encoding(ColumnPath::from(name), Encoding::DELTA_BINARY_PACKED);
+    }
+    builder.build()
 }
 
 impl RunWriters {

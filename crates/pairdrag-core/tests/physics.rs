@@ -237,7 +237,12 @@ fn bit_identical_for_one_and_two_threads() {
 }
 
 fn short_run(dt_scale: f64) -> (f64, f64) {
+    short_run_with(dt_scale, RunConfig::default().run.cg_tolerance)
+}
+
+fn short_run_with(dt_scale: f64, cg_tolerance: f64) -> (f64, f64) {
     let mut c = RunConfig::default();
+    c.run.cg_tolerance = cg_tolerance;
     c.system.n = 64;
     c.system.seed = 4;
     c.flow.pe = 1000.0;
@@ -268,6 +273,24 @@ fn halving_the_time_step_leaves_the_viscosity_unchanged() {
     assert!(
         (v1 - v2).abs() < 2.0 * combined,
         "dt: {v1} ± {e1}; dt/2: {v2} ± {e2}"
+    );
+}
+
+/// The default CG tolerance (10⁻⁶, looser than physics.md's 10⁻⁸) gives the same viscosity as
+/// a tight 10⁻⁹ within the statistical error of the difference, as for the Δt halving. The
+/// two runs share the noise (keyed by step), so they start identical and separate only as the
+/// solver differences are amplified.
+#[test]
+fn tightening_the_solver_tolerance_leaves_the_viscosity_unchanged() {
+    let default = RunConfig::default().run.cg_tolerance;
+    assert_eq!(default, 1e-6);
+    let (v1, e1) = short_run_with(1.0, default);
+    let (v2, e2) = short_run_with(1.0, 1e-9);
+    let combined = (e1 * e1 + e2 * e2).sqrt();
+    assert!(v1 > 0.0 && v2 > 0.0);
+    assert!(
+        (v1 - v2).abs() < 2.0 * combined,
+        "tol 1e-6: {v1} ± {e1}; tol 1e-9: {v2} ± {e2}"
     );
 }
 

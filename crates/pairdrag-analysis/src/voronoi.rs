@@ -1229,41 +1229,4 @@ mod tests {
             Err(VoronoiError::BadMinFaceArea(_))
         ));
     }
-
-    /// Timing (not a check): `cargo test -p pairdrag-analysis --lib voronoi::tests::timing
-    /// -- --ignored --nocapture`, with RAYON_NUM_THREADS=1 for one core.
-    #[test]
-    #[ignore]
-    fn timing() {
-        for n in [2000, 16000] {
-            let l = side(n);
-            let bx = sheared([l; 3], 0.37 * l);
-            let random = uniform(n, [l; 3], 1);
-            // a jittered FCC crystal stands in for a dense liquid
-            let cells = ((n / 4) as f64).cbrt().round() as usize;
-            let a = l / cells as f64;
-            let mut rng = SplitMix64::new(2);
-            let fcc: Vec<V3> = lattice(cells, a, &FCC, ORIGIN)
-                .into_iter()
-                .map(|p| p.map(|c| c + 0.05 * rng.normal()))
-                .collect();
-            let bxc = sheared([cells as f64 * a; 3], 0.37 * l);
-            for (name, bx, pos) in [("uniform", &bx, &random), ("jittered fcc", &bxc, &fcc)] {
-                // best of several frames: the machine is shared
-                let mut ms = f64::INFINITY;
-                let mut v = 0.0;
-                for _ in 0..8 {
-                    let t0 = std::time::Instant::now();
-                    v = tessellate(bx, pos, None, AREA_MIN).unwrap().total_volume();
-                    ms = ms.min(t0.elapsed().as_secs_f64() * 1e3);
-                }
-                eprintln!(
-                    "N = {:6} {name:>13}: {ms:8.2} ms per frame (threads {}), ΣV/V − 1 = {:.1e}",
-                    pos.len(),
-                    rayon::current_num_threads(),
-                    v / bx.volume() - 1.0
-                );
-            }
-        }
-    }
 }

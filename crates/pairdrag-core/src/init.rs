@@ -772,19 +772,4 @@ mod tests {
             other => panic!("expected Io, got {other:?}"),
         }
     }
-
-    #[test]
-    #[ignore = "timing: run in release with --ignored --nocapture"]
-    fn timing_n2000_phi054() {
-        for &(n, phi) in &[(2000usize, 0.54), (500, 0.60), (2000, 0.60)] {
-            let t = std::time::Instant::now();
-            let pos = check_packing(n, phi, 0.005, 1);
-            println!(
-                "random_packing N = {n}, phi = {phi}: {:.3} s ({} threads)",
-                t.elapsed().as_secs_f64(),
-                rayon::current_num_threads()
-            );
-            assert_eq!(pos.len(), n);
-        }
-    }
 }

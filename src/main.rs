@@ -239,6 +239,14 @@ impl CampaignProgress for CampaignDisplay {
     }
 }
 
+/// Loads a campaign file; on error prints it and gives the exit code.
+fn load_campaign(file: &Path) -> Result<Campaign, i32> {
+    Campaign::load(file).map_err(|e| {
+        eprintln!("error: {e}");
+        e.exit_code()
+    })
+}
+
 fn campaign_command(args: CampaignArgs) -> i32 {
     let CampaignArgs {
         file,
@@ -249,12 +257,9 @@ fn campaign_command(args: CampaignArgs) -> i32 {
         dry_run,
         checkpoint_every,
     } = args;
-    let campaign = match Campaign::load(&file) {
+    let campaign = match load_campaign(&file) {
         Ok(c) => c,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return e.exit_code();
-        }
+        Err(code) => return code,
     };
     let jobs = jobs.unwrap_or_else(|| default_jobs(threads_per_run));
     let mine: Vec<&RunSpec> = campaign
@@ -443,12 +448,9 @@ fn slurm_command(args: SlurmArgs) -> i32 {
         jobs,
         threads_per_run,
     } = args;
-    let campaign = match Campaign::load(&file) {
+    let campaign = match load_campaign(&file) {
         Ok(c) => c,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return e.exit_code();
-        }
+        Err(code) => return code,
     };
     if tasks == 0 || jobs == 0 || threads_per_run == 0 {
         eprintln!("error: --tasks, --jobs and --threads-per-run must be at least 1");

@@ -56,6 +56,51 @@ fn int_range(centre: f64, half: f64) -> std::ops::RangeInclusive<i32> {
     ((centre - half).ceil() as i32)..=((centre + half).floor() as i32)
 }
 
+/// The reciprocal-lattice vector q = n₁b₁ + n₂b₂ + n₃b₃ of `bx`:
+/// (2πn₁/Lx, 2π(n₂ − n₁Δx/Lx)/Ly, 2πn₃/Lz).
+fn reciprocal(bx: &LeesEdwardsBox, n: [i32; 3]) -> [f64; 3] {
+    let [lx, ly, lz] = bx.lengths;
+    [
+        TAU * n[0] as f64 / lx,
+        TAU * (n[1] as f64 - n[0] as f64 * bx.offset / lx) / ly,
+        TAU * n[2] as f64 / lz,
+    ]
+}
+
+/// The wavevectors with 0 < |q| ≤ q_max in the plane where the index `zero` (0 or 2) vanishes,
+/// the other two running over `outer` then `inner` (= 1, the gradient index) ascending. Along
+/// q_y the integer range is centred on the shear shift n₁Δx/Lx, so no wavevector is missed.
+fn plane_wavevectors(
+    bx: &LeesEdwardsBox,
+    q_max: f64,
+    zero: usize,
+) -> Result<Vec<WaveVector>, StructureError> {
+    check_box(bx, q_max)?;
+    let outer = 2 - zero; // flow–gradient: n₁ outer; gradient–vorticity: n₃ outer
+    let q2max = q_max * q_max * (1.0 + 2.0 * Q_SLACK);
+    let outer_max = (q_max * (1.0 + Q_SLACK) * bx.lengths[outer] / TAU).floor() as i32;
+    let ly = bx.lengths[1];
+    let mut out = Vec::new();
+    for a in -outer_max..=outer_max {
+        let mut n = [0i32; 3];
+        n[outer] = a;
+        let q_outer = reciprocal(bx, n)[outer];
+        let rem = q2max - q_outer * q_outer;
+        if rem < 0.0 {
+            continue;
+        }
+        let shift = n[0] as f64 * bx.offset / bx.lengths[0]; // q_y = 2π(n₂ − shift)/Ly
+        for b in int_range(shift, rem.sqrt() * ly / TAU) {
+            n[1] = b;
+            let q = reciprocal(bx, n);
+            if n != [0, 0, 0] && q[0] * q[0] + q[1] * q[1] + q[2] * q[2] <= q2max {
+                out.push(WaveVector { n, q });
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// Wavevectors in the flow–gradient plane (n₃ = 0, so q_z = 0) with 0 < |q| ≤ q_max:
 /// q_x = 2πn₁/Lx, q_y = 2π(n₂ − n₁Δx/Lx)/Ly (physics.md §8.7). Both q and −q are listed;
 /// order: n₁ ascending, then n₂ ascending.
@@ -63,60 +108,17 @@ pub fn flow_gradient_wavevectors(
     bx: &LeesEdwardsBox,
     q_max: f64,
 ) -> Result<Vec<WaveVector>, StructureError> {
-    check_box(bx, q_max)?;
-    let [lx, ly, _] = bx.lengths;
-    let q2max = q_max * q_max * (1.0 + 2.0 * Q_SLACK);
-    let n1max = (q_max * (1.0 + Q_SLACK) * lx / TAU).floor() as i32;
-    let mut out = Vec::new();
-    for n1 in -n1max..=n1max {
-        let qx = TAU * n1 as f64 / lx;
-        let rem = q2max - qx * qx;
-        if rem < 0.0 {
-            continue;
-        }
-        let shift = n1 as f64 * bx.offset / lx; // q_y = 2π(n₂ − shift)/Ly
-        for n2 in int_range(shift, rem.sqrt() * ly / TAU) {
-            let qy = TAU * (n2 as f64 - shift) / ly;
-            if (n1, n2) != (0, 0) && qx * qx + qy * qy <= q2max {
-                out.push(WaveVector {
-                    n: [n1, n2, 0],
-                    q: [qx, qy, 0.0],
-                });
-            }
-        }
-    }
-    Ok(out)
+    plane_wavevectors(bx, q_max, 2)
 }
 
 /// Wavevectors in the gradient–vorticity plane (n₁ = 0, so q_x = 0) with 0 < |q| ≤ q_max:
-/// q = (0, 2πn₂/Ly, 2πn₃/Lz), independent of the offset. Both q and −q are listed; order: n₂
-/// ascending, then n₃ ascending.
+/// q = (0, 2πn₂/Ly, 2πn₃/Lz), independent of the offset. Both q and −q are listed; order: n₃
+/// ascending, then n₂ ascending.
 pub fn gradient_vorticity_wavevectors(
     bx: &LeesEdwardsBox,
     q_max: f64,
 ) -> Result<Vec<WaveVector>, StructureError> {
-    check_box(bx, q_max)?;
-    let [_, ly, lz] = bx.lengths;
-    let q2max = q_max * q_max * (1.0 + 2.0 * Q_SLACK);
-    let n2max = (q_max * (1.0 + Q_SLACK) * ly / TAU).floor() as i32;
-    let mut out = Vec::new();
-    for n2 in -n2max..=n2max {
-        let qy = TAU * n2 as f64 / ly;
-        let rem = q2max - qy * qy;
-        if rem < 0.0 {
-            continue;
-        }
-        for n3 in int_range(0.0, rem.sqrt() * lz / TAU) {
-            let qz = TAU * n3 as f64 / lz;
-            if (n2, n3) != (0, 0) && qy * qy + qz * qz <= q2max {
-                out.push(WaveVector {
-                    n: [0, n2, n3],
-                    q: [0.0, qy, qz],
-                });
-            }
-        }
-    }
-    Ok(out)
+    plane_wavevectors(bx, q_max, 0)
 }
 
 /// S(q) = (1/M) |Σ_k exp(−i q·r_k)|² = (1/M)[(Σ cos q·r_k)² + (Σ sin q·r_k)²] over the M points

@@ -105,19 +105,6 @@ pub struct StageTimes {
     pub output: f64,
 }
 
-impl StageTimes {
-    pub fn total(&self) -> f64 {
-        self.neighbours
-            + self.pairs
-            + self.brownian
-            + self.time_step
-            + self.solve
-            + self.integrate
-            + self.stress
-            + self.output
-    }
-}
-
 /// Adds the time since `*t` to `slot` and restarts `*t`.
 #[inline]
 fn lap(t: &mut std::time::Instant, slot: &mut f64) {

@@ -271,20 +271,22 @@ fn analyze_one(
         .in_run(&r.folder));
     }
     let mut scalars = run_scalars(&acc, opts)?;
-    let m = Mergeable::of(&acc);
+    let (bond_rows, samples, frames) = (acc.bond_rows, acc.samples, acc.frames);
+    let meta = acc.meta.clone();
+    let m = Mergeable::of(acc);
     let results = results_of(&m, BTreeMap::new(), opts);
     results::fit_scalars(&mut scalars, &results);
     let entry = RunEntry {
         id: r.id.clone(),
         folder: r.folder.clone(),
         replica: r.replica,
-        bond_rows: acc.bond_rows,
-        samples: acc.samples,
-        frames: acc.frames,
+        bond_rows,
+        samples,
+        frames,
         scalars,
         results,
     };
-    Ok((entry, m, acc.meta))
+    Ok((entry, m, meta))
 }
 
 fn analyze_point(refs: &[RunRef], opts: &AnalyzeOptions) -> Result<PointOutcome, AnalyzeError> {

@@ -2,7 +2,6 @@
 //! deformation and stress history, per run and merged over the replicas of a grid point.
 
 use std::collections::BTreeMap;
-use std::path::Path;
 
 use pairdrag_analysis::clusters::GyrationScaling;
 use pairdrag_analysis::fit::{fit_exponential, fit_two_exponentials, ExpFit, Histogram, TwoExpFit};
@@ -153,20 +152,21 @@ pub struct Mergeable {
 }
 
 impl Mergeable {
-    pub fn of(acc: &RunAccumulator) -> Mergeable {
+    /// Takes the mergeable parts of a finished run (no copies).
+    pub fn of(acc: RunAccumulator) -> Mergeable {
         Mergeable {
-            forces: acc.forces.clone(),
-            voronoi_forces: acc.voronoi_forces.clone(),
-            local_phi: acc.local_phi.clone(),
-            local_phi_high: acc.local_phi_high.clone(),
+            forces: acc.forces,
+            voronoi_forces: acc.voronoi_forces,
+            local_phi: acc.local_phi,
+            local_phi_high: acc.local_phi_high,
             local_phi_sums: acc.local_phi_sums,
-            sq: acc.sq.clone(),
-            sq_high: acc.sq_high.clone(),
+            sq: acc.sq,
+            sq_high: acc.sq_high,
             frames: acc.frames,
-            graphs: acc.graphs.clone(),
-            deformation: acc.deformation.clone(),
-            deformation_window: acc.deformation_window.clone(),
-            history: acc.history.clone(),
+            graphs: acc.graphs,
+            deformation: acc.deformation,
+            deformation_window: acc.deformation_window,
+            history: acc.history,
             history_start: acc.history_start,
         }
     }
@@ -207,31 +207,9 @@ impl Mergeable {
     }
 }
 
-fn rebin(h: &Histogram, max_bins: usize) -> Vec<(f64, f64)> {
+/// Density (centre, count/(total·w)) of the non-empty bins after merging `group` bins at a time.
+fn grouped_density(h: &Histogram, group: usize) -> Vec<(f64, f64)> {
     let total = h.total();
-    if total == 0 {
-        return Vec::new();
-    }
-    let last = h.counts.iter().rposition(|&c| c > 0).unwrap_or(0);
-    let group = (last + 1).div_ceil(max_bins).max(1);
-    let width = h.width * group as f64;
-    h.counts[..=last]
-        .chunks(group)
-        .enumerate()
-        .filter(|(_, c)| c.iter().any(|&x| x > 0))
-        .map(|(k, c)| {
-            let n: u64 = c.iter().sum();
-            ((k as f64 + 0.5) * width, n as f64 / (total as f64 * width))
-        })
-        .collect()
-}
-
-fn rebin_to_width(h: &Histogram, width: f64) -> Vec<(f64, f64)> {
-    let group = ((width / h.width).round() as usize).max(1);
-    let total = h.total();
-    if total == 0 {
-        return Vec::new();
-    }
     let w = h.width * group as f64;
     h.counts
         .chunks(group)
@@ -242,6 +220,17 @@ fn rebin_to_width(h: &Histogram, width: f64) -> Vec<(f64, f64)> {
             ((k as f64 + 0.5) * w, n as f64 / (total as f64 * w))
         })
         .collect()
+}
+
+/// At most `max_bins` bins up to the last non-empty one (for figures and JSON).
+fn rebin(h: &Histogram, max_bins: usize) -> Vec<(f64, f64)> {
+    let used = h.counts.iter().rposition(|&c| c > 0).map_or(0, |k| k + 1);
+    grouped_density(h, used.div_ceil(max_bins).max(1))
+}
+
+/// Bins of (about) `width`, a whole number of the histogram's bins.
+fn rebin_to_width(h: &Histogram, width: f64) -> Vec<(f64, f64)> {
+    grouped_density(h, ((width / h.width).round() as usize).max(1))
 }
 
 fn class_fit(
@@ -637,11 +626,6 @@ pub fn aggregate(runs: &[&BTreeMap<String, Estimate>]) -> BTreeMap<String, Estim
         out.insert(key.clone(), e);
     }
     out
-}
-
-/// For error messages that name the run.
-pub fn describe(folder: &Path) -> String {
-    folder.display().to_string()
 }
 
 /// Scalars taken from the histogram-based results (fits, peaks, exponents), so they are

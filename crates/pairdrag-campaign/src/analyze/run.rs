@@ -211,9 +211,10 @@ pub struct GraphAcc {
 pub struct Thresholds {
     /// Bin width of the run's force histograms, kT/d ([`force_bin_width`]).
     pub bin_width: f64,
-    /// `high_force_quantile`: high-force particles and the followed force clusters.
-    pub high_particle: f64,
-    /// `cluster_quantiles`: force-cluster graphs.
+    /// Quantiles of the force-cluster graphs: `cluster_quantiles`, plus `high_force_quantile`
+    /// (whose clusters are followed for the deformation tensor) when it is not among them.
+    pub quantiles: Vec<f64>,
+    /// The |f_lub| threshold of each of `quantiles`, kT/d.
     pub clusters: Vec<f64>,
 }
 
@@ -224,6 +225,7 @@ pub fn force_thresholds(
     opts: &AnalyzeOptions,
 ) -> Result<Thresholds, AnalyzeError> {
     let warmup = meta.config.run.warmup_strain;
+    let read_error = |e: pairdrag_io::IoError| AnalyzeError::input(bonds_path, e.to_string());
     // Pass 1a: the largest force fixes the bin width (bounded bin count).
     let mut largest = 0.0f64;
     pairdrag_io::for_each_f64_columns(bonds_path, &["strain", "f_lub"], |c| {
@@ -232,8 +234,9 @@ pub fn force_thresholds(
                 largest = largest.max(f.abs());
             }
         }
-        Ok::<(), AnalyzeError>(())
-    })?;
+        Ok(())
+    })
+    .map_err(read_error)?;
     let width = force_bin_width(meta.pe, largest);
     let mut h = Histogram::new(width).map_err(AnalyzeError::analysis)?;
     pairdrag_io::for_each_f64_columns(bonds_path, &["strain", "f_lub"], |c| {
@@ -242,30 +245,25 @@ pub fn force_thresholds(
                 h.add(f.abs());
             }
         }
-        Ok::<(), AnalyzeError>(())
-    })?;
-    let q = |q: f64| {
-        h.quantile(q)
-            .map_err(|e| AnalyzeError::analysis(format!("|f_lub| quantile {q}: {e}")))
-    };
+        Ok(())
+    })
+    .map_err(read_error)?;
+    let mut quantiles = opts.cluster_quantiles.clone();
+    if !quantiles.contains(&opts.high_force_quantile) {
+        quantiles.push(opts.high_force_quantile);
+    }
+    let clusters = quantiles
+        .iter()
+        .map(|&q| {
+            h.quantile(q)
+                .map_err(|e| AnalyzeError::analysis(format!("|f_lub| quantile {q}: {e}")))
+        })
+        .collect::<Result<_, _>>()?;
     Ok(Thresholds {
         bin_width: width,
-        high_particle: q(opts.high_force_quantile)?,
-        clusters: opts
-            .cluster_quantiles
-            .iter()
-            .map(|&x| q(x))
-            .collect::<Result<_, _>>()?,
+        quantiles,
+        clusters,
     })
-}
-
-impl From<pairdrag_io::IoError> for AnalyzeError {
-    fn from(e: pairdrag_io::IoError) -> Self {
-        AnalyzeError::Input {
-            path: PathBuf::new(),
-            message: e.to_string(),
-        }
-    }
 }
 
 /// The partial-stress subsets of Table 1, in output order.
@@ -354,7 +352,7 @@ impl RunAccumulator {
             largest_contact_cluster: Vec::new(),
             graphs: std::iter::once(Graph::Contact)
                 .chain(std::iter::once(Graph::GapBelow(opts.gap_threshold)))
-                .chain(opts.cluster_quantiles.iter().zip(&thresholds.clusters).map(
+                .chain(thresholds.quantiles.iter().zip(&thresholds.clusters).map(
                     |(&quantile, &threshold)| Graph::ForceAbove {
                         quantile,
                         threshold,
@@ -431,7 +429,10 @@ impl RunAccumulator {
         }
 
         // Cluster graphs: gyration of the clusters that do not wrap the box (physics.md §8.4).
+        // The contact clusters and those of the `high_force_quantile` graph are also followed
+        // for the deformation tensor on frames.
         let mut contact_clusters = Vec::new();
+        let mut force_clusters = Vec::new();
         for g in &mut self.graphs {
             let edges: Vec<Edge> = s
                 .bonds
@@ -451,8 +452,12 @@ impl RunAccumulator {
                 }
             }
             g.wrapping_fraction.push(wrapping as f64 / n as f64);
-            if matches!(g.graph, Graph::Contact) {
-                contact_clusters = cs;
+            match g.graph {
+                Graph::Contact => contact_clusters = cs,
+                Graph::ForceAbove { quantile, .. } if quantile == self.opts.high_force_quantile => {
+                    force_clusters = cs
+                }
+                _ => {}
             }
         }
 
@@ -471,14 +476,6 @@ impl RunAccumulator {
         }
 
         if let Some(f) = frame {
-            let force_edges: Vec<Edge> = s
-                .bonds
-                .iter()
-                .filter(|b| b.f_lub.abs() > self.thresholds.high_particle)
-                .map(Edge::from)
-                .collect();
-            let force_clusters =
-                clusters(&bx, n, &force_edges, 4).map_err(|e| at("clusters", e.to_string()))?;
             self.add_frame(s, f, &bx, [&contact_clusters, &force_clusters])?;
         }
         Ok(())
@@ -639,10 +636,7 @@ pub fn analyze_run(folder: &Path, opts: &AnalyzeOptions) -> Result<RunAccumulato
             "no bonds.parquet (was [output] bonds = false?)".to_string(),
         ));
     }
-    let thresholds = force_thresholds(&bonds_path, &meta, opts).map_err(|e| match e {
-        AnalyzeError::Input { message, .. } => AnalyzeError::input(&bonds_path, message),
-        other => other.in_run(folder),
-    })?;
+    let thresholds = force_thresholds(&bonds_path, &meta, opts).map_err(|e| e.in_run(folder))?;
     let mut acc = RunAccumulator::new(meta, thresholds, opts)?;
     let frames_path = folder.join(pairdrag_io::FRAMES_FILE);
     let mut frames = if frames_path.exists() {

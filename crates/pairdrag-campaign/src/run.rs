@@ -108,7 +108,9 @@ impl Default for RunOptions {
 struct RunRecord<'a> {
     config: &'a RunConfig,
     seed: u64,
-    shear_rate: f64,
+    /// The imposed γ̇τ_a; absent under stress control (the rate is in stress.parquet).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    shear_rate: Option<f64>,
     pe_convention: &'static str,
     pe_definition: &'static str,
     n: usize,
@@ -338,6 +340,9 @@ pub fn run_point(
     progress: &mut (dyn Observer + Send),
 ) -> Result<RunOutcome, RunError> {
     cfg.validate().map_err(|e| bad(e.to_string()))?;
+    // run.json and the Parquet metadata record the config with every default written out
+    let resolved = cfg.resolved();
+    let cfg = &resolved;
     let config_json = serde_json::to_string(cfg).expect("config serialises");
     let existing = inspect(out, &config_json, opts.resume)?;
     let pool = rayon::ThreadPoolBuilder::new()
@@ -388,7 +393,7 @@ pub fn run_point(
         let record = RunRecord {
             config: cfg,
             seed: cfg.system.seed,
-            shear_rate: sim.shear_rate(),
+            shear_rate: cfg.shear_rate(),
             pe_convention: pe_convention_name(cfg.flow.pe_convention),
             pe_definition: cfg.flow.pe_convention.describe(),
             n: sim.n_particles(),

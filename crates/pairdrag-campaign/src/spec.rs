@@ -646,7 +646,11 @@ impl Campaign {
 
             let mut segments = vec![
                 format!("phi={}", format_f64(phi)),
-                format!("pe={}", format_f64(cfg.flow.pe)),
+                match (cfg.flow.rate_pe(), cfg.flow.shear_stress) {
+                    (Some(pe), _) => format!("pe={}", format_f64(pe)),
+                    (None, Some(s)) => format!("shear_stress={}", format_f64(s)),
+                    (None, None) => unreachable!("rate_pe is Some without shear_stress"),
+                },
                 format!("n={particles}"),
             ];
             let mut grid_point = Vec::with_capacity(axes.len());
@@ -1055,7 +1059,7 @@ mod tests {
         assert_eq!(keys, ["system.phi", "flow.pe"]);
         let got: Vec<(f64, f64, u32)> = runs
             .iter()
-            .map(|r| (r.config.system.phi, r.config.flow.pe, r.replica))
+            .map(|r| (r.config.system.phi, r.config.flow.pe.unwrap(), r.replica))
             .collect();
         let mut want = Vec::new();
         for phi in [0.5, 0.54] {

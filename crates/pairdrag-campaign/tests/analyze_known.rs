@@ -211,6 +211,7 @@ fn frame_of(offset: f64) -> Frame {
         lees_edwards_offset: offset,
         positions: list.iter().map(|s| s.map(|c| c as f64 * half)).collect(),
         velocities: vec![[0.0; 3]; list.len()],
+        radii: vec![0.5; list.len()],
     }
 }
 
@@ -236,7 +237,7 @@ fn config() -> RunConfig {
     c.system.n = N;
     c.system.init = Some("fcc.csv".into());
     c.system.box_lengths = Some([box_length(); 3]);
-    c.flow.pe = PE;
+    c.flow.pe = Some(PE);
     c.run.strain = strain_of(LAST);
     c.run.warmup_strain = WARMUP;
     c.run.sample_every = 1.0 / 3.0;

@@ -83,21 +83,49 @@ impl PeConvention {
     }
 }
 
+/// Péclet number of a rate-controlled run that names neither `pe` nor `shear_stress`.
+pub const DEFAULT_PE: f64 = 1000.0;
+
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct FlowConfig {
-    /// Péclet number of the imposed simple shear, in `pe_convention` (default 1000).
-    pub pe: f64,
+    /// Péclet number of the imposed simple shear (rate control), in `pe_convention`
+    /// (default 1000 when `shear_stress` is not given either). A key left out of the TOML
+    /// file is `None` here, so that giving both `pe` and `shear_stress` is an error.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pe: Option<f64>,
     /// Convention of `pe` (default "6pi_eta_a3"; also "eta_a3", "eta_d3").
     pub pe_convention: PeConvention,
+    /// Stress control: the imposed shear stress σxy in kT/d³ (default: none, rate control).
+    /// Each step solves for the shear rate that gives this deterministic (hydrodynamic +
+    /// spring) σxy at the step's start configuration (see `sim.rs`). The realised rate γ̇τ_a
+    /// plays Pe, so σxy/γ̇ is the viscosity in the units of a rate-controlled σxy/Pe.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shear_stress: Option<f64>,
 }
 
 impl Default for FlowConfig {
     fn default() -> Self {
         FlowConfig {
-            pe: 1000.0,
+            pe: Some(DEFAULT_PE),
             pe_convention: PeConvention::SixPiEtaA3,
+            shear_stress: None,
         }
+    }
+}
+
+impl FlowConfig {
+    /// The rate-control Péclet number as written (`None` under stress control).
+    pub fn rate_pe(&self) -> Option<f64> {
+        match (self.pe, self.shear_stress) {
+            (Some(pe), _) => Some(pe),
+            (None, None) => Some(DEFAULT_PE),
+            (None, Some(_)) => None,
+        }
+    }
+    /// Stress-controlled (`shear_stress` given)?
+    pub fn stress_controlled(&self) -> bool {
+        self.shear_stress.is_some()
     }
 }
 
@@ -339,9 +367,22 @@ impl RunConfig {
         })
     }
 
-    /// The shear rate γ̇ in 1/τ_a (= Pe in the primary convention).
-    pub fn shear_rate(&self) -> f64 {
-        self.flow.pe_convention.to_primary(self.flow.pe)
+    /// The imposed shear rate γ̇ in 1/τ_a (= Pe in the primary convention); `None` under
+    /// stress control, where each step solves for it.
+    pub fn shear_rate(&self) -> Option<f64> {
+        self.flow
+            .rate_pe()
+            .map(|pe| self.flow.pe_convention.to_primary(pe))
+    }
+
+    /// This config with every default written out (`flow.pe` = 1000 when neither `pe` nor
+    /// `shear_stress` was given): what run.json records.
+    pub fn resolved(&self) -> RunConfig {
+        let mut c = self.clone();
+        if c.flow.shear_stress.is_none() {
+            c.flow.pe = c.flow.rate_pe();
+        }
+        c
     }
 
     /// Range checks; the first failure is returned with its key.
@@ -383,14 +424,26 @@ impl RunConfig {
             }
         }
         check_range("system.init_min_gap", s.init_min_gap, 0.0, false, 0.1)?;
-        if !(self.flow.pe.is_finite() && self.flow.pe > 0.0) {
-            return Err(bad(
-                "flow.pe",
-                format!(
-                    "{} must be a positive number (rate-controlled shear)",
-                    self.flow.pe
-                ),
-            ));
+        match (self.flow.pe, self.flow.shear_stress) {
+            (Some(_), Some(_)) => {
+                return Err(bad(
+                    "flow.shear_stress",
+                    "give flow.pe (rate control) or flow.shear_stress (stress control), not both",
+                ))
+            }
+            (Some(pe), None) if !(pe.is_finite() && pe > 0.0) => {
+                return Err(bad(
+                    "flow.pe",
+                    format!("{pe} must be a positive number (rate-controlled shear)"),
+                ))
+            }
+            (None, Some(s)) if !(s.is_finite() && s > 0.0) => {
+                return Err(bad(
+                    "flow.shear_stress",
+                    format!("{s} must be a positive number (σxy in kT/d³)"),
+                ))
+            }
+            _ => {}
         }
         check_range("model.coat_thickness", m.coat_thickness, 0.0, true, 0.2)?;
         check_range("model.pore_size", m.pore_size, 0.0, true, 1.0)?;
@@ -529,8 +582,15 @@ mod tests {
         c.system.phi = 0.65;
         assert_eq!(c.validate().unwrap_err().key, "system.phi");
         let mut c = RunConfig::default();
-        c.flow.pe = -1.0;
+        c.flow.pe = Some(-1.0);
         assert_eq!(c.validate().unwrap_err().key, "flow.pe");
+        let mut c = RunConfig::default();
+        c.flow.shear_stress = Some(100.0);
+        assert_eq!(c.validate().unwrap_err().key, "flow.shear_stress");
+        c.flow.pe = None;
+        c.validate().unwrap();
+        c.flow.shear_stress = Some(-3.0);
+        assert_eq!(c.validate().unwrap_err().key, "flow.shear_stress");
         let mut c = RunConfig::default();
         c.system.n = 1;
         assert_eq!(c.validate().unwrap_err().key, "system.n");

@@ -109,7 +109,7 @@ impl BondClass {
 pub struct Bond {
     pub i: u32,
     pub j: u32,
-    /// Surface gap h = r − d, in d.
+    /// Surface gap h = r − (a_i + a_j), in d.
     pub gap: f64,
     /// Unit vector from i to j (minimum image).
     pub n: [f64; 3],
@@ -120,9 +120,11 @@ pub struct Bond {
     /// Coats touch: h < 2δ (hard-sphere law: h below the spring range).
     pub in_contact: bool,
     pub class: BondClass,
-    /// This bond's contribution to V·σxy = −r f n_x n_y (f = f_lub + f_spring).
+    /// This bond's contribution to V·σxy = −r f n_x n_y (f = f_lub + f_spring), plus
+    /// r·sym(n ⊗ f_t)_xy of the tangential lubrication force f_t on i with shear modes.
     pub sxy: f64,
-    /// This bond's contribution to V·(σxx − σyy) = −r f (n_x² − n_y²).
+    /// This bond's contribution to V·(σxx − σyy) = −r f (n_x² − n_y²) (+ the tangential
+    /// part r(n_x f_t,x − n_y f_t,y) with shear modes).
     pub n1: f64,
 }
 
@@ -132,12 +134,14 @@ impl Bond {
     }
 }
 
-/// Particle positions (wrapped into the box) and non-affine velocities u = v − γ̇ y e_x.
+/// Particle positions (wrapped into the box), non-affine velocities u = v − γ̇ y e_x and
+/// radii (in d; 0.5 for the monodisperse default).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Frame {
     pub lees_edwards_offset: f64,
     pub positions: Vec<[f64; 3]>,
     pub velocities: Vec<[f64; 3]>,
+    pub radii: Vec<f64>,
 }
 
 /// Everything handed out at one sample boundary.
@@ -153,7 +157,8 @@ pub struct Sample<'a> {
     pub dt: f64,
     /// Accepted steps so far.
     pub step: u64,
-    /// The shear rate γ̇ τ_a (= Pe in the primary convention).
+    /// The shear rate γ̇ τ_a of the sampled step (= Pe in the primary convention; the
+    /// realised rate under stress control).
     pub pe: f64,
     /// Trapezoid average over the two stages of the sampled step (physics.md §7.1).
     pub stress: StressParts,

@@ -277,7 +277,7 @@ impl Simulation {
         let list = build_verlet_list(&b, &pos, range);
         let zero = vec![[0.0; 3]; n];
         Ok(Simulation {
-            rate: cfg.shear_rate(),
+            rate: cfg.shear_rate().unwrap_or(0.0),
             zeta: cfg.model.background_drag * STOKES_DRAG,
             law,
             lengths,
@@ -921,7 +921,8 @@ impl Simulation {
         let frame_data = frame.then(|| Frame {
             lees_edwards_offset: self.le_box(self.strain).offset,
             positions: self.pos.clone(),
-            velocities: self.u0.clone(),
+            velocities: self.u0[..self.pos.len()].to_vec(),
+            radii: vec![crate::laws::RADIUS; self.pos.len()],
         });
         let solver_iterations = if self.solves_since_sample > 0 {
             self.iterations_since_sample as f64 / self.solves_since_sample as f64

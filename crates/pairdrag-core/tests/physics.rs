@@ -24,7 +24,7 @@ fn two_sphere_squeeze_against_analytic_reynolds() {
     c.model.law = LawKind::HardSphere;
     c.model.hs_spring_range = 0.2;
     c.model.hs_spring_k = 100.0;
-    c.flow.pe = 1.0; // the pair lies along x, so the shear does not act on it (n_x n_y = 0)
+    c.flow.pe = Some(1.0); // the pair lies along x, so the shear does not act on it (n_x n_y = 0)
     c.run.strain = 0.05;
     c.run.warmup_strain = 0.0;
     c.run.sample_every = 0.05;
@@ -214,7 +214,7 @@ fn run_in_pool(threads: usize, cfg: &RunConfig) -> (Record, Vec<V3>) {
 fn bit_identical_for_one_and_two_threads() {
     let mut c = RunConfig::default();
     c.system.n = 1100;
-    c.flow.pe = 300.0;
+    c.flow.pe = Some(300.0);
     c.run.strain = 0.004;
     c.run.warmup_strain = 0.0;
     c.run.sample_every = 0.002;
@@ -245,7 +245,7 @@ fn short_run_with(dt_scale: f64, cg_tolerance: f64) -> (f64, f64) {
     c.run.cg_tolerance = cg_tolerance;
     c.system.n = 64;
     c.system.seed = 4;
-    c.flow.pe = 1000.0;
+    c.flow.pe = Some(1000.0);
     c.run.strain = 2.0;
     c.run.warmup_strain = 0.5;
     c.run.sample_every = 0.01;
@@ -301,7 +301,7 @@ fn runs_without_background_drag() {
     let mut c = RunConfig::default();
     c.system.n = 64;
     c.model.background_drag = 0.0;
-    c.flow.pe = 500.0;
+    c.flow.pe = Some(500.0);
     c.run.strain = 0.05;
     c.run.warmup_strain = 0.0;
     let mut sim = Simulation::new(&c).unwrap();
@@ -317,7 +317,7 @@ fn runs_without_background_drag() {
 fn restore_from_snapshot_is_bit_identical() {
     let mut c = RunConfig::default();
     c.system.n = 64;
-    c.flow.pe = 100.0;
+    c.flow.pe = Some(100.0);
     c.run.strain = 0.3;
     c.run.warmup_strain = 0.0;
     c.run.sample_every = 0.01;

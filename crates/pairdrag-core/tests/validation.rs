@@ -10,7 +10,7 @@ fn steady_run(pe: f64) -> SummaryNumbers {
     let mut c = RunConfig::default();
     c.system.n = 200;
     c.system.phi = 0.54;
-    c.flow.pe = pe;
+    c.flow.pe = Some(pe);
     c.run.strain = 12.0;
     c.run.warmup_strain = 3.0;
     c.run.sample_every = 0.02;

@@ -404,6 +404,7 @@ fn parse_frames(
                     lees_edwards_offset: offset[r],
                     positions: Vec::new(),
                     velocities: Vec::new(),
+                    radii: Vec::new(),
                 },
             });
         }

@@ -73,6 +73,7 @@ fn frame(index: u64) -> Frame {
         velocities: (0..N_PARTICLES)
             .map(|p| [0.01 * p as f64, -s, 1.0])
             .collect(),
+        radii: vec![0.5; N_PARTICLES],
     }
 }
 

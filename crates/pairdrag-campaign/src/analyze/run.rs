@@ -50,7 +50,7 @@ pub fn read_meta(folder: &Path) -> Result<RunMeta, AnalyzeError> {
     let path = folder.join("run.json");
     let record: RunRecord =
         pairdrag_io::read_json(&path).map_err(|e| AnalyzeError::input(&path, e.to_string()))?;
-    let pe = record.config.shear_rate();
+    let pe = record.config.shear_rate().unwrap_or(f64::NAN);
     // The requested φ (exact, as in the grid) unless the packing came from a file.
     let phi = if record.config.system.init.is_none() {
         record.config.system.phi

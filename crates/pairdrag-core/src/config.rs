@@ -23,7 +23,8 @@ pub struct RunConfig {
 pub struct SystemConfig {
     /// Number of spheres (default 200). Ignored when `init` is given (the file decides).
     pub n: usize,
-    /// Volume fraction φ = Nπd³/(6V) (default 0.54); sets the cubic box for the generator.
+    /// Volume fraction φ = Σ_k π d_k³/(6V) (default 0.54); sets the cubic box for the
+    /// generator.
     pub phi: f64,
     /// Master seed of the run (default 1): packing and Brownian noise derive from it.
     pub seed: u64,
@@ -36,6 +37,32 @@ pub struct SystemConfig {
     /// The generator packs spheres of diameter 1 + init_min_gap so every initial gap is at
     /// least this (default 0.005 d; keeps the first coat forces moderate).
     pub init_min_gap: f64,
+    /// Bidisperse suspensions: diameter of the large spheres over that of the small ones,
+    /// which set the length unit d (default 1 = monodisperse; at most 10).
+    pub size_ratio: f64,
+    /// Number fraction of large spheres (default 0.5; used when size_ratio ≠ 1). Particles
+    /// 0 … n_large − 1 are the large ones, n_large = round(large_fraction · n).
+    pub large_fraction: f64,
+}
+
+impl SystemConfig {
+    /// Radii (in d) of the generator's n particles: see [`species_radii`].
+    pub fn radii(&self) -> Vec<f64> {
+        species_radii(self.n, self.size_ratio, self.large_fraction)
+    }
+}
+
+/// Radii of a bidisperse set: the first round(large_fraction·n) particles have radius
+/// size_ratio/2, the rest 1/2 (in d). size_ratio = 1 gives n equal radii 1/2.
+pub fn species_radii(n: usize, size_ratio: f64, large_fraction: f64) -> Vec<f64> {
+    let n_large = if size_ratio == 1.0 {
+        0
+    } else {
+        (large_fraction * n as f64).round() as usize
+    };
+    (0..n)
+        .map(|k| if k < n_large { 0.5 * size_ratio } else { 0.5 })
+        .collect()
 }
 
 impl Default for SystemConfig {
@@ -47,6 +74,8 @@ impl Default for SystemConfig {
             init: None,
             box_lengths: None,
             init_min_gap: 0.005,
+            size_ratio: 1.0,
+            large_fraction: 0.5,
         }
     }
 }
@@ -424,6 +453,8 @@ impl RunConfig {
             }
         }
         check_range("system.init_min_gap", s.init_min_gap, 0.0, false, 0.1)?;
+        check_range("system.size_ratio", s.size_ratio, 1.0, false, 10.0)?;
+        check_range("system.large_fraction", s.large_fraction, 0.0, false, 1.0)?;
         match (self.flow.pe, self.flow.shear_stress) {
             (Some(_), Some(_)) => {
                 return Err(bad(

@@ -182,7 +182,13 @@ pub struct RunSummary {
     /// campaign process), when known.
     pub peak_rss_mb: Option<f64>,
     pub threads: usize,
+    /// Mean shear rate γ̇τ_a of the production window (the imposed Pe under rate control,
+    /// the realised mean rate under stress control; viscosities are then ⟨σ⟩/⟨γ̇⟩).
     pub pe: f64,
+    pub pe_err: f64,
+    /// Stress control: the target σxy in kT/d³.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shear_stress: Option<f64>,
     pub n: usize,
     pub phi: f64,
 }
@@ -424,6 +430,7 @@ pub fn run_point(
         }
         None => SummaryAccumulator::new(cfg.run.warmup_strain, n),
     };
+    summary.stress_controlled = cfg.flow.stress_controlled();
     let wall_before = ckpt.as_ref().map_or(0.0, |c| c.wall_seconds);
     let mut bond_rows = ckpt.as_ref().map_or(0, |c| c.bond_rows);
     let rows_per_group = cfg.output.row_group_rows as u64;
@@ -534,7 +541,16 @@ fn summarise(
         dt_limits: sim.dt_limit_counts(),
         peak_rss_mb: peak_rss_mb(),
         threads,
-        pe: sim.shear_rate(),
+        pe: match cfg.shear_rate() {
+            Some(rate) => rate,
+            None => nums.shear_rate.mean,
+        },
+        pe_err: if cfg.flow.stress_controlled() {
+            nums.shear_rate.err
+        } else {
+            0.0
+        },
+        shear_stress: cfg.flow.shear_stress,
         n: sim.n_particles(),
         phi: sim.volume_fraction(),
     }

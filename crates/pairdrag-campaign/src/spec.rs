@@ -622,7 +622,7 @@ impl Campaign {
                     let (n, phi) = match init_cache.get(&ck) {
                         Some(v) => *v,
                         None => {
-                            let pos =
+                            let (pos, radii) =
                                 pairdrag_core::init::read_positions_csv(Path::new(init), lengths)
                                     .map_err(|e| {
                                     blame(ConfigError {
@@ -631,8 +631,14 @@ impl Campaign {
                                     })
                                 })?;
                             let n = pos.len();
-                            let vol = lengths[0] * lengths[1] * lengths[2];
-                            let phi = n as f64 * std::f64::consts::PI / (6.0 * vol);
+                            let radii = radii.unwrap_or_else(|| {
+                                pairdrag_core::config::species_radii(
+                                    n,
+                                    cfg.system.size_ratio,
+                                    cfg.system.large_fraction,
+                                )
+                            });
+                            let phi = pairdrag_core::init::volume_fraction(&radii, lengths);
                             init_cache.insert(ck, (n, phi));
                             (n, phi)
                         }
@@ -936,25 +942,16 @@ fn resolve_init(cfg: &mut RunConfig, dir: &Path) {
 
 /// Mirrors the box-size check of `Simulation::new`: the box must exceed
 /// 2 (1 + cutoff + skin) so the minimum image is unique.
+/// The core's box check, on the box the run will have: the init file's, or the generator's
+/// cubic box for n spheres of the configured species at φ.
 fn check_box(cfg: &RunConfig, n: usize, phi: f64) -> Result<(), ConfigError> {
-    let need = 2.0 * (1.0 + cfg.model.cutoff + cfg.run.neighbour_skin);
-    let (lmin, key) = match cfg.system.box_lengths {
-        Some(b) if cfg.system.init.is_some() => (
-            b.iter().copied().fold(f64::INFINITY, f64::min),
-            "system.box",
-        ),
-        _ => (pairdrag_core::units::cubic_box_length(n, phi), "system.n"),
+    let radii =
+        pairdrag_core::config::species_radii(n, cfg.system.size_ratio, cfg.system.large_fraction);
+    let lengths = match cfg.system.box_lengths {
+        Some(b) if cfg.system.init.is_some() => b,
+        _ => [pairdrag_core::init::cubic_box_length_for(&radii, phi); 3],
     };
-    if lmin <= need {
-        return Err(ConfigError {
-            key: key.into(),
-            message: format!(
-                "the box ({lmin:.3} d) must exceed 2(1 + model.cutoff + run.neighbour_skin) = \
-                 {need:.3} d so the minimum image is unique; use more particles or a shorter cutoff"
-            ),
-        });
-    }
-    Ok(())
+    pairdrag_core::sim::check_box(cfg, lengths, &radii)
 }
 
 fn format_value(v: &Value) -> String {

@@ -6,7 +6,7 @@
 use pairdrag_core::config::RunConfig;
 use pairdrag_core::laws::PairLaw;
 use pairdrag_core::neighbours::build_verlet_list;
-use pairdrag_core::resistance::{PairSet, Resistance};
+use pairdrag_core::resistance::{BackgroundDrag, PairSet, Resistance};
 use pairdrag_core::vec3::V3;
 use pairdrag_core::LeesEdwardsBox;
 use std::hint::black_box;
@@ -86,16 +86,16 @@ fn main() {
     pool.install(|| {
         for n in [500usize, 2000] {
             let l = pairdrag_core::units::cubic_box_length(n, 0.54);
-            let pos = pairdrag_core::init::random_packing(n, [l; 3], 0.005, 1).unwrap();
+            let pos = pairdrag_core::init::random_packing(&vec![0.5; n], [l; 3], 0.005, 1).unwrap();
             let b = LeesEdwardsBox::new([l; 3]);
             let law = PairLaw::from_model(&RunConfig::default().model);
             let list = build_verlet_list(&b, &pos, 1.35);
             let mut ps = PairSet::default();
-            ps.update(&list, &b, &pos, &law);
+            ps.update(&list, &b, &pos, &vec![0.5; pos.len()], &law);
             let op = Resistance {
-                pairs: &ps,
-                zeta: 0.04,
-            };
+            pairs: &ps,
+            drag: &BackgroundDrag::uniform(ps.n_particles(), 0.04),
+        };
             let u: Vec<V3> = (0..n).map(|k| [k as f64 * 1e-3, 1.0, -0.5]).collect();
             let mut y = vec![[0.0; 3]; n];
             let reps = 2000;

@@ -131,6 +131,10 @@ pub struct FlowConfig {
     /// plays Pe, so σxy/γ̇ is the viscosity in the units of a rate-controlled σxy/Pe.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shear_stress: Option<f64>,
+    /// Stress control: floor of the solved rate, in 1/τ_a (default 1e-3). A step whose
+    /// springs alone carry more than the target stress would need γ̇ ≤ 0; it runs at this
+    /// floor instead (counted in summary.json `dt_limits.rate_floor`) [ASSUMED].
+    pub min_rate: f64,
 }
 
 impl Default for FlowConfig {
@@ -139,6 +143,7 @@ impl Default for FlowConfig {
             pe: Some(DEFAULT_PE),
             pe_convention: PeConvention::SixPiEtaA3,
             shear_stress: None,
+            min_rate: 1e-3,
         }
     }
 }
@@ -225,9 +230,12 @@ pub struct ModelConfig {
     pub background_drag: f64,
     /// Pairwise Brownian forces on/off (default true).
     pub brownian: bool,
-    /// Tangential (shear) lubrication modes (default false). Not yet implemented: true is
-    /// rejected with an error.
+    /// Tangential (shear) lubrication modes, physics.md §2.3 (default false): sliding with
+    /// the frame-invariant lever arms, and pumping; angular velocities become unknowns (6N
+    /// system). Needs background_drag > 0 (it removes the rotational zero modes).
     pub shear_modes: bool,
+    /// With shear modes: include the pumping (relative rolling) mode (default true).
+    pub pumping_mode: bool,
     /// Hard-sphere law: Reynolds regularisation ε in 1/(h + ε) (default 5e-4 d = 1e-3 a).
     pub regularisation: f64,
     /// Add the (9/40) ln(a/h) next-order squeeze term to Reynolds (default false).
@@ -259,6 +267,7 @@ impl Default for ModelConfig {
             background_drag: 0.01,
             brownian: true,
             shear_modes: false,
+            pumping_mode: true,
             regularisation: 5e-4,
             reynolds_log_term: false,
             min_gap: 1e-7,
@@ -476,6 +485,7 @@ impl RunConfig {
             }
             _ => {}
         }
+        check_range("flow.min_rate", self.flow.min_rate, 0.0, true, 1e6)?;
         check_range("model.coat_thickness", m.coat_thickness, 0.0, true, 0.2)?;
         check_range("model.pore_size", m.pore_size, 0.0, true, 1.0)?;
         check_range("model.permeability_m", m.permeability_m, 0.0, false, 10.0)?;
@@ -532,10 +542,11 @@ impl RunConfig {
                 ),
             ));
         }
-        if m.shear_modes {
+        if m.shear_modes && m.background_drag == 0.0 {
             return Err(bad(
                 "model.shear_modes",
-                "shear (tangential) modes are not implemented yet; use false",
+                "shear modes need model.background_drag > 0: without it the rotations of \
+                 isolated particles and clusters are zero modes of the 6N resistance",
             ));
         }
         check_range("run.strain", r.strain, 0.0, true, 1e7)?;

@@ -15,6 +15,41 @@ pub const RSTAR_EQUAL: f64 = 0.25;
 /// Sphere radius a in d.
 pub const RADIUS: f64 = 0.5;
 
+/// Reduced radius R* = a_i a_j/(a_i + a_j) (= 1/4 for two unit-diameter spheres).
+#[inline]
+pub fn reduced_radius(ai: f64, aj: f64) -> f64 {
+    ai * aj / (ai + aj)
+}
+
+/// Jeffrey–Onishi sliding function g2(λ) = 4λ(2 + λ + 2λ²)/(15(1 + λ)³), λ = a_j/a_i
+/// (= 1/6 at λ = 1). a_i g2(a_j/a_i) is symmetric under i ↔ j.
+#[inline]
+pub fn jeffrey_onishi_g2(lambda: f64) -> f64 {
+    4.0 * lambda * (2.0 + lambda + 2.0 * lambda * lambda) / (15.0 * (1.0 + lambda).powi(3))
+}
+
+/// Sliding (tangential) coefficient, physics.md §2.3, leading logarithm:
+///   α_t = 6πη a_i g2(a_j/a_i) ln(ā/h_eff),  ā = (a_i + a_j)/2,  h_eff = max(h, h_t),
+/// clipped at 0 where ā/h_eff < 1. Equal spheres: α_t = πηa ln(a/h_eff) = (2/3) ln(1/(2h_eff)).
+#[inline]
+pub fn sliding_alpha(h: f64, floor: f64, ai: f64, aj: f64) -> f64 {
+    let abar = 0.5 * (ai + aj);
+    let log = (abar / h.max(floor)).ln().max(0.0);
+    6.0 * PI * ETA * ai * jeffrey_onishi_g2(aj / ai) * log
+}
+
+/// Pumping (relative rolling) coefficient, physics.md §2.3:
+///   α_p = 8πη ā³ (3/40) ln(ā/h_eff),  clipped at 0;
+/// equal spheres α_p = (3/5)πηa³ ln(a/h_eff) = 0.1 ln(1/(2h_eff)). With sliding it gives
+/// Y^C_11 = (1/5) ln and Y^C_12 = (1/20) ln for equal spheres. For unequal spheres ā³ stands
+/// in for a³ [ASSUMED: the pumping term is minor and switchable].
+#[inline]
+pub fn pumping_alpha(h: f64, floor: f64, ai: f64, aj: f64) -> f64 {
+    let abar = 0.5 * (ai + aj);
+    let log = (abar / h.max(floor)).ln().max(0.0);
+    8.0 * PI * ETA * abar.powi(3) * 0.075 * log
+}
+
 /// Reynolds squeeze coefficient α_R(h) = 6πη R*²/h (physics.md §2.1; Jeffrey–Onishi X^A
 /// leading term). For equal unit spheres α̃_R = 1/(2h).
 #[inline]
@@ -27,6 +62,19 @@ pub fn reynolds_alpha(h: f64, rstar: f64) -> f64 {
 #[inline]
 pub fn reynolds_log_alpha(h: f64, a: f64) -> f64 {
     (6.0 * PI * ETA * a * 0.225 * (a / h).ln()).max(0.0)
+}
+
+/// The same term for unequal spheres: 6πη a_i·λ(1 + 7λ + λ²)/(5(1 + λ)³)·ln(ā/h), λ = a_j/a_i,
+/// ā = (a_i + a_j)/2 (Jeffrey–Onishi X^A log coefficient; 9/40 at λ = 1, symmetric in i ↔ j).
+#[inline]
+pub fn reynolds_log_alpha_pair(h: f64, ai: f64, aj: f64) -> f64 {
+    if ai == aj {
+        return reynolds_log_alpha(h, ai);
+    }
+    let l = aj / ai;
+    let abar = 0.5 * (ai + aj);
+    let g = l * (1.0 + 7.0 * l + l * l) / (5.0 * (1.0 + l).powi(3));
+    (6.0 * PI * ETA * ai * g * (abar / h).ln()).max(0.0)
 }
 
 /// Coat-modified squeeze lubrication (physics.md §2.2): Reynolds–Darcy thin-gap integral
@@ -243,6 +291,10 @@ pub struct PairTerms {
     pub spring: SpringTerms,
     /// Coats touch (h < 2δ), or the hard-sphere spring is compressed.
     pub contact: bool,
+    /// Shifted sliding coefficient α_t(h) − α_t(h_c) ≥ 0 (0 without shear modes).
+    pub alpha_t: f64,
+    /// Shifted pumping coefficient α_p(h) − α_p(h_c) ≥ 0 (0 without shear modes or pumping).
+    pub alpha_p: f64,
 }
 
 #[derive(Clone, Debug)]
@@ -274,6 +326,14 @@ pub struct PairLaw {
     pub shift: f64,
     /// Inner guard h_min (§2.5): gaps are evaluated at max(h, h_min).
     pub min_gap: f64,
+    /// Tangential modes (§2.3) on.
+    pub shear_modes: bool,
+    /// Pumping mode on (with shear modes).
+    pub pumping: bool,
+    /// h_t of the shear-mode logarithm ln(ā/max(h, h_t)): the pore size d_p (coated) or the
+    /// Reynolds regularisation ε (hard-sphere law).
+    pub shear_log_floor: f64,
+    cutoff_shift: bool,
 }
 
 impl PairLaw {
@@ -316,6 +376,10 @@ impl PairLaw {
                 m.hs_spring_range,
             ),
         };
+        let shear_log_floor = match m.law {
+            LawKind::Coated => m.pore_size,
+            LawKind::HardSphere => m.regularisation,
+        };
         let mut law = PairLaw {
             drag,
             spring,
@@ -324,6 +388,10 @@ impl PairLaw {
             cutoff: m.cutoff,
             shift: 0.0,
             min_gap: m.min_gap,
+            shear_modes: m.shear_modes,
+            pumping: m.shear_modes && m.pumping_mode,
+            shear_log_floor,
+            cutoff_shift: m.cutoff_shift,
         };
         if m.cutoff_shift {
             law.shift = law.alpha_unshifted(m.cutoff);
@@ -331,36 +399,62 @@ impl PairLaw {
         law
     }
 
-    /// The drag law without the cutoff shift, at h ≥ h_min.
+    /// The drag law of two unit-diameter spheres without the cutoff shift, at h ≥ h_min.
     pub fn alpha_unshifted(&self, h: f64) -> f64 {
+        self.squeeze_unshifted(h, RADIUS, RADIUS)
+    }
+
+    /// Squeeze coefficient of spheres of radii a_i, a_j without the cutoff shift: every law
+    /// scales with the reduced radius R* = a_i a_j/(a_i + a_j) (α ∝ R*², §2.1–2.2).
+    pub fn squeeze_unshifted(&self, h: f64, ai: f64, aj: f64) -> f64 {
         let h = h.max(self.min_gap);
+        let rstar = reduced_radius(ai, aj);
         let main = match &self.drag {
-            Drag::Darcy(table) => table.alpha(h, RSTAR_EQUAL),
+            Drag::Darcy(table) => table.alpha(h, rstar),
             Drag::Multiplicative { big_a, q } => {
-                multiplicative_coat_alpha(h, RSTAR_EQUAL, self.contact_range, *big_a, *q)
+                multiplicative_coat_alpha(h, rstar, self.contact_range, *big_a, *q)
             }
-            Drag::RegularisedReynolds { eps } => reynolds_alpha(h + eps, RSTAR_EQUAL),
+            Drag::RegularisedReynolds { eps } => reynolds_alpha(h + eps, rstar),
         };
         if self.log_term {
-            main + reynolds_log_alpha(h, RADIUS)
+            main + reynolds_log_alpha_pair(h, ai, aj)
         } else {
             main
         }
     }
 
+    /// Spring of two unit-diameter spheres.
     pub fn spring(&self, h: f64) -> SpringTerms {
+        self.spring_pair(h, RSTAR_EQUAL)
+    }
+
+    /// Spring of a pair with reduced radius R*: the Derjaguin approximation scales a
+    /// curved-surface force with R*, so every law is multiplied by R*/R*_equal = 4R*
+    /// (1 for equal unit spheres; the Winkler law carries R* itself).
+    pub fn spring_pair(&self, h: f64, rstar: f64) -> SpringTerms {
         let h = h.max(self.min_gap);
         let r = self.contact_range;
+        let s = rstar / RSTAR_EQUAL;
+        let scaled = |t: SpringTerms| SpringTerms {
+            force: s * t.force,
+            stiffness: s * t.stiffness,
+        };
         match self.spring {
-            Spring::Power { k, p } => power_spring(h, r, k, p),
-            Spring::Hookean { k } => hookean_spring(h, r, k),
-            Spring::Winkler { modulus } => winkler_spring(h, r, modulus, RSTAR_EQUAL),
-            Spring::AlexanderDeGennes { k } => alexander_de_gennes_spring(h, r, k),
+            Spring::Power { k, p } => scaled(power_spring(h, r, k, p)),
+            Spring::Hookean { k } => scaled(hookean_spring(h, r, k)),
+            Spring::Winkler { modulus } => winkler_spring(h, r, modulus, rstar),
+            Spring::AlexanderDeGennes { k } => scaled(alexander_de_gennes_spring(h, r, k)),
         }
     }
 
-    /// All terms of a pair at gap h (0 drag at and beyond the cutoff).
+    /// All terms of a pair of unit-diameter spheres at gap h.
     pub fn eval(&self, h: f64) -> PairTerms {
+        self.eval_pair(h, RADIUS, RADIUS)
+    }
+
+    /// All terms of a pair of radii a_i, a_j at surface gap h = r − a_i − a_j (0 drag at
+    /// and beyond the cutoff). Symmetric in i ↔ j.
+    pub fn eval_pair(&self, h: f64, ai: f64, aj: f64) -> PairTerms {
         if h >= self.cutoff {
             return PairTerms {
                 alpha: 0.0,
@@ -370,14 +464,43 @@ impl PairLaw {
                     stiffness: 0.0,
                 },
                 contact: false,
+                alpha_t: 0.0,
+                alpha_p: 0.0,
             };
         }
-        let alpha_unshifted = self.alpha_unshifted(h);
+        let equal = ai == RADIUS && aj == RADIUS;
+        let alpha_unshifted = self.squeeze_unshifted(h, ai, aj);
+        let shift = if equal || !self.cutoff_shift {
+            self.shift
+        } else {
+            self.squeeze_unshifted(self.cutoff, ai, aj)
+        };
+        let (mut alpha_t, mut alpha_p) = (0.0, 0.0);
+        if self.shear_modes {
+            let (floor, hc) = (self.shear_log_floor, self.cutoff);
+            let h = h.max(self.min_gap);
+            let shift_t = if self.cutoff_shift {
+                sliding_alpha(hc, floor, ai, aj)
+            } else {
+                0.0
+            };
+            alpha_t = (sliding_alpha(h, floor, ai, aj) - shift_t).max(0.0);
+            if self.pumping {
+                let shift_p = if self.cutoff_shift {
+                    pumping_alpha(hc, floor, ai, aj)
+                } else {
+                    0.0
+                };
+                alpha_p = (pumping_alpha(h, floor, ai, aj) - shift_p).max(0.0);
+            }
+        }
         PairTerms {
-            alpha: (alpha_unshifted - self.shift).max(0.0),
+            alpha: (alpha_unshifted - shift).max(0.0),
             alpha_unshifted,
-            spring: self.spring(h),
+            spring: self.spring_pair(h, reduced_radius(ai, aj)),
             contact: h < self.contact_range,
+            alpha_t,
+            alpha_p,
         }
     }
 

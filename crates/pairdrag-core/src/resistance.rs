@@ -1,12 +1,21 @@
 //! Pairs inside the drag cutoff at one configuration, the resistance operator R built from
 //! them, and the pair forcing vectors (physics.md §2, §5.1, §6.2).
 //!
-//! Squeeze mode only (translational unknowns u = v − γ̇ y e_x). For pair p = (i, j) with
-//! n from i to j and r = |r_j − r_i|:
-//!   (R u)_i = ζ u_i + Σ_p α_p [n_p·(u_i − u_j)] n_p                     (§6.2, matrix-free)
-//!   F_E,i   = Σ_p α_p γ̇ r n_x n_y n_p        (affine forcing; −F_E,i on j)
-//!   F_C,i   = −Σ_p F_c(h_p) n_p               (coat spring pushes i away from j)
-//!   F_B,i   = Σ_p √(2α_p/Δt) ξ_p n_p + √(2ζ/Δt) ξ_i      (§5.1; −… on j)
+//! Unknowns: non-affine velocities u_k = v_k − γ̇ y_k e_x (N vectors), followed, with shear
+//! modes, by w_k = ω_k − Ω∞ (another N vectors: a 2N-vector slice of `[f64; 3]`). For pair
+//! p = (i, j), n from i to j, r = |r_j − r_i|, lever arms l_i = r a_i/(a_i + a_j), l_j = r − l_i
+//! (r/2 each for equal spheres):
+//!   squeeze   (R x)_i ∋ α_n [n·(u_i − u_j)] n
+//!   sliding   s = (I − nn)(u_i − u_j) + (l_i w_i + l_j w_j) × n,
+//!             (R x)_i ∋ α_t s,  (R x)_j ∋ −α_t s,  torques (R x)_{w_i} ∋ l_i α_t n × s, (R x)_{w_j} ∋ l_j α_t n × s
+//!   pumping   q = (I − nn)(w_i − w_j),  (R x)_{w_i} ∋ α_p q,  (R x)_{w_j} ∋ −α_p q
+//!   drag      (R x)_k ∋ ζ_k u_k,  (R x)_{w_k} ∋ ζ_r,k w_k
+//! Rigid translation and rotation of any pair give s = q = 0 for every r (l_i + l_j = r), so
+//! the pair terms are frame invariant; both torques balance the moment of the sliding force.
+//! Forcing on i (−… on j for forces, the same sign for the sliding torques), E∞n = (γ̇/2)(n_y, n_x, 0):
+//!   F_E,i = α_n γ̇ r n_x n_y n + α_t r (I − nn) E∞n,   T_E,i = l_i r α_t n × E∞n
+//!   F_C,i = −F_c(h) n   (the coat spring pushes i away from j)
+//!   F_B   = Σ_modes √(2α_m/Δt) ξ_m B_mᵀ + one-body √(2ζ/Δt) ξ  (§5.1; B_m the mode's row)
 //! Every per-particle sum runs over that particle's partners in index order (an adjacency
 //! built from the pair list), never scattered, so the result is bit-identical for any thread
 //! count.
@@ -15,7 +24,7 @@ use crate::laws::{PairLaw, PairTerms};
 use crate::lees_edwards::LeesEdwardsBox;
 use crate::neighbours::VerletList;
 use crate::rng::normal_for;
-use crate::vec3::{add, dot, norm, scale, sub, V3};
+use crate::vec3::{add, cross, dot, norm, scale, sub, V3};
 use rayon::prelude::*;
 
 /// Particles per parallel task in per-particle loops: small systems stay on one thread.
@@ -30,9 +39,34 @@ pub struct ActivePair {
     pub n: V3,
     /// Centre distance.
     pub r: f64,
-    /// Surface gap r − 1.
+    /// Surface gap r − (a_i + a_j).
     pub h: f64,
+    /// Lever arms of the sliding mode, l_i = r a_i/(a_i + a_j) and l_j = r − l_i.
+    pub lever_i: f64,
+    pub lever_j: f64,
     pub terms: PairTerms,
+}
+
+/// E∞·n per unit shear rate: (n_y, n_x, 0)/2.
+#[inline]
+fn strain_rate_on(n: V3) -> V3 {
+    [0.5 * n[1], 0.5 * n[0], 0.0]
+}
+
+/// Two unit vectors completing n to a right-handed orthonormal frame (a pure function of n,
+/// so both partners of a pair see the same basis).
+#[inline]
+pub fn tangent_basis(n: V3) -> (V3, V3) {
+    let a = if n[0].abs() <= n[1].abs() && n[0].abs() <= n[2].abs() {
+        [1.0, 0.0, 0.0]
+    } else if n[1].abs() <= n[2].abs() {
+        [0.0, 1.0, 0.0]
+    } else {
+        [0.0, 0.0, 1.0]
+    };
+    let t1 = cross(n, a);
+    let t1 = scale(1.0 / norm(t1), t1);
+    (t1, cross(n, t1))
 }
 
 impl ActivePair {
@@ -42,6 +76,35 @@ impl ActivePair {
     pub fn lubrication_force(&self, u: &[V3], rate: f64) -> f64 {
         let du = sub(u[self.i as usize], u[self.j as usize]);
         self.terms.alpha * (dot(du, self.n) - rate * self.r * self.n[0] * self.n[1])
+    }
+
+    /// Sliding velocity s = (I − nn)(u_i − u_j) + (l_i w_i + l_j w_j) × n − r(I − nn)E∞n for
+    /// the unknowns x = (u, w) of `n_particles` particles (the affine part included).
+    #[inline]
+    pub fn sliding_velocity(&self, x: &[V3], n_particles: usize, rate: f64) -> V3 {
+        let (i, j) = (self.i as usize, self.j as usize);
+        let n = self.n;
+        let du = sub(x[i], x[j]);
+        let du_t = sub(du, scale(dot(du, n), n));
+        let spin = add(
+            scale(self.lever_i, x[n_particles + i]),
+            scale(self.lever_j, x[n_particles + j]),
+        );
+        let en = strain_rate_on(n);
+        let en_t = sub(en, scale(dot(en, n), n));
+        sub(add(du_t, cross(spin, n)), scale(rate * self.r, en_t))
+    }
+
+    /// Tangential lubrication force on i, −α_t s (zero without shear modes; j gets +α_t s).
+    #[inline]
+    pub fn tangential_force(&self, x: &[V3], n_particles: usize, rate: f64) -> V3 {
+        if self.terms.alpha_t == 0.0 || x.len() < 2 * n_particles {
+            return [0.0; 3];
+        }
+        scale(
+            -self.terms.alpha_t,
+            self.sliding_velocity(x, n_particles, rate),
+        )
     }
 }
 
@@ -53,28 +116,96 @@ pub struct ClosestPair {
     pub gap: f64,
 }
 
+/// One half-edge of a pair with shear modes, seen from its particle k: e points from k to the
+/// partner, l_self/l_other are the lever arms of k and of the partner.
+#[derive(Clone, Copy, Debug, Default)]
+struct ShearEdge {
+    e: V3,
+    alpha_n: f64,
+    alpha_t: f64,
+    alpha_p: f64,
+    l_self: f64,
+    l_other: f64,
+}
+
+/// One-body drag relative to the affine flow (physics.md §4): ζ_k = f·6πηa_k on u_k and,
+/// with rotations, ζ_r,k = f·8πηa_k³ on w_k (f = model.background_drag).
+#[derive(Clone, Debug, Default)]
+pub struct BackgroundDrag {
+    pub translational: Vec<f64>,
+    /// Empty without rotations.
+    pub rotational: Vec<f64>,
+}
+
+impl BackgroundDrag {
+    /// From the radii (in d) and the fraction f of Stokes drag.
+    pub fn new(radii: &[f64], fraction: f64, rotations: bool) -> BackgroundDrag {
+        use crate::units::{ETA, STOKES_DRAG};
+        use std::f64::consts::PI;
+        BackgroundDrag {
+            // 6πηa_k = STOKES_DRAG·(a_k/0.5): exactly STOKES_DRAG for unit spheres
+            translational: radii
+                .iter()
+                .map(|a| fraction * (STOKES_DRAG * (a / crate::laws::RADIUS)))
+                .collect(),
+            rotational: if rotations {
+                radii
+                    .iter()
+                    .map(|a| fraction * 8.0 * PI * ETA * a * a * a)
+                    .collect()
+            } else {
+                Vec::new()
+            },
+        }
+    }
+    /// The same ζ for n particles without rotations (tests and benches).
+    pub fn uniform(n: usize, zeta: f64) -> BackgroundDrag {
+        BackgroundDrag {
+            translational: vec![zeta; n],
+            rotational: Vec::new(),
+        }
+    }
+    /// Any drag at all (then R is positive definite and needs no zero-mode projection).
+    pub fn is_on(&self) -> bool {
+        self.translational.iter().any(|&z| z > 0.0)
+    }
+}
+
 /// Pairs with h < h_c at one configuration, plus each particle's adjacency into them.
 #[derive(Clone, Debug, Default)]
 pub struct PairSet {
     pub pairs: Vec<ActivePair>,
+    /// Shear modes on: the unknowns are (u, w), 2N vectors.
+    pub rotations: bool,
     /// Adjacency rows: edges of particle k are `edges[row_start[k]..row_start[k+1]]`, each
     /// (pair index, sign): sign +1 when k is the pair's i, −1 when it is j.
     row_start: Vec<usize>,
     edges: Vec<(u32, f64)>,
     /// Per edge, the partner particle and g = √α n: the off-diagonal block of R is −g gᵀ,
-    /// stored compactly (rank one) for the R·u product.
+    /// stored compactly (rank one) for the squeeze-only R·u product.
     edge_partner: Vec<u32>,
     edge_g: Vec<V3>,
+    /// Per edge with shear modes.
+    edge_shear: Vec<ShearEdge>,
     slots: Vec<(f64, Option<ActivePair>)>,
     fill: Vec<usize>,
     pub closest: Option<ClosestPair>,
 }
 
 impl PairSet {
-    /// Recomputes the pairs from the Verlet list at positions `pos` (unwrapped positions are
-    /// fine: separations use the minimum image with this box's offset).
-    pub fn update(&mut self, list: &VerletList, b: &LeesEdwardsBox, pos: &[V3], law: &PairLaw) {
+    /// Recomputes the pairs from the Verlet list at positions `pos` with particle radii
+    /// `radii` (unwrapped positions are fine: separations use the minimum image with this
+    /// box's offset).
+    pub fn update(
+        &mut self,
+        list: &VerletList,
+        b: &LeesEdwardsBox,
+        pos: &[V3],
+        radii: &[f64],
+        law: &PairLaw,
+    ) {
         let n = pos.len();
+        self.rotations = law.shear_modes;
         self.slots.resize(list.len(), (f64::INFINITY, None));
         self.slots
             .par_iter_mut()
@@ -84,16 +215,23 @@ impl PairSet {
                 let (i, j) = (list.owner[k], list.partners[k]);
                 let d = b.minimum_image(sub(pos[j as usize], pos[i as usize]));
                 let r = norm(d);
-                let h = r - 1.0;
+                let (ai, aj) = (radii[i as usize], radii[j as usize]);
+                let contact = ai + aj;
+                let h = r - contact;
                 *slot = (
                     h,
-                    (h < law.cutoff).then(|| ActivePair {
-                        i,
-                        j,
-                        n: scale(1.0 / r, d),
-                        r,
-                        h,
-                        terms: law.eval(h),
+                    (h < law.cutoff).then(|| {
+                        let lever_i = r * (ai / contact);
+                        ActivePair {
+                            i,
+                            j,
+                            n: scale(1.0 / r, d),
+                            r,
+                            h,
+                            lever_i,
+                            lever_j: r - lever_i,
+                            terms: law.eval_pair(h, ai, aj),
+                        }
                     }),
                 );
             });
@@ -145,10 +283,45 @@ impl PairSet {
                 *partner = if sign > 0.0 { pair.j } else { pair.i };
                 *g = scale(pair.terms.alpha.sqrt(), pair.n);
             });
+        if self.rotations {
+            self.edge_shear
+                .resize(self.edges.len(), ShearEdge::default());
+            self.edge_shear
+                .par_iter_mut()
+                .zip(self.edges.par_iter())
+                .with_min_len(4096)
+                .for_each(|(se, &(p, sign))| {
+                    let pair = &pairs[p as usize];
+                    let (l_self, l_other) = if sign > 0.0 {
+                        (pair.lever_i, pair.lever_j)
+                    } else {
+                        (pair.lever_j, pair.lever_i)
+                    };
+                    *se = ShearEdge {
+                        e: scale(sign, pair.n),
+                        alpha_n: pair.terms.alpha,
+                        alpha_t: pair.terms.alpha_t,
+                        alpha_p: pair.terms.alpha_p,
+                        l_self,
+                        l_other,
+                    };
+                });
+        } else {
+            self.edge_shear.clear();
+        }
     }
 
     pub fn n_particles(&self) -> usize {
         self.row_start.len().saturating_sub(1)
+    }
+
+    /// Length of the unknown vector: N, or 2N with rotations.
+    pub fn unknowns(&self) -> usize {
+        if self.rotations {
+            2 * self.n_particles()
+        } else {
+            self.n_particles()
+        }
     }
 
     /// Edges (pair index, sign) of particle k.
@@ -157,10 +330,17 @@ impl PairSet {
         &self.edges[self.row_start[k]..self.row_start[k + 1]]
     }
 
-    /// out_k = Σ_{edges of k} sign · c_p · n_p for a per-pair scalar c_p: the gather that
-    /// turns pair normal forces into particle forces.
-    pub fn gather_normal(&self, c: impl Fn(&ActivePair) -> f64 + Sync, out: &mut [V3]) {
-        out.par_chunks_mut(PARTICLE_CHUNK)
+    /// Generalised pair forcing on the unknowns (`out` has [`Self::unknowns`] entries): for
+    /// particle k, Σ over its pairs of sign·c_p·n_p + sign·t_p (force rows) and
+    /// lever_k·τ_p + sign·ρ_p (torque rows), where `per_pair` returns (c_p, t_p, τ_p, ρ_p)
+    /// as seen by the pair's i: a normal amplitude, a tangential force, a torque shared by
+    /// both partners per unit lever arm, and a torque acting oppositely on the two.
+    fn gather(&self, per_pair: impl Fn(&ActivePair) -> PairLoad + Sync, out: &mut [V3]) {
+        let n = self.n_particles();
+        let (forces, torques) = out.split_at_mut(n);
+        let rotations = self.rotations;
+        forces
+            .par_chunks_mut(PARTICLE_CHUNK)
             .enumerate()
             .for_each(|(chunk, rows)| {
                 for (o, row) in rows.iter_mut().enumerate() {
@@ -168,89 +348,314 @@ impl PairSet {
                     let mut f = [0.0; 3];
                     for &(p, sign) in self.edges_of(k) {
                         let pair = &self.pairs[p as usize];
-                        f = add(f, scale(sign * c(pair), pair.n));
+                        let load = per_pair(pair);
+                        f = add(f, scale(sign * load.normal, pair.n));
+                        if rotations {
+                            f = add(f, scale(sign, load.tangential));
+                        }
                     }
                     *row = f;
                 }
             });
+        if !rotations {
+            return;
+        }
+        torques
+            .par_chunks_mut(PARTICLE_CHUNK)
+            .enumerate()
+            .for_each(|(chunk, rows)| {
+                for (o, row) in rows.iter_mut().enumerate() {
+                    let k = chunk * PARTICLE_CHUNK + o;
+                    let mut t = [0.0; 3];
+                    for &(p, sign) in self.edges_of(k) {
+                        let pair = &self.pairs[p as usize];
+                        let load = per_pair(pair);
+                        let lever = if sign > 0.0 {
+                            pair.lever_i
+                        } else {
+                            pair.lever_j
+                        };
+                        t = add(t, scale(lever, load.shared_torque));
+                        t = add(t, scale(sign, load.opposite_torque));
+                    }
+                    *row = t;
+                }
+            });
     }
 
-    /// F_E + F_C: affine forcing α γ̇ r n_x n_y minus the spring F_c, along n (on i).
+    /// out_k = Σ_{edges of k} sign · c_p · n_p for a per-pair scalar c_p: the gather that
+    /// turns pair normal forces into particle forces (translational rows only).
+    pub fn gather_normal(&self, c: impl Fn(&ActivePair) -> f64 + Sync, out: &mut [V3]) {
+        self.gather(
+            |p| PairLoad {
+                normal: c(p),
+                ..PairLoad::default()
+            },
+            out,
+        );
+    }
+
+    /// F_E + F_C: the affine forcing at shear rate γ̇ (α_n γ̇ r n_x n_y along n, plus with
+    /// shear modes α_t r (I − nn)E∞n and the torques l r α_t n × E∞n) minus the spring
+    /// forces F_c along n when `springs`.
+    pub fn forcing(&self, rate: f64, springs: bool, out: &mut [V3]) {
+        let rotations = self.rotations;
+        self.gather(
+            |p| {
+                let spring = if springs { p.terms.spring.force } else { 0.0 };
+                let normal = p.terms.alpha * rate * p.r * p.n[0] * p.n[1] - spring;
+                if !rotations || p.terms.alpha_t == 0.0 {
+                    return PairLoad {
+                        normal,
+                        ..PairLoad::default()
+                    };
+                }
+                let en = strain_rate_on(p.n);
+                let en_t = sub(en, scale(dot(en, p.n), p.n));
+                let a = p.terms.alpha_t * rate * p.r;
+                PairLoad {
+                    normal,
+                    tangential: scale(a, en_t),
+                    shared_torque: scale(a, cross(p.n, en)),
+                    opposite_torque: [0.0; 3],
+                }
+            },
+            out,
+        );
+    }
+
+    /// F_E + F_C at shear rate γ̇ (springs included).
     pub fn deterministic_forcing(&self, rate: f64, out: &mut [V3]) {
-        self.gather_normal(
-            |p| p.terms.alpha * rate * p.r * p.n[0] * p.n[1] - p.terms.spring.force,
-            out,
-        );
+        self.forcing(rate, true, out);
     }
 
-    /// Brownian forcing times √Δt (so F_B = out/√Δt): pair noise √(2α_p) ξ_p n_p with
-    /// ξ_p = N(0,1) keyed by (seed, step, i, j), and one-body noise √(2ζ) ξ_i keyed by
-    /// (seed, step, i, N + component). kT = 1.
-    pub fn brownian_forcing_unit(&self, seed: u64, step: u64, zeta: f64, out: &mut [V3]) {
-        let n = self.n_particles() as u64;
-        self.gather_normal(
-            |p| (2.0 * p.terms.alpha).sqrt() * normal_for(&[seed, step, p.i as u64, p.j as u64]),
+    /// Brownian forcing times √Δt (so F_B = out/√Δt), kT = 1, physics.md §5.1:
+    /// squeeze √(2α_n) ξ₀ n keyed by (seed, step, i, j); with shear modes sliding
+    /// √(2α_t) ξ_m (t_m on i, −t_m on j, torques l_i n × t_m and l_j n × t_m) and pumping
+    /// √(2α_p) ξ_m (torques t_m on i, −t_m on j), with (t_1, t_2) = [`tangent_basis`] and ξ_m
+    /// keyed by (seed, step, i, j, m), m = 1, 2 (sliding), 3, 4 (pumping); one-body
+    /// √(2ζ_k) ξ keyed by (seed, step, k, N + c) on u_k and (seed, step, k, N + 3 + c) on w_k.
+    pub fn brownian_forcing_unit(
+        &self,
+        seed: u64,
+        step: u64,
+        drag: &BackgroundDrag,
+        out: &mut [V3],
+    ) {
+        let n = self.n_particles();
+        let rotations = self.rotations;
+        self.gather(
+            |p| {
+                let key = |m: u64| {
+                    if m == 0 {
+                        normal_for(&[seed, step, p.i as u64, p.j as u64])
+                    } else {
+                        normal_for(&[seed, step, p.i as u64, p.j as u64, m])
+                    }
+                };
+                let normal = (2.0 * p.terms.alpha).sqrt() * key(0);
+                if !rotations {
+                    return PairLoad {
+                        normal,
+                        ..PairLoad::default()
+                    };
+                }
+                let (t1, t2) = tangent_basis(p.n);
+                let at = (2.0 * p.terms.alpha_t).sqrt();
+                let slide = add(scale(at * key(1), t1), scale(at * key(2), t2));
+                let mut pump = [0.0; 3];
+                if p.terms.alpha_p > 0.0 {
+                    let ap = (2.0 * p.terms.alpha_p).sqrt();
+                    pump = add(scale(ap * key(3), t1), scale(ap * key(4), t2));
+                }
+                PairLoad {
+                    normal,
+                    tangential: slide,
+                    shared_torque: cross(p.n, slide),
+                    opposite_torque: pump,
+                }
+            },
             out,
         );
-        if zeta > 0.0 {
-            let amp = (2.0 * zeta).sqrt();
-            out.par_iter_mut()
+        let nn = n as u64;
+        if drag.is_on() {
+            out[..n]
+                .par_iter_mut()
                 .with_min_len(PARTICLE_CHUNK)
                 .enumerate()
                 .for_each(|(k, f)| {
+                    let amp = (2.0 * drag.translational[k]).sqrt();
                     for (c, fc) in f.iter_mut().enumerate() {
-                        *fc += amp * normal_for(&[seed, step, k as u64, n + c as u64]);
+                        *fc += amp * normal_for(&[seed, step, k as u64, nn + c as u64]);
                     }
                 });
+            if rotations {
+                out[n..]
+                    .par_iter_mut()
+                    .with_min_len(PARTICLE_CHUNK)
+                    .enumerate()
+                    .for_each(|(k, t)| {
+                        let amp = (2.0 * drag.rotational[k]).sqrt();
+                        for (c, tc) in t.iter_mut().enumerate() {
+                            *tc += amp * normal_for(&[seed, step, k as u64, nn + 3 + c as u64]);
+                        }
+                    });
+            }
         }
     }
 }
 
-/// The resistance operator R = ζ I + Σ_p α_p (e_i − e_j)(e_i − e_j)ᵀ ⊗ n_p n_pᵀ.
+/// What one pair contributes to the forcing of its two particles, as seen by its i (see
+/// [`PairSet::gather`]).
+#[derive(Clone, Copy, Debug, Default)]
+struct PairLoad {
+    normal: f64,
+    tangential: V3,
+    shared_torque: V3,
+    opposite_torque: V3,
+}
+
+/// The resistance operator R (see the module doc): squeeze, and with shear modes sliding and
+/// pumping, plus the one-body background drag.
 #[derive(Clone, Copy)]
 pub struct Resistance<'a> {
     pub pairs: &'a PairSet,
-    /// Background drag ζ_bg (0 = off).
-    pub zeta: f64,
+    pub drag: &'a BackgroundDrag,
 }
 
 impl Resistance<'_> {
-    /// y = R u over each particle's edges (parallel over particles), with the off-diagonal
-    /// blocks in the rank-one form −g gᵀ, g = √α n (assembled with the pair set). Measured
-    /// against an assembled 3×3 BSR product in `benches/matvec.rs`.
-    pub fn apply(&self, u: &[V3], y: &mut [V3]) {
+    /// y = R x over each row's edges (parallel over rows). Squeeze only: the off-diagonal
+    /// blocks in the rank-one form −g gᵀ, g = √α n (measured against an assembled 3×3 BSR
+    /// product in `benches/matvec.rs`).
+    pub fn apply(&self, x: &[V3], y: &mut [V3]) {
         y.par_chunks_mut(PARTICLE_CHUNK)
             .enumerate()
-            .for_each(|(chunk, rows)| self.apply_rows(u, chunk * PARTICLE_CHUNK, rows));
+            .for_each(|(chunk, rows)| self.apply_rows(x, chunk * PARTICLE_CHUNK, rows));
     }
 
-    /// Rows `first..first + out.len()` of R u.
+    /// Has background drag (R positive definite).
+    pub fn has_drag(&self) -> bool {
+        self.drag.is_on()
+    }
+
+    /// Rows `first..first + out.len()` of R x.
     #[inline]
-    pub fn apply_rows(&self, u: &[V3], first: usize, out: &mut [V3]) {
+    pub fn apply_rows(&self, x: &[V3], first: usize, out: &mut [V3]) {
         let ps = self.pairs;
+        let n = ps.n_particles();
         for (o, row) in out.iter_mut().enumerate() {
             let k = first + o;
-            let uk = u[k];
-            let mut acc = scale(self.zeta, uk);
+            if ps.rotations {
+                *row = if k < n {
+                    self.force_row(x, k)
+                } else {
+                    self.torque_row(x, k - n)
+                };
+                continue;
+            }
+            let uk = x[k];
+            let mut acc = scale(self.drag.translational[k], uk);
             let edges = ps.row_start[k]..ps.row_start[k + 1];
             for (&other, &g) in ps.edge_partner[edges.clone()].iter().zip(&ps.edge_g[edges]) {
-                acc = add(acc, scale(dot(sub(uk, u[other as usize]), g), g));
+                acc = add(acc, scale(dot(sub(uk, x[other as usize]), g), g));
             }
             *row = acc;
         }
     }
 
-    /// The 3×3 diagonal blocks ζI + Σ α nnᵀ, stored as [xx, yy, zz, xy, xz, yz].
+    /// Sliding velocity of an edge of k with partner o (e from k to o).
+    #[inline]
+    fn slide(x: &[V3], n: usize, k: usize, o: usize, se: &ShearEdge) -> (V3, f64) {
+        let du = sub(x[k], x[o]);
+        let dn = dot(du, se.e);
+        let spin = add(scale(se.l_self, x[n + k]), scale(se.l_other, x[n + o]));
+        (add(sub(du, scale(dn, se.e)), cross(spin, se.e)), dn)
+    }
+
+    fn force_row(&self, x: &[V3], k: usize) -> V3 {
+        let ps = self.pairs;
+        let n = ps.n_particles();
+        let mut acc = scale(self.drag.translational[k], x[k]);
+        let edges = ps.row_start[k]..ps.row_start[k + 1];
+        for (&o, se) in ps.edge_partner[edges.clone()]
+            .iter()
+            .zip(&ps.edge_shear[edges])
+        {
+            let (s, dn) = Self::slide(x, n, k, o as usize, se);
+            acc = add(acc, add(scale(se.alpha_n * dn, se.e), scale(se.alpha_t, s)));
+        }
+        acc
+    }
+
+    fn torque_row(&self, x: &[V3], k: usize) -> V3 {
+        let ps = self.pairs;
+        let n = ps.n_particles();
+        let mut acc = scale(self.drag.rotational[k], x[n + k]);
+        let edges = ps.row_start[k]..ps.row_start[k + 1];
+        for (&o, se) in ps.edge_partner[edges.clone()]
+            .iter()
+            .zip(&ps.edge_shear[edges])
+        {
+            let o = o as usize;
+            let (s, _) = Self::slide(x, n, k, o, se);
+            let dw = sub(x[n + k], x[n + o]);
+            let q = sub(dw, scale(dot(dw, se.e), se.e));
+            acc = add(
+                acc,
+                add(
+                    scale(se.l_self * se.alpha_t, cross(se.e, s)),
+                    scale(se.alpha_p, q),
+                ),
+            );
+        }
+        acc
+    }
+
+    /// The 3×3 diagonal blocks of every row, stored as [xx, yy, zz, xy, xz, yz]: ζ_k I +
+    /// Σ α_n nnᵀ (+ α_t (I − nnᵀ) with shear modes) for the force rows, and ζ_r,k I +
+    /// Σ (l_k² α_t + α_p)(I − nnᵀ) for the torque rows. (The u–w coupling within a particle
+    /// is left out of the block-Jacobi preconditioner.)
     pub fn diagonal_blocks(&self, out: &mut [[f64; 6]]) {
         let ps = self.pairs;
+        let n = ps.n_particles();
         out.par_iter_mut()
             .with_min_len(PARTICLE_CHUNK)
             .enumerate()
-            .for_each(|(k, d)| {
-                let mut b = [self.zeta, self.zeta, self.zeta, 0.0, 0.0, 0.0];
-                for &(p, _) in ps.edges_of(k) {
+            .for_each(|(row, d)| {
+                let (k, torque) = if row < n {
+                    (row, false)
+                } else {
+                    (row - n, true)
+                };
+                let z = if torque {
+                    self.drag.rotational[k]
+                } else {
+                    self.drag.translational[k]
+                };
+                let mut b = [z, z, z, 0.0, 0.0, 0.0];
+                for &(p, sign) in ps.edges_of(k) {
                     let pair = &ps.pairs[p as usize];
-                    let (a, n) = (pair.terms.alpha, pair.n);
+                    let n = pair.n;
+                    // a nnᵀ + c (I − nnᵀ) = c I + (a − c) nnᵀ
+                    let (a, c) = if !ps.rotations {
+                        (pair.terms.alpha, 0.0)
+                    } else if !torque {
+                        (pair.terms.alpha, pair.terms.alpha_t)
+                    } else {
+                        let l = if sign > 0.0 {
+                            pair.lever_i
+                        } else {
+                            pair.lever_j
+                        };
+                        let c = l * l * pair.terms.alpha_t + pair.terms.alpha_p;
+                        (0.0, c)
+                    };
+                    if c != 0.0 {
+                        b[0] += c;
+                        b[1] += c;
+                        b[2] += c;
+                    }
+                    let a = a - c;
                     b[0] += a * n[0] * n[0];
                     b[1] += a * n[1] * n[1];
                     b[2] += a * n[2] * n[2];
@@ -274,7 +679,7 @@ mod tests {
         let b = LeesEdwardsBox::new(lengths);
         let list = build_verlet_list(&b, &pos, 1.35);
         let mut ps = PairSet::default();
-        ps.update(&list, &b, &pos, &law);
+        ps.update(&list, &b, &pos, &vec![0.5; pos.len()], &law);
         (ps, law)
     }
 
@@ -290,7 +695,7 @@ mod tests {
         let (ps, _) = triangle();
         let r = Resistance {
             pairs: &ps,
-            zeta: 0.0,
+            drag: &BackgroundDrag::uniform(ps.n_particles(), 0.0),
         };
         let pos = [[5.0, 5.0, 5.0], [6.01, 5.0, 5.0], [5.5, 5.9, 5.1]];
         let mut y = vec![[0.0; 3]; 3];
@@ -314,13 +719,18 @@ mod tests {
         ps.deterministic_forcing(1000.0, &mut f);
         let total = f.iter().fold([0.0; 3], |a, &b| add(a, b));
         assert!(total.iter().all(|c| c.abs() < 1e-9), "{total:?}");
-        ps.brownian_forcing_unit(3, 17, 0.0, &mut f);
+        ps.brownian_forcing_unit(
+            3,
+            17,
+            &BackgroundDrag::uniform(ps.n_particles(), 0.0),
+            &mut f,
+        );
         let total = f.iter().fold([0.0; 3], |a, &b| add(a, b));
         assert!(total.iter().all(|c| c.abs() < 1e-12), "{total:?}");
         // and the resistance is symmetric: u·R w = w·R u, so action = reaction per pair
         let r = Resistance {
             pairs: &ps,
-            zeta: 0.04,
+            drag: &BackgroundDrag::uniform(ps.n_particles(), 0.04),
         };
         let u = vec![[0.1, 0.2, -0.3], [0.5, -0.1, 0.0], [-0.2, 0.3, 0.4]];
         let w = vec![[1.0, 0.0, 0.2], [0.0, -0.7, 0.1], [0.3, 0.3, -0.3]];
@@ -341,7 +751,7 @@ mod tests {
         assert!((ps.pairs[0].terms.alpha - 3.0).abs() < 1e-12);
         let r = Resistance {
             pairs: &ps,
-            zeta: 0.0,
+            drag: &BackgroundDrag::uniform(ps.n_particles(), 0.0),
         };
         let mut y = vec![[0.0; 3]; 2];
         r.apply(&[[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]], &mut y);

@@ -17,15 +17,14 @@
 //! is the half-difference ½[σ(X', U'_B) − σ(X₀, U_B,0)] (§7.2), plus −n kT I.
 
 use crate::config::RunConfig;
-use crate::init::{random_packing, InitError};
+use crate::init::{cubic_box_length_for, random_packing, InitError};
 use crate::laws::PairLaw;
 use crate::lees_edwards::LeesEdwardsBox;
 use crate::neighbours::{build_verlet_list, RebuildTracker, VerletList};
 use crate::observe::{Bond, BondClass, Frame, Observer, ObserverError, Sample, StressParts};
-use crate::resistance::{PairSet, Resistance};
+use crate::resistance::{BackgroundDrag, PairSet, Resistance};
 use crate::solve::{solve, CgWorkspace, Components, SolveError};
 use crate::stress::{lubrication_stress, spring_stress};
-use crate::units::{cubic_box_length, STOKES_DRAG};
 use crate::vec3::{add, dot, norm, scale, sub, V3};
 use rayon::prelude::*;
 
@@ -67,6 +66,8 @@ pub enum SimError {
         strain: f64,
         what: &'static str,
     },
+    #[error("step {step} (strain {strain:.6}): stress control: the rate-independent stress leaves no shear rate for the target (∂σxy/∂γ̇ = {slope:.3e}); no pair carries shear stress")]
+    StressControl { step: u64, strain: f64, slope: f64 },
     #[error("step {step}: observer failed: {source}")]
     Observer { step: u64, source: ObserverError },
 }
@@ -120,6 +121,10 @@ fn lap(t: &mut std::time::Instant, slot: &mut f64) {
 pub struct Snapshot {
     pub lengths: [f64; 3],
     pub positions: Vec<V3>,
+    /// Particle radii in d (empty = all 1/2, as in checkpoints before polydispersity).
+    pub radii: Vec<f64>,
+    /// Solver warm starts: the previous step's unknowns (N or, with shear modes, 2N
+    /// entries), followed under stress control by the spring-driven and the unit-rate parts.
     pub u_prev: Vec<V3>,
     pub strain: f64,
     pub time: f64,
@@ -165,20 +170,32 @@ pub struct DtLimitCounts {
     pub boundary: u64,
     /// Steps halved after a rejection (overlap or list coverage).
     pub halved: u64,
+    /// Stress control: steps whose solved rate fell below flow.min_rate and ran at it.
+    pub rate_floor: u64,
 }
 
 pub struct Simulation {
     cfg: RunConfig,
     law: PairLaw,
+    /// The shear rate of the current (or last) step: imposed, or solved under stress control.
     rate: f64,
-    zeta: f64,
+    /// Stress control: the target σxy (kT/d³).
+    stress_target: Option<f64>,
+    drag: BackgroundDrag,
     lengths: [f64; 3],
     pos: Vec<V3>,
+    radii: Vec<f64>,
     strain: f64,
     time: f64,
     step: u64,
     stats: RunStats,
     u_prev: Vec<V3>,
+    /// Stress control: warm starts and stage-0 solutions of R U_C = F_C and R U_E = F_E(γ̇ = 1).
+    u_prev_c: Vec<V3>,
+    u_prev_e: Vec<V3>,
+    u0_c: Vec<V3>,
+    u0_e: Vec<V3>,
+    fe0: Vec<V3>,
     list: VerletList,
     tracker: RebuildTracker,
     next_sample: f64,
@@ -218,70 +235,92 @@ impl Simulation {
     /// `system.init`, read as given: resolve relative paths before calling).
     pub fn new(cfg: &RunConfig) -> Result<Simulation, SimError> {
         cfg.validate()?;
-        let (lengths, pos) = match (&cfg.system.init, cfg.system.box_lengths) {
-            (Some(path), Some(lengths)) => (
-                lengths,
-                crate::init::read_positions_csv(std::path::Path::new(path), lengths)?,
-            ),
+        let (lengths, pos, radii) = match (&cfg.system.init, cfg.system.box_lengths) {
+            (Some(path), Some(lengths)) => {
+                let (pos, radii) =
+                    crate::init::read_positions_csv(std::path::Path::new(path), lengths)?;
+                // a file without a radius column takes the species of [system]
+                let radii = radii.unwrap_or_else(|| {
+                    crate::config::species_radii(
+                        pos.len(),
+                        cfg.system.size_ratio,
+                        cfg.system.large_fraction,
+                    )
+                });
+                (lengths, pos, radii)
+            }
             _ => {
-                let l = cubic_box_length(cfg.system.n, cfg.system.phi);
-                Self::check_box(cfg, [l; 3])?;
+                let radii = cfg.system.radii();
+                let l = cubic_box_length_for(&radii, cfg.system.phi);
+                Self::check_box(cfg, [l; 3], &radii)?;
                 let seed = crate::rng::hash_words(&[cfg.system.seed, 0x1417]);
-                (
-                    [l; 3],
-                    random_packing(cfg.system.n, [l; 3], cfg.system.init_min_gap, seed)?,
-                )
+                let pos = random_packing(&radii, [l; 3], cfg.system.init_min_gap, seed)?;
+                ([l; 3], pos, radii)
             }
         };
-        Self::from_positions(cfg, lengths, pos)
+        Self::from_parts(cfg, lengths, pos, radii)
     }
 
-    fn list_range(cfg: &RunConfig) -> f64 {
-        1.0 + cfg.model.cutoff + cfg.run.neighbour_skin
+    fn list_range(cfg: &RunConfig, radii: &[f64]) -> f64 {
+        list_range(cfg, radii)
     }
 
-    fn check_box(cfg: &RunConfig, lengths: [f64; 3]) -> Result<(), SimError> {
-        let need = 2.0 * Self::list_range(cfg);
-        let lmin = lengths.iter().copied().fold(f64::INFINITY, f64::min);
-        if lmin <= need {
-            let key = if cfg.system.init.is_some() {
-                "system.box"
-            } else {
-                "system.n"
-            };
-            return Err(crate::config::ConfigError {
-                key: key.into(),
-                message: format!(
-                    "the box ({lmin:.3} d) must exceed 2(1 + model.cutoff + run.neighbour_skin) = {need:.3} d \
-                     so the minimum image is unique; use more particles or a shorter cutoff"
-                ),
-            }
-            .into());
-        }
-        Ok(())
+    fn check_box(cfg: &RunConfig, lengths: [f64; 3], radii: &[f64]) -> Result<(), SimError> {
+        Ok(check_box(cfg, lengths, radii)?)
     }
 
-    /// Starts from given positions in a box of the given lengths.
+    /// Starts from given positions of unit-diameter spheres in a box of the given lengths.
     pub fn from_positions(
         cfg: &RunConfig,
         lengths: [f64; 3],
         pos: Vec<V3>,
     ) -> Result<Simulation, SimError> {
+        let radii = vec![crate::laws::RADIUS; pos.len()];
+        Self::from_parts(cfg, lengths, pos, radii)
+    }
+
+    /// Starts from given positions and radii (in d) in a box of the given lengths.
+    pub fn from_parts(
+        cfg: &RunConfig,
+        lengths: [f64; 3],
+        pos: Vec<V3>,
+        radii: Vec<f64>,
+    ) -> Result<Simulation, SimError> {
         cfg.validate()?;
-        Self::check_box(cfg, lengths)?;
+        if radii.len() != pos.len() || radii.iter().any(|a| !(a.is_finite() && *a > 0.0)) {
+            return Err(crate::config::ConfigError {
+                key: "system".into(),
+                message: format!(
+                    "{} radii for {} particles: every particle needs a positive radius",
+                    radii.len(),
+                    pos.len()
+                ),
+            }
+            .into());
+        }
+        Self::check_box(cfg, lengths, &radii)?;
         let n = pos.len();
         let law = PairLaw::from_model(&cfg.model);
         let b = LeesEdwardsBox::new(lengths);
         let pos: Vec<V3> = pos.into_iter().map(|p| b.wrap(p)).collect();
-        let range = Self::list_range(cfg);
+        let range = Self::list_range(cfg, &radii);
         let list = build_verlet_list(&b, &pos, range);
-        let zero = vec![[0.0; 3]; n];
+        let unknowns = if cfg.model.shear_modes { 2 * n } else { n };
+        let zero = vec![[0.0; 3]; unknowns];
+        let stress_target = cfg.flow.shear_stress;
+        let parts = if stress_target.is_some() {
+            zero.clone()
+        } else {
+            Vec::new()
+        };
         Ok(Simulation {
             rate: cfg.shear_rate().unwrap_or(0.0),
-            zeta: cfg.model.background_drag * STOKES_DRAG,
+            stress_target,
+            drag: BackgroundDrag::new(&radii, cfg.model.background_drag, cfg.model.shear_modes),
             law,
             lengths,
             pos,
+            radii,
             strain: 0.0,
             time: 0.0,
             step: 0,
@@ -289,6 +328,11 @@ impl Simulation {
             times: StageTimes::default(),
             dt_limits: DtLimitCounts::default(),
             u_prev: zero.clone(),
+            u_prev_c: parts.clone(),
+            u_prev_e: parts.clone(),
+            u0_c: parts.clone(),
+            u0_e: parts.clone(),
+            fe0: parts,
             tracker: RebuildTracker::new(n, cfg.run.neighbour_skin, range, 0.0),
             list,
             next_sample: 0.0,
@@ -304,9 +348,9 @@ impl Simulation {
             u1: zero.clone(),
             u0_b: zero.clone(),
             u1_b: zero.clone(),
-            x_pred: zero.clone(),
-            x_new: zero.clone(),
-            disp: zero,
+            x_pred: vec![[0.0; 3]; n],
+            x_new: vec![[0.0; 3]; n],
+            disp: vec![[0.0; 3]; n],
             bonds: Vec::new(),
             comps0: None,
             comps1: None,
@@ -319,10 +363,14 @@ impl Simulation {
 
     /// The state at the current step boundary.
     pub fn snapshot(&self) -> Snapshot {
+        let mut u_prev = self.u_prev.clone();
+        u_prev.extend_from_slice(&self.u_prev_c);
+        u_prev.extend_from_slice(&self.u_prev_e);
         Snapshot {
             lengths: self.lengths,
             positions: self.pos.clone(),
-            u_prev: self.u_prev.clone(),
+            radii: self.radii.clone(),
+            u_prev,
             strain: self.strain,
             time: self.time,
             step: self.step,
@@ -336,15 +384,23 @@ impl Simulation {
 
     /// Continues from a snapshot taken with the same config.
     pub fn restore(cfg: &RunConfig, snap: Snapshot) -> Result<Simulation, SimError> {
-        let mut sim = Self::from_positions(cfg, snap.lengths, snap.positions)?;
-        if snap.u_prev.len() != sim.pos.len() {
+        let radii = if snap.radii.is_empty() {
+            vec![crate::laws::RADIUS; snap.positions.len()]
+        } else {
+            snap.radii
+        };
+        let mut sim = Self::from_parts(cfg, snap.lengths, snap.positions, radii)?;
+        let (m, parts) = (sim.u_prev.len(), sim.u_prev_c.len());
+        if snap.u_prev.len() != m + 2 * parts {
             return Err(SimError::NonFinite {
                 step: snap.step,
                 strain: snap.strain,
-                what: "snapshot (velocity count differs from particle count)",
+                what: "snapshot (warm-start length differs from the number of unknowns)",
             });
         }
-        sim.u_prev = snap.u_prev;
+        sim.u_prev.copy_from_slice(&snap.u_prev[..m]);
+        sim.u_prev_c.copy_from_slice(&snap.u_prev[m..m + parts]);
+        sim.u_prev_e.copy_from_slice(&snap.u_prev[m + parts..]);
         sim.strain = snap.strain;
         sim.time = snap.time;
         sim.step = snap.step;
@@ -368,6 +424,10 @@ impl Simulation {
     pub fn positions(&self) -> &[V3] {
         &self.pos
     }
+    /// Particle radii in d.
+    pub fn radii(&self) -> &[f64] {
+        &self.radii
+    }
     pub fn box_lengths(&self) -> [f64; 3] {
         self.lengths
     }
@@ -390,16 +450,16 @@ impl Simulation {
     pub fn stats(&self) -> RunStats {
         self.stats
     }
-    /// γ̇ τ_a.
+    /// γ̇ τ_a of the last step (the imposed rate, or the solved one under stress control).
     pub fn shear_rate(&self) -> f64 {
         self.rate
     }
     pub fn n_particles(&self) -> usize {
         self.pos.len()
     }
+    /// φ = Σ (4/3)π a_k³ / V.
     pub fn volume_fraction(&self) -> f64 {
-        self.pos.len() as f64 * crate::units::SPHERE_VOLUME
-            / (self.lengths[0] * self.lengths[1] * self.lengths[2])
+        crate::init::volume_fraction(&self.radii, self.lengths)
     }
 
     fn le_box(&self, strain: f64) -> LeesEdwardsBox {
@@ -538,14 +598,17 @@ impl Simulation {
                 Rhs::Deterministic => fc[k],
                 Rhs::Brownian => self.fb[k],
                 Rhs::Total => add(fc[k], self.fb[k]),
+                Rhs::UnitRate => self.fe0[k],
             };
         }
         // warm start: the predictor from the previous step's velocities, the corrector from
         // the predictor's; without background drag cold, so that null modes (rattlers,
         // floppy modes, rotations of finite clusters) carry no velocity (the ζ → 0⁺ limit)
         let mut x = std::mem::take(self.velocity_mut(out));
-        if warm && self.zeta > 0.0 {
+        if warm && self.drag.is_on() {
             let src = match (which, out) {
+                (_, Out::U0C) => &self.u_prev_c,
+                (_, Out::U0E) => &self.u_prev_e,
                 (Stage::Zero, _) => &self.u_prev,
                 (Stage::One, Out::U1) => &self.u0,
                 (Stage::One, _) => &self.u0_b,
@@ -563,7 +626,7 @@ impl Simulation {
                 Stage::Zero => &self.st0,
                 Stage::One => &self.st1,
             },
-            zeta: self.zeta,
+            drag: &self.drag,
         };
         let result = solve(
             &op,
@@ -594,6 +657,8 @@ impl Simulation {
             Out::U1 => &mut self.u1,
             Out::U0B => &mut self.u0_b,
             Out::U1B => &mut self.u1_b,
+            Out::U0C => &mut self.u0_c,
+            Out::U0E => &mut self.u0_e,
         }
     }
 
@@ -602,7 +667,7 @@ impl Simulation {
             Stage::Zero => &self.st0,
             Stage::One => &self.st1,
         };
-        (self.zeta == 0.0).then(|| {
+        (!self.drag.is_on()).then(|| {
             Components::from_pairs(pairs.n_particles(), pairs.pairs.iter().map(|p| (p.i, p.j)))
         })
     }
@@ -612,15 +677,57 @@ impl Simulation {
         self.tracker.reset(self.strain);
     }
 
-    /// Solves a stage: on sampling steps the deterministic and the Brownian parts apart (the
-    /// bonds and the stress split need them), otherwise their sum in one solve.
-    fn solve_stage(&mut self, which: Stage, sampling: bool) -> Result<(), SimError> {
+    /// Stress control (physics at fixed configuration is linear in γ̇): solves
+    /// R U_C = F_C (springs) and R U_E = F_E(γ̇ = 1) at X₀, so that the deterministic
+    /// velocity is U_C + γ̇ U_E and the deterministic stress σxy(γ̇) = A + γ̇ B with
+    /// A = σxy^spring + σxy^lub(U_C, 0) and B = σxy^lub(U_E, 1) > 0 (dissipation). The step's
+    /// rate is γ̇ = (σ* − A)/B, floored at flow.min_rate; the Brownian stress is not part of
+    /// the target (its stage-0 estimate has zero mean; it is reported separately).
+    /// Leaves F_C + γ̇F_E in fc0 and U_C + γ̇U_E in u0.
+    fn solve_stress_control(&mut self, target: f64) -> Result<f64, SimError> {
+        self.st0.forcing(0.0, true, &mut self.fc0);
+        self.st0.forcing(1.0, false, &mut self.fe0);
+        self.solve_into(STAGE0, Stage::Zero, Rhs::Deterministic, Out::U0C, true)?;
+        self.solve_into(STAGE0, Stage::Zero, Rhs::UnitRate, Out::U0E, true)?;
+        let volume = self.lengths.iter().product::<f64>();
+        let (n, contact) = (self.pos.len(), self.law.contact_range);
+        let pairs = &self.st0.pairs;
+        let (c, o) = lubrication_stress(pairs, &self.u0_c, n, 0.0, volume, contact);
+        let a = c.xy + o.xy + spring_stress(pairs, volume).xy;
+        let (c, o) = lubrication_stress(pairs, &self.u0_e, n, 1.0, volume, contact);
+        let slope = c.xy + o.xy;
+        if !(slope > 0.0 && slope.is_finite()) {
+            return Err(SimError::StressControl {
+                step: self.step,
+                strain: self.strain,
+                slope,
+            });
+        }
+        let mut rate = (target - a) / slope;
+        if rate < self.cfg.flow.min_rate {
+            rate = self.cfg.flow.min_rate;
+            self.dt_limits.rate_floor += 1;
+        }
+        for k in 0..self.u0.len() {
+            self.u0[k] = add(self.u0_c[k], scale(rate, self.u0_e[k]));
+            self.fc0[k] = add(self.fc0[k], scale(rate, self.fe0[k]));
+        }
+        Ok(rate)
+    }
+
+    /// Solves a stage: with `split` the deterministic and the Brownian parts apart (the bonds
+    /// and the stress split need them; under stress control stage 0's deterministic part is
+    /// already solved), otherwise their sum in one solve.
+    fn solve_stage(&mut self, which: Stage, split: bool, sampling: bool) -> Result<(), SimError> {
         let (name, out, out_b) = match which {
             Stage::Zero => (STAGE0, Out::U0, Out::U0B),
             Stage::One => (STAGE1, Out::U1, Out::U1B),
         };
-        if sampling {
-            self.solve_into(name, which, Rhs::Deterministic, out, true)?;
+        let det_known = matches!(which, Stage::Zero) && self.stress_target.is_some();
+        if split || sampling || det_known {
+            if !det_known {
+                self.solve_into(name, which, Rhs::Deterministic, out, true)?;
+            }
             if self.cfg.model.brownian {
                 self.solve_into(name, which, Rhs::Brownian, out_b, false)?;
             }
@@ -630,7 +737,8 @@ impl Simulation {
         }
     }
 
-    /// Total non-affine velocity of particle k at a stage (`split`: solved in two parts).
+    /// Total unknown k (velocity, or angular velocity for k ≥ N) at a stage (`split`: solved
+    /// in two parts).
     #[inline]
     fn total_velocity(&self, which: Stage, split: bool, k: usize) -> V3 {
         let (u, u_b) = match which {
@@ -653,14 +761,15 @@ impl Simulation {
         observer: &mut dyn Observer,
     ) -> Result<(), SimError> {
         let n = self.pos.len();
-        let rate = self.rate;
+        let m = self.u0.len();
         let b0 = self.le_box(self.strain);
         let mut t = std::time::Instant::now();
         if self.tracker.needs_rebuild(self.strain) {
             self.rebuild_list(&b0);
         }
         lap(&mut t, &mut self.times.neighbours);
-        self.st0.update(&self.list, &b0, &self.pos, &self.law);
+        self.st0
+            .update(&self.list, &b0, &self.pos, &self.radii, &self.law);
         if let Some(c) = self.st0.closest.filter(|c| c.gap <= self.law.min_gap) {
             return Err(SimError::Overlap {
                 step: self.step,
@@ -673,14 +782,21 @@ impl Simulation {
             });
         }
         self.comps0 = self.components_of(Stage::Zero);
-        self.st0.deterministic_forcing(rate, &mut self.fc0);
-        lap(&mut t, &mut self.times.pairs);
+        if let Some(target) = self.stress_target {
+            lap(&mut t, &mut self.times.pairs);
+            self.rate = self.solve_stress_control(target)?;
+            lap(&mut t, &mut self.times.solve);
+        } else {
+            self.st0.deterministic_forcing(self.rate, &mut self.fc0);
+            lap(&mut t, &mut self.times.pairs);
+        }
+        let rate = self.rate;
         let brownian = self.cfg.model.brownian;
         if brownian {
             self.st0.brownian_forcing_unit(
                 self.cfg.system.seed,
                 self.step,
-                self.zeta,
+                &self.drag,
                 &mut self.fb_unit,
             );
         }
@@ -704,6 +820,10 @@ impl Simulation {
         let mut halvings = 0u32;
         // the pair behind the latest rejection, else the one that set Δt
         let mut culprit = choice.pair;
+        // deterministic and Brownian parts solved apart: always on sampling steps, and at
+        // stage 0 under stress control (its deterministic part is solved for the rate)
+        let split0 = brownian && (sampling || self.stress_target.is_some());
+        let split1 = brownian && sampling;
         loop {
             // a step clipped short to land on a sample boundary is not a collapse
             if dt < self.cfg.run.dt_min && !(lands && halvings == 0) {
@@ -725,14 +845,13 @@ impl Simulation {
                     [0.0; 3]
                 };
             }
-            let split = sampling && brownian;
             lap(&mut t, &mut self.times.brownian);
-            self.solve_stage(Stage::Zero, sampling)?;
+            self.solve_stage(Stage::Zero, split0, sampling)?;
             lap(&mut t, &mut self.times.solve);
             for k in 0..n {
                 let p = self.pos[k];
                 let v = add(
-                    self.total_velocity(Stage::Zero, split, k),
+                    self.total_velocity(Stage::Zero, split0, k),
                     [rate * p[1], 0.0, 0.0],
                 );
                 self.x_pred[k] = add(p, scale(dt, v));
@@ -744,20 +863,21 @@ impl Simulation {
             };
             let b1 = self.le_box(strain1);
             lap(&mut t, &mut self.times.integrate);
-            self.st1.update(&self.list, &b1, &self.x_pred, &self.law);
+            self.st1
+                .update(&self.list, &b1, &self.x_pred, &self.radii, &self.law);
             let mut overlap = self.st1.closest.filter(|c| c.gap <= self.law.min_gap);
             if overlap.is_none() {
                 self.comps1 = self.components_of(Stage::One);
                 self.st1.deterministic_forcing(rate, &mut self.fc1);
                 lap(&mut t, &mut self.times.pairs);
-                self.solve_stage(Stage::One, sampling)?;
+                self.solve_stage(Stage::One, split1, sampling)?;
                 lap(&mut t, &mut self.times.solve);
                 for k in 0..n {
                     let u_mean = scale(
                         0.5,
                         add(
-                            self.total_velocity(Stage::Zero, split, k),
-                            self.total_velocity(Stage::One, split, k),
+                            self.total_velocity(Stage::Zero, split0, k),
+                            self.total_velocity(Stage::One, split1, k),
                         ),
                     );
                     let y_mean = 0.5 * (self.pos[k][1] + self.x_pred[k][1]);
@@ -766,8 +886,8 @@ impl Simulation {
                     // non-affine displacement (relative to γ̇ y₀ dt) for the list tracker
                     self.disp[k] = sub(d, [rate * dt * self.pos[k][1], 0.0, 0.0]);
                 }
-                overlap =
-                    closest_gap(&self.list, &b1, &self.x_new).filter(|c| c.gap <= self.law.min_gap);
+                overlap = closest_gap(&self.list, &b1, &self.x_new, &self.radii)
+                    .filter(|c| c.gap <= self.law.min_gap);
                 // the Verlet list must still hold every pair that can be in range at X' and X1
                 let step_max = (0..n)
                     .map(|k| {
@@ -781,11 +901,13 @@ impl Simulation {
                 lap(&mut t, &mut self.times.integrate);
                 if overlap.is_none() && !self.tracker.covers_step(strain1, step_max) {
                     if !list_fresh && 2.0 * step_max < 0.5 * self.tracker.skin() {
-                        // rebuild at X0 and redo the attempt with the same Δt
+                        // rebuild at X0 and redo the attempt with the same Δt (the pairs at
+                        // X0, and so the forcing and stage-0 solutions, are unchanged)
                         self.rebuild_list(&b0);
                         list_fresh = true;
                         lap(&mut t, &mut self.times.neighbours);
-                        self.st0.update(&self.list, &b0, &self.pos, &self.law);
+                        self.st0
+                            .update(&self.list, &b0, &self.pos, &self.radii, &self.law);
                         lap(&mut t, &mut self.times.pairs);
                         continue;
                     }
@@ -821,8 +943,8 @@ impl Simulation {
                 self.emit_sample(dt, frame, observer)?;
             }
             t = std::time::Instant::now();
-            for k in 0..n {
-                self.u_prev[k] = self.total_velocity(Stage::One, split, k);
+            for k in 0..m {
+                self.u_prev[k] = self.total_velocity(Stage::One, split1, k);
             }
             if self.u_prev.iter().flatten().any(|c| !c.is_finite()) {
                 return Err(SimError::NonFinite {
@@ -830,6 +952,10 @@ impl Simulation {
                     strain: self.strain,
                     what: "velocity",
                 });
+            }
+            if self.stress_target.is_some() {
+                self.u_prev_c.copy_from_slice(&self.u0_c);
+                self.u_prev_e.copy_from_slice(&self.u0_e);
             }
             self.tracker.add(&self.disp);
             for k in 0..n {
@@ -864,20 +990,23 @@ impl Simulation {
         let volume = self.lengths.iter().product::<f64>();
         let contact = self.law.contact_range;
         let rate = self.rate;
-        let (c0, o0) = lubrication_stress(&self.st0.pairs, &self.u0, rate, volume, contact);
-        let (c1, o1) = lubrication_stress(&self.st1.pairs, &self.u1, rate, volume, contact);
+        let n = self.pos.len();
+        let (c0, o0) = lubrication_stress(&self.st0.pairs, &self.u0, n, rate, volume, contact);
+        let (c1, o1) = lubrication_stress(&self.st1.pairs, &self.u1, n, rate, volume, contact);
         let spring = spring_stress(&self.st0.pairs, volume)
             .plus(&spring_stress(&self.st1.pairs, volume))
             .scaled(0.5);
         let mut brownian = crate::observe::StressTensor::default();
         if self.cfg.model.brownian {
-            let (bc0, bo0) = lubrication_stress(&self.st0.pairs, &self.u0_b, 0.0, volume, contact);
-            let (bc1, bo1) = lubrication_stress(&self.st1.pairs, &self.u1_b, 0.0, volume, contact);
+            let (bc0, bo0) =
+                lubrication_stress(&self.st0.pairs, &self.u0_b, n, 0.0, volume, contact);
+            let (bc1, bo1) =
+                lubrication_stress(&self.st1.pairs, &self.u1_b, n, 0.0, volume, contact);
             brownian = bc1
                 .plus(&bo1)
                 .plus(&bc0.plus(&bo0).scaled(-1.0))
                 .scaled(0.5);
-            let kinetic = self.pos.len() as f64 / volume;
+            let kinetic = n as f64 / volume;
             brownian.xx -= kinetic;
             brownian.yy -= kinetic;
             brownian.zz -= kinetic;
@@ -901,6 +1030,14 @@ impl Simulation {
             let f_lub = p.lubrication_force(u0, rate);
             let f_spring = p.terms.spring.force;
             let f = f_lub + f_spring;
+            let mut sxy = -p.r * f * p.n[0] * p.n[1];
+            let mut n1 = -p.r * f * (p.n[0] * p.n[0] - p.n[1] * p.n[1]);
+            let ft = p.tangential_force(u0, n, rate);
+            if ft != [0.0; 3] {
+                // r sym(n ⊗ f_t): the tangential force on i is f_t
+                sxy += 0.5 * p.r * (p.n[0] * ft[1] + p.n[1] * ft[0]);
+                n1 += p.r * (p.n[0] * ft[0] - p.n[1] * ft[1]);
+            }
             Bond {
                 i: p.i,
                 j: p.j,
@@ -914,21 +1051,27 @@ impl Simulation {
                 } else {
                     BondClass::Extension
                 },
-                sxy: -p.r * f * p.n[0] * p.n[1],
-                n1: -p.r * f * (p.n[0] * p.n[0] - p.n[1] * p.n[1]),
+                sxy,
+                n1,
             }
         }));
         let frame_data = frame.then(|| Frame {
             lees_edwards_offset: self.le_box(self.strain).offset,
             positions: self.pos.clone(),
-            velocities: self.u0[..self.pos.len()].to_vec(),
-            radii: vec![crate::laws::RADIUS; self.pos.len()],
+            velocities: self.u0[..n].to_vec(),
+            radii: self.radii.clone(),
         });
         let solver_iterations = if self.solves_since_sample > 0 {
             self.iterations_since_sample as f64 / self.solves_since_sample as f64
         } else {
             0.0
         };
+        let drag_power = (0..n)
+            .map(|k| self.drag.translational[k] * dot(self.u0[k], self.u0[k]))
+            .sum::<f64>()
+            + (0..self.drag.rotational.len())
+                .map(|k| self.drag.rotational[k] * dot(self.u0[n + k], self.u0[n + k]))
+                .sum::<f64>();
         let sample = Sample {
             index: self.stats.samples,
             strain: self.strain,
@@ -939,8 +1082,7 @@ impl Simulation {
             stress,
             solver_iterations,
             rejected_steps: self.stats.rejected_steps,
-            background_drag_power: self.zeta * self.u0.iter().map(|u| dot(*u, *u)).sum::<f64>()
-                / volume,
+            background_drag_power: drag_power / volume,
             bonds: &self.bonds,
             frame: frame_data.as_ref(),
         };
@@ -968,6 +1110,8 @@ enum Rhs {
     Deterministic,
     Brownian,
     Total,
+    /// Stress control: F_E at unit rate, stage 0.
+    UnitRate,
 }
 #[derive(Clone, Copy)]
 enum Out {
@@ -975,6 +1119,40 @@ enum Out {
     U1,
     U0B,
     U1B,
+    U0C,
+    U0E,
+}
+
+/// Verlet-list range: the largest contact distance 2a_max plus cutoff and skin.
+pub fn list_range(cfg: &RunConfig, radii: &[f64]) -> f64 {
+    let a_max = radii.iter().copied().fold(crate::laws::RADIUS, f64::max);
+    2.0 * a_max + cfg.model.cutoff + cfg.run.neighbour_skin
+}
+
+/// The box must exceed twice the list range so the minimum image is unique; the error names
+/// `system.box` (init file) or `system.n` (generator).
+pub fn check_box(
+    cfg: &RunConfig,
+    lengths: [f64; 3],
+    radii: &[f64],
+) -> Result<(), crate::config::ConfigError> {
+    let need = 2.0 * list_range(cfg, radii);
+    let lmin = lengths.iter().copied().fold(f64::INFINITY, f64::min);
+    if lmin <= need {
+        let key = if cfg.system.init.is_some() {
+            "system.box"
+        } else {
+            "system.n"
+        };
+        return Err(crate::config::ConfigError {
+            key: key.into(),
+            message: format!(
+                "the box ({lmin:.3} d) must exceed 2(2 a_max + model.cutoff + run.neighbour_skin) = {need:.3} d \
+                 so the minimum image is unique; use more particles or a shorter cutoff"
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// The closest list pair at positions `pos` (ties broken by list order).
@@ -982,13 +1160,15 @@ fn closest_gap(
     list: &VerletList,
     b: &LeesEdwardsBox,
     pos: &[V3],
+    radii: &[f64],
 ) -> Option<crate::resistance::ClosestPair> {
     (0..list.len())
         .into_par_iter()
         .with_min_len(1024)
         .map(|k| {
             let (i, j) = (list.owner[k], list.partners[k]);
-            let gap = norm(b.minimum_image(sub(pos[j as usize], pos[i as usize]))) - 1.0;
+            let contact = radii[i as usize] + radii[j as usize];
+            let gap = norm(b.minimum_image(sub(pos[j as usize], pos[i as usize]))) - contact;
             (gap, k)
         })
         .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))

@@ -171,7 +171,7 @@ pub fn solve(
     ws.blocks.resize(n, [0.0; 6]);
     ws.inverse.resize(n, [0.0; 6]);
     op.diagonal_blocks(&mut ws.blocks);
-    let regularise = if op.zeta > 0.0 { 1e-12 } else { 1e-3 };
+    let regularise = if op.has_drag() { 1e-12 } else { 1e-3 };
     ws.inverse
         .par_iter_mut()
         .with_min_len(PARTICLE_CHUNK)
@@ -310,16 +310,16 @@ pub fn solve(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::resistance::PairSet;
+    use crate::resistance::{BackgroundDrag, PairSet};
 
     fn random_cluster() -> (PairSet, Vec<V3>) {
         let law = crate::laws::PairLaw::from_model(&crate::config::ModelConfig::default());
         let lengths = [4.2; 3];
-        let pos = crate::init::random_packing(60, lengths, 0.005, 11).unwrap();
+        let pos = crate::init::random_packing(&vec![0.5; 60], lengths, 0.005, 11).unwrap();
         let b = crate::LeesEdwardsBox::new(lengths);
         let list = crate::neighbours::build_verlet_list(&b, &pos, 1.35);
         let mut ps = PairSet::default();
-        ps.update(&list, &b, &pos, &law);
+        ps.update(&list, &b, &pos, &vec![0.5; pos.len()], &law);
         (ps, pos)
     }
 
@@ -328,7 +328,7 @@ mod tests {
         let (ps, _) = random_cluster();
         let op = Resistance {
             pairs: &ps,
-            zeta: 0.04,
+            drag: &BackgroundDrag::uniform(ps.n_particles(), 0.04),
         };
         let n = 60;
         let mut f = vec![[0.0; 3]; n];
@@ -358,7 +358,7 @@ mod tests {
         let comps = Components::from_pairs(n, ps.pairs.iter().map(|p| (p.i, p.j)));
         let op = Resistance {
             pairs: &ps,
-            zeta: 0.0,
+            drag: &BackgroundDrag::uniform(ps.n_particles(), 0.0),
         };
         let mut f = vec![[0.0; 3]; n];
         ps.deterministic_forcing(100.0, &mut f);

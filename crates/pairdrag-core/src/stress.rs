@@ -19,18 +19,32 @@ pub fn split_virial(
     contact_range: f64,
     force: impl Fn(&ActivePair) -> f64 + Sync,
 ) -> (StressTensor, StressTensor) {
+    split_virial_with_tangential(pairs, volume, contact_range, |p| (force(p), [0.0; 3]))
+}
+
+/// As [`split_virial`] with a tangential force f_t on i as well: each pair adds
+/// (1/V)[−r f n n + r sym(n ⊗ f_t)].
+pub fn split_virial_with_tangential(
+    pairs: &[ActivePair],
+    volume: f64,
+    contact_range: f64,
+    force: impl Fn(&ActivePair) -> (f64, V3) + Sync,
+) -> (StressTensor, StressTensor) {
     let partials: Vec<(StressTensor, StressTensor)> = pairs
         .par_chunks(PAIR_CHUNK)
         .map(|chunk| {
             let (mut inner, mut outer) = (StressTensor::default(), StressTensor::default());
             for p in chunk {
-                let f = force(p);
+                let (f, ft) = force(p);
                 let target = if p.h < contact_range {
                     &mut inner
                 } else {
                     &mut outer
                 };
                 target.add_dyad(-p.r * f, p.n, p.n);
+                if ft != [0.0; 3] {
+                    target.add_dyad(p.r, p.n, ft);
+                }
             }
             (inner, outer)
         })
@@ -43,17 +57,23 @@ pub fn split_virial(
     (inner.scaled(1.0 / volume), outer.scaled(1.0 / volume))
 }
 
-/// Lubrication stress for non-affine velocities u and shear rate γ̇ (γ̇ = 0 for the Brownian
-/// velocities): (coat part h < 2δ, outer part).
+/// Lubrication stress for the unknowns x (non-affine velocities of `n_particles`, then with
+/// shear modes their angular velocities) and shear rate γ̇ (γ̇ = 0 for the Brownian
+/// velocities): (coat part h < 2δ, outer part). With shear modes the sliding force −α_t s
+/// adds r sym(n ⊗ f_t).
 pub fn lubrication_stress(
     pairs: &[ActivePair],
-    u: &[V3],
+    x: &[V3],
+    n_particles: usize,
     rate: f64,
     volume: f64,
     contact_range: f64,
 ) -> (StressTensor, StressTensor) {
-    split_virial(pairs, volume, contact_range, |p| {
-        p.lubrication_force(u, rate)
+    split_virial_with_tangential(pairs, volume, contact_range, |p| {
+        (
+            p.lubrication_force(x, rate),
+            p.tangential_force(x, n_particles, rate),
+        )
     })
 }
 
@@ -75,6 +95,8 @@ mod tests {
             n,
             r,
             h: r - 1.0,
+            lever_i: 0.5 * r,
+            lever_j: 0.5 * r,
             terms: PairTerms {
                 alpha,
                 alpha_unshifted: alpha,
@@ -83,6 +105,8 @@ mod tests {
                     stiffness: 0.0,
                 },
                 contact: r - 1.0 < 0.02,
+                alpha_t: 0.0,
+                alpha_p: 0.0,
             },
         }
     }
@@ -107,14 +131,14 @@ mod tests {
             (f - 10.0 * 100.0 * 1.01 * 0.5).abs() < 1e-9,
             "pushes apart: {f}"
         );
-        let (c, _) = lubrication_stress(&[comp], &u, 100.0, 1.0, 0.02);
+        let (c, _) = lubrication_stress(&[comp], &u, 2, 100.0, 1.0, 0.02);
         assert!((c.xy - 1.01 * f * 0.5).abs() < 1e-9 && c.xy > 0.0);
         assert!(c.xx < 0.0 && c.yy < 0.0); // repulsive: compressive normal components
                                            // extension quadrant (n along x = y): the pair separates, the drag pulls it together
         let ext = pair([h, h, 0.0], 1.01, 10.0, 0.0);
         let f = ext.lubrication_force(&u, 100.0);
         assert!(f < 0.0);
-        let (c, _) = lubrication_stress(&[ext], &u, 100.0, 1.0, 0.02);
+        let (c, _) = lubrication_stress(&[ext], &u, 2, 100.0, 1.0, 0.02);
         assert!(c.xy > 0.0 && c.xx > 0.0 && c.yy > 0.0);
     }
 
@@ -124,7 +148,7 @@ mod tests {
         let h = 1.0 / 2f64.sqrt();
         let near = pair([-h, h, 0.0], 1.01, 10.0, 0.0);
         let far = pair([-h, h, 0.0], 1.1, 1.0, 0.0);
-        let (c, o) = lubrication_stress(&[near, far], &u, 1.0, 1.0, 0.02);
+        let (c, o) = lubrication_stress(&[near, far], &u, 2, 1.0, 1.0, 0.02);
         assert!((c.xy - 1.01 * 10.0 * 1.01 * 0.5 * 0.5).abs() < 1e-12);
         assert!((o.xy - 1.1 * 1.0 * 1.1 * 0.5 * 0.5).abs() < 1e-12);
     }

@@ -48,11 +48,40 @@ pub fn batch_means(series: &[f64], blocks: usize) -> Estimate {
     }
 }
 
+/// Ratio-of-means estimate ⟨a⟩/⟨b⟩ over `blocks` contiguous blocks: the mean is Σa/Σb, the
+/// error sd(block ratios)/√B (NaN below two blocks). Used for stress-controlled runs, whose
+/// viscosity is ⟨σxy⟩/⟨γ̇⟩ rather than the mean of σxy/γ̇.
+pub fn ratio_of_means(a: &[f64], b: &[f64], blocks: usize) -> Estimate {
+    let n = a.len().min(b.len());
+    let mean = a[..n].iter().sum::<f64>() / b[..n].iter().sum::<f64>();
+    let nb = blocks.min(n / 2);
+    if nb < 2 {
+        return Estimate {
+            mean,
+            err: f64::NAN,
+        };
+    }
+    let ratios: Vec<f64> = (0..nb)
+        .map(|k| {
+            let (lo, hi) = (k * n / nb, (k + 1) * n / nb);
+            a[lo..hi].iter().sum::<f64>() / b[lo..hi].iter().sum::<f64>()
+        })
+        .collect();
+    let m = ratios.iter().sum::<f64>() / nb as f64;
+    let var = ratios.iter().map(|r| (r - m) * (r - m)).sum::<f64>() / (nb - 1) as f64;
+    Estimate {
+        mean,
+        err: (var / nb as f64).sqrt(),
+    }
+}
+
 /// Collects the production-window series.
 #[derive(Clone, Debug, Default)]
 pub struct SummaryAccumulator {
     warmup_strain: f64,
     n_particles: usize,
+    /// Stress control: report ⟨σ⟩/⟨γ̇⟩ instead of ⟨σ/γ̇⟩ (set by the caller).
+    pub stress_controlled: bool,
     pub viscosity: Vec<f64>,
     pub n1_over_pe: Vec<f64>,
     pub n2_over_pe: Vec<f64>,
@@ -63,6 +92,13 @@ pub struct SummaryAccumulator {
     pub background_drag_power: Vec<f64>,
     /// σxy·γ̇: the power the imposed shear puts in (per volume).
     pub shear_power: Vec<f64>,
+    /// The sampled steps' shear rate γ̇τ_a, and σxy, N₁, N₂, σxy^B (kT/d³), for the
+    /// ratio-of-means estimates of stress control.
+    pub shear_rate: Vec<f64>,
+    pub sigma_xy: Vec<f64>,
+    pub sigma_n1: Vec<f64>,
+    pub sigma_n2: Vec<f64>,
+    pub sigma_brownian_xy: Vec<f64>,
 }
 
 /// The means written to summary.json.
@@ -76,12 +112,16 @@ pub struct SummaryNumbers {
     pub contact_fraction: Estimate,
     pub contact_coordination: Estimate,
     pub bonds_per_particle: Estimate,
+    /// Mean shear rate γ̇τ_a (the imposed Pe under rate control).
+    pub shear_rate: Estimate,
     /// Mean background-drag power over mean shear power σxy·γ̇ (physics.md §4 diagnostic).
     pub background_drag_power_fraction: f64,
     pub samples: usize,
 }
 
 pub const BLOCKS: usize = 10;
+/// Number of series in a checkpoint.
+const SERIES: usize = 14;
 
 impl SummaryAccumulator {
     pub fn new(warmup_strain: f64, n_particles: usize) -> Self {
@@ -92,7 +132,7 @@ impl SummaryAccumulator {
         }
     }
 
-    fn series_mut(&mut self) -> [&mut Vec<f64>; 9] {
+    fn series_mut(&mut self) -> [&mut Vec<f64>; SERIES] {
         [
             &mut self.viscosity,
             &mut self.n1_over_pe,
@@ -103,6 +143,11 @@ impl SummaryAccumulator {
             &mut self.bonds_per_particle,
             &mut self.background_drag_power,
             &mut self.shear_power,
+            &mut self.shear_rate,
+            &mut self.sigma_xy,
+            &mut self.sigma_n1,
+            &mut self.sigma_n2,
+            &mut self.sigma_brownian_xy,
         ]
     }
 
@@ -114,13 +159,15 @@ impl SummaryAccumulator {
     }
 
     /// Rebuilds an accumulator from [`Self::to_series`]; `None` if the count does not match.
+    /// A checkpoint from before the stress-control series (9 series, rate control) loads
+    /// with those series empty.
     pub fn from_series(
         warmup_strain: f64,
         n_particles: usize,
         series: Vec<Vec<f64>>,
     ) -> Option<Self> {
         let mut acc = SummaryAccumulator::new(warmup_strain, n_particles);
-        if series.len() != 9 {
+        if series.len() != SERIES && series.len() != 9 {
             return None;
         }
         for (dst, src) in acc.series_mut().into_iter().zip(series) {
@@ -130,16 +177,35 @@ impl SummaryAccumulator {
     }
 
     pub fn numbers(&self) -> SummaryNumbers {
-        let v = batch_means(&self.viscosity, BLOCKS);
+        let ratio = |a: &[f64]| ratio_of_means(a, &self.shear_rate, BLOCKS);
+        let sc = self.stress_controlled;
+        let v = if sc {
+            ratio(&self.sigma_xy)
+        } else {
+            batch_means(&self.viscosity, BLOCKS)
+        };
         SummaryNumbers {
             viscosity: v,
             relative_viscosity: Estimate {
                 mean: 1.0 + RELATIVE_VISCOSITY_FACTOR * v.mean,
                 err: RELATIVE_VISCOSITY_FACTOR * v.err,
             },
-            n1_over_pe: batch_means(&self.n1_over_pe, BLOCKS),
-            n2_over_pe: batch_means(&self.n2_over_pe, BLOCKS),
-            brownian_viscosity: batch_means(&self.brownian_viscosity, BLOCKS),
+            n1_over_pe: if sc {
+                ratio(&self.sigma_n1)
+            } else {
+                batch_means(&self.n1_over_pe, BLOCKS)
+            },
+            n2_over_pe: if sc {
+                ratio(&self.sigma_n2)
+            } else {
+                batch_means(&self.n2_over_pe, BLOCKS)
+            },
+            brownian_viscosity: if sc {
+                ratio(&self.sigma_brownian_xy)
+            } else {
+                batch_means(&self.brownian_viscosity, BLOCKS)
+            },
+            shear_rate: batch_means(&self.shear_rate, BLOCKS),
             contact_fraction: batch_means(&self.contact_fraction, BLOCKS),
             contact_coordination: batch_means(&self.contact_coordination, BLOCKS),
             bonds_per_particle: batch_means(&self.bonds_per_particle, BLOCKS),
@@ -169,6 +235,12 @@ impl Observer for SummaryAccumulator {
             .push(2.0 * bonds / self.n_particles as f64);
         self.background_drag_power.push(s.background_drag_power);
         self.shear_power.push(s.stress.total().xy * s.pe);
+        let total = s.stress.total();
+        self.shear_rate.push(s.pe);
+        self.sigma_xy.push(total.xy);
+        self.sigma_n1.push(total.n1());
+        self.sigma_n2.push(total.n2());
+        self.sigma_brownian_xy.push(s.stress.brownian.xy);
         Ok(())
     }
 }
@@ -191,5 +263,21 @@ mod tests {
         // 5 samples: 2 blocks [0, 1] and [2, 3, 4], means 0.5 and 3: SE = |3 − 0.5|/2
         let e = batch_means(&[0.0, 1.0, 2.0, 3.0, 4.0], 10);
         assert!((e.err - 1.25).abs() < 1e-12, "{e:?}");
+    }
+
+    #[test]
+    fn ratio_of_means_of_known_series() {
+        // a = 2b + noise-free: the ratio is exactly 2 in every block, error 0
+        let b: Vec<f64> = (1..=20).map(|k| k as f64).collect();
+        let a: Vec<f64> = b.iter().map(|x| 2.0 * x).collect();
+        let e = ratio_of_means(&a, &b, 10);
+        assert_eq!(e.mean, 2.0);
+        assert_eq!(e.err, 0.0);
+        // Σa/Σb, not the mean of a/b: a = [1, 1], b = [1, 3] gives 0.5 (mean of ratios 2/3)
+        assert_eq!(ratio_of_means(&[1.0, 1.0], &[1.0, 3.0], 10).mean, 0.5);
+        // 4 samples, 2 blocks: ratios 2/2 = 1 and 6/4 = 1.5; SE = sd/√2 = 0.25
+        let e = ratio_of_means(&[1.0, 1.0, 3.0, 3.0], &[1.0, 1.0, 2.0, 2.0], 10);
+        assert!((e.mean - 8.0 / 6.0).abs() < 1e-15);
+        assert!((e.err - 0.25).abs() < 1e-15, "{e:?}");
     }
 }

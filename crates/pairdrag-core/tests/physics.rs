@@ -3,7 +3,7 @@
 use pairdrag_core::config::{LawKind, RunConfig};
 use pairdrag_core::laws::PairLaw;
 use pairdrag_core::neighbours::build_verlet_list;
-use pairdrag_core::resistance::{PairSet, Resistance};
+use pairdrag_core::resistance::{BackgroundDrag, PairSet, Resistance};
 use pairdrag_core::summary::SummaryAccumulator;
 use pairdrag_core::vec3::{cross, sub, V3};
 use pairdrag_core::{LeesEdwardsBox, Observer, ObserverError, Sample, Simulation};
@@ -73,7 +73,7 @@ fn two_sphere_squeeze_against_analytic_reynolds() {
 
 fn cluster(n: usize, seed: u64) -> (PairSet, Vec<V3>, LeesEdwardsBox) {
     let l = pairdrag_core::units::cubic_box_length(n, 0.5);
-    let pos = pairdrag_core::init::random_packing(n, [l; 3], 0.005, seed).unwrap();
+    let pos = pairdrag_core::init::random_packing(&vec![0.5; n], [l; 3], 0.005, seed).unwrap();
     let b = LeesEdwardsBox {
         lengths: [l; 3],
         offset: 0.3 * l,
@@ -81,7 +81,7 @@ fn cluster(n: usize, seed: u64) -> (PairSet, Vec<V3>, LeesEdwardsBox) {
     let law = PairLaw::from_model(&RunConfig::default().model);
     let list = build_verlet_list(&b, &pos, 1.35);
     let mut ps = PairSet::default();
-    ps.update(&list, &b, &pos, &law);
+    ps.update(&list, &b, &pos, &vec![0.5; pos.len()], &law);
     (ps, pos, b)
 }
 
@@ -93,7 +93,10 @@ fn pair_noise_covariance_is_twice_the_resistance() {
     let zeta = 0.04;
     let dim = 3 * n;
     // R column by column
-    let op = Resistance { pairs: &ps, zeta };
+    let op = Resistance {
+        pairs: &ps,
+        drag: &BackgroundDrag::uniform(ps.n_particles(), zeta),
+    };
     let mut r = vec![vec![0.0; dim]; dim];
     let mut e = vec![[0.0; 3]; n];
     let mut col = vec![[0.0; 3]; n];
@@ -109,7 +112,12 @@ fn pair_noise_covariance_is_twice_the_resistance() {
     let mut cov = vec![vec![0.0; dim]; dim];
     let mut f = vec![[0.0; 3]; n];
     for step in 0..samples {
-        ps.brownian_forcing_unit(99, step, zeta, &mut f); // Δt = 1
+        ps.brownian_forcing_unit(
+            99,
+            step,
+            &BackgroundDrag::uniform(ps.n_particles(), zeta),
+            &mut f,
+        ); // Δt = 1
         let flat: Vec<f64> = f.iter().flatten().copied().collect();
         for a in 0..dim {
             for b in 0..dim {

@@ -1,9 +1,9 @@
 //! `checkpoint.bin`: the state that lets a run continue bit-identically (design.md §5).
 //!
-//! Layout, all little-endian: magic `PDCKPT01`; the resolved run config as JSON (u64 length +
+//! Layout, all little-endian: magic `PDCKPT02` (`PDCKPT01` files, without radii, still load); the resolved run config as JSON (u64 length +
 //! bytes), to refuse a checkpoint of a different config; the number of complete output
 //! segments (u32), of bond rows written (u64) and the wall seconds so far (f64); the simulation [`Snapshot`] (box lengths,
-//! N, positions, solver warm start, strain, time, step, run counters, sampling schedule); the
+//! N, positions, radii, solver warm start, strain, time, step, run counters, sampling schedule); the
 //! summary accumulator's series (count, then length + values each); finally an FNV-1a 64
 //! checksum of everything before it, so a truncated or damaged file is detected. Floats are
 //! stored as their bit patterns: restoring is exact.
@@ -16,7 +16,9 @@ use crate::error::IoError;
 use crate::json::write_bytes_atomic;
 
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
-const MAGIC: &[u8; 8] = b"PDCKPT01";
+const MAGIC: &[u8; 8] = b"PDCKPT02";
+/// The layout before radii were stored (all radii 1/2).
+const MAGIC_V1: &[u8; 8] = b"PDCKPT01";
 
 /// What a checkpoint holds.
 #[derive(Clone, Debug, PartialEq)]
@@ -99,6 +101,7 @@ pub fn encode_checkpoint(c: &Checkpoint) -> Vec<u8> {
     let s = &c.snapshot;
     s.lengths.iter().for_each(|l| e.f64(*l));
     e.v3s(&s.positions);
+    e.f64s(&s.radii);
     e.v3s(&s.u_prev);
     e.f64(s.strain);
     e.f64(s.time);
@@ -122,7 +125,10 @@ pub fn encode_checkpoint(c: &Checkpoint) -> Vec<u8> {
 
 pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
     let (body, tail) = bytes.split_at_checked(bytes.len().checked_sub(8)?)?;
-    if !body.starts_with(MAGIC) || u64::from_le_bytes(tail.try_into().ok()?) != fnv1a64(body) {
+    let v1 = body.starts_with(MAGIC_V1);
+    if !(body.starts_with(MAGIC) || v1)
+        || u64::from_le_bytes(tail.try_into().ok()?) != fnv1a64(body)
+    {
         return None;
     }
     let mut d = Dec { b: body, at: 8 };
@@ -133,6 +139,7 @@ pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
     let wall_seconds = d.f64()?;
     let lengths = [d.f64()?, d.f64()?, d.f64()?];
     let positions = d.v3s()?;
+    let radii = if v1 { Vec::new() } else { d.f64s()? };
     let u_prev = d.v3s()?;
     let strain = d.f64()?;
     let time = d.f64()?;
@@ -148,6 +155,7 @@ pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
     let snapshot = Snapshot {
         lengths,
         positions,
+        radii,
         u_prev,
         strain,
         time,
@@ -200,6 +208,7 @@ mod tests {
             snapshot: Snapshot {
                 lengths: [5.0, 5.5, 6.0],
                 positions: vec![[0.1, 0.2, 0.3], [1.0 / 3.0, -0.0, 4.0]],
+                radii: vec![0.5, 0.7],
                 u_prev: vec![[1e-300, f64::MIN_POSITIVE, -2.5], [0.0; 3]],
                 strain: 0.37,
                 time: 0.00037,
@@ -221,6 +230,25 @@ mod tests {
         }
     }
 
+    /// A `PDCKPT01` file (written before radii were stored) loads with empty radii, which
+    /// the simulation reads as all 1/2.
+    #[test]
+    fn version_1_checkpoints_still_load() {
+        let mut c = sample();
+        c.snapshot.radii.clear();
+        let mut bytes = encode_checkpoint(&c);
+        // drop the (empty) radii block: its u64 length follows the positions
+        let at = 8 + 8 + c.config_json.len() + 8 + 8 + 8 + 3 * 8 + 8 + 2 * 3 * 8;
+        assert_eq!(bytes[at..at + 8], 0u64.to_le_bytes());
+        bytes.drain(at..at + 8);
+        bytes[..8].copy_from_slice(MAGIC_V1);
+        let body = bytes.len() - 8;
+        let sum = fnv1a64(&bytes[..body]);
+        bytes[body..].copy_from_slice(&sum.to_le_bytes());
+        let back = decode_checkpoint(&bytes).expect("a version-1 file loads");
+        assert_eq!(back.snapshot, c.snapshot);
+    }
+
     #[test]
     fn round_trip_is_exact() {
         let c = sample();
@@ -231,6 +259,7 @@ mod tests {
         assert_eq!(back.summary_series[0], vec![1.5, 2.5]);
         assert!(back.summary_series[2][0].is_nan());
         assert_eq!(back.snapshot.positions[1][1].to_bits(), (-0.0f64).to_bits());
+        assert_eq!(back.snapshot.radii, vec![0.5, 0.7]);
     }
 
     #[test]

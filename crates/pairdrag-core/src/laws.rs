@@ -705,4 +705,87 @@ mod tests {
         assert!(rel(law.alpha_unshifted(0.01), 250.0) < 1e-12);
         assert!(rel(law.alpha_unshifted(0.03), 1.0 / 0.06) < 1e-12);
     }
+
+    #[test]
+    fn shear_mode_coefficients_exact_numbers() {
+        assert!(rel(jeffrey_onishi_g2(1.0), 1.0 / 6.0) < 1e-15);
+        // a_i g2(a_j/a_i) is symmetric in i ↔ j
+        let (ai, aj) = (0.5, 0.7);
+        assert!(
+            rel(
+                ai * jeffrey_onishi_g2(aj / ai),
+                aj * jeffrey_onishi_g2(ai / aj)
+            ) < 1e-14
+        );
+        // equal spheres: α_t = (2/3) ln(1/(2h)), α_p = 0.1 ln(1/(2h)) (reduced units)
+        let dp = 5e-4;
+        assert!(rel(sliding_alpha(0.01, dp, 0.5, 0.5), 2.0 / 3.0 * 50f64.ln()) < 1e-14);
+        assert!(rel(pumping_alpha(0.01, dp, 0.5, 0.5), 0.1 * 50f64.ln()) < 1e-14);
+        // inside the coat's Brinkman length the log stops at h_t = d_p: ln(0.5/5e-4) = ln 1000
+        assert!(rel(sliding_alpha(1e-5, dp, 0.5, 0.5), 2.0 / 3.0 * 1000f64.ln()) < 1e-14);
+        // and it is switched off where ā/h < 1
+        assert_eq!(sliding_alpha(0.6, dp, 0.5, 0.5), 0.0);
+        assert_eq!(pumping_alpha(0.6, dp, 0.5, 0.5), 0.0);
+        // unequal: ā = 0.6, 6πη = 8 in reduced units
+        let want = 8.0 * 0.5 * jeffrey_onishi_g2(1.4) * (0.6f64 / 0.01).ln();
+        assert!(rel(sliding_alpha(0.01, dp, 0.5, 0.7), want) < 1e-14);
+        // 8πη = 32/3 reduced; ā³ = 0.216
+        let want = 32.0 / 3.0 * 0.216 * 0.075 * 60f64.ln();
+        assert!(rel(pumping_alpha(0.01, dp, 0.5, 0.7), want) < 1e-13);
+    }
+
+    #[test]
+    fn shear_modes_are_shifted_to_vanish_at_the_cutoff() {
+        let law = PairLaw::from_model(&ModelConfig {
+            shear_modes: true,
+            ..ModelConfig::default()
+        });
+        let t = law.eval(0.01);
+        assert!(rel(t.alpha_t, 2.0 / 3.0 * (50f64.ln() - 2f64.ln())) < 1e-14);
+        assert!(rel(t.alpha_p, 0.1 * (50f64.ln() - 2f64.ln())) < 1e-14);
+        assert!(law.eval(0.25 - 1e-9).alpha_t < 1e-8);
+        // off by default
+        assert_eq!(coated().eval(0.01).alpha_t, 0.0);
+        let no_pump = PairLaw::from_model(&ModelConfig {
+            shear_modes: true,
+            pumping_mode: false,
+            ..ModelConfig::default()
+        });
+        assert_eq!(no_pump.eval(0.01).alpha_p, 0.0);
+        assert!(no_pump.eval(0.01).alpha_t > 0.0);
+    }
+
+    /// Unequal radii: α ∝ R*² (α_R = 6πηR*²/h = 8R*²/h reduced, shifted at h_c with the same
+    /// R*), springs ∝ R*/R*_equal (Derjaguin), everything symmetric in i ↔ j.
+    #[test]
+    fn unequal_radii_use_the_reduced_radius() {
+        let law = coated();
+        let rstar = reduced_radius(0.5, 0.7);
+        assert!(rel(rstar, 0.35 / 1.2) < 1e-15);
+        let t = law.eval_pair(0.1, 0.5, 0.7);
+        assert!(rel(t.alpha, 8.0 * rstar * rstar * (1.0 / 0.1 - 1.0 / 0.25)) < 1e-13);
+        let c = law.eval_pair(0.01, 0.5, 0.7);
+        assert!(rel(c.spring.force, 4.0 * rstar * 2000.0) < 1e-13); // F(δ) = k·2δ·4R*
+        assert!(
+            rel(
+                c.alpha_unshifted,
+                law.alpha_unshifted(0.01) * rstar * rstar / 0.0625
+            ) < 1e-12
+        );
+        let s = law.eval_pair(0.01, 0.7, 0.5);
+        assert_eq!((c.alpha, c.spring.force), (s.alpha, s.spring.force));
+        // equal radii reproduce the unit-sphere law exactly
+        assert_eq!(law.eval_pair(0.01, 0.5, 0.5), law.eval(0.01));
+        // next-order log term: λ = 1 gives 9/40; symmetric
+        assert_eq!(
+            reynolds_log_alpha_pair(0.01, 0.5, 0.5),
+            reynolds_log_alpha(0.01, 0.5)
+        );
+        assert!(
+            rel(
+                reynolds_log_alpha_pair(0.01, 0.5, 0.7),
+                reynolds_log_alpha_pair(0.01, 0.7, 0.5)
+            ) < 1e-14
+        );
+    }
 }

@@ -336,6 +336,13 @@ impl PairSet {
     /// as seen by the pair's i: a normal amplitude, a tangential force, a torque shared by
     /// both partners per unit lever arm, and a torque acting oppositely on the two.
     fn gather(&self, per_pair: impl Fn(&ActivePair) -> PairLoad + Sync, out: &mut [V3]) {
+        // each pair's load once, then every particle sums its own edges in order
+        let loads: Vec<PairLoad> = self
+            .pairs
+            .par_iter()
+            .with_min_len(1024)
+            .map(|p| per_pair(p))
+            .collect();
         let n = self.n_particles();
         let (forces, torques) = out.split_at_mut(n);
         let rotations = self.rotations;
@@ -348,7 +355,7 @@ impl PairSet {
                     let mut f = [0.0; 3];
                     for &(p, sign) in self.edges_of(k) {
                         let pair = &self.pairs[p as usize];
-                        let load = per_pair(pair);
+                        let load = &loads[p as usize];
                         f = add(f, scale(sign * load.normal, pair.n));
                         if rotations {
                             f = add(f, scale(sign, load.tangential));
@@ -369,7 +376,7 @@ impl PairSet {
                     let mut t = [0.0; 3];
                     for &(p, sign) in self.edges_of(k) {
                         let pair = &self.pairs[p as usize];
-                        let load = per_pair(pair);
+                        let load = &loads[p as usize];
                         let lever = if sign > 0.0 {
                             pair.lever_i
                         } else {
@@ -528,9 +535,51 @@ impl Resistance<'_> {
     /// blocks in the rank-one form −g gᵀ, g = √α n (measured against an assembled 3×3 BSR
     /// product in `benches/matvec.rs`).
     pub fn apply(&self, x: &[V3], y: &mut [V3]) {
+        if self.pairs.rotations {
+            return self.apply_with_rotations(x, y);
+        }
         y.par_chunks_mut(PARTICLE_CHUNK)
             .enumerate()
             .for_each(|(chunk, rows)| self.apply_rows(x, chunk * PARTICLE_CHUNK, rows));
+    }
+
+    /// R x with shear modes: each particle's force and torque rows in one pass over its
+    /// edges, so every sliding velocity is computed once per half-edge.
+    fn apply_with_rotations(&self, x: &[V3], y: &mut [V3]) {
+        let ps = self.pairs;
+        let n = ps.n_particles();
+        let (forces, torques) = y.split_at_mut(n);
+        forces
+            .par_chunks_mut(PARTICLE_CHUNK)
+            .zip(torques.par_chunks_mut(PARTICLE_CHUNK))
+            .enumerate()
+            .for_each(|(chunk, (f_rows, t_rows))| {
+                for (o, (f_row, t_row)) in f_rows.iter_mut().zip(t_rows.iter_mut()).enumerate() {
+                    let k = chunk * PARTICLE_CHUNK + o;
+                    let mut f = scale(self.drag.translational[k], x[k]);
+                    let mut t = scale(self.drag.rotational[k], x[n + k]);
+                    let edges = ps.row_start[k]..ps.row_start[k + 1];
+                    for (&o, se) in ps.edge_partner[edges.clone()]
+                        .iter()
+                        .zip(&ps.edge_shear[edges])
+                    {
+                        let o = o as usize;
+                        let (s, dn) = Self::slide(x, n, k, o, se);
+                        f = add(f, add(scale(se.alpha_n * dn, se.e), scale(se.alpha_t, s)));
+                        let dw = sub(x[n + k], x[n + o]);
+                        let q = sub(dw, scale(dot(dw, se.e), se.e));
+                        t = add(
+                            t,
+                            add(
+                                scale(se.l_self * se.alpha_t, cross(se.e, s)),
+                                scale(se.alpha_p, q),
+                            ),
+                        );
+                    }
+                    *f_row = f;
+                    *t_row = t;
+                }
+            });
     }
 
     /// Has background drag (R positive definite).

@@ -1178,3 +1178,72 @@ fn closest_gap(
             gap,
         })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// At a fixed configuration the solved rate gives the target deterministic σxy (spring +
+    /// lubrication at stage 0) to solver tolerance, and a plain rate-controlled solve at that
+    /// rate gives the same stress (linearity in γ̇).
+    #[test]
+    fn stress_control_reproduces_the_target_at_fixed_configuration() {
+        for shear_modes in [false, true] {
+            let mut cfg = RunConfig::default();
+            cfg.system.n = 80;
+            cfg.flow.pe = None;
+            cfg.flow.shear_stress = Some(3000.0);
+            cfg.model.shear_modes = shear_modes;
+            cfg.run.cg_tolerance = 1e-11;
+            let mut sim = Simulation::new(&cfg).unwrap();
+            // let some structure develop first
+            sim.run_until(0.05, &mut ()).unwrap();
+            let b0 = sim.le_box(sim.strain);
+            sim.st0
+                .update(&sim.list, &b0, &sim.pos, &sim.radii, &sim.law);
+            sim.comps0 = sim.components_of(Stage::Zero);
+            let rate = sim.solve_stress_control(3000.0).unwrap();
+            assert!(rate > 1.0, "{rate}");
+            let (n, v, c) = (sim.pos.len(), b0.lengths.iter().product::<f64>(), 0.02);
+            let sigma = |pairs: &[crate::resistance::ActivePair], u: &[V3]| {
+                let (a, b) = lubrication_stress(pairs, u, n, rate, v, c);
+                a.xy + b.xy + spring_stress(pairs, v).xy
+            };
+            let got = sigma(&sim.st0.pairs, &sim.u0);
+            assert!((got - 3000.0).abs() < 1e-7 * 3000.0, "σxy = {got}");
+            // the same rate imposed directly
+            sim.st0.deterministic_forcing(rate, &mut sim.fc0);
+            sim.solve_into(STAGE0, Stage::Zero, Rhs::Deterministic, Out::U0, false)
+                .unwrap();
+            let direct = sigma(&sim.st0.pairs, &sim.u0);
+            assert!(
+                (direct - 3000.0).abs() < 1e-7 * 3000.0,
+                "direct σxy = {direct}"
+            );
+        }
+    }
+
+    /// A step that would need γ̇ ≤ 0 runs at flow.min_rate and is counted.
+    #[test]
+    fn stress_control_floors_the_rate() {
+        let mut cfg = RunConfig::default();
+        cfg.system.n = 80;
+        cfg.flow.pe = None;
+        cfg.flow.shear_stress = Some(1e-9);
+        cfg.model.brownian = false;
+        let mut sim = Simulation::new(&cfg).unwrap();
+        let mut floored = 0;
+        for _ in 0..20 {
+            sim.advance(1.0, &mut ()).unwrap();
+            if sim.shear_rate() == cfg.flow.min_rate {
+                floored += 1;
+            } else {
+                assert!(sim.shear_rate() > cfg.flow.min_rate);
+            }
+        }
+        // the initial springs (gaps from 0.005 d) carry far more than the 1e-9 kT/d³ target:
+        // for this seed their σxy is positive, so the rate would be negative
+        assert!(floored > 0);
+        assert_eq!(sim.dt_limit_counts().rate_floor, floored);
+    }
+}

@@ -239,20 +239,26 @@ pub fn solve(
                 relative_residual: r_norm / b_norm,
             });
         }
-        // (1) q = R p and p·q
+        // (1) q = R p and p·q (fused per chunk for squeeze only; with rotations the force and
+        // torque rows of a particle come from one pass, then p·q over the same chunks)
         let p = &ws.p;
-        ws.q.par_chunks_mut(PARTICLE_CHUNK)
-            .enumerate()
-            .with_min_len(CHUNKS_PER_TASK)
-            .map(|(c, q)| {
-                op.apply_rows(p, c * PARTICLE_CHUNK, q);
-                let first = c * PARTICLE_CHUNK;
-                q.iter()
-                    .zip(&p[first..first + q.len()])
-                    .map(|(a, b)| dot(*a, *b))
-                    .sum::<f64>()
-            })
-            .collect_into_vec(&mut ws.partials);
+        if op.pairs.rotations {
+            op.apply(p, &mut ws.q);
+            pdot(p, &ws.q, &mut ws.partials);
+        } else {
+            ws.q.par_chunks_mut(PARTICLE_CHUNK)
+                .enumerate()
+                .with_min_len(CHUNKS_PER_TASK)
+                .map(|(c, q)| {
+                    op.apply_rows(p, c * PARTICLE_CHUNK, q);
+                    let first = c * PARTICLE_CHUNK;
+                    q.iter()
+                        .zip(&p[first..first + q.len()])
+                        .map(|(a, b)| dot(*a, *b))
+                        .sum::<f64>()
+                })
+                .collect_into_vec(&mut ws.partials);
+        }
         let pq: f64 = ws.partials.iter().sum();
         let alpha = rz / pq;
         if !alpha.is_finite() {

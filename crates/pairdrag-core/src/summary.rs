@@ -48,30 +48,49 @@ pub fn batch_means(series: &[f64], blocks: usize) -> Estimate {
     }
 }
 
-/// Ratio-of-means estimate ⟨a⟩/⟨b⟩ over `blocks` contiguous blocks: the mean is Σa/Σb, the
-/// error sd(block ratios)/√B (NaN below two blocks). Used for stress-controlled runs, whose
-/// viscosity is ⟨σxy⟩/⟨γ̇⟩ rather than the mean of σxy/γ̇.
-pub fn ratio_of_means(a: &[f64], b: &[f64], blocks: usize) -> Estimate {
-    let n = a.len().min(b.len());
-    let mean = a[..n].iter().sum::<f64>() / b[..n].iter().sum::<f64>();
-    let nb = blocks.min(n / 2);
+/// Time average per unit strain for stress control, where samples are spaced in strain and
+/// the rate fluctuates: sample i (i ≥ 1) stands for the interval (t_{i−1}, t_i] of duration
+/// w_i and strain Δγ_i. Returns Σ v_i w_i / Σ Δγ_i, i.e. ⟨v⟩_t/⟨γ̇⟩_t (for v = σxy, the
+/// viscosity σxy/⟨γ̇⟩ of time averages), with the error sd(block values)/√B over contiguous
+/// blocks (NaN below two blocks). Averaging σ/γ̇ or γ̇ per sample instead would weight
+/// fast-flowing stretches by their strain, not their duration.
+pub fn per_strain_time_average(v: &[f64], time: &[f64], strain: &[f64], blocks: usize) -> Estimate {
+    let n = v.len().min(time.len()).min(strain.len());
+    let term = |lo: usize, hi: usize| {
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in lo.max(1)..hi {
+            num += v[i] * (time[i] - time[i - 1]);
+            den += strain[i] - strain[i - 1];
+        }
+        num / den
+    };
+    let mean = term(1, n);
+    let nb = blocks.min(n.saturating_sub(1) / 2);
     if nb < 2 {
         return Estimate {
             mean,
             err: f64::NAN,
         };
     }
-    let ratios: Vec<f64> = (0..nb)
-        .map(|k| {
-            let (lo, hi) = (k * n / nb, (k + 1) * n / nb);
-            a[lo..hi].iter().sum::<f64>() / b[lo..hi].iter().sum::<f64>()
-        })
+    let vals: Vec<f64> = (0..nb)
+        .map(|k| term(1 + k * (n - 1) / nb, 1 + (k + 1) * (n - 1) / nb))
         .collect();
-    let m = ratios.iter().sum::<f64>() / nb as f64;
-    let var = ratios.iter().map(|r| (r - m) * (r - m)).sum::<f64>() / (nb - 1) as f64;
+    let m = vals.iter().sum::<f64>() / nb as f64;
+    let var = vals.iter().map(|r| (r - m) * (r - m)).sum::<f64>() / (nb - 1) as f64;
     Estimate {
         mean,
         err: (var / nb as f64).sqrt(),
+    }
+}
+
+/// Time-averaged shear rate Δγ/Δt over the samples, with block errors (stress control).
+pub fn mean_rate(time: &[f64], strain: &[f64], blocks: usize) -> Estimate {
+    let ones = vec![1.0; time.len()];
+    let inv = per_strain_time_average(&ones, time, strain, blocks);
+    // Δt/Δγ per block → Δγ/Δt; the relative error carries over
+    Estimate {
+        mean: 1.0 / inv.mean,
+        err: inv.err / (inv.mean * inv.mean),
     }
 }
 
@@ -80,7 +99,8 @@ pub fn ratio_of_means(a: &[f64], b: &[f64], blocks: usize) -> Estimate {
 pub struct SummaryAccumulator {
     warmup_strain: f64,
     n_particles: usize,
-    /// Stress control: report ⟨σ⟩/⟨γ̇⟩ instead of ⟨σ/γ̇⟩ (set by the caller).
+    /// Stress control: report time averages ⟨σ⟩_t/⟨γ̇⟩_t (see [`per_strain_time_average`])
+    /// instead of per-sample σ/Pe (set by the caller).
     pub stress_controlled: bool,
     pub viscosity: Vec<f64>,
     pub n1_over_pe: Vec<f64>,
@@ -92,9 +112,11 @@ pub struct SummaryAccumulator {
     pub background_drag_power: Vec<f64>,
     /// σxy·γ̇: the power the imposed shear puts in (per volume).
     pub shear_power: Vec<f64>,
-    /// The sampled steps' shear rate γ̇τ_a, and σxy, N₁, N₂, σxy^B (kT/d³), for the
-    /// ratio-of-means estimates of stress control.
+    /// The sampled steps' shear rate γ̇τ_a, time and strain, and σxy, N₁, N₂, σxy^B
+    /// (kT/d³), for the time averages of stress control.
     pub shear_rate: Vec<f64>,
+    pub time: Vec<f64>,
+    pub strain: Vec<f64>,
     pub sigma_xy: Vec<f64>,
     pub sigma_n1: Vec<f64>,
     pub sigma_n2: Vec<f64>,
@@ -121,7 +143,7 @@ pub struct SummaryNumbers {
 
 pub const BLOCKS: usize = 10;
 /// Number of series in a checkpoint.
-const SERIES: usize = 14;
+const SERIES: usize = 16;
 
 impl SummaryAccumulator {
     pub fn new(warmup_strain: f64, n_particles: usize) -> Self {
@@ -144,6 +166,8 @@ impl SummaryAccumulator {
             &mut self.background_drag_power,
             &mut self.shear_power,
             &mut self.shear_rate,
+            &mut self.time,
+            &mut self.strain,
             &mut self.sigma_xy,
             &mut self.sigma_n1,
             &mut self.sigma_n2,
@@ -177,7 +201,7 @@ impl SummaryAccumulator {
     }
 
     pub fn numbers(&self) -> SummaryNumbers {
-        let ratio = |a: &[f64]| ratio_of_means(a, &self.shear_rate, BLOCKS);
+        let ratio = |a: &[f64]| per_strain_time_average(a, &self.time, &self.strain, BLOCKS);
         let sc = self.stress_controlled;
         let v = if sc {
             ratio(&self.sigma_xy)
@@ -205,7 +229,11 @@ impl SummaryAccumulator {
             } else {
                 batch_means(&self.brownian_viscosity, BLOCKS)
             },
-            shear_rate: batch_means(&self.shear_rate, BLOCKS),
+            shear_rate: if sc {
+                mean_rate(&self.time, &self.strain, BLOCKS)
+            } else {
+                batch_means(&self.shear_rate, BLOCKS)
+            },
             contact_fraction: batch_means(&self.contact_fraction, BLOCKS),
             contact_coordination: batch_means(&self.contact_coordination, BLOCKS),
             bonds_per_particle: batch_means(&self.bonds_per_particle, BLOCKS),
@@ -237,6 +265,8 @@ impl Observer for SummaryAccumulator {
         self.shear_power.push(s.stress.total().xy * s.pe);
         let total = s.stress.total();
         self.shear_rate.push(s.pe);
+        self.time.push(s.time);
+        self.strain.push(s.strain);
         self.sigma_xy.push(total.xy);
         self.sigma_n1.push(total.n1());
         self.sigma_n2.push(total.n2());
@@ -266,18 +296,22 @@ mod tests {
     }
 
     #[test]
-    fn ratio_of_means_of_known_series() {
-        // a = 2b + noise-free: the ratio is exactly 2 in every block, error 0
-        let b: Vec<f64> = (1..=20).map(|k| k as f64).collect();
-        let a: Vec<f64> = b.iter().map(|x| 2.0 * x).collect();
-        let e = ratio_of_means(&a, &b, 10);
-        assert_eq!(e.mean, 2.0);
-        assert_eq!(e.err, 0.0);
-        // Σa/Σb, not the mean of a/b: a = [1, 1], b = [1, 3] gives 0.5 (mean of ratios 2/3)
-        assert_eq!(ratio_of_means(&[1.0, 1.0], &[1.0, 3.0], 10).mean, 0.5);
-        // 4 samples, 2 blocks: ratios 2/2 = 1 and 6/4 = 1.5; SE = sd/√2 = 0.25
-        let e = ratio_of_means(&[1.0, 1.0, 3.0, 3.0], &[1.0, 1.0, 2.0, 2.0], 10);
-        assert!((e.mean - 8.0 / 6.0).abs() < 1e-15);
-        assert!((e.err - 0.25).abs() < 1e-15, "{e:?}");
+    fn time_averages_of_known_series() {
+        // strain every 0.01; the first interval lasts 1, the second 3 (the rate drops from
+        // 0.01 to 0.01/3): σ = 10 then 20 → ⟨σ⟩_t = (10·1 + 20·3)/4 = 17.5,
+        // ⟨γ̇⟩_t = 0.02/4 = 0.005, η = 17.5/0.005 = 3500 = Σσw/ΣΔγ = 70/0.02
+        let time = [0.0, 1.0, 4.0];
+        let strain = [0.0, 0.01, 0.02];
+        let e = per_strain_time_average(&[99.0, 10.0, 20.0], &time, &strain, 10);
+        assert!((e.mean - 3500.0).abs() < 1e-9, "{e:?}");
+        assert!(e.err.is_nan()); // fewer than two blocks
+        assert!((mean_rate(&time, &strain, 10).mean - 0.005).abs() < 1e-15);
+        // a constant rate 2 and σ = 6: η = 3 in every block, error 0
+        let t: Vec<f64> = (0..21).map(|k| k as f64 * 0.005).collect();
+        let g: Vec<f64> = (0..21).map(|k| k as f64 * 0.01).collect();
+        let e = per_strain_time_average(&[6.0; 21], &t, &g, 10);
+        assert!((e.mean - 3.0).abs() < 1e-12 && e.err < 1e-12, "{e:?}");
+        let r = mean_rate(&t, &g, 10);
+        assert!((r.mean - 2.0).abs() < 1e-12 && r.err < 1e-12, "{r:?}");
     }
 }

@@ -341,7 +341,7 @@ impl PairSet {
             .pairs
             .par_iter()
             .with_min_len(1024)
-            .map(|p| per_pair(p))
+            .map(&per_pair)
             .collect();
         let n = self.n_particles();
         let (forces, torques) = out.split_at_mut(n);

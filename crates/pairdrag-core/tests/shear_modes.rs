@@ -3,6 +3,9 @@
 //! covariance over all modes, and exact two-sphere numbers. Unequal radii are included
 //! throughout: every statement holds for any pair of radii.
 
+// dense-matrix loops read best with explicit indices
+#![allow(clippy::needless_range_loop)]
+
 use pairdrag_core::config::ModelConfig;
 use pairdrag_core::laws::PairLaw;
 use pairdrag_core::lees_edwards::LeesEdwardsBox;

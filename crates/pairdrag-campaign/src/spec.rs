@@ -11,6 +11,7 @@
 //! phi = [0.54]            # alias of "system.phi"
 //! pe = [100, 1000]        # alias of "flow.pe"
 //! n = [200]               # alias of "system.n"
+//! # shear_stress = [500.0]  # alias of "flow.shear_stress" (stress control, instead of pe)
 //! "model.spring_k" = [1e5, 1e6]   # any scalar run-config field, as a quoted dotted path
 //!
 //! [base]                  # optional: a run config (design.md §4); missing keys = defaults
@@ -37,7 +38,8 @@
 //!
 //! # Expansion order (fixed: run k is the same run on every machine)
 //!
-//! Grid axes are ordered `system.phi`, `flow.pe`, `system.n` (those present), then every other
+//! Grid axes are ordered `system.phi`, `flow.pe`, `flow.shear_stress`, `system.n` (those
+//! present), then every other
 //! grid key sorted by its canonical dotted path (byte order). The runs are the Cartesian product
 //! in that order with the **last axis varying fastest** (an odometer), and for every grid point
 //! the replicas `rep = 0..replicas` innermost. [`RunSpec::index`] is the position in this list;
@@ -86,10 +88,18 @@ pub const MAX_RUNS: usize = 100_000;
 const TOP_KEYS: [&str; 5] = ["name", "replicas", "seed", "grid", "base"];
 
 /// Short grid aliases → canonical dotted paths.
-const ALIASES: [(&str, &str); 3] = [("phi", "system.phi"), ("pe", "flow.pe"), ("n", "system.n")];
+const ALIASES: [(&str, &str); 4] = [
+    ("phi", "system.phi"),
+    ("pe", "flow.pe"),
+    ("shear_stress", "flow.shear_stress"),
+    ("n", "system.n"),
+];
 
-/// The axes that lead the expansion order and the folder path, in this order.
-const LEADING: [&str; 3] = ["system.phi", "flow.pe", "system.n"];
+/// The axes that lead the expansion order and the folder path, in this order (a campaign
+/// has `flow.pe` or, under stress control, `flow.shear_stress` in the second place).
+const LEADING: [&str; 4] = ["system.phi", "flow.pe", "flow.shear_stress", "system.n"];
+/// Their folder names.
+const LEADING_FOLDERS: [&str; 4] = ["phi", "pe", "shear_stress", "n"];
 
 /// A malformed campaign file (exit code 2). Messages name the file and the key.
 #[derive(Debug, thiserror::Error)]
@@ -919,7 +929,7 @@ fn axis_rank(key: &str) -> (usize, String) {
 fn assign_folder_keys(axes: &mut [GridAxis]) {
     let last = |k: &str| k.rsplit('.').next().unwrap_or(k).to_string();
     let mut count: HashMap<String, usize> = HashMap::new();
-    for name in ["phi", "pe", "n", "rep"] {
+    for name in ["phi", "pe", "shear_stress", "n", "rep"] {
         *count.entry(name.to_string()).or_default() += 1;
     }
     for a in axes.iter().filter(|a| !LEADING.contains(&a.key.as_str())) {
@@ -927,7 +937,7 @@ fn assign_folder_keys(axes: &mut [GridAxis]) {
     }
     for a in axes.iter_mut() {
         a.folder_key = match LEADING.iter().position(|l| *l == a.key) {
-            Some(p) => ["phi", "pe", "n"][p].to_string(),
+            Some(p) => LEADING_FOLDERS[p].to_string(),
             None if count[&last(&a.key)] > 1 => a.key.clone(),
             None => last(&a.key),
         };
@@ -1044,6 +1054,25 @@ mod tests {
     }
 
     const HEAD: &str = "name = \"t\"\nreplicas = 2\nseed = 7\n";
+
+    /// A stress-controlled grid puts `shear_stress=` where rate control has `pe=`; giving a
+    /// Péclet number as well is refused with the key named.
+    #[test]
+    fn stress_controlled_grid() {
+        let c = campaign(&format!(
+            "{HEAD}[grid]\nshear_stress = [150.0, 2000.0]\nn = [100]\n"
+        ));
+        let runs = c.expand();
+        assert_eq!(runs.len(), 4);
+        assert_eq!(runs[0].id, "phi=0.54/shear_stress=150/n=100/rep=0");
+        assert_eq!(runs[3].id, "phi=0.54/shear_stress=2000/n=100/rep=1");
+        assert!(runs.iter().all(|r| r.config.flow.pe.is_none()));
+        assert_eq!(runs[2].config.flow.shear_stress, Some(2000.0));
+        let e = reject(&format!(
+            "{HEAD}[grid]\nshear_stress = [150.0]\n[base.flow]\npe = 100.0\n"
+        ));
+        assert!(e.to_string().contains("shear_stress"), "{e}");
+    }
 
     #[test]
     fn expansion_order_and_count() {

@@ -642,6 +642,45 @@ mod tests {
     }
 
     #[test]
+    fn invalid_combinations_of_the_extensions_name_the_key() {
+        let mut c = RunConfig::default();
+        c.model.shear_modes = true;
+        c.validate().unwrap();
+        c.model.background_drag = 0.0;
+        assert_eq!(c.validate().unwrap_err().key, "model.shear_modes");
+        let mut c = RunConfig::default();
+        c.system.size_ratio = 0.8;
+        assert_eq!(c.validate().unwrap_err().key, "system.size_ratio");
+        let mut c = RunConfig::default();
+        c.system.large_fraction = 1.5;
+        assert_eq!(c.validate().unwrap_err().key, "system.large_fraction");
+        let mut c = RunConfig::default();
+        c.flow.pe = None;
+        c.flow.shear_stress = Some(10.0);
+        c.flow.min_rate = 0.0;
+        assert_eq!(c.validate().unwrap_err().key, "flow.min_rate");
+        // TOML: pe and shear_stress together are refused; shear_stress alone is stress control
+        let e = RunConfig::from_toml("[flow]\npe = 10.0\nshear_stress = 5.0\n")
+            .unwrap()
+            .validate()
+            .unwrap_err();
+        assert_eq!(e.key, "flow.shear_stress");
+        let c = RunConfig::from_toml("[flow]\nshear_stress = 5.0\n").unwrap();
+        c.validate().unwrap();
+        assert_eq!((c.shear_rate(), c.flow.stress_controlled()), (None, true));
+        // an empty [flow] is rate control at the default Pe, written out by resolved()
+        let c = RunConfig::from_toml("").unwrap();
+        assert_eq!(c.shear_rate(), Some(DEFAULT_PE));
+        assert_eq!(c.resolved().flow.pe, Some(DEFAULT_PE));
+    }
+
+    #[test]
+    fn species_radii_assign_the_large_spheres_first() {
+        assert_eq!(species_radii(5, 1.4, 0.4), vec![0.7, 0.7, 0.5, 0.5, 0.5]);
+        assert_eq!(species_radii(3, 1.0, 0.5), vec![0.5; 3]);
+    }
+
+    #[test]
     fn pe_conventions_convert_to_primary() {
         let pi = std::f64::consts::PI;
         assert_eq!(PeConvention::SixPiEtaA3.to_primary(100.0), 100.0);

@@ -239,6 +239,16 @@ impl Simulation {
             (Some(path), Some(lengths)) => {
                 let (pos, radii) =
                     crate::init::read_positions_csv(std::path::Path::new(path), lengths)?;
+                if radii.is_some() && cfg.system.size_ratio != 1.0 {
+                    return Err(crate::config::ConfigError {
+                        key: "system.size_ratio".into(),
+                        message: format!(
+                            "{path} gives every particle's radius; leave size_ratio at 1 \
+                             (it only assigns species to files without a radius column)"
+                        ),
+                    }
+                    .into());
+                }
                 // a file without a radius column takes the species of [system]
                 let radii = radii.unwrap_or_else(|| {
                     crate::config::species_radii(
@@ -1245,5 +1255,34 @@ mod tests {
         // for this seed their σxy is positive, so the rate would be negative
         assert!(floored > 0);
         assert_eq!(sim.dt_limit_counts().rate_floor, floored);
+    }
+
+    /// Snapshot → restore continues bit-identically with all three extensions on (the
+    /// stress-control warm starts and the radii are part of the snapshot).
+    #[test]
+    fn restore_is_bit_identical_with_the_extensions() {
+        let mut cfg = RunConfig::default();
+        cfg.system.n = 60;
+        cfg.system.size_ratio = 1.4;
+        cfg.flow.pe = None;
+        cfg.flow.shear_stress = Some(500.0);
+        cfg.model.shear_modes = true;
+        let mut a = Simulation::new(&cfg).unwrap();
+        a.run_until(0.03, &mut ()).unwrap();
+        let snap = a.snapshot();
+        a.run_until(0.06, &mut ()).unwrap();
+        let mut b = Simulation::restore(&cfg, snap).unwrap();
+        b.run_until(0.06, &mut ()).unwrap();
+        let bits = |s: &Simulation| -> Vec<u64> {
+            s.pos
+                .iter()
+                .flatten()
+                .chain(s.u_prev.iter().flatten())
+                .map(|x| x.to_bits())
+                .collect()
+        };
+        assert_eq!(bits(&a), bits(&b));
+        assert_eq!(a.shear_rate().to_bits(), b.shear_rate().to_bits());
+        assert_eq!(a.radii(), b.radii());
     }
 }

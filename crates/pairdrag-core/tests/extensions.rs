@@ -103,3 +103,34 @@ fn bidisperse_run_works() {
         nums.viscosity
     );
 }
+
+/// Same seed, same bits on 1 and 2 threads with all extensions on (N = 600 spans several
+/// parallel chunks of 256 particles).
+#[test]
+fn extensions_are_bit_identical_on_any_thread_count() {
+    let mut c = base(300.0);
+    c.system.n = 600;
+    c.system.size_ratio = 1.4;
+    c.model.shear_modes = true;
+    c.flow.pe = None;
+    c.flow.shear_stress = Some(500.0);
+    let bits = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sim = Simulation::new(&c).unwrap();
+            sim.run_until(0.004, &mut ()).unwrap();
+            let mut b: Vec<u64> = sim
+                .positions()
+                .iter()
+                .flatten()
+                .map(|x| x.to_bits())
+                .collect();
+            b.push(sim.shear_rate().to_bits());
+            b
+        })
+    };
+    assert_eq!(bits(1), bits(2));
+}

@@ -9,6 +9,7 @@ pub mod fit;
 pub mod network;
 pub mod partial;
 pub mod particle_stress;
+pub mod radii;
 pub mod structure;
 pub mod tensor;
 pub mod voronoi;

@@ -8,6 +8,8 @@ use std::collections::VecDeque;
 use pairdrag_core::vec3::{add, scale, sub, V3};
 use pairdrag_core::{Bond, LeesEdwardsBox};
 
+use crate::radii::{centre_distance, RadiiError};
+
 /// Bad input to the network and cluster functions.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum NetworkError {
@@ -41,13 +43,21 @@ pub struct Edge {
 
 impl From<&Bond> for Edge {
     /// Equal spheres (d = 1): the centre distance is r = 1 + gap, so vector = n (1 + gap).
-    /// Polydisperse runs must use [`Edge::from_bond_with_distance`] with the true distance.
+    /// Runs with other radii use [`Edge::from_bond`] (or [`Edge::from_bond_with_distance`]
+    /// with the true distance).
     fn from(b: &Bond) -> Edge {
         Edge::from_bond_with_distance(b, 1.0 + b.gap)
     }
 }
 
 impl Edge {
+    /// vector = n (a_i + a_j + gap), the centre distance from the particles' radii (in d;
+    /// `None` = unit diameters, the same as `Edge::from`). Radii 1/2 give the unit-diameter
+    /// vector bit for bit.
+    pub fn from_bond(b: &Bond, radii: Option<&[f64]>) -> Result<Edge, RadiiError> {
+        Ok(Edge::from_bond_with_distance(b, centre_distance(b, radii)?))
+    }
+
     /// vector = n r, with r the centre distance of the pair (in d).
     pub fn from_bond_with_distance(b: &Bond, r: f64) -> Edge {
         Edge {
@@ -343,6 +353,40 @@ mod tests {
         assert_eq!(e.vector, [0.75, 1.0, 0.0]);
         let e2 = Edge::from_bond_with_distance(&b, 2.0);
         assert_eq!(e2.vector, [1.2, 1.6, 0.0]);
+        // radii 0.5 and 0.7 (diameters 1 and 1.4): r = 1.2 + 0.25
+        let radii = [0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.7];
+        let e3 = Edge::from_bond(&b, Some(&radii)).unwrap();
+        assert!((e3.vector[0] - 0.87).abs() < 1e-15 && (e3.vector[1] - 1.16).abs() < 1e-15);
+        assert_eq!(Edge::from_bond(&b, None).unwrap(), e);
+        assert_eq!(Edge::from_bond(&b, Some(&[0.5; 8])).unwrap(), e);
+        assert!(Edge::from_bond(&b, Some(&[0.5; 7])).is_err());
+    }
+
+    /// A bidisperse chain along x, radii alternating 0.5 and 0.7 with gaps 0.01, closes through
+    /// x = Lx = 4 × 1.21 only with the true centre distances; unit diameters (r = 1.01) leave a
+    /// mismatch of −0.8 that is no lattice vector.
+    #[test]
+    fn bidisperse_chain_percolates_with_its_radii() {
+        let radii = [0.5, 0.7, 0.5, 0.7];
+        let bx = LeesEdwardsBox {
+            lengths: [4.0 * 1.21, 6.0, 6.0],
+            offset: 0.9,
+        };
+        let x = [1.0, 0.0, 0.0];
+        let bonds: Vec<Bond> = (0..4u32)
+            .map(|k| bond(k, (k + 1) % 4, 0.01, x, true))
+            .collect();
+        let edges: Vec<Edge> = bonds
+            .iter()
+            .map(|b| Edge::from_bond(b, Some(&radii)).unwrap())
+            .collect();
+        let p = percolation(&bx, 4, &edges).unwrap();
+        assert!(p.percolates && p.dimension == 1 && p.percolating_particles == 4);
+        let unit: Vec<Edge> = bonds.iter().map(Edge::from).collect();
+        assert!(matches!(
+            percolation(&bx, 4, &unit),
+            Err(NetworkError::NotALatticeVector { .. })
+        ));
     }
 
     #[test]

@@ -8,6 +8,7 @@
 
 use pairdrag_core::observe::{Bond, BondClass};
 
+use crate::radii::{centre_distance, check_radii, RadiiError};
 use crate::tensor::Sym3;
 
 /// Bad input to the partial-stress accumulator.
@@ -23,6 +24,15 @@ pub enum PartialError {
     NoBlocks,
     #[error("no samples were added")]
     NoSamples,
+    #[error(transparent)]
+    Radii(#[from] RadiiError),
+    #[error("{numerator} numerator values but {denominator} denominator values")]
+    LengthMismatch {
+        numerator: usize,
+        denominator: usize,
+    },
+    #[error("the mean of the denominator is {0}: no ratio")]
+    ZeroDenominator(f64),
 }
 
 /// Which bonds enter the partial sums (physics.md §7.4).
@@ -104,6 +114,8 @@ pub struct PartialStress {
     samples: Vec<SampleSums>,
     /// Σ n nᵀ over every selected bond of every sample, [compression, extension].
     fabric: [Sym3; 2],
+    /// Particle radii for the centre distance of the N₂ term (`None` = unit diameters).
+    radii: Option<Vec<f64>>,
 }
 
 /// Mean over samples with its batch-means standard error.
@@ -154,6 +166,62 @@ pub fn batch_means(values: &[f64], blocks: usize) -> Result<MeanErr, PartialErro
     })
 }
 
+/// Ratio of means R = x̄/ȳ of two series sampled together (e.g. σxy and the realised shear
+/// rate of a stress-controlled run: the viscosity ⟨σxy⟩/⟨γ̇⟩, not the mean of σxy/γ̇), with a
+/// batch-means standard error by the delta method.
+///
+/// x̄ and ȳ are over all n samples. With the blocks of [`batch_means`] (b = min(`blocks`,
+/// ⌊n/2⌋) blocks of m = ⌊n/b⌋ samples), block means X_k, Y_k and the residuals
+/// D_k = X_k − R Y_k, err = √(Σ_k (D_k − D̄)² / (b (b − 1))) / |ȳ|: the standard error of x̄ − R ȳ
+/// divided by ȳ. When y is constant it is the [`batch_means`] error of x/y. `err` is `None`
+/// when b < 2. Errors: different lengths, an empty series, ȳ = 0 or not finite.
+pub fn ratio_of_means(x: &[f64], y: &[f64], blocks: usize) -> Result<MeanErr, PartialError> {
+    if x.len() != y.len() {
+        return Err(PartialError::LengthMismatch {
+            numerator: x.len(),
+            denominator: y.len(),
+        });
+    }
+    if blocks == 0 {
+        return Err(PartialError::NoBlocks);
+    }
+    if x.is_empty() {
+        return Err(PartialError::NoSamples);
+    }
+    let n = x.len();
+    let x_bar = x.iter().sum::<f64>() / n as f64;
+    let y_bar = y.iter().sum::<f64>() / n as f64;
+    if !(y_bar.is_finite() && y_bar != 0.0) {
+        return Err(PartialError::ZeroDenominator(y_bar));
+    }
+    let ratio = x_bar / y_bar;
+    let b = blocks.min(n / 2);
+    if b < 2 {
+        return Ok(MeanErr {
+            mean: ratio,
+            err: None,
+            blocks: b,
+        });
+    }
+    let m = n / b;
+    let residuals: Vec<f64> = x[..b * m]
+        .chunks_exact(m)
+        .zip(y[..b * m].chunks_exact(m))
+        .map(|(xs, ys)| {
+            let xk = xs.iter().sum::<f64>() / m as f64;
+            let yk = ys.iter().sum::<f64>() / m as f64;
+            xk - ratio * yk
+        })
+        .collect();
+    let d_bar = residuals.iter().sum::<f64>() / b as f64;
+    let ss: f64 = residuals.iter().map(|d| (d - d_bar).powi(2)).sum();
+    Ok(MeanErr {
+        mean: ratio,
+        err: Some((ss / (b as f64 * (b as f64 - 1.0))).sqrt() / y_bar.abs()),
+        blocks: b,
+    })
+}
+
 /// Principal axis of a fabric tensor (physics.md §7.4).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct FabricAxis {
@@ -189,7 +257,7 @@ pub struct HalfResult {
     pub sigma_xy_over_pe: MeanErr,
     /// N₁^S/Pe = Σ n1 / (V Pe) = (σ^S_xx − σ^S_yy)/Pe.
     pub n1_over_pe: MeanErr,
-    /// N₂^S/Pe = (σ^S_yy − σ^S_zz)/Pe = Σ −r f (n_y² − n_z²) / (V Pe), r = 1 + gap.
+    /// N₂^S/Pe = (σ^S_yy − σ^S_zz)/Pe = Σ −r f (n_y² − n_z²) / (V Pe), r = a_i + a_j + gap.
     pub n2_over_pe: MeanErr,
     /// Mean number of bonds of this half per sample.
     pub mean_bonds: f64,
@@ -228,7 +296,17 @@ impl PartialStress {
             split,
             samples: Vec::new(),
             fabric: [Sym3::default(); 2],
+            radii: None,
         })
+    }
+
+    /// Uses the particles' radii (in d, all finite and > 0) for the centre distance
+    /// r = a_i + a_j + gap of the N₂ term; without, r = 1 + gap (unit diameters). Radii 1/2
+    /// give the unit-diameter sums bit for bit. `sxy` and `n1` come from the bonds as stored.
+    pub fn with_radii(mut self, radii: &[f64]) -> Result<PartialStress, PartialError> {
+        check_radii(radii, radii.len())?;
+        self.radii = Some(radii.to_vec());
+        Ok(self)
     }
 
     pub fn samples(&self) -> usize {
@@ -237,8 +315,9 @@ impl PartialStress {
 
     /// Adds one sample's bonds. Each selected bond adds to its half: one to the count, its
     /// stored V·σ contributions `sxy` = −r f n_x n_y and `n1` = −r f (n_x² − n_y²) (f = f_total,
-    /// physics.md §7.1), −r f (n_y² − n_z²) with r = 1 + gap to the N₂ sum, and n nᵀ to the
-    /// fabric. A bond with a non-finite field is an error and the sample is not added.
+    /// physics.md §7.1), −r f (n_y² − n_z²) with the centre distance r = a_i + a_j + gap
+    /// ([`Self::with_radii`]; 1 + gap by default) to the N₂ sum, and n nᵀ to the fabric. A bond
+    /// with a non-finite field, or without radii, is an error and the sample is not added.
     pub fn add_sample(&mut self, bonds: &[Bond]) -> Result<(), PartialError> {
         let mut s = SampleSums {
             all_bonds: bonds.len(),
@@ -257,7 +336,7 @@ impl PartialStress {
                 continue;
             }
             let k = if self.split.is_compression(b) { 0 } else { 1 };
-            let r = 1.0 + b.gap;
+            let r = centre_distance(b, self.radii.as_deref())?;
             let h = &mut s.half[k];
             h.count += 1;
             h.sxy += b.sxy;
@@ -592,5 +671,74 @@ mod tests {
         assert_eq!(res.total.fabric, None);
         assert_eq!(res.total.fraction_of_all_bonds, None);
         assert_eq!(res.extension_n1_share, None);
+    }
+
+    #[test]
+    fn ratio_of_means_is_the_ratio_of_the_means_with_a_delta_method_error() {
+        // x = 1..8, y = 1, 1, 2, 2, 3, 3, 4, 4: x̄ = 4.5, ȳ = 2.5, R = 1.8 (the mean of x/y
+        // would be (1 + 2 + 1.5 + 2 + 5/3 + 2 + 1.75 + 2)/8 = 1.7396).
+        let x: Vec<f64> = (1..=8).map(f64::from).collect();
+        let y = [1.0, 1.0, 2.0, 2.0, 3.0, 3.0, 4.0, 4.0];
+        let r = ratio_of_means(&x, &y, 4).unwrap();
+        assert_eq!(r.mean, 4.5 / 2.5);
+        // blocks of 2: X = 1.5, 3.5, 5.5, 7.5, Y = 1, 2, 3, 4, D = X − 1.8 Y = −0.3, −0.1, 0.1,
+        // 0.3; D̄ = 0, Σ D² = 0.2, err = √(0.2/12)/2.5
+        assert_eq!(r.blocks, 4);
+        assert!(close(r.err.unwrap(), (0.2f64 / 12.0).sqrt() / 2.5));
+        // y exactly proportional to x: R is exact and the error vanishes
+        let y2: Vec<f64> = x.iter().map(|v| 0.5 * v).collect();
+        let r2 = ratio_of_means(&x, &y2, 4).unwrap();
+        assert_eq!(r2.mean, 2.0);
+        assert!(r2.err.unwrap() < 1e-15);
+        // a constant denominator: the batch-means error of x/c
+        let c = vec![4.0; 8];
+        let r3 = ratio_of_means(&x, &c, 4).unwrap();
+        let xc: Vec<f64> = x.iter().map(|v| v / 4.0).collect();
+        let b = batch_means(&xc, 4).unwrap();
+        assert!(close(r3.mean, b.mean) && close(r3.err.unwrap(), b.err.unwrap()));
+        // too few samples for an error; bad input
+        assert_eq!(ratio_of_means(&x[..3], &y[..3], 4).unwrap().err, None);
+        assert!(matches!(
+            ratio_of_means(&x, &y[..7], 4),
+            Err(PartialError::LengthMismatch {
+                numerator: 8,
+                denominator: 7
+            })
+        ));
+        assert_eq!(ratio_of_means(&[], &[], 4), Err(PartialError::NoSamples));
+        assert_eq!(ratio_of_means(&x, &y, 0), Err(PartialError::NoBlocks));
+        assert_eq!(
+            ratio_of_means(&[1.0, 2.0], &[1.0, -1.0], 1),
+            Err(PartialError::ZeroDenominator(0.0))
+        );
+    }
+
+    /// The N₂ term uses r = a_i + a_j + gap: one bond between radii 0.5 and 0.7 at gap 0.01
+    /// (r = 1.21) along n = (0, 0.6, 0.8) with f = 10: −r f (n_y² − n_z²) = −12.1·(−0.28) =
+    /// 3.388. Radii 0.5 reproduce the default bit for bit.
+    #[test]
+    fn radii_enter_the_n2_term() {
+        let b = bond(0.01, [0.0, 0.6, 0.8], 10.0, 0.0, true);
+        let run = |acc: PartialStress| {
+            let mut acc = acc;
+            acc.add_sample(&[b]).unwrap();
+            acc.finish(1.0, 1.0, 1).unwrap().total.n2_over_pe.mean
+        };
+        let new = || PartialStress::new(BondSubset::All, Split::LubricationClass).unwrap();
+        let bi = run(new().with_radii(&[0.5, 0.7]).unwrap());
+        assert!(close(bi, 1.21 * 10.0 * 0.28), "{bi}");
+        let unit = run(new());
+        assert!(close(unit, 1.01 * 10.0 * 0.28));
+        assert_eq!(
+            run(new().with_radii(&[0.5, 0.5]).unwrap()).to_bits(),
+            unit.to_bits()
+        );
+        // a bond to a particle without a radius, bad radii
+        let mut acc = new().with_radii(&[0.5]).unwrap();
+        assert!(matches!(
+            acc.add_sample(&[b]),
+            Err(PartialError::Radii(RadiiError::BondIndex { .. }))
+        ));
+        assert!(new().with_radii(&[0.5, -1.0]).is_err());
     }
 }

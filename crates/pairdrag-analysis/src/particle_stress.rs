@@ -3,6 +3,7 @@
 
 use pairdrag_core::observe::Bond;
 
+use crate::radii::{centre_distance, check_radii, RadiiError};
 use crate::tensor::Sym3;
 
 /// Bad input to the per-particle stress functions.
@@ -26,21 +27,30 @@ pub enum ParticleStressError {
     BadStrain { strain: f64, previous: f64 },
     #[error("series needs ≥ 3 finite points with uniform strain spacing: {0}")]
     BadSeries(&'static str),
+    #[error(transparent)]
+    Radii(#[from] RadiiError),
 }
 
 /// Per-particle stresses S_i in kT (physics.md §8.6):
 ///
 ///   S_i = −Σ_{j∈bonds(i)} (r_i − r_j) ⊗ f_ij, symmetrised.
 ///
-/// With n the unit vector from i to j and r = 1 + gap the centre distance (diameter 1),
-/// r_i − r_j = −r n and the force on i is f_ij = −f_total n (f_total > 0 pushes the pair apart),
-/// so each bond adds −r f_total n nᵀ to both S_i and S_j (compression negative, as σ). Hence
-/// Σ_i S_i = 2 V σ^p over the bonds, and Σ_i S_i,xy = 2 Σ_b sxy.
-/// Sums run in bond order (deterministic); bonds outside 0..n_particles are an error.
+/// With n the unit vector from i to j and r = a_i + a_j + gap the centre distance (`radii` in
+/// d, indexed by particle; `None` = unit diameters, r = 1 + gap), r_i − r_j = −r n and the
+/// force on i is f_ij = −f_total n (f_total > 0 pushes the pair apart), so each bond adds
+/// −r f_total n nᵀ to both S_i and S_j (compression negative, as σ). Hence Σ_i S_i = 2 V σ^p
+/// over the bonds, and Σ_i S_i,xy = 2 Σ_b sxy for normal forces (a tangential lubrication
+/// force, present in the bonds' `sxy` with shear modes, is not in `Bond` and not counted
+/// here). Sums run in bond order (deterministic); bonds outside 0..n_particles, or radii of
+/// another length, are an error.
 pub fn particle_stresses(
     n_particles: usize,
     bonds: &[Bond],
+    radii: Option<&[f64]>,
 ) -> Result<Vec<Sym3>, ParticleStressError> {
+    if let Some(r) = radii {
+        check_radii(r, n_particles)?;
+    }
     let mut s = vec![Sym3::default(); n_particles];
     for b in bonds {
         let (i, j) = (b.i as usize, b.j as usize);
@@ -58,7 +68,7 @@ pub fn particle_stresses(
         if !finite {
             return Err(ParticleStressError::NonFiniteBond { i: b.i, j: b.j });
         }
-        let d = Sym3::dyad(-(1.0 + b.gap) * b.f_total(), b.n, b.n);
+        let d = Sym3::dyad(-centre_distance(b, radii)? * b.f_total(), b.n, b.n);
         s[i].add_assign(&d);
         s[j].add_assign(&d);
     }
@@ -313,6 +323,25 @@ mod tests {
         }
     }
 
+    /// With radii 0.7 (particle 0) and 0.5, the bond at gap 0.01 has r = 1.21; radii 0.5 give
+    /// the unit-diameter stresses bit for bit.
+    #[test]
+    fn radii_set_the_lever_arm() {
+        let bonds = [
+            bond(0, 1, 0.01, [1.0, 0.0, 0.0], 100.0, 20.0),
+            bond(1, 2, 0.2, [0.0, -1.0, 0.0], -50.0, 0.0),
+        ];
+        let s = particle_stresses(3, &bonds, Some(&[0.7, 0.5, 0.5])).unwrap();
+        assert!((s[0].xx() + 1.21 * 120.0).abs() < 1e-12, "{:?}", s[0]);
+        assert!((s[2].yy() - 1.2 * 50.0).abs() < 1e-12, "{:?}", s[2]);
+        let unit = particle_stresses(3, &bonds, None).unwrap();
+        assert_eq!(particle_stresses(3, &bonds, Some(&[0.5; 3])).unwrap(), unit);
+        assert!(matches!(
+            particle_stresses(3, &bonds, Some(&[0.5; 2])),
+            Err(ParticleStressError::Radii(RadiiError::Length { .. }))
+        ));
+    }
+
     #[test]
     fn particle_with_a_compression_and_an_extension_bond() {
         // Particle 0: bond to 1 along x, repulsive f = 100 + 20 at gap 0.01 (r = 1.01) adds
@@ -322,7 +351,7 @@ mod tests {
             bond(0, 1, 0.01, [1.0, 0.0, 0.0], 100.0, 20.0),
             bond(0, 2, 0.2, [0.0, -1.0, 0.0], -50.0, 0.0),
         ];
-        let s = particle_stresses(4, &bonds).unwrap();
+        let s = particle_stresses(4, &bonds, None).unwrap();
         assert_eq!(s.len(), 4);
         let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
         let s0 = s[0].0;
@@ -365,7 +394,7 @@ mod tests {
                 }
             }
         }
-        let s = particle_stresses(n as usize, &bonds).unwrap();
+        let s = particle_stresses(n as usize, &bonds, None).unwrap();
         let mut total = Sym3::default();
         for t in &s {
             total.add_assign(t);
@@ -511,13 +540,13 @@ mod tests {
     fn bad_bonds_and_volumes_are_errors() {
         let b = bond(0, 3, 0.1, [1.0, 0.0, 0.0], 1.0, 0.0);
         assert_eq!(
-            particle_stresses(3, &[b]),
+            particle_stresses(3, &[b], None),
             Err(ParticleStressError::BadIndex { i: 0, j: 3, n: 3 })
         );
         let mut nb = bond(0, 1, 0.1, [1.0, 0.0, 0.0], 1.0, 0.0);
         nb.f_spring = f64::INFINITY;
         assert_eq!(
-            particle_stresses(3, &[nb]),
+            particle_stresses(3, &[nb], None),
             Err(ParticleStressError::NonFiniteBond { i: 0, j: 1 })
         );
         let s = vec![Sym3::default(); 2];

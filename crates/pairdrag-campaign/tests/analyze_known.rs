@@ -1044,3 +1044,567 @@ fn bad_input_and_unfinished_runs() {
     assert!(msg.contains("no finished run"), "{msg}");
     assert!(msg.contains(&camp.display().to_string()), "{msg}");
 }
+
+/// One sample of a synthetic run written by [`write_synthetic`].
+struct Synthetic {
+    strain: f64,
+    pe: f64,
+    bonds: Vec<Bond>,
+    frame: Option<Frame>,
+    stress: StressParts,
+}
+
+/// σ parts from the bonds, σ = −(1/V) Σ r f n nᵀ with the true centre distance r = |d|.
+fn stress_with_distances(bonds: &[Bond], r: &[f64], v: f64) -> StressParts {
+    let mut lub = StressTensor::default();
+    let mut spring = StressTensor::default();
+    for (b, &r) in bonds.iter().zip(r) {
+        lub.add_dyad(-r * b.f_lub / v, b.n, b.n);
+        spring.add_dyad(-r * b.f_spring / v, b.n, b.n);
+    }
+    StressParts {
+        coat_lubrication: lub,
+        outer_lubrication: StressTensor::default(),
+        spring,
+        brownian: StressTensor::default(),
+    }
+}
+
+/// Writes a finished run folder (run.json, Parquet tables through the real writers,
+/// summary.json, DONE) from explicit samples.
+fn write_synthetic(
+    dir: &Path,
+    cfg: &RunConfig,
+    n: usize,
+    phi: f64,
+    lengths: [f64; 3],
+    samples: &[Synthetic],
+) {
+    let config_json = serde_json::to_string(cfg).unwrap();
+    let record = serde_json::json!({
+        "config": cfg,
+        "seed": cfg.system.seed,
+        "n": n,
+        "phi": phi,
+        "box_lengths": lengths,
+        "program": "analyze_known test",
+    });
+    std::fs::create_dir_all(dir).unwrap();
+    pairdrag_io::write_json_atomic(&dir.join("run.json"), &record).unwrap();
+    let options = WriterOptions {
+        stress: true,
+        bonds: true,
+        frames: samples.iter().any(|s| s.frame.is_some()),
+        compression: Compression::Zstd,
+        row_group_rows: 1000,
+        metadata: pairdrag_io::standard_metadata(&config_json, "6pi_eta_a3"),
+    };
+    let mut writers = RunWriters::create(dir, &options).unwrap();
+    // time advances by Δγ/γ̇ over the interval ending at each sample (at that sample's rate)
+    let mut time = 0.0;
+    for (k, s) in samples.iter().enumerate() {
+        if k > 0 {
+            time += (s.strain - samples[k - 1].strain) / s.pe;
+        } else {
+            time = s.strain / s.pe;
+        }
+        let sample = Sample {
+            index: k as u64,
+            strain: s.strain,
+            time,
+            dt: 1e-5,
+            step: 100 * k as u64,
+            pe: s.pe,
+            stress: s.stress,
+            solver_iterations: 10.0,
+            rejected_steps: 0,
+            background_drag_power: 0.0,
+            bonds: &s.bonds,
+            frame: s.frame.as_ref(),
+        };
+        writers.write_sample(&sample).unwrap();
+    }
+    writers.finish().unwrap();
+    // what a simulation's summary.json would say; stress-controlled runs must not use it
+    let summary = serde_json::json!({
+        "viscosity": 2.5,
+        "viscosity_err": 0.125,
+        "relative_viscosity": 1.0 + 0.75 * PI * 2.5,
+        "status": "done",
+    });
+    pairdrag_io::write_json_atomic(&dir.join("summary.json"), &summary).unwrap();
+    pairdrag_io::write_done(dir).unwrap();
+}
+
+// ---- a bidisperse crystal: CsCl structure ----
+//
+// Large spheres (a_L = 0.7, diameter 1.4) on a simple cubic lattice of spacing s = 1.41, small
+// ones (a_S = 0.5) at the cube centres; 3×3×3 cells, N = 54 (particles 0…26 large, as
+// `species_radii(54, 1.4, 0.5)` numbers them). Neighbours: L–L along the axes at s (gap 0.01,
+// coats in contact), L–S along the body diagonals at D = s√3/2 = 1.22110 (gap 0.0211, a pair
+// term but no contact), S–S at s (gap 0.41, beyond the cutoff).
+//
+// Radical cells (weights a²): the plane between S and L sits x_S = (D² + a_S² − a_L²)/(2D) from
+// S, so with Δ = a_L² − a_S² = 0.24 the S cell is the octahedron |u| + |v| + |w| ≤ ℓ,
+// ℓ = √3 x_S = 3s/4 − Δ/s, cut by the S–S bisectors |u|, |v|, |w| ≤ s/2 into six square caps of
+// height h = ℓ − s/2 = s/4 − Δ/s > 0 (a truncated octahedron, the BCC Voronoi cell when Δ = 0):
+//   V_S = (4/3) ℓ³ − 6 · (2/3) h³.
+// The L cells fill the rest of each cell: V_L = s³ − V_S. Every cell has 14 faces (8 hexagons
+// to the other species, 6 squares to its own).
+
+const CS_A_LARGE: f64 = 0.7;
+const CS_A_SMALL: f64 = 0.5;
+const CS_S: f64 = 1.41;
+const CS_CELLS: usize = 3;
+const CS_N: usize = 2 * CS_CELLS * CS_CELLS * CS_CELLS;
+
+fn cs_positions() -> Vec<[f64; 3]> {
+    let mut large = Vec::new();
+    let mut small = Vec::new();
+    for i in 0..CS_CELLS {
+        for j in 0..CS_CELLS {
+            for k in 0..CS_CELLS {
+                let c = [i, j, k].map(|c| c as f64 * CS_S);
+                large.push(c);
+                small.push(c.map(|x| x + 0.5 * CS_S));
+            }
+        }
+    }
+    large.extend(small);
+    large
+}
+
+fn cs_radii() -> Vec<f64> {
+    (0..CS_N)
+        .map(|p| if p < CS_N / 2 { CS_A_LARGE } else { CS_A_SMALL })
+        .collect()
+}
+
+fn cs_length() -> f64 {
+    CS_CELLS as f64 * CS_S
+}
+
+fn cs_config(frames: bool) -> RunConfig {
+    let mut c = config();
+    c.system.n = CS_N;
+    c.system.box_lengths = Some([cs_length(); 3]);
+    c.system.size_ratio = 2.0 * CS_A_LARGE;
+    c.system.large_fraction = 0.5;
+    c.run.frames_every = if frames { 1.0 / 3.0 } else { 0.0 };
+    c
+}
+
+/// The exact radical-cell volumes (V_L, V_S).
+fn cs_volumes() -> (f64, f64) {
+    let delta = CS_A_LARGE * CS_A_LARGE - CS_A_SMALL * CS_A_SMALL;
+    let l = 0.75 * CS_S - delta / CS_S;
+    let h = 0.25 * CS_S - delta / CS_S;
+    assert!(h > 0.0 && l < CS_S);
+    let v_small = 4.0 / 3.0 * l.powi(3) - 4.0 * h.powi(3);
+    (CS_S.powi(3) - v_small, v_small)
+}
+
+/// Bonds of the crystal in the box at `offset` (pairs with h < 0.25 by minimum image), with
+/// f_lub = F on the L–L bonds along y and 0 on all others; the centre distances beside them.
+fn cs_bonds(offset: f64) -> (Vec<Bond>, Vec<f64>) {
+    let bx = LeesEdwardsBox {
+        lengths: [cs_length(); 3],
+        offset,
+    };
+    let pos = cs_positions();
+    let radii = cs_radii();
+    let mut bonds = Vec::new();
+    let mut dist = Vec::new();
+    for i in 0..CS_N {
+        for j in i + 1..CS_N {
+            let d = bx.minimum_image([0, 1, 2].map(|c| pos[j][c] - pos[i][c]));
+            let r = d.iter().map(|c| c * c).sum::<f64>().sqrt();
+            let gap = r - (radii[i] + radii[j]);
+            if gap >= 0.25 {
+                continue;
+            }
+            let n = d.map(|c| c / r);
+            let f_lub = if n[1].abs() > 0.9 { F } else { 0.0 };
+            bonds.push(Bond {
+                i: i as u32,
+                j: j as u32,
+                gap,
+                n,
+                f_lub,
+                f_spring: 0.0,
+                in_contact: gap < 0.02,
+                class: BondClass::Compression,
+                sxy: -r * f_lub * n[0] * n[1],
+                n1: -r * f_lub * (n[0] * n[0] - n[1] * n[1]),
+            });
+            dist.push(r);
+        }
+    }
+    (bonds, dist)
+}
+
+fn write_cs_run(dir: &Path, frames: bool) {
+    let lengths = [cs_length(); 3];
+    let v = cs_length().powi(3);
+    let bx = LeesEdwardsBox::new(lengths);
+    let samples: Vec<Synthetic> = (0..=LAST)
+        .map(|k| {
+            let strain = strain_of(k);
+            // (γ Ly) mod Lx = k s (mod 3s): the crystal is periodic in every sheared box
+            let offset = bx.offset_for_strain(strain);
+            let (bonds, dist) = cs_bonds(offset);
+            Synthetic {
+                strain,
+                pe: PE,
+                stress: stress_with_distances(&bonds, &dist, v),
+                frame: frames.then(|| Frame {
+                    lees_edwards_offset: offset,
+                    positions: cs_positions(),
+                    velocities: vec![[0.0; 3]; CS_N],
+                    radii: cs_radii(),
+                }),
+                bonds,
+            }
+        })
+        .collect();
+    let phi = (CS_N / 2) as f64 * 4.0 / 3.0 * PI * (CS_A_LARGE.powi(3) + CS_A_SMALL.powi(3)) / v;
+    write_synthetic(dir, &cs_config(frames), CS_N, phi, lengths, &samples);
+}
+
+/// Radical cells, local φ, bond vectors and the N₂ lever arm of a bidisperse crystal.
+#[test]
+fn bidisperse_cscl_crystal() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("cscl");
+    write_cs_run(&run, true);
+    let (bonds, _) = cs_bonds(0.0);
+    let n_large = CS_N / 2;
+    // 6 axis neighbours per L (3 pairs each) and 8 S neighbours per L
+    assert_eq!(bonds.len(), 3 * n_large + 8 * n_large);
+    assert_eq!(bonds.iter().filter(|b| b.in_contact).count(), 3 * n_large);
+    let a = analyze(
+        &run,
+        Some(&tmp.path().join("out")),
+        &AnalyzeOptions::default(),
+    )
+    .unwrap();
+    assert!(a.failed.is_empty(), "{:?}", a.failed);
+    let p = &a.points[0];
+
+    // --- radical cells: exact volumes (physics.md §8.1, §8.8) ---
+    let (v_l, v_s) = cs_volumes();
+    let (v_sphere_l, v_sphere_s) = (
+        4.0 / 3.0 * PI * CS_A_LARGE.powi(3),
+        4.0 / 3.0 * PI * CS_A_SMALL.powi(3),
+    );
+    let (phi_l, phi_s) = (v_sphere_l / v_l, v_sphere_s / v_s);
+    // ℓ = 0.88729, h = 0.18229: V_S = 0.90717 d³ and V_L = 1.89605 d³, so the large spheres
+    // (1.43676 d³) fill φ_L = 0.7578 of their cells and the small ones (0.52360 d³) φ_S = 0.5772
+    assert!(
+        (v_s - 0.90717).abs() < 1e-5 && (v_l - 1.89605).abs() < 1e-5,
+        "{v_l} {v_s}"
+    );
+    assert!(
+        (phi_l - 0.7578).abs() < 1e-4 && (phi_s - 0.5772).abs() < 1e-4,
+        "{phi_l} {phi_s}"
+    );
+    let lp = &p.results.local_phi;
+    assert_eq!(lp.particles, (CS_N * PRODUCTION) as u64);
+    assert_close(lp.mean.unwrap(), 0.5 * (phi_l + phi_s), 1e-12, "mean φᵢ");
+    assert_close(
+        lp.harmonic_mean.unwrap(),
+        2.0 / (1.0 / phi_l + 1.0 / phi_s),
+        1e-12,
+        "harmonic mean",
+    );
+    // the cells tile the box: Σ vᵢ / Σ Vᵢ is the box φ
+    let phi_box = (v_sphere_l + v_sphere_s) / CS_S.powi(3);
+    assert_close(
+        lp.volume_fraction.unwrap(),
+        phi_box,
+        1e-12,
+        "volume fraction",
+    );
+    assert_close(mean(&a, "local_phi.volume_fraction"), phi_box, 1e-12, "key");
+    // two populations, half the cells each, in the bins of φ_L and φ_S
+    let in_bin = |phi: f64| {
+        lp.histogram
+            .iter()
+            .find(|(c, _)| (c - phi).abs() <= 0.005)
+            .map(|(_, d)| *d)
+            .unwrap_or(0.0)
+    };
+    assert_close(in_bin(phi_l) * 0.01, 0.5, 1e-12, "φ_L bin");
+    assert_close(in_bin(phi_s) * 0.01, 0.5, 1e-12, "φ_S bin");
+    // 14 faces per cell (8 + 6); the pair terms (8 L–S + 3 L–L per unit cell) are Voronoi
+    // pairs, and 11 of the 14 Voronoi pairs per unit cell carry one (S–S do not)
+    assert_eq!(scalar(&a, "voronoi.coordination"), (14.0, Some(0.0)));
+    assert_eq!(mean(&a, "voronoi.pair_terms_that_are_voronoi"), 1.0);
+    assert_close(
+        mean(&a, "voronoi.pairs_with_pair_term"),
+        11.0 / 14.0,
+        1e-12,
+        "Voronoi pairs with a pair term",
+    );
+
+    // --- contact network: bond vectors n (a_i + a_j + h) ---
+    // The contacts are the L–L bonds, a simple cubic network of spacing 1.41 wrapping the box
+    // in 3 dimensions. Vectors n (1 + h) = 1.01 n would close no loop onto a lattice vector
+    // and the run would fail.
+    assert_eq!(scalar(&a, "contact_coordination"), (3.0, Some(0.0)));
+    assert_close(
+        mean(&a, "contact_fraction"),
+        3.0 / 11.0,
+        1e-12,
+        "contact fraction",
+    );
+    assert_eq!(scalar(&a, "percolation_dimension"), (3.0, Some(0.0)));
+    assert_eq!(mean(&a, "largest_contact_cluster_fraction"), 0.5);
+    assert_eq!(mean(&a, "clusters.contact.wrapping_fraction"), 0.5);
+
+    // --- Table 1, N₂ with r = a_i + a_j + h = 1.41 ---
+    // Only the 27 L–L bonds along y carry a force (f = F, compression class): each adds
+    // −r F (n_y² − n_z²) = −1.41 F to V·N₂ and its stored n1 = +1.41 F to V·N₁; σxy = 0.
+    let c = n_large as f64 * 1.41 * F / (CS_S.powi(3) * 27.0 * PE);
+    let k = "table1.contact.lub_class.compression";
+    assert_close(mean(&a, &format!("{k}.n2_over_pe")), -c, 1e-12, "N2");
+    assert_close(mean(&a, &format!("{k}.n1_over_pe")), c, 1e-12, "N1");
+    assert!(mean(&a, &format!("{k}.visco")).abs() < 1e-12);
+    assert_eq!(
+        mean(&a, &format!("{k}.bonds_per_sample")),
+        3.0 * n_large as f64
+    );
+
+    // Without frames the radii come from the config (size_ratio 1.4, large_fraction 0.5:
+    // particles 0…26 large), and the contact network still closes.
+    let bare = tmp.path().join("cscl_no_frames");
+    write_cs_run(&bare, false);
+    let b = analyze(
+        &bare,
+        Some(&tmp.path().join("out2")),
+        &AnalyzeOptions::default(),
+    )
+    .unwrap();
+    assert!(b.failed.is_empty(), "{:?}", b.failed);
+    assert_eq!(scalar(&b, "percolation_dimension"), (3.0, Some(0.0)));
+    assert_close(
+        mean(&b, "table1.contact.lub_class.compression.n2_over_pe"),
+        -c,
+        1e-12,
+        "N2 without frames",
+    );
+    assert_eq!(b.points[0].results.local_phi.particles, 0);
+}
+
+// ---- a stress-controlled run: the FCC crystal at a fluctuating rate ----
+
+/// Imposed shear stress of the stress-controlled runs, kT/d³.
+const SIGMA: f64 = 50.0;
+
+/// Realised rate of sample k: about 1000, varying by ±20 % (times `scale`); the warm-up
+/// sample has 50× that, which must not enter ⟨γ̇⟩.
+fn realised_rate(k: u64, scale: f64) -> f64 {
+    let r = scale * PE * (1.0 + 0.2 * (k as f64).sin());
+    if k == 0 {
+        50.0 * r
+    } else {
+        r
+    }
+}
+
+fn stress_config() -> RunConfig {
+    let mut c = config();
+    c.flow.pe = None;
+    c.flow.shear_stress = Some(SIGMA);
+    c
+}
+
+/// The FCC crystal with equal forces, sampled at the rates `realised_rate(k, scale)`.
+fn write_stress_run(dir: &Path, scale: f64) -> Vec<Synthetic> {
+    let cfg = stress_config();
+    assert_eq!(cfg.shear_rate(), None);
+    let bx = LeesEdwardsBox::new([box_length(); 3]);
+    let samples: Vec<Synthetic> = (0..=LAST)
+        .map(|k| {
+            let bonds = bonds_of(k, &equal_forces());
+            let strain = strain_of(k);
+            Synthetic {
+                strain,
+                pe: realised_rate(k, scale),
+                stress: stress_of(&bonds),
+                frame: Some(frame_of(bx.offset_for_strain(strain))),
+                bonds,
+            }
+        })
+        .collect();
+    write_synthetic(dir, &cfg, N, phi_fcc(), [box_length(); 3], &samples);
+    samples
+}
+
+/// Time averages over the production samples (strain ≥ warm-up: samples 1…), as defined for
+/// stress control: sample k ≥ 2 stands for the interval ending at it, Δt_k = Δγ_k/γ̇_k, and
+/// the result is (Σ x_k Δt_k / Σ Δγ_k, Σ Δγ_k / Σ Δt_k) = (⟨x⟩_t/⟨γ̇⟩_t, ⟨γ̇⟩_t).
+fn production_means(samples: &[Synthetic], x: fn(&Synthetic) -> f64) -> (f64, f64) {
+    let prod = &samples[1..];
+    let (mut xt, mut dg, mut dt) = (0.0, 0.0, 0.0);
+    for w in prod.windows(2) {
+        let g = w[1].strain - w[0].strain;
+        let t = g / w[1].pe;
+        xt += x(&w[1]) * t;
+        dg += g;
+        dt += t;
+    }
+    (xt / dg, dg / dt)
+}
+
+/// Under stress control Pe is the time-averaged realised rate and every σ/Pe a ratio of time
+/// averages: the viscosity is ⟨σxy⟩_t/⟨γ̇⟩_t (not ⟨σxy/γ̇⟩ over samples).
+#[test]
+fn stress_controlled_run_uses_the_mean_realised_rate() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("stress");
+    let samples = write_stress_run(&run, 1.0);
+    let out = tmp.path().join("out");
+    let a = analyze(&run, Some(&out), &AnalyzeOptions::default()).unwrap();
+    assert!(a.failed.is_empty(), "{:?}", a.failed);
+    let p = &a.points[0];
+
+    let (visco_t, rate) = production_means(&samples, |s| s.stress.total().xy);
+    assert_close(p.pe, rate, 1e-12, "Pe");
+    assert_eq!(p.shear_stress, Some(SIGMA));
+    assert_eq!(
+        p.grid_point,
+        [
+            (
+                "system.phi".to_string(),
+                pairdrag_campaign::spec::format_f64(phi_fcc())
+            ),
+            ("flow.shear_stress".to_string(), "50".to_string()),
+            ("system.n".to_string(), N.to_string()),
+        ]
+    );
+    // ⟨γ̇⟩_t = the harmonic mean of 1000 (1 + 0.2 sin k), k = 2…10, = 993.58 (the arithmetic
+    // mean of the production samples' rates is 1028.2: samples are spaced in strain)
+    assert!((rate - 993.58).abs() < 0.01, "{rate}");
+    let (r, r_err) = scalar(&a, "shear_rate");
+    assert_close(r, rate, 1e-12, "shear_rate");
+    assert!(r_err.unwrap() > 0.0);
+
+    // viscosity = ⟨σxy⟩_t/⟨γ̇⟩_t; the mean of σxy/γ̇ over samples differs by ~1 %
+    let (visco, visco_err) = scalar(&a, "viscosity");
+    assert_close(visco, visco_t, 1e-12, "viscosity");
+    let per_sample: f64 = samples[1..]
+        .iter()
+        .map(|s| s.stress.total().xy / s.pe)
+        .sum::<f64>()
+        / PRODUCTION as f64;
+    assert!(
+        (per_sample / visco - 1.0).abs() > 1e-3,
+        "{per_sample} vs {visco}"
+    );
+    // delta-method error: 9 intervals, 4 blocks of 2 (the last interval is left over); Δγ is
+    // the same for every interval, so the residuals are X_k − R·Δγ and
+    // err = sd(X_k)/√4/Δγ with X_k the block means of σxy Δt
+    let sxy = samples[1].stress.total().xy;
+    let x: Vec<f64> = samples[1..]
+        .windows(2)
+        .map(|w| sxy * (w[1].strain - w[0].strain) / w[1].pe)
+        .collect();
+    let blocks: Vec<f64> = x[..8].chunks(2).map(|c| (c[0] + c[1]) / 2.0).collect();
+    let x_bar = blocks.iter().sum::<f64>() / 4.0;
+    let sd = (blocks.iter().map(|y| (y - x_bar).powi(2)).sum::<f64>() / 3.0).sqrt();
+    assert_close(
+        visco_err.unwrap(),
+        sd / 2.0 / (1.0 / 3.0),
+        1e-6,
+        "visco err",
+    );
+    assert_close(
+        mean(&a, "relative_viscosity"),
+        1.0 + 0.75 * PI * visco,
+        1e-15,
+        "relative viscosity",
+    );
+    let (n1, _) = production_means(&samples, |s| s.stress.total().n1());
+    assert_close(mean(&a, "n1_over_pe"), n1, 1e-12, "N1/Pe");
+    assert_eq!(mean(&a, "brownian_viscosity"), 0.0);
+
+    // Table 1 and the stress parts normalise by the same ⟨γ̇⟩: the contact total is 2cF with
+    // c = N r/(2 V ⟨γ̇⟩) (cf. the rate-controlled crystal, where ⟨γ̇⟩ = Pe)
+    let c = N as f64 * R / (2.0 * volume() * rate);
+    assert_close(
+        mean(&a, "table1.contact.lub_class.total.visco"),
+        2.0 * c * F,
+        1e-12,
+        "Table 1",
+    );
+    assert_close(
+        mean(&a, "stress_parts.coat_lubrication.visco"),
+        2.0 * c * F,
+        1e-12,
+        "lub part",
+    );
+    // force bins: ⟨Pe⟩ = 994 rounded to 100 · 2³, width 8 kT/d
+    assert_eq!(p.results.forces.bin_width, 8.0);
+
+    // the report and the figure names label the point by its stress
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("Stress-controlled points"), "{report}");
+    assert!(report.contains("(σxy = 50)"), "{report}");
+    assert!(
+        pngs(&out)
+            .iter()
+            .any(|f| f.to_string_lossy().contains("stress50")),
+        "{:?}",
+        pngs(&out)
+    );
+    let on_disk = json(&out.join("analysis.json"));
+    assert_eq!(on_disk["points"][0]["shear_stress"], SIGMA);
+}
+
+/// Two replicas of one stress-controlled grid point realise different rates: the point's Pe is
+/// the mean of their ⟨γ̇⟩, and their force histograms (bins 8 and 16 kT/d) merge.
+#[test]
+fn stress_controlled_replicas_merge() {
+    let tmp = tempfile::tempdir().unwrap();
+    let camp = tmp.path().join("camp");
+    let folder = |rep: u32| format!("phi=0.7187/shear_stress=50/n={N}/rep={rep}");
+    let manifest = Manifest {
+        campaign: "stress".into(),
+        runs: (0..2u32)
+            .map(|rep| ManifestEntry {
+                folder: PathBuf::from(folder(rep)),
+                grid_point: vec![("flow.shear_stress".into(), "50".into())],
+                ..entry(rep as usize, &folder(rep), rep, RunState::Done)
+            })
+            .collect(),
+    };
+    std::fs::create_dir_all(&camp).unwrap();
+    pairdrag_io::write_json_atomic(&camp.join("manifest.json"), &manifest).unwrap();
+    let s0 = write_stress_run(&camp.join(folder(0)), 1.0);
+    let s1 = write_stress_run(&camp.join(folder(1)), 1.6);
+    let a = analyze(&camp, None, &AnalyzeOptions::default()).unwrap();
+    assert!(a.failed.is_empty(), "{:?}", a.failed);
+    assert_eq!((a.points.len(), a.runs.len()), (1, 2));
+    let p = &a.points[0];
+    let rates = [&s0, &s1].map(|s| production_means(s, |s| s.stress.total().xy));
+    assert_close(p.pe, (rates[0].1 + rates[1].1) / 2.0, 1e-12, "Pe");
+    assert_eq!(p.shear_stress, Some(SIGMA));
+    // ⟨Pe⟩ = 994 and 1590: bins of 8 and 16 kT/d, merged at 16
+    for (run, width) in a.runs.iter().zip([8.0, 16.0]) {
+        assert_eq!(run.results.forces.bin_width, width);
+    }
+    assert_eq!(p.results.forces.bin_width, 16.0);
+    assert_eq!(
+        p.results.forces.classes[0].bonds,
+        2 * (3 * N * PRODUCTION) as u64
+    );
+    // the replica mean of the two ⟨σxy⟩_t/⟨γ̇⟩_t
+    let v = rates.map(|(visco, _)| visco);
+    assert_close(
+        mean(&a, "viscosity"),
+        (v[0] + v[1]) / 2.0,
+        1e-15,
+        "viscosity",
+    );
+}

@@ -22,6 +22,7 @@
 //! | `viscosity`, `n1_over_pe`, `n2_over_pe` | f64 | σxy/Pe, N₁/Pe, N₂/Pe |
 //! | `solver_iterations` | f64 | mean CG iterations per solve since the previous sample |
 //! | `rejected_steps` | u64 | rejected steps so far |
+//! | `shear_rate` | f64 | γ̇τ_a of the sampled step: the imposed Pe under rate control (a constant column, dictionary-encoded), the realised rate under stress control |
 //!
 //! ## `bonds.parquet`: one row per bond (pair inside the drag cutoff) per sample
 //!
@@ -30,7 +31,7 @@
 //! | `sample` | u64 | sample index |
 //! | `strain` | f64 | strain of the sample |
 //! | `i`, `j` | u32 | particle ids |
-//! | `gap` | f64 | surface gap h = r − d |
+//! | `gap` | f64 | surface gap h = r − (a_i + a_j) |
 //! | `nx`, `ny`, `nz` | f64 | unit vector from i to j (minimum image) |
 //! | `f_lub`, `f_spring`, `f_total` | f64 | normal forces, positive = pushes the pair apart |
 //! | `in_contact` | bool | coats touch (h < 2δ) |
@@ -46,12 +47,17 @@
 //! | `particle` | u32 | particle id |
 //! | `x`, `y`, `z` | f64 | position wrapped into the box |
 //! | `ux`, `uy`, `uz` | f64 | non-affine velocity u = v − γ̇ y e_x |
+//! | `radius` | f64 | particle radius a_i in d (0.5 for the monodisperse default; dictionary-encoded, so it costs a few bytes per row group) |
 //!
 //! All columns are non-nullable. Every file carries key-value metadata (see
 //! [`standard_metadata`]): `pairdrag.schema_version`, `pairdrag.units.{length,force,time,stress}`,
 //! `pairdrag.pe_convention` and `pairdrag.run_config` (the resolved run config as JSON).
 //! `stress.parquet` closes a row group every 4096 rows, the others every `row_group_rows` rows,
 //! so writer memory is bounded.
+//!
+//! Schema version 2 added `shear_rate` and `radius`. The readers accept version-1 files
+//! without them: [`read_stress`] then gives the rate of the run config in the file metadata
+//! (version-1 runs were all rate-controlled), [`read_frames`] radii of [`DEFAULT_RADIUS`].
 //!
 //! ## Temporary names
 //!
@@ -80,11 +86,11 @@ pub use pairdrag_core::config::Compression;
 pub use reader::{
     count_row_groups, count_rows, for_each_f64_columns, read_bond_samples, read_frames,
     read_metadata, read_metadata_value, read_stress, SampleBonds, SampleFrame, SampleStream,
-    StressRow,
+    StressRow, DEFAULT_RADIUS,
 };
 pub use schema::{
     bonds_schema, frames_schema, standard_metadata, stress_schema, BONDS_FILE, DONE_FILE,
-    FRAMES_FILE, SCHEMA_VERSION, STRESS_FILE, STRESS_ROWS_PER_GROUP, TMP_SUFFIX,
+    FRAMES_FILE, LATER_COLUMNS, SCHEMA_VERSION, STRESS_FILE, STRESS_ROWS_PER_GROUP, TMP_SUFFIX,
 };
 pub use segments::{remove_segments, segments_complete, SegmentedWriters, PARTS_DIR};
 pub use writer::{RunWriters, WriterOptions};

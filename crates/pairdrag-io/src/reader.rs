@@ -1,5 +1,6 @@
 //! Readers for the run's Parquet files (tests, `pairdrag analyze`, status checks).
 
+use std::borrow::Cow;
 use std::collections::VecDeque;
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -8,13 +9,17 @@ use arrow_array::{
     Array, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
 };
 use arrow_schema::Schema;
-use pairdrag_core::{Bond, BondClass, Frame, StressParts, StressTensor};
+use pairdrag_core::{Bond, BondClass, Frame, RunConfig, StressParts, StressTensor};
 use parquet::arrow::arrow_reader::{ParquetRecordBatchReader, ParquetRecordBatchReaderBuilder};
 
 use crate::error::IoError;
 use crate::schema::{
-    bonds_schema, frames_schema, stress_schema, STRESS_PART_PREFIXES, TENSOR_COMPONENTS,
+    bonds_schema, frames_schema, stress_schema, LATER_COLUMNS, STRESS_PART_PREFIXES,
+    TENSOR_COMPONENTS,
 };
+
+/// Radius (d) of every particle in a frames.parquet file without a `radius` column.
+pub const DEFAULT_RADIUS: f64 = 0.5;
 
 /// One row of `stress.parquet`.
 #[derive(Clone, Debug, PartialEq)]
@@ -33,6 +38,10 @@ pub struct StressRow {
     pub n2_over_pe: f64,
     pub solver_iterations: f64,
     pub rejected_steps: u64,
+    /// Column `shear_rate`: γ̇τ_a of the sampled step (the imposed Pe under rate control, the
+    /// realised rate under stress control). Files written before the column existed (all
+    /// rate-controlled) get the rate of the run config in their metadata.
+    pub shear_rate: f64,
 }
 
 fn open(path: &Path) -> Result<ParquetRecordBatchReaderBuilder<File>, IoError> {
@@ -98,11 +107,13 @@ fn tensor_at(cols: &[&[f64]; 6], r: usize) -> StressTensor {
 }
 
 /// Checks that the file has every column of `expected` with the same type (extra columns are
-/// allowed, so later schema versions that add columns stay readable).
+/// allowed, so later schema versions that add columns stay readable; the [`LATER_COLUMNS`]
+/// may be missing, as in files written before they existed).
 fn check_schema(found: &Schema, expected: &Schema, path: &Path) -> Result<(), IoError> {
     for field in expected.fields() {
         match found.field_with_name(field.name()) {
             Ok(f) if f.data_type() == field.data_type() => {}
+            Err(_) if LATER_COLUMNS.contains(&field.name().as_str()) => {}
             Ok(f) => {
                 return Err(IoError::invalid(
                     path,
@@ -125,10 +136,37 @@ fn check_schema(found: &Schema, expected: &Schema, path: &Path) -> Result<(), Io
     Ok(())
 }
 
+/// The shear rate of a file without a `shear_rate` column: the rate-control Pe of the run
+/// config stored in its `pairdrag.run_config` metadata (every such file is rate-controlled).
+fn rate_from_metadata(
+    builder: &ParquetRecordBatchReaderBuilder<File>,
+    path: &Path,
+) -> Result<f64, IoError> {
+    let config = builder
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .into_iter()
+        .flatten()
+        .find(|kv| kv.key == "pairdrag.run_config")
+        .and_then(|kv| kv.value.as_deref())
+        .and_then(|json| serde_json::from_str::<RunConfig>(json).ok());
+    config.and_then(|c| c.shear_rate()).ok_or_else(|| {
+        IoError::invalid(
+            path,
+            "no column `shear_rate`, and no rate-controlled run config in the file metadata",
+        )
+    })
+}
+
 /// Reads every row of a `stress.parquet` file, in file order.
 pub fn read_stress(path: &Path) -> Result<Vec<StressRow>, IoError> {
     let builder = open(path)?;
     check_schema(builder.schema(), &stress_schema(), path)?;
+    let fallback_rate = match builder.schema().field_with_name("shear_rate") {
+        Ok(_) => None,
+        Err(_) => Some(rate_from_metadata(&builder, path)?),
+    };
     let reader = builder.build().map_err(|e| IoError::parquet(path, e))?;
     let mut rows = Vec::new();
     for batch in reader {
@@ -149,6 +187,10 @@ pub fn read_stress(path: &Path) -> Result<Vec<StressRow>, IoError> {
         let n2_over_pe = f64_col(&batch, "n2_over_pe", path)?;
         let solver_iterations = f64_col(&batch, "solver_iterations", path)?;
         let rejected_steps = u64_col(&batch, "rejected_steps", path)?;
+        let shear_rate: Cow<[f64]> = match fallback_rate {
+            Some(rate) => Cow::Owned(vec![rate; batch.num_rows()]),
+            None => Cow::Borrowed(f64_col(&batch, "shear_rate", path)?),
+        };
         rows.extend((0..batch.num_rows()).map(|r| StressRow {
             sample: sample[r],
             strain: strain[r],
@@ -167,6 +209,7 @@ pub fn read_stress(path: &Path) -> Result<Vec<StressRow>, IoError> {
             n2_over_pe: n2_over_pe[r],
             solver_iterations: solver_iterations[r],
             rejected_steps: rejected_steps[r],
+            shear_rate: shear_rate[r],
         }));
     }
     Ok(rows)
@@ -214,7 +257,8 @@ pub struct SampleBonds {
     pub bonds: Vec<Bond>,
 }
 
-/// One frame of `frames.parquet`: positions (wrapped) and non-affine velocities, by particle id.
+/// One frame of `frames.parquet`: positions (wrapped), non-affine velocities and radii, by
+/// particle id (radii [`DEFAULT_RADIUS`] in files without a `radius` column).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SampleFrame {
     pub sample: u64,
@@ -389,6 +433,10 @@ fn parse_frames(
     for (slot, name) in c.iter_mut().zip(cols) {
         *slot = f64_col(batch, name, path)?;
     }
+    let radius = match batch.schema().field_with_name("radius") {
+        Ok(_) => Some(f64_col(batch, "radius", path)?),
+        Err(_) => None,
+    };
     for r in 0..batch.num_rows() {
         if !matches!(current, Some(f) if f.sample == sample[r]) {
             if let Some(f) = current.take() {
@@ -422,6 +470,7 @@ fn parse_frames(
         }
         f.frame.positions.push([c[0][r], c[1][r], c[2][r]]);
         f.frame.velocities.push([c[3][r], c[4][r], c[5][r]]);
+        f.frame.radii.push(radius.map_or(DEFAULT_RADIUS, |a| a[r]));
     }
     Ok(())
 }

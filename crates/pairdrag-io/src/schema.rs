@@ -5,8 +5,10 @@ use std::sync::Arc;
 
 use arrow_schema::{DataType, Field, Schema, SchemaRef};
 
-/// Version of the table layout, stored as `pairdrag.schema_version`.
-pub const SCHEMA_VERSION: &str = "1";
+/// Version of the table layout, stored as `pairdrag.schema_version`. "2" added
+/// `stress.parquet`'s `shear_rate` and `frames.parquet`'s `radius`; the readers accept
+/// version-1 files (see [`LATER_COLUMNS`]).
+pub const SCHEMA_VERSION: &str = "2";
 
 pub const STRESS_FILE: &str = "stress.parquet";
 pub const BONDS_FILE: &str = "bonds.parquet";
@@ -21,6 +23,11 @@ pub const STRESS_ROWS_PER_GROUP: usize = 4096;
 
 /// Column-name prefixes of the stress parts, in file order (the total has no prefix).
 pub const STRESS_PART_PREFIXES: [&str; 4] = ["coat_lub_", "outer_lub_", "spring_", "brownian_"];
+
+/// Columns added after the first files were written: a reader accepts files without them
+/// (`shear_rate` of stress.parquet is then the run config's rate, `radius` of frames.parquet
+/// is 0.5, the monodisperse default).
+pub const LATER_COLUMNS: [&str; 2] = ["shear_rate", "radius"];
 
 /// Tensor component suffixes, in file order.
 pub const TENSOR_COMPONENTS: [&str; 6] = ["xx", "yy", "zz", "xy", "xz", "yz"];
@@ -49,6 +56,7 @@ pub fn stress_schema() -> SchemaRef {
         field("n2_over_pe", DataType::Float64),
         field("solver_iterations", DataType::Float64),
         field("rejected_steps", DataType::UInt64),
+        field("shear_rate", DataType::Float64),
     ]);
     Arc::new(Schema::new(fields))
 }
@@ -87,6 +95,7 @@ pub fn frames_schema() -> SchemaRef {
         field("ux", DataType::Float64),
         field("uy", DataType::Float64),
         field("uz", DataType::Float64),
+        field("radius", DataType::Float64),
     ]))
 }
 
@@ -115,14 +124,37 @@ mod tests {
     fn stress_schema_has_all_columns_in_order() {
         let s = stress_schema();
         let names: Vec<&str> = s.fields().iter().map(|f| f.name().as_str()).collect();
-        assert_eq!(names.len(), 5 + 5 * 6 + 5);
+        assert_eq!(names.len(), 5 + 5 * 6 + 6);
         assert_eq!(
             &names[..6],
             &["sample", "strain", "time", "dt", "step", "sxx"]
         );
         assert!(names.contains(&"coat_lub_sxy"));
         assert!(names.contains(&"brownian_syz"));
-        assert_eq!(names.last(), Some(&"rejected_steps"));
+        assert_eq!(names[names.len() - 2], "rejected_steps");
+        assert_eq!(names.last(), Some(&"shear_rate"));
         assert!(s.fields().iter().all(|f| !f.is_nullable()));
+    }
+
+    #[test]
+    fn frames_schema_ends_with_the_radius() {
+        let s = frames_schema();
+        let names: Vec<&str> = s.fields().iter().map(|f| f.name().as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "sample",
+                "strain",
+                "lees_edwards_offset",
+                "particle",
+                "x",
+                "y",
+                "z",
+                "ux",
+                "uy",
+                "uz",
+                "radius"
+            ]
+        );
     }
 }

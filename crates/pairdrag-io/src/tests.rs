@@ -73,7 +73,10 @@ fn frame(index: u64) -> Frame {
         velocities: (0..N_PARTICLES)
             .map(|p| [0.01 * p as f64, -s, 1.0])
             .collect(),
-        radii: vec![0.5; N_PARTICLES],
+        // bidisperse: particles 0..4 large (diameter 1.4), the rest 0.5
+        radii: (0..N_PARTICLES)
+            .map(|p| if p < 4 { 0.7 } else { 0.5 })
+            .collect(),
     }
 }
 
@@ -217,7 +220,7 @@ fn assert_standard_metadata(path: &Path) {
             .map(|(_, v)| v.clone())
             .unwrap_or_else(|| panic!("{}: no metadata key {key}", path.display()))
     };
-    assert_eq!(get("pairdrag.schema_version"), "1");
+    assert_eq!(get("pairdrag.schema_version"), "2");
     assert_eq!(get("pairdrag.units.length"), "d");
     assert_eq!(get("pairdrag.units.force"), "kT/d");
     assert_eq!(get("pairdrag.units.time"), "6 pi eta a^3 / kT");
@@ -350,6 +353,7 @@ fn writes_three_tables_with_several_row_groups() {
             "{name}"
         );
     }
+    assert_eq!(f64s(&f, "radius"), per_row(&|s, p| frame(s).radii[p]));
 
     // stress: one row per sample, exact values.
     let stress_path = run.join(STRESS_FILE);
@@ -371,8 +375,10 @@ fn writes_three_tables_with_several_row_groups() {
         assert_eq!(row.n2_over_pe, s.n2_over_pe());
         assert_eq!(row.solver_iterations, s.solver_iterations);
         assert_eq!(row.rejected_steps, s.rejected_steps);
+        assert_eq!(row.shear_rate, PE);
     }
     let (st, _) = read_batches(&stress_path);
+    assert_eq!(f64s(&st, "shear_rate"), vec![PE; n_samples as usize]);
     assert_eq!(
         f64s(&st, "coat_lub_sxy"),
         (0..n_samples)
@@ -774,4 +780,198 @@ fn bond_columns_use_the_size_tuned_encodings_and_round_trip_exactly() {
             );
         }
     }
+}
+
+/// Rewrites `path` without column `drop` (as a version-1 writer would have written it),
+/// keeping `metadata` as the file's key-value metadata.
+fn rewrite_without(path: &Path, out: &Path, drop: &str, metadata: Vec<(String, String)>) {
+    use parquet::file::metadata::KeyValue;
+    use parquet::file::properties::WriterProperties;
+    let (batches, _) = read_batches(path);
+    let schema = batches[0].schema();
+    let keep: Vec<usize> = (0..schema.fields().len())
+        .filter(|&k| schema.field(k).name() != drop)
+        .collect();
+    assert_eq!(
+        keep.len() + 1,
+        schema.fields().len(),
+        "{drop} not in the file"
+    );
+    let projected = schema.project(&keep).unwrap();
+    let props = WriterProperties::builder()
+        .set_key_value_metadata(Some(
+            metadata
+                .into_iter()
+                .map(|(k, v)| KeyValue::new(k, v))
+                .collect(),
+        ))
+        .build();
+    let mut w = parquet::arrow::ArrowWriter::try_new(
+        File::create(out).unwrap(),
+        std::sync::Arc::new(projected),
+        Some(props),
+    )
+    .unwrap();
+    for b in &batches {
+        w.write(&b.project(&keep).unwrap()).unwrap();
+    }
+    w.close().unwrap();
+}
+
+/// Under stress control the rate changes every sample: `shear_rate` holds it bit-exactly and
+/// `viscosity` is σxy over that sample's rate.
+#[test]
+fn stress_controlled_rates_round_trip_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let opts = WriterOptions {
+        bonds: false,
+        frames: false,
+        ..options(1024)
+    };
+    let mut writers = RunWriters::create(dir.path(), &opts).unwrap();
+    let rate = |k: u64| match k {
+        3 => f64::MIN_POSITIVE,
+        4 => 1e-310,
+        _ => 40.0 + 20.0 * (0.37 * k as f64).sin() + 1e-9 * k as f64,
+    };
+    let n = STRESS_ROWS_PER_GROUP as u64 + 500;
+    for k in 0..n {
+        let mut s = sample(k, &[], None);
+        s.pe = rate(k);
+        writers.write_sample(&s).unwrap();
+    }
+    writers.finish().unwrap();
+    let rows = read_stress(&dir.path().join(STRESS_FILE)).unwrap();
+    assert_eq!(rows.len(), n as usize);
+    for (k, row) in (0..n).zip(&rows) {
+        assert_eq!(row.shear_rate.to_bits(), rate(k).to_bits(), "sample {k}");
+        assert_eq!(row.viscosity, parts(k).total().xy / rate(k));
+        assert_eq!(row.n1_over_pe, parts(k).total().n1() / rate(k));
+    }
+}
+
+/// Compressed bytes and encodings of column `name` in every row group of `path`.
+fn column_chunks(path: &Path, name: &str) -> Vec<(i64, Vec<parquet::basic::Encoding>)> {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    let reader = SerializedFileReader::new(File::open(path).unwrap()).unwrap();
+    reader
+        .metadata()
+        .row_groups()
+        .iter()
+        .map(|rg| {
+            let c = rg
+                .columns()
+                .iter()
+                .find(|c| c.column_path().string() == name)
+                .unwrap_or_else(|| panic!("no column {name}"));
+            (c.compressed_size(), c.encodings().collect())
+        })
+        .collect()
+}
+
+/// `radius` and a rate-controlled `shear_rate` are constant (or two-valued) columns:
+/// dictionary-encoded, they cost a few bytes per row group even uncompressed. A
+/// stress-controlled `shear_rate` falls back to PLAIN and costs about 8 bytes per row, as the
+/// other stress columns.
+#[test]
+fn constant_columns_cost_almost_nothing() {
+    use parquet::basic::Encoding;
+    let write = |dir: &Path, varying: bool| {
+        let opts = WriterOptions {
+            compression: Compression::None,
+            ..options(4096)
+        };
+        let mut writers = RunWriters::create(dir, &opts).unwrap();
+        for k in 0..STRESS_ROWS_PER_GROUP as u64 {
+            let f = frame(k);
+            let mut s = sample(k, &[], Some(&f));
+            if varying {
+                s.pe = PE + 1e-3 * k as f64;
+            }
+            writers.write_sample(&s).unwrap();
+        }
+        writers.finish().unwrap();
+    };
+    let constant = tempfile::tempdir().unwrap();
+    write(constant.path(), false);
+    let rows = STRESS_ROWS_PER_GROUP as i64;
+    for (size, encodings) in column_chunks(&constant.path().join(STRESS_FILE), "shear_rate") {
+        assert!(
+            encodings.contains(&Encoding::RLE_DICTIONARY),
+            "{encodings:?}"
+        );
+        assert!(
+            size < 200,
+            "constant shear_rate: {size} bytes for {rows} rows"
+        );
+    }
+    // 4096 frames × 12 particles, two radii (0.7 for particles 0..4, 0.5 for the rest)
+    let frames = column_chunks(&constant.path().join(FRAMES_FILE), "radius");
+    assert_eq!(frames.len(), (rows as usize * N_PARTICLES).div_ceil(4096));
+    for (size, encodings) in &frames {
+        assert!(
+            encodings.contains(&Encoding::RLE_DICTIONARY),
+            "{encodings:?}"
+        );
+        // 4096 rows alternating in runs of 4 and 8: bit-packed dictionary indices, about two
+        // bits per row (≈ 900 bytes), against 8 bytes per row for PLAIN doubles
+        assert!(*size < 1024, "radius: {size} bytes for 4096 rows");
+    }
+    let x = column_chunks(&constant.path().join(FRAMES_FILE), "x");
+    assert!(x.iter().all(|(size, _)| *size >= 8 * 4096));
+
+    let varying = tempfile::tempdir().unwrap();
+    write(varying.path(), true);
+    for (size, encodings) in column_chunks(&varying.path().join(STRESS_FILE), "shear_rate") {
+        assert!(encodings.contains(&Encoding::PLAIN), "{encodings:?}");
+        // the first mini-batch (1024 rows) is dictionary-encoded before the fallback: at most
+        // 8 bytes per row plus its 8 KB dictionary and the index bits (measured 32.9 KB)
+        assert!(
+            size < 8 * rows + 10 * 1024,
+            "varying shear_rate: {size} bytes for {rows} rows"
+        );
+    }
+    let back = read_stress(&varying.path().join(STRESS_FILE)).unwrap();
+    assert!(back
+        .iter()
+        .enumerate()
+        .all(|(k, r)| r.shear_rate == PE + 1e-3 * k as f64));
+}
+
+/// Files written before `radius` and `shear_rate` existed still read: radii 0.5, and the rate
+/// of the run config in the metadata.
+#[test]
+fn files_without_the_new_columns_still_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let mut writers = RunWriters::create(&run, &options(5)).unwrap();
+    feed(&mut writers, 6);
+    writers.finish().unwrap();
+    let meta = options(5).metadata;
+
+    let old_frames = dir.path().join("old_frames.parquet");
+    rewrite_without(&run.join(FRAMES_FILE), &old_frames, "radius", meta.clone());
+    let frames: Vec<SampleFrame> = read_frames(&old_frames)
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap();
+    assert_eq!(frames.len(), 3);
+    for f in &frames {
+        let mut want = frame(f.sample);
+        want.radii = vec![DEFAULT_RADIUS; N_PARTICLES];
+        assert_eq!(f.frame, want);
+    }
+
+    let old_stress = dir.path().join("old_stress.parquet");
+    rewrite_without(&run.join(STRESS_FILE), &old_stress, "shear_rate", meta);
+    let old = read_stress(&old_stress).unwrap();
+    let new = read_stress(&run.join(STRESS_FILE)).unwrap();
+    assert_eq!(old, new);
+    assert!(old.iter().all(|r| r.shear_rate == PE));
+
+    // without the column and without a run config there is no rate to give
+    let bare = dir.path().join("bare_stress.parquet");
+    rewrite_without(&run.join(STRESS_FILE), &bare, "shear_rate", vec![]);
+    let e = read_stress(&bare).unwrap_err().to_string();
+    assert!(e.contains("shear_rate") && e.contains("bare_stress"), "{e}");
 }

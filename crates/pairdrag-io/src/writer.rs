@@ -41,6 +41,18 @@ const BYTE_STREAM_SPLIT_COLUMNS: [&str; 9] = [
     "gap", "nx", "ny", "nz", "f_lub", "f_spring", "f_total", "sxy", "n1",
 ];
 
+/// Float columns that are usually constant or take a few values, written dictionary-encoded
+/// (RLE_DICTIONARY): a constant column costs a few bytes per row group. `radius` of
+/// `frames.parquet` takes one value per species; `shear_rate` of `stress.parquet` is the
+/// imposed Pe under rate control. Under stress control the rate changes every sample, and
+/// [`VARYING_DICTIONARY_BYTES`] makes such a column fall back to PLAIN (as the other stress
+/// floats) after its first mini-batch of a row group.
+const DICTIONARY_COLUMNS: [&str; 2] = ["radius", "shear_rate"];
+
+/// Dictionary page limit of `shear_rate`: 128 distinct values, far more than a rate-controlled
+/// run has (1) and far fewer than a stress-controlled one (one per sample).
+const VARYING_DICTIONARY_BYTES: usize = 1024;
+
 /// Integer columns written DELTA_BINARY_PACKED: `i` is sorted within a sample.
 const DELTA_COLUMNS: [&str; 1] = ["i"];
 
@@ -256,6 +268,7 @@ struct StressRows {
     n2_over_pe: Vec<f64>,
     solver_iterations: Vec<f64>,
     rejected_steps: Vec<u64>,
+    shear_rate: Vec<f64>,
 }
 
 impl StressRows {
@@ -275,6 +288,7 @@ impl StressRows {
         self.n2_over_pe.push(s.n2_over_pe());
         self.solver_iterations.push(s.solver_iterations);
         self.rejected_steps.push(s.rejected_steps);
+        self.shear_rate.push(s.pe);
     }
 }
 
@@ -301,6 +315,7 @@ impl RowBuffer for StressRows {
             f64s(&mut self.n2_over_pe),
             f64s(&mut self.solver_iterations),
             u64s(&mut self.rejected_steps),
+            f64s(&mut self.shear_rate),
         ]);
         out
     }
@@ -402,10 +417,19 @@ struct FrameRows {
     particle: Vec<u32>,
     pos: [Vec<f64>; 3],
     vel: [Vec<f64>; 3],
+    radius: Vec<f64>,
 }
 
 impl FrameRows {
-    fn push(&mut self, s: &Sample, offset: f64, particle: u32, x: [f64; 3], u: [f64; 3]) {
+    fn push(
+        &mut self,
+        s: &Sample,
+        offset: f64,
+        particle: u32,
+        x: [f64; 3],
+        u: [f64; 3],
+        radius: f64,
+    ) {
         self.sample.push(s.index);
         self.strain.push(s.strain);
         self.offset.push(offset);
@@ -414,6 +438,7 @@ impl FrameRows {
             self.pos[k].push(x[k]);
             self.vel[k].push(u[k]);
         }
+        self.radius.push(radius);
     }
 }
 
@@ -430,6 +455,7 @@ impl RowBuffer for FrameRows {
         ];
         out.extend(self.pos.iter_mut().map(f64s));
         out.extend(self.vel.iter_mut().map(f64s));
+        out.push(f64s(&mut self.radius));
         out
     }
 }
@@ -464,9 +490,17 @@ pub(crate) fn writer_properties(options: &WriterOptions, max_rows: usize) -> Wri
         .set_key_value_metadata(Some(metadata))
         .set_data_page_size_limit(DATA_PAGE_BYTES)
         .set_data_page_row_count_limit(max_rows)
-        // Floats rarely repeat: dictionary pages only help the `class` string column.
+        // Floats rarely repeat: dictionary pages only help the `class` string column and the
+        // near-constant DICTIONARY_COLUMNS.
         .set_dictionary_enabled(false)
         .set_column_dictionary_enabled(ColumnPath::from("class"), true);
+    for name in DICTIONARY_COLUMNS {
+        builder = builder.set_column_dictionary_enabled(ColumnPath::from(name), true);
+    }
+    builder = builder.set_column_dictionary_page_size_limit(
+        ColumnPath::from("shear_rate"),
+        VARYING_DICTIONARY_BYTES,
+    );
     for name in BYTE_STREAM_SPLIT_COLUMNS {
         builder = builder.set_column_encoding(ColumnPath::from(name), Encoding::BYTE_STREAM_SPLIT);
     }
@@ -519,14 +553,17 @@ impl RunWriters {
     /// Appends one sample's rows; writes a row group whenever a buffer is full.
     pub fn write_sample(&mut self, s: &Sample) -> Result<(), IoError> {
         if let (Some(frame), Some(_)) = (s.frame, &self.frames) {
-            if frame.positions.len() != frame.velocities.len() {
+            if frame.positions.len() != frame.velocities.len()
+                || frame.positions.len() != frame.radii.len()
+            {
                 return Err(IoError::invalid(
                     self.dir.join(FRAMES_FILE),
                     format!(
-                        "sample {}: frame has {} positions but {} velocities",
+                        "sample {}: frame has {} positions, {} velocities and {} radii",
                         s.index,
                         frame.positions.len(),
-                        frame.velocities.len()
+                        frame.velocities.len(),
+                        frame.radii.len()
                     ),
                 ));
             }
@@ -551,9 +588,13 @@ impl RunWriters {
         }
         if let (Some(t), Some(frame)) = (&mut self.frames, s.frame) {
             t.check()?;
-            let particles = frame.positions.iter().zip(&frame.velocities);
-            for (p, (x, u)) in (0u32..).zip(particles) {
-                t.rows.push(s, frame.lees_edwards_offset, p, *x, *u);
+            let particles = frame
+                .positions
+                .iter()
+                .zip(&frame.velocities)
+                .zip(&frame.radii);
+            for (p, ((x, u), a)) in (0u32..).zip(particles) {
+                t.rows.push(s, frame.lees_edwards_offset, p, *x, *u, *a);
                 t.flush_if_full()?;
             }
         }

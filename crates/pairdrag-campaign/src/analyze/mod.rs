@@ -153,7 +153,13 @@ pub struct RunEntry {
 pub struct PointEntry {
     pub grid_point: Vec<(String, String)>,
     pub phi: f64,
+    /// The imposed Pe; for a stress-controlled point the mean over its replicas of each run's
+    /// mean realised rate ⟨γ̇τ_a⟩ (production window).
     pub pe: f64,
+    /// The imposed shear stress σxy (kT/d³) of a stress-controlled point (absent under rate
+    /// control).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shear_stress: Option<f64>,
     pub n: usize,
     pub replicas: usize,
     pub runs: Vec<String>,
@@ -210,9 +216,13 @@ fn discover(dir: &Path) -> Result<(Option<String>, Vec<RunRef>), AnalyzeError> {
     }
     if dir.join("run.json").exists() {
         let meta = run::read_meta(dir)?;
+        let flow = match meta.shear_stress {
+            None => ("flow.pe".into(), crate::spec::format_f64(meta.pe)),
+            Some(s) => ("flow.shear_stress".into(), crate::spec::format_f64(s)),
+        };
         let grid_point = vec![
             ("system.phi".into(), crate::spec::format_f64(meta.phi)),
-            ("flow.pe".into(), crate::spec::format_f64(meta.pe)),
+            flow,
             ("system.n".into(), meta.n.to_string()),
         ];
         let id = dir
@@ -295,6 +305,7 @@ fn analyze_point(refs: &[RunRef], opts: &AnalyzeOptions) -> Result<PointOutcome,
     let mut skipped = Vec::new();
     let mut failed = Vec::new();
     let mut meta = None;
+    let mut rates = Vec::new();
     for r in refs {
         if !pairdrag_io::is_done(&r.folder) {
             skipped.push(Skipped {
@@ -314,6 +325,7 @@ fn analyze_point(refs: &[RunRef], opts: &AnalyzeOptions) -> Result<PointOutcome,
             }
         };
         runs.push(entry);
+        rates.push(run_meta.pe);
         meta.get_or_insert(run_meta);
         match &mut merged {
             None => merged = Some(m),
@@ -328,10 +340,16 @@ fn analyze_point(refs: &[RunRef], opts: &AnalyzeOptions) -> Result<PointOutcome,
             // Fits of the merged histograms replace nothing in the replica means; they are
             // the pooled fits shown in the figures.
             results::fit_scalars_pooled(&mut results);
+            // rate control: the imposed Pe (the same for every replica)
+            let pe = match meta.shear_stress {
+                None => meta.pe,
+                Some(_) => rates.iter().sum::<f64>() / rates.len() as f64,
+            };
             Some(PointEntry {
                 grid_point: refs[0].grid_point.clone(),
                 phi: meta.phi,
-                pe: meta.pe,
+                pe,
+                shear_stress: meta.shear_stress,
                 n: meta.n,
                 replicas: runs.len(),
                 runs: runs.iter().map(|r| r.id.clone()).collect(),

@@ -28,6 +28,15 @@ pub fn table1_subset(pe: f64) -> &'static str {
     }
 }
 
+/// The Pe cell of a grid point: the imposed Pe under rate control; under stress control the
+/// mean realised Pe and the imposed stress, e.g. `1234 (σxy = 10)`.
+pub fn pe_label(p: &PointEntry) -> String {
+    match p.shear_stress {
+        None => crate::spec::format_f64(p.pe),
+        Some(s) => format!("{} (σxy = {})", num(p.pe), crate::spec::format_f64(s)),
+    }
+}
+
 fn num(x: f64) -> String {
     if x == 0.0 {
         return "0".into();
@@ -95,6 +104,13 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
         a.wall_seconds,
         a.bond_rows_per_second
     );
+    if a.points.iter().any(|p| p.shear_stress.is_some()) {
+        let _ = writeln!(
+            s,
+            "Stress-controlled points (σxy imposed, in kT/d³): Pe is the mean realised shear rate \
+             ⟨γ̇τ_a⟩ over the production window, and every σ/Pe is a ratio of means ⟨σ⟩/⟨γ̇⟩.\n"
+        );
+    }
     if !a.skipped.is_empty() {
         let _ = writeln!(
             s,
@@ -119,7 +135,7 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             f(p.phi),
             p.n,
-            f(p.pe),
+            pe_label(p),
             p.replicas,
             est(get(p, "viscosity")),
             est(get(p, "relative_viscosity")),
@@ -145,7 +161,7 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             f(p.phi),
             p.n,
-            f(p.pe),
+            pe_label(p),
             est(get(p, "voronoi.contact_coordination")),
             est(get(p, "voronoi.contact_fraction")),
             est(get(p, "voronoi.coordination")),
@@ -194,7 +210,7 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
                 "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 f(p.phi),
                 p.n,
-                f(p.pe),
+                pe_label(p),
                 subset,
                 class,
                 est(get(p, &format!("{k}.n1_over_pe"))),
@@ -223,7 +239,7 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             f(p.phi),
             p.n,
-            f(p.pe),
+            pe_label(p),
             est(get(p, &format!("{lub}.extension_n1_share"))),
             est(get(p, &format!("{net}.extension_n1_share"))),
             est(get(p, &format!("{net}.compression.visco"))),
@@ -257,7 +273,7 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
                 "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 f(p.phi),
                 p.n,
-                f(p.pe),
+                pe_label(p),
                 c.class,
                 c.bonds,
                 est(get(p, &format!("{k}.weight1"))),
@@ -301,7 +317,7 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
                 "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 f(p.phi),
                 p.n,
-                f(p.pe),
+                pe_label(p),
                 g.name,
                 nu(1),
                 nu(2),
@@ -333,7 +349,7 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
                 "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 f(p.phi),
                 p.n,
-                f(p.pe),
+                pe_label(p),
                 name,
                 d.clusters,
                 d.mean_window.map(num).unwrap_or_else(|| "–".into()),
@@ -353,9 +369,15 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
         "Largest frame-averaged S(q) with |q| ≤ 2π/d in the flow–gradient plane (all particles and \
          high-force particles: the {} of each frame's particles with the largest maximum bond |f_lub|); ψ = largest S(q)/N over gradient–vorticity \
          wavevectors with |q| ≤ {:.2}/d (1 for strings along x on a lattice, O(1/N) for a liquid). \
-         Local φᵢ = (π/6)/Vᵢ from the Voronoi cells; peak = fullest 0.01 bin.\n",
+         Local φᵢ = (π/6)/Vᵢ from the Voronoi cells; peak = fullest 0.01 bin.{}\n",
         a.options.high_force_particle_fraction,
-        a.options.q_ring
+        a.options.q_ring,
+        if a.points.iter().any(|p| p.results.local_phi.volume_fraction.is_some()) {
+            " With unequal radii φᵢ = (4/3)π aᵢ³/Vᵢ over the radical (power) cells, and \
+             Σ(4/3)π aᵢ³/ΣVᵢ (= the box φ when the cells tile the box) is `local_phi.volume_fraction`."
+        } else {
+            ""
+        }
     );
     let _ = writeln!(s, "| φ | N | Pe | frames | S peak | at (q_x, q_y) | S_P peak | at (q_x, q_y) | ψ | φ_local mean | peak | high-force peak | high-force particles |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
@@ -371,7 +393,7 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             f(p.phi),
             p.n,
-            f(p.pe),
+            pe_label(p),
             st.frames,
             st.peak.map(|q| num(q.s)).unwrap_or_else(|| "–".into()),
             at(&st.peak),

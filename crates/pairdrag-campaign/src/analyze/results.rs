@@ -5,9 +5,13 @@ use std::collections::BTreeMap;
 
 use pairdrag_analysis::clusters::GyrationScaling;
 use pairdrag_analysis::fit::{fit_exponential, fit_two_exponentials, ExpFit, Histogram, TwoExpFit};
-use pairdrag_analysis::partial::{batch_means, BondSubset, HalfResult, MeanErr, Split};
+use pairdrag_analysis::partial::{
+    batch_means, ratio_of_means, BondSubset, HalfResult, MeanErr, Split,
+};
 use pairdrag_analysis::particle_stress::{autocorrelation_strain, StressHistory};
+use pairdrag_analysis::radii::all_equal;
 use pairdrag_analysis::structure::{SqMap, SqPoint};
+use pairdrag_core::units::RELATIVE_VISCOSITY_FACTOR;
 use serde::Serialize;
 
 use super::run::{ForceHistograms, Graph, GraphAcc, RunAccumulator};
@@ -64,8 +68,13 @@ pub struct PhiResults {
     pub particles: u64,
     /// Arithmetic mean of φᵢ.
     pub mean: Option<f64>,
-    /// 1/⟨1/φᵢ⟩ = N (π/6) / Σ Vᵢ: exactly the box φ when the cells tile the box (a check).
+    /// 1/⟨1/φᵢ⟩ = N (π/6) / Σ Vᵢ for equal spheres: exactly the box φ when the cells tile the
+    /// box (a check).
     pub harmonic_mean: Option<f64>,
+    /// Unequal radii only: Σ (4/3)π aᵢ³ / Σ Vᵢ, exactly the box φ when the (radical) cells
+    /// tile the box (the check that replaces `harmonic_mean`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub volume_fraction: Option<f64>,
     /// Centre of the fullest bin of a 0.01-wide rebinning.
     pub peak: Option<f64>,
     pub high_force_particles: u64,
@@ -141,6 +150,9 @@ pub struct Mergeable {
     pub local_phi: Histogram,
     pub local_phi_high: Histogram,
     pub local_phi_sums: [(f64, f64); 2],
+    pub local_phi_volumes: (f64, f64),
+    /// Some replica has unequal radii.
+    pub unequal_radii: bool,
     pub sq: SqMap,
     pub sq_high: SqMap,
     pub frames: u64,
@@ -155,6 +167,8 @@ impl Mergeable {
     /// Takes the mergeable parts of a finished run (no copies).
     pub fn of(acc: RunAccumulator) -> Mergeable {
         Mergeable {
+            unequal_radii: !all_equal(&acc.meta.radii),
+            local_phi_volumes: acc.local_phi_volumes,
             forces: acc.forces,
             voronoi_forces: acc.voronoi_forces,
             local_phi: acc.local_phi,
@@ -186,6 +200,9 @@ impl Mergeable {
             a.0 += b.0;
             a.1 += b.1;
         }
+        self.local_phi_volumes.0 += o.local_phi_volumes.0;
+        self.local_phi_volumes.1 += o.local_phi_volumes.1;
+        self.unequal_radii |= o.unequal_radii;
         self.sq.merge(&o.sq).map_err(|x| e(x.to_string()))?;
         self.sq_high
             .merge(&o.sq_high)
@@ -322,7 +339,8 @@ fn peak_of(h: &Histogram) -> Option<f64> {
         .map(|p| p.0)
 }
 
-fn phi_results(all: &Histogram, high: &Histogram, sums: &[(f64, f64); 2]) -> PhiResults {
+fn phi_results(m: &Mergeable) -> PhiResults {
+    let (all, high, sums) = (&m.local_phi, &m.local_phi_high, &m.local_phi_sums);
     let means = |h: &Histogram, (sum, inv): (f64, f64)| {
         let n = h.total() as f64;
         if n > 0.0 {
@@ -337,6 +355,8 @@ fn phi_results(all: &Histogram, high: &Histogram, sums: &[(f64, f64); 2]) -> Phi
         particles: all.total(),
         mean,
         harmonic_mean,
+        volume_fraction: (m.unequal_radii && m.local_phi_volumes.1 > 0.0)
+            .then(|| m.local_phi_volumes.0 / m.local_phi_volumes.1),
         peak: peak_of(all),
         high_force_particles: high.total(),
         high_force_mean,
@@ -389,7 +409,7 @@ pub fn results_of(
         scalars,
         forces: force_results(&m.forces, opts),
         voronoi_forces: force_results(&m.voronoi_forces, opts),
-        local_phi: phi_results(&m.local_phi, &m.local_phi_high, &m.local_phi_sums),
+        local_phi: phi_results(m),
         structure: SqResults {
             frames: m.frames,
             peak: m.sq.peak(ring),
@@ -577,7 +597,12 @@ pub fn run_scalars(
     Ok(map)
 }
 
-/// σxy/Pe and N1/Pe of each stress part over the production window (physics.md §7.3).
+/// σxy/Pe and N1/Pe of each stress part over the production window (physics.md §7.3), with
+/// Pe = the run's [`super::run::RunMeta::pe`]. For a stress-controlled run these, and the
+/// flow-curve scalars, are time averages over the production window: `viscosity` =
+/// ⟨σxy⟩_t/⟨γ̇⟩_t, `relative_viscosity` = 1 + (3π/4)·that, `n1_over_pe`, `n2_over_pe`,
+/// `brownian_viscosity` likewise, and `shear_rate` = Δγ/Δt (batch-means errors; the delta
+/// method for the ratios).
 fn stress_part_scalars(
     map: &mut BTreeMap<String, Estimate>,
     acc: &RunAccumulator,
@@ -599,11 +624,61 @@ fn stress_part_scalars(
         ("spring", |r| r.parts.spring),
         ("brownian", |r| r.parts.brownian),
     ];
+    if acc.meta.shear_stress.is_none() {
+        for (name, part) in parts {
+            let xy: Vec<f64> = rows.iter().map(|r| part(r).xy / pe).collect();
+            let n1: Vec<f64> = rows.iter().map(|r| part(r).n1() / pe).collect();
+            series(map, &format!("stress_parts.{name}.visco"), &xy, blocks);
+            series(map, &format!("stress_parts.{name}.n1_over_pe"), &n1, blocks);
+        }
+        return Ok(());
+    }
+    // Stress control: samples are spaced in strain while the rate fluctuates, so averages
+    // are over time. Sample i ≥ 1 stands for the interval (t_{i−1}, t_i] of duration Δt_i and
+    // strain Δγ_i; ⟨x⟩_t/⟨γ̇⟩_t = Σ x_i Δt_i / Σ Δγ_i (as summary.json,
+    // `pairdrag_core::summary::per_strain_time_average`). A plain mean over samples would
+    // weight fast-flowing stretches by their strain instead of their duration.
+    let dt: Vec<f64> = rows.windows(2).map(|w| w[1].time - w[0].time).collect();
+    let dg: Vec<f64> = rows.windows(2).map(|w| w[1].strain - w[0].strain).collect();
+    let later = rows.get(1..).unwrap_or(&[]);
+    let per_strain = |of: &dyn Fn(&pairdrag_io::StressRow) -> f64| {
+        let x: Vec<f64> = later.iter().zip(&dt).map(|(r, t)| of(r) * t).collect();
+        ratio_of_means(&x, &dg, blocks).ok()
+    };
+    if let Ok(m) = ratio_of_means(&dg, &dt, blocks) {
+        put(map, "shear_rate", m.into());
+    }
     for (name, part) in parts {
-        let xy: Vec<f64> = rows.iter().map(|r| part(r).xy / pe).collect();
-        let n1: Vec<f64> = rows.iter().map(|r| part(r).n1() / pe).collect();
-        series(map, &format!("stress_parts.{name}.visco"), &xy, blocks);
-        series(map, &format!("stress_parts.{name}.n1_over_pe"), &n1, blocks);
+        if let Some(m) = per_strain(&|r| part(r).xy) {
+            put(map, &format!("stress_parts.{name}.visco"), m.into());
+        }
+        if let Some(m) = per_strain(&|r| part(r).n1()) {
+            put(map, &format!("stress_parts.{name}.n1_over_pe"), m.into());
+        }
+    }
+    type Of = fn(&pairdrag_io::StressRow) -> f64;
+    let ratios: [(&str, Of); 4] = [
+        ("viscosity", |r| r.total.xy),
+        ("n1_over_pe", |r| r.total.n1()),
+        ("n2_over_pe", |r| r.total.n2()),
+        ("brownian_viscosity", |r| r.parts.brownian.xy),
+    ];
+    // summary.json's values are replaced by these (the same definition, recomputed from the
+    // file so that every scalar of the analysis has one source)
+    for key in ratios.iter().map(|r| r.0).chain(["relative_viscosity"]) {
+        map.remove(key);
+    }
+    for (key, of) in ratios {
+        if let Some(m) = per_strain(&of) {
+            if key == "viscosity" {
+                let relative = Estimate {
+                    mean: 1.0 + RELATIVE_VISCOSITY_FACTOR * m.mean,
+                    err: m.err.map(|e| RELATIVE_VISCOSITY_FACTOR * e),
+                };
+                put(map, "relative_viscosity", relative);
+            }
+            put(map, key, m.into());
+        }
     }
     Ok(())
 }
@@ -685,6 +760,7 @@ fn fit_scalars_prefixed(map: &mut BTreeMap<String, Estimate>, r: &Results, prefi
     for (key, v) in [
         ("local_phi.mean", phi.mean),
         ("local_phi.harmonic_mean", phi.harmonic_mean),
+        ("local_phi.volume_fraction", phi.volume_fraction),
         ("local_phi.peak", phi.peak),
         ("local_phi.high_force_mean", phi.high_force_mean),
         ("local_phi.high_force_peak", phi.high_force_peak),

@@ -2,7 +2,6 @@
 //! (merge-joined on `sample`), feeds the pure functions of `pairdrag-analysis`, and keeps only
 //! accumulators (histograms, per-sample scalars, maps), so memory is bounded by one sample.
 
-use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
 use pairdrag_analysis::clusters::{clusters, Cluster, GyrationAccumulator};
@@ -11,25 +10,37 @@ use pairdrag_analysis::fit::Histogram;
 use pairdrag_analysis::network::{contact_stats, percolation, Edge};
 use pairdrag_analysis::partial::{BondSubset, PartialStress, Split};
 use pairdrag_analysis::particle_stress::{most_stressed, particle_stresses, StressHistory};
+use pairdrag_analysis::radii::{all_equal, centre_distances, check_radii, sphere_volume};
 use pairdrag_analysis::structure::{
     flow_gradient_wavevectors, string_order_parameter, structure_factor_in_box, SqMap,
 };
 use pairdrag_analysis::voronoi::tessellate;
+use pairdrag_core::config::species_radii;
 use pairdrag_core::{Bond, BondClass, LeesEdwardsBox, RunConfig};
 use pairdrag_io::{SampleBonds, SampleFrame};
 use serde::Deserialize;
 
 use super::{AnalyzeError, AnalyzeOptions};
 
-/// What run.json tells the analysis.
+/// What run.json (and, for the realised rate and the radii, stress.parquet and the first frame)
+/// tells the analysis.
 #[derive(Clone, Debug)]
 pub struct RunMeta {
     pub folder: PathBuf,
     pub config: RunConfig,
     pub n: usize,
     pub phi: f64,
+    /// The Pe (= γ̇τ_a) that normalises σ/Pe, sets the force-bin widths and picks the Table-1
+    /// subset: the imposed rate under rate control; under stress control the mean realised
+    /// rate ⟨γ̇⟩ over the production window (stress.parquet's `shear_rate`), so that σxy/Pe
+    /// is a ratio of means, ⟨σxy⟩/⟨γ̇⟩.
     pub pe: f64,
+    /// The imposed shear stress σxy (kT/d³) of a stress-controlled run.
+    pub shear_stress: Option<f64>,
     pub lengths: [f64; 3],
+    /// Particle radii (d), by particle: the first frame's, or without frames the config's
+    /// species rule (`species_radii`) for the run's n. All 0.5 for monodisperse runs.
+    pub radii: Vec<f64>,
 }
 
 impl RunMeta {
@@ -50,21 +61,91 @@ pub fn read_meta(folder: &Path) -> Result<RunMeta, AnalyzeError> {
     let path = folder.join("run.json");
     let record: RunRecord =
         pairdrag_io::read_json(&path).map_err(|e| AnalyzeError::input(&path, e.to_string()))?;
-    let pe = record.config.shear_rate().unwrap_or(f64::NAN);
+    let shear_stress = record.config.flow.shear_stress;
+    let pe = match record.config.shear_rate() {
+        Some(rate) => rate,
+        None => mean_shear_rate(folder, record.config.run.warmup_strain)?,
+    };
     // The requested φ (exact, as in the grid) unless the packing came from a file.
     let phi = if record.config.system.init.is_none() {
         record.config.system.phi
     } else {
         record.phi
     };
+    let radii = run_radii(folder, &record.config, record.n)?;
     Ok(RunMeta {
         folder: folder.to_path_buf(),
         n: record.n,
         phi,
         pe,
+        shear_stress,
         lengths: record.box_lengths,
         config: record.config,
+        radii,
     })
+}
+
+/// Time-averaged realised shear rate Δγ/Δt of a stress-controlled run over its production
+/// window (samples with strain ≥ `warmup`), from stress.parquet's `strain` and `time`
+/// columns. (A mean of the per-sample `shear_rate` would weight fast stretches by strain:
+/// samples are spaced in strain.)
+pub fn mean_shear_rate(folder: &Path, warmup: f64) -> Result<f64, AnalyzeError> {
+    let path = folder.join(pairdrag_io::STRESS_FILE);
+    if !path.exists() {
+        return Err(AnalyzeError::input(
+            &path,
+            "a stress-controlled run needs stress.parquet for its realised shear rate \
+             (was [output] stress = false?)"
+                .to_string(),
+        ));
+    }
+    let mut first: Option<(f64, f64)> = None;
+    let mut last = (f64::NAN, f64::NAN);
+    let mut count = 0usize;
+    pairdrag_io::for_each_f64_columns(&path, &["strain", "time"], |c| {
+        for (strain, time) in c[0].iter().zip(c[1]) {
+            if *strain >= warmup {
+                first.get_or_insert((*strain, *time));
+                last = (*strain, *time);
+                count += 1;
+            }
+        }
+        Ok::<(), pairdrag_io::IoError>(())
+    })
+    .map_err(|e| AnalyzeError::input(&path, e.to_string()))?;
+    let mean = first.map_or(f64::NAN, |(g0, t0)| (last.0 - g0) / (last.1 - t0));
+    if count < 2 || !(mean.is_finite() && mean > 0.0) {
+        return Err(AnalyzeError::input(
+            &path,
+            format!(
+                "no positive mean shear rate over the production window (strain ≥ {warmup}): \
+                 {count} rows, Δγ/Δt = {mean}"
+            ),
+        ));
+    }
+    Ok(mean)
+}
+
+/// The run's radii: those of the first frame of frames.parquet, or without frames the
+/// config's species rule for `n` particles (checked: n finite positive radii).
+fn run_radii(folder: &Path, config: &RunConfig, n: usize) -> Result<Vec<f64>, AnalyzeError> {
+    let path = folder.join(pairdrag_io::FRAMES_FILE);
+    let first = if path.exists() {
+        pairdrag_io::read_frames(&path)
+            .and_then(|mut frames| frames.next().transpose())
+            .map_err(|e| AnalyzeError::input(&path, e.to_string()))?
+    } else {
+        None
+    };
+    let (radii, source) = match first {
+        Some(f) => (f.frame.radii, path),
+        None => (
+            species_radii(n, config.system.size_ratio, config.system.large_fraction),
+            folder.join("run.json"),
+        ),
+    };
+    check_radii(&radii, n).map_err(|e| AnalyzeError::input(&source, e.to_string()))?;
+    Ok(radii)
 }
 
 /// |f| histograms of one bond set, by lubrication class (0 = compression, 1 = extension), for
@@ -93,14 +174,12 @@ impl ForceHistograms {
         }
     }
 
+    /// Adds another replica's histograms, at the coarser width when they differ
+    /// ([`merge_histograms`]).
     pub fn merge(&mut self, o: &ForceHistograms) -> Result<(), AnalyzeError> {
         for k in 0..2 {
-            self.all[k]
-                .merge(&o.all[k])
-                .map_err(AnalyzeError::analysis)?;
-            self.contact[k]
-                .merge(&o.contact[k])
-                .map_err(AnalyzeError::analysis)?;
+            merge_histograms(&mut self.all[k], &o.all[k])?;
+            merge_histograms(&mut self.contact[k], &o.contact[k])?;
         }
         Ok(())
     }
@@ -113,7 +192,7 @@ pub fn class_index(c: BondClass) -> usize {
     }
 }
 
-/// Local volume fraction φ_i = (π d³/6)/V_i histograms (physics.md §8.8).
+/// Bin width of the local volume fraction φ_i = (4/3)π a_i³/V_i histograms (physics.md §8.8).
 pub const PHI_BIN: f64 = 0.0025;
 
 /// Everything accumulated over a run's production window.
@@ -155,6 +234,9 @@ pub struct RunAccumulator {
     pub local_phi_high: Histogram,
     /// Exact sums for the means: [all, high-force] × (Σ φᵢ, Σ 1/φᵢ).
     pub local_phi_sums: [(f64, f64); 2],
+    /// (Σ sphere volumes, Σ cell volumes) over all cells: their ratio is the box φ when the
+    /// cells tile the box (reported for unequal radii, where 1/⟨1/φᵢ⟩ is not the box φ).
+    pub local_phi_volumes: (f64, f64),
     pub sq: SqMap,
     pub sq_high: SqMap,
     pub string_order: Vec<f64>,
@@ -237,7 +319,7 @@ pub fn force_thresholds(
         Ok(())
     })
     .map_err(read_error)?;
-    let width = force_bin_width(meta.pe, largest);
+    let width = force_bin_width(histogram_pe(meta), largest);
     let mut h = Histogram::new(width).map_err(AnalyzeError::analysis)?;
     pairdrag_io::for_each_f64_columns(bonds_path, &["strain", "f_lub"], |c| {
         for (strain, f) in c[0].iter().zip(c[1]) {
@@ -291,6 +373,16 @@ pub fn force_bin_width(pe: f64, largest: f64) -> f64 {
     w
 }
 
+/// The Pe of [`force_bin_width`]: the run's Pe under rate control; under stress control the
+/// realised ⟨Pe⟩ rounded to 100 × a power of two, so that the widths of replicas (whose ⟨Pe⟩
+/// differ) stay powers of two apart and their histograms merge.
+pub fn histogram_pe(meta: &RunMeta) -> f64 {
+    match meta.shear_stress {
+        None => meta.pe,
+        Some(_) => 100.0 * (meta.pe / 100.0).log2().round().exp2(),
+    }
+}
+
 /// Merges `b` into `a`, first coarsening the finer one when their widths differ by a power of
 /// two (replicas with different largest forces).
 pub fn merge_histograms(a: &mut Histogram, b: &Histogram) -> Result<(), AnalyzeError> {
@@ -323,7 +415,11 @@ impl RunAccumulator {
         let sq = || SqMap::new(meta.lengths, opts.q_max).map_err(AnalyzeError::analysis);
         let partial = partial_subsets(opts.high_force)
             .into_iter()
-            .map(|(s, p)| PartialStress::new(s, p).map_err(AnalyzeError::analysis))
+            .map(|(s, p)| {
+                PartialStress::new(s, p)
+                    .and_then(|acc| acc.with_radii(&meta.radii))
+                    .map_err(AnalyzeError::analysis)
+            })
             .collect::<Result<_, _>>()?;
         let history_start =
             (meta.config.run.strain - opts.history_window).max(meta.config.run.warmup_strain);
@@ -333,6 +429,7 @@ impl RunAccumulator {
             local_phi: hist(PHI_BIN)?,
             local_phi_high: hist(PHI_BIN)?,
             local_phi_sums: [(0.0, 0.0); 2],
+            local_phi_volumes: (0.0, 0.0),
             sq: sq()?,
             sq_high: sq()?,
             partial,
@@ -409,12 +506,18 @@ impl RunAccumulator {
         self.contact_fraction.push(stats.contact_fraction);
         self.contact_coordination.push(stats.contact_coordination);
 
-        let contact_edges: Vec<Edge> = s
-            .bonds
-            .iter()
-            .filter(|b| b.in_contact)
-            .map(Edge::from)
-            .collect();
+        // Bond vectors n (a_i + a_j + h), image-resolved (bit-identical to n (1 + h) for radii ½).
+        let distances = centre_distances(&s.bonds, Some(&self.meta.radii))
+            .map_err(|e| at("bond vectors", e.to_string()))?;
+        let edges_of = |keep: &dyn Fn(&Bond) -> bool| -> Vec<Edge> {
+            s.bonds
+                .iter()
+                .zip(&distances)
+                .filter(|(b, _)| keep(b))
+                .map(|(b, &r)| Edge::from_bond_with_distance(b, r))
+                .collect()
+        };
+        let contact_edges = edges_of(&|b| b.in_contact);
         let perc =
             percolation(&bx, n, &contact_edges).map_err(|e| at("percolation", e.to_string()))?;
         self.percolates
@@ -434,12 +537,7 @@ impl RunAccumulator {
         let mut contact_clusters = Vec::new();
         let mut force_clusters = Vec::new();
         for g in &mut self.graphs {
-            let edges: Vec<Edge> = s
-                .bonds
-                .iter()
-                .filter(|b| g.graph.has(b))
-                .map(Edge::from)
-                .collect();
+            let edges = edges_of(&|b| g.graph.has(b));
             let cs = clusters(&bx, n, &edges, 2).map_err(|e| at("clusters", e.to_string()))?;
             let mut wrapping = 0;
             for c in &cs {
@@ -462,8 +560,8 @@ impl RunAccumulator {
         }
 
         if s.strain >= self.history_start {
-            let stresses =
-                particle_stresses(n, &s.bonds).map_err(|e| at("particle stress", e.to_string()))?;
+            let stresses = particle_stresses(n, &s.bonds, Some(&self.meta.radii))
+                .map_err(|e| at("particle stress", e.to_string()))?;
             if self.history.is_none() {
                 let tracked = most_stressed(&stresses, self.opts.tracked_particles)
                     .map_err(|e| at("particle stress", e.to_string()))?;
@@ -499,10 +597,20 @@ impl RunAccumulator {
                 format!("{} positions for {n} particles", positions.len()),
             ));
         }
+        if f.frame.radii != self.meta.radii {
+            return Err(at(
+                "frame",
+                "radii differ from those of the run's first frame".into(),
+            ));
+        }
         self.frames += 1;
 
-        // Voronoi neighbours and cell volumes (physics.md §8.1, §8.8).
-        let tess = tessellate(bx, positions, None, self.opts.min_face_area)
+        // Voronoi neighbours and cell volumes (physics.md §8.1, §8.8): the radical (power)
+        // tessellation when the radii differ, the Voronoi one (the same cells) when they are
+        // equal.
+        let radii = &self.meta.radii;
+        let weights = (!all_equal(radii)).then_some(&radii[..]);
+        let tess = tessellate(bx, positions, weights, self.opts.min_face_area)
             .map_err(|e| at("Voronoi", e.to_string()))?;
         let pairs = tess.neighbour_pairs();
         let is_voronoi = |b: &Bond| pairs.binary_search(&(b.i.min(b.j), b.i.max(b.j))).is_ok();
@@ -538,9 +646,12 @@ impl RunAccumulator {
         for &k in order.iter().take(selected.min(n)) {
             high[k] = largest[k] > 0.0;
         }
-        let sphere = PI / 6.0;
-        for (cell, &h) in tess.cells.iter().zip(&high) {
+        // φᵢ = (4/3)π aᵢ³ / Vᵢ (= (π/6)/Vᵢ for unit diameters, bit for bit)
+        for ((cell, &h), &a) in tess.cells.iter().zip(&high).zip(radii) {
+            let sphere = sphere_volume(a);
             let phi = sphere / cell.volume;
+            self.local_phi_volumes.0 += sphere;
+            self.local_phi_volumes.1 += cell.volume;
             self.local_phi.add(phi);
             self.local_phi_sums[0].0 += phi;
             self.local_phi_sums[0].1 += 1.0 / phi;
@@ -678,6 +789,30 @@ mod tests {
         assert_eq!(force_bin_width(0.1, 1.0), 0.01);
         // 1e7 kT/d at Pe = 1000 would need 1e6 bins of 10: doubled twice to 40 (250 000 bins).
         assert_eq!(force_bin_width(1000.0, 1e7), 40.0);
+    }
+
+    #[test]
+    fn stress_control_bins_follow_a_power_of_two_pe() {
+        let meta = |pe: f64, shear_stress: Option<f64>| RunMeta {
+            folder: PathBuf::new(),
+            config: RunConfig::default(),
+            n: 2,
+            phi: 0.5,
+            pe,
+            shear_stress,
+            lengths: [5.0; 3],
+            radii: vec![0.5; 2],
+        };
+        // rate control: the Pe itself
+        assert_eq!(histogram_pe(&meta(1234.5, None)), 1234.5);
+        // stress control: 100 · 2^round(log2(Pe/100))
+        assert_eq!(histogram_pe(&meta(1028.2, Some(50.0))), 800.0);
+        assert_eq!(histogram_pe(&meta(1645.1, Some(50.0))), 1600.0);
+        assert_eq!(histogram_pe(&meta(100.0, Some(50.0))), 100.0);
+        assert_eq!(histogram_pe(&meta(3.0, Some(0.1))), 100.0 / 32.0);
+        // so replicas' widths are powers of two apart and merge
+        let w = |pe| force_bin_width(histogram_pe(&meta(pe, Some(1.0))), 1e3);
+        assert_eq!((w(1028.2), w(1645.1)), (8.0, 16.0));
     }
 
     #[test]

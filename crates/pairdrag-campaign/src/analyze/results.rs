@@ -650,10 +650,10 @@ fn stress_part_scalars(
     }
     for (name, part) in parts {
         if let Some(m) = per_strain(&|r| part(r).xy) {
-            put(map, &format!("stress_parts.{name}.visco"), m.into());
+            put(map, format!("stress_parts.{name}.visco"), m.into());
         }
         if let Some(m) = per_strain(&|r| part(r).n1()) {
-            put(map, &format!("stress_parts.{name}.n1_over_pe"), m.into());
+            put(map, format!("stress_parts.{name}.n1_over_pe"), m.into());
         }
     }
     type Of = fn(&pairdrag_io::StressRow) -> f64;

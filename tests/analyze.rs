@@ -211,3 +211,75 @@ fn analyze_refuses_what_is_not_a_run_or_campaign() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("--high-force"), "{}", text(&o));
 }
+
+/// Issue 5 end to end: a bidisperse 1:1.4 suspension with shear modes, rate-controlled and
+/// stress-controlled, through `campaign` and `analyze`. The radical tessellation of the
+/// unequal spheres tiles the box, so Σv_i/ΣV_i is the box φ; the stress-controlled point is
+/// labelled by its stress and carries its realised mean rate as Pe.
+#[test]
+fn bidisperse_shear_mode_and_stress_controlled_campaign_end_to_end() {
+    const EXT: &str = r#"
+name = "ext"
+replicas = 1
+seed = 5
+[grid]
+shear_stress = [300.0]
+n = [80]
+[base.system]
+size_ratio = 1.4
+large_fraction = 0.5
+[base.model]
+shear_modes = true
+[base.run]
+strain = 0.3
+warmup_strain = 0.1
+sample_every = 0.01
+frames_every = 0.05
+"#;
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("ext.toml");
+    std::fs::write(&file, EXT).unwrap();
+    let results = dir.path().join("results");
+    let o = run(&[
+        "campaign",
+        file.to_str().unwrap(),
+        "--out",
+        results.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let camp = results.join("ext");
+    let folder = camp.join("phi=0.54/shear_stress=300/n=80/rep=0");
+    let summary = json(&folder.join("summary.json"));
+    assert_eq!(summary["status"], "done");
+    assert_eq!(summary["shear_stress"], 300.0);
+    let pe = summary["pe"].as_f64().unwrap();
+    assert!(
+        pe > 0.0 && summary["pe_err"].as_f64().unwrap() > 0.0,
+        "{summary}"
+    );
+
+    let out = dir.path().join("a");
+    let o = run(&[
+        "analyze",
+        camp.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let a = json(&out.join("analysis.json"));
+    let p = &a["points"][0];
+    assert_eq!(p["shear_stress"], 300.0);
+    // the analysis's Δγ/Δt and summary.json's agree
+    let rate = p["pe"].as_f64().unwrap();
+    assert!((rate - pe).abs() < 1e-9 * pe, "{rate} vs {pe}");
+    let s = &p["results"]["scalars"];
+    let phi = s["local_phi.volume_fraction"]["mean"].as_f64().unwrap();
+    assert!((phi - 0.54).abs() < 1e-9, "Σv/ΣV = {phi}");
+    let visco = s["viscosity"]["mean"].as_f64().unwrap();
+    let from_summary = summary["viscosity"].as_f64().unwrap();
+    assert!(
+        (visco - from_summary).abs() < 1e-9 * visco,
+        "{visco} vs {from_summary}"
+    );
+    assert!(out.join("report.md").exists());
+}

@@ -11,6 +11,8 @@
 # Cases:
 #   coated    the coated model with Brownian forces (the production model)
 #   coated-nb the coated model without Brownian forces
+#   coated-shear   the coated model with the shear (tangential) modes and rotations
+#   coated-stress  the coated model under stress control at σxy = 12000 kT/d³ (≈ Pe 1000)
 #   anchor    LF_DEM's reference case (../shared/anchors.md) in our hard-sphere law set:
 #             regularised Reynolds 1/(h + 5e-4 d), range 0.25 d, short stiff repulsion
 #             (range 0.01 d, k = 1e8 kT/d^2: the default 1e6 lets pairs collapse at Pe = 1000
@@ -30,6 +32,8 @@ model() {
   case "$1" in
     coated) printf 'law = "coated"\nbrownian = true\n' ;;
     coated-nb) printf 'law = "coated"\nbrownian = false\n' ;;
+    coated-shear) printf 'law = "coated"\nbrownian = true\nshear_modes = true\n' ;;
+    coated-stress) printf 'law = "coated"\nbrownian = true\n' ;;
     anchor) printf 'law = "hard_sphere"\nregularisation = 5e-4\ncutoff = 0.25\nhs_spring_range = 0.01\nhs_spring_k = 1e8\nbrownian = false\n' ;;
     *) echo "unknown case $1" >&2; exit 2 ;;
   esac
@@ -53,7 +57,7 @@ n = $n
 phi = 0.54
 seed = 1
 [flow]
-pe = 1000.0
+$(if [ "$c" = coated-stress ]; then echo 'shear_stress = 12000.0'; else echo 'pe = 1000.0'; fi)
 [model]
 $(model "$c")
 [run]

@@ -31,11 +31,25 @@ pub fn jeffrey_onishi_g2(lambda: f64) -> f64 {
 /// Sliding (tangential) coefficient, physics.md §2.3, leading logarithm:
 ///   α_t = 6πη a_i g2(a_j/a_i) ln(ā/h_eff),  ā = (a_i + a_j)/2,  h_eff = max(h, h_t),
 /// clipped at 0 where ā/h_eff < 1. Equal spheres: α_t = πηa ln(a/h_eff) = (2/3) ln(1/(2h_eff)).
+/// a_i g2(a_j/a_i) is evaluated in its symmetric form 4 a_i a_j (2(a_i² + a_j²) + a_i a_j) /
+/// (15 (a_i + a_j)³), so swapping the particles gives the same bits.
 #[inline]
 pub fn sliding_alpha(h: f64, floor: f64, ai: f64, aj: f64) -> f64 {
     let abar = 0.5 * (ai + aj);
     let log = (abar / h.max(floor)).ln().max(0.0);
-    6.0 * PI * ETA * ai * jeffrey_onishi_g2(aj / ai) * log
+    let sum = ai + aj;
+    let a_g2 = 4.0 * (ai * aj) * (2.0 * (ai * ai + aj * aj) + ai * aj) / (15.0 * sum * sum * sum);
+    6.0 * PI * ETA * a_g2 * log
+}
+
+/// Share f_i of the centre distance taken by sphere i's sliding lever arm, l_i = f_i r:
+///   f_i = a_i (4a_i + a_j) / (2 (2(a_i² + a_j²) + a_i a_j)),   f_i + f_j = 1,
+/// chosen so that l_i α_t reproduces the Jeffrey–Onishi torque–translation coupling
+/// 4πη a_i² (1/5) λ(4 + λ)/(1 + λ)² ln (Y^B, λ = a_j/a_i) at contact; f = 1/2 for equal
+/// spheres (physics.md §2.3's r/2). Any split with l_i + l_j = r keeps the pair frame invariant.
+#[inline]
+pub fn lever_fraction(ai: f64, aj: f64) -> f64 {
+    ai * (4.0 * ai + aj) / (2.0 * (2.0 * (ai * ai + aj * aj) + ai * aj))
 }
 
 /// Pumping (relative rolling) coefficient, physics.md §2.3:
@@ -732,6 +746,19 @@ mod tests {
         // 8πη = 32/3 reduced; ā³ = 0.216
         let want = 32.0 / 3.0 * 0.216 * 0.075 * 60f64.ln();
         assert!(rel(pumping_alpha(0.01, dp, 0.5, 0.7), want) < 1e-13);
+    }
+
+    #[test]
+    fn lever_fractions_split_the_distance() {
+        assert_eq!(lever_fraction(0.5, 0.5), 0.5);
+        assert!(rel(lever_fraction(0.5, 0.7), 1.35 / 3.66) < 1e-15);
+        assert!((lever_fraction(0.5, 0.7) + lever_fraction(0.7, 0.5) - 1.0).abs() < 1e-15);
+        // l_i α_t = Jeffrey–Onishi Y^B at contact (r = a_i + a_j): 4πη a_i² (1/5) λ(4+λ)/(1+λ)²
+        let (ai, aj) = (0.5, 0.7);
+        let l = 1.4f64;
+        let lhs = (ai + aj) * lever_fraction(ai, aj) * 6.0 * PI * ETA * ai * jeffrey_onishi_g2(l);
+        let rhs = 4.0 * PI * ETA * ai * ai * 0.2 * l * (4.0 + l) / ((1.0 + l) * (1.0 + l));
+        assert!(rel(lhs, rhs) < 1e-14, "{lhs} vs {rhs}");
     }
 
     #[test]

@@ -3,8 +3,8 @@
 //!
 //! Unknowns: non-affine velocities u_k = v_k − γ̇ y_k e_x (N vectors), followed, with shear
 //! modes, by w_k = ω_k − Ω∞ (another N vectors: a 2N-vector slice of `[f64; 3]`). For pair
-//! p = (i, j), n from i to j, r = |r_j − r_i|, lever arms l_i = r a_i/(a_i + a_j), l_j = r − l_i
-//! (r/2 each for equal spheres):
+//! p = (i, j), n from i to j, r = |r_j − r_i|, lever arms l_i = f_i r, l_j = f_j r with
+//! f_i + f_j = 1 ([`lever_fraction`]; r/2 each for equal spheres):
 //!   squeeze   (R x)_i ∋ α_n [n·(u_i − u_j)] n
 //!   sliding   s = (I − nn)(u_i − u_j) + (l_i w_i + l_j w_j) × n,
 //!             (R x)_i ∋ α_t s,  (R x)_j ∋ −α_t s,  torques (R x)_{w_i} ∋ l_i α_t n × s, (R x)_{w_j} ∋ l_j α_t n × s
@@ -20,7 +20,7 @@
 //! built from the pair list), never scattered, so the result is bit-identical for any thread
 //! count.
 
-use crate::laws::{PairLaw, PairTerms};
+use crate::laws::{lever_fraction, PairLaw, PairTerms};
 use crate::lees_edwards::LeesEdwardsBox;
 use crate::neighbours::VerletList;
 use crate::rng::normal_for;
@@ -41,7 +41,7 @@ pub struct ActivePair {
     pub r: f64,
     /// Surface gap r − (a_i + a_j).
     pub h: f64,
-    /// Lever arms of the sliding mode, l_i = r a_i/(a_i + a_j) and l_j = r − l_i.
+    /// Lever arms of the sliding mode, l_i = f_i r and l_j = f_j r ([`lever_fraction`]).
     pub lever_i: f64,
     pub lever_j: f64,
     pub terms: PairTerms,
@@ -220,18 +220,15 @@ impl PairSet {
                 let h = r - contact;
                 *slot = (
                     h,
-                    (h < law.cutoff).then(|| {
-                        let lever_i = r * (ai / contact);
-                        ActivePair {
-                            i,
-                            j,
-                            n: scale(1.0 / r, d),
-                            r,
-                            h,
-                            lever_i,
-                            lever_j: r - lever_i,
-                            terms: law.eval_pair(h, ai, aj),
-                        }
+                    (h < law.cutoff).then(|| ActivePair {
+                        i,
+                        j,
+                        n: scale(1.0 / r, d),
+                        r,
+                        h,
+                        lever_i: r * lever_fraction(ai, aj),
+                        lever_j: r * lever_fraction(aj, ai),
+                        terms: law.eval_pair(h, ai, aj),
                     }),
                 );
             });

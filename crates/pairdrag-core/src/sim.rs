@@ -532,7 +532,13 @@ impl Simulation {
         let r = &self.cfg.run;
         let rate = self.rate;
         let brownian = self.cfg.model.brownian;
-        let u = &self.u_prev;
+        // ḣ from the previous step's velocities; under stress control from this step's
+        // deterministic U_C + γ̇U_E, since the rate can change a lot from step to step
+        let u = if self.stress_target.is_some() {
+            &self.u0
+        } else {
+            &self.u_prev
+        };
         let min_gap = self.law.min_gap;
         let best = self
             .st0
@@ -1076,12 +1082,20 @@ impl Simulation {
         } else {
             0.0
         };
-        let drag_power = (0..n)
-            .map(|k| self.drag.translational[k] * dot(self.u0[k], self.u0[k]))
-            .sum::<f64>()
-            + (0..self.drag.rotational.len())
+        // Σ ζ_k|u_k|² (+ Σ ζ_r,k|w_k|²); with one ζ for all, ζ Σ|u_k|² as it always was
+        let zeta = &self.drag.translational;
+        let mut drag_power = if zeta.iter().all(|&z| z == zeta[0]) {
+            zeta[0] * self.u0[..n].iter().map(|u| dot(*u, *u)).sum::<f64>()
+        } else {
+            (0..n)
+                .map(|k| zeta[k] * dot(self.u0[k], self.u0[k]))
+                .sum::<f64>()
+        };
+        if !self.drag.rotational.is_empty() {
+            drag_power += (0..n)
                 .map(|k| self.drag.rotational[k] * dot(self.u0[n + k], self.u0[n + k]))
                 .sum::<f64>();
+        }
         let sample = Sample {
             index: self.stats.samples,
             strain: self.strain,

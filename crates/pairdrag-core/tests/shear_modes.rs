@@ -339,7 +339,7 @@ fn two_sphere_sliding_and_pumping_exact_numbers() {
 }
 
 /// Unequal radii: swapping the labels of the two spheres permutes the forces and torques
-/// and changes nothing else (physics.md §2.3 with the lever arms l_i = r a_i/(a_i + a_j)).
+/// and changes nothing else (physics.md §2.3 with the lever arms l_i = f_i r, f_i + f_j = 1).
 #[test]
 fn unequal_pairs_are_symmetric_under_swapping_the_particles() {
     let law = shear_law();
@@ -348,13 +348,13 @@ fn unequal_pairs_are_symmetric_under_swapping_the_particles() {
     let ps = pairs_of(&[a, b], &[0.5, 0.7], &law);
     let sw = pairs_of(&[b, a], &[0.7, 0.5], &law);
     let (p, q) = (ps.pairs[0], sw.pairs[0]);
+    // the pair terms and lever arms are the same bits either way round
+    assert_eq!(p.terms, q.terms);
+    assert_eq!((p.lever_i, p.lever_j), (q.lever_j, q.lever_i));
+    // Jeffrey–Onishi split: f_i = a_i(4a_i + a_j)/(2(2(a_i² + a_j²) + a_i a_j)) = 1.35/3.66
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-14 * a.abs().max(1.0);
-    assert!(close(p.terms.alpha, q.terms.alpha) && close(p.terms.alpha_t, q.terms.alpha_t));
-    assert!(close(p.terms.alpha_p, q.terms.alpha_p));
-    assert!(close(p.terms.spring.force, q.terms.spring.force));
-    assert!(close(p.lever_i, q.lever_j) && close(p.lever_j, q.lever_i));
-    // the lever arms split r in the ratio of the radii
-    assert!(close(p.lever_i / p.lever_j, 0.5 / 0.7));
+    assert!(close(p.lever_i / p.r, 1.35 / 3.66), "{}", p.lever_i / p.r);
+    assert!(close(p.lever_i + p.lever_j, p.r));
     let drag = no_drag(&[0.5, 0.7]);
     let x = [
         [0.1, -0.4, 0.3],

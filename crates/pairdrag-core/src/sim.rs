@@ -15,6 +15,11 @@
 //! stages (by linearity): the reported bond forces use deterministic velocities, the
 //! deterministic stress is the trapezoid average of the two stages, and the Brownian stress
 //! is the half-difference ½[σ(X', U'_B) − σ(X₀, U_B,0)] (§7.2), plus −n kT I.
+//!
+//! With shear modes the unknowns U are (u, w): 2N vectors, w = ω − Ω∞ (only u moves the
+//! particles). Under stress control step 1 also solves R U_C = F_C and R U_E = F_E(γ̇ = 1) at
+//! X₀ and takes the rate that gives the target deterministic σxy ([`Simulation`]'s
+//! `solve_stress_control`); the whole step then runs at that rate.
 
 use crate::config::RunConfig;
 use crate::init::{cubic_box_length_for, random_packing, InitError};

@@ -12,8 +12,10 @@ stress-controlled campaign) become columns. Each table is read from its own file
 
 stress.parquet's `shear_rate` is the rate of each sample (constant = Pe under rate control,
 the realised rate under stress control); frames.parquet's `radius` the particle radii (d).
-Viscosities here are ratios of means, <sxy>/<shear_rate>, as `pairdrag analyze` reports them
-(for rate control the same as the mean of the `viscosity` column).
+Viscosities here are time averages per strain, sum(sxy_i dt_i) / sum(dstrain_i) over the
+interval ending at each sample, as summary.json and `pairdrag analyze` report them (samples
+are spaced in strain, so plain sample means would weight fast stretches by strain; for rate
+control this is the mean of the `viscosity` column).
 """
 import glob
 import json
@@ -79,16 +81,20 @@ def main(root, warmup=None):
         warmup = stress["strain"].max() / 4
     steady = stress[stress["strain"] >= warmup].copy()
     keys = [k for k in ("phi", "pe", "shear_stress", "n") if k in steady.columns]
-    if "shear_rate" not in steady.columns:  # files written before the column existed
-        steady["shear_rate"] = steady["sxy"] / steady["viscosity"]
     steady["n1"] = steady["sxx"] - steady["syy"]
-    runs = steady.groupby(keys + (["rep"] if "rep" in steady.columns else []))
-    means = runs[["sxy", "n1", "shear_rate"]].mean()
-    per_run = pd.DataFrame({
-        "shear_rate": means["shear_rate"],
-        "viscosity": means["sxy"] / means["shear_rate"],
-        "n1_over_pe": means["n1"] / means["shear_rate"],
-    })
+    run_keys = keys + (["rep"] if "rep" in steady.columns else [])
+
+    def time_average(run):
+        run = run.sort_values("strain")
+        dt, dg = run["time"].diff().iloc[1:], run["strain"].diff().iloc[1:]
+        later = run.iloc[1:]
+        return pd.Series({
+            "shear_rate": dg.sum() / dt.sum(),
+            "viscosity": (later["sxy"] * dt).sum() / dg.sum(),
+            "n1_over_pe": (later["n1"] * dt).sum() / dg.sum(),
+        })
+
+    per_run = steady.groupby(run_keys).apply(time_average) if run_keys else time_average(steady)
     print(per_run.groupby(keys).agg(["mean", "std", "count"]) if keys else per_run)
     bonds = table(root, "bonds.parquet").to_table(columns=["strain", "in_contact", "f_lub"])
     print(f"{bonds.num_rows} bond rows; contact fraction {bonds['in_contact'].to_numpy().mean():.3f}")

@@ -281,5 +281,7 @@ frames_every = 0.05
         (visco - from_summary).abs() < 1e-9 * visco,
         "{visco} vs {from_summary}"
     );
-    assert!(out.join("report.md").exists());
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("Points with shear modes"), "{report}");
+    assert!(report.contains("Stress-controlled points"), "{report}");
 }

@@ -254,6 +254,46 @@ fn adding_grid_values_extends_a_campaign_in_place() {
     assert!(before == files(&out.join("tiny/phi=0.54/pe=300"), "parquet"));
 }
 
+/// A run folder written before later config keys existed (run.json without them) still
+/// counts as the same run: resuming the campaign reports it done and leaves it alone.
+#[test]
+fn a_run_recorded_before_new_config_keys_is_still_done() {
+    let tmp = tempfile::tempdir().unwrap();
+    let small = tiny_short().replace("pe = [300.0, 1000.0]", "pe = [300.0]");
+    let file = write(tmp.path(), "tiny.toml", &small);
+    let out = tmp.path().join("out");
+    let o = campaign(&file, &out);
+    assert!(o.status.success(), "{}", text(&o));
+    let run_json = out.join("tiny/phi=0.54/pe=300/n=64/rep=0/run.json");
+    let mut v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&run_json).unwrap()).unwrap();
+    for (section, key) in [
+        ("system", "size_ratio"),
+        ("system", "large_fraction"),
+        ("flow", "min_rate"),
+        ("model", "pumping_mode"),
+    ] {
+        let table = v["config"][section].as_object_mut().unwrap();
+        assert!(table.remove(key).is_some(), "{key}");
+    }
+    std::fs::write(&run_json, serde_json::to_vec_pretty(&v).unwrap()).unwrap();
+    let before = files(&out.join("tiny"), "parquet");
+    let o = campaign(&file, &out);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("0 runs finished, 1 already done"),
+        "{}",
+        text(&o)
+    );
+    assert!(before == files(&out.join("tiny"), "parquet"));
+    // a real difference is still refused
+    v["config"]["model"]["spring_k"] = serde_json::json!(1.0);
+    std::fs::write(&run_json, serde_json::to_vec_pretty(&v).unwrap()).unwrap();
+    let o = campaign(&file, &out);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("different configuration"), "{}", text(&o));
+}
+
 #[test]
 fn a_run_held_by_another_process_is_skipped_and_shown_running() {
     let tmp = tempfile::tempdir().unwrap();

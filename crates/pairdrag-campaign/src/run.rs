@@ -276,7 +276,10 @@ fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Existing, RunE
     let record: serde_json::Value =
         pairdrag_io::read_json(&run_json).map_err(|e| bad(e.to_string()))?;
     let ours: serde_json::Value = serde_json::from_str(config_json).expect("config JSON parses");
-    let same = record.get("config") == Some(&ours);
+    // compare resolved configs, so that a folder written before a key existed (with that
+    // key's default) still counts as the same run; its checkpoint, whose JSON differs, is
+    // not used (its segments have the older columns): such a run restarts
+    let same = record.get("config").and_then(resolved_config) == resolved_config(&ours);
     if !same {
         return Err(bad(format!(
             "{}: holds a run of a different configuration; it is left untouched",
@@ -303,6 +306,12 @@ fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Existing, RunE
         _ => None,
     };
     Ok(Existing::Incomplete(ckpt))
+}
+
+/// A recorded config with every default filled in and resolved (`None` if it does not parse).
+fn resolved_config(v: &serde_json::Value) -> Option<serde_json::Value> {
+    let cfg: RunConfig = serde_json::from_value(v.clone()).ok()?;
+    serde_json::to_value(cfg.resolved()).ok()
 }
 
 /// Threads for a run: `requested`, or with 0 one per 4000 particles up to the core count.

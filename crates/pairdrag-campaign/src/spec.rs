@@ -572,7 +572,9 @@ impl Campaign {
 
         // ---- expansion with validation of every run config
         let mut runs = Vec::with_capacity(points * file.replicas as usize);
-        let mut init_cache: HashMap<(String, [u64; 3]), (usize, f64)> = HashMap::new();
+        // (file, box, species) → (n, φ) of an init file, read once
+        type InitKey = (String, [u64; 3], [u64; 2]);
+        let mut init_cache: HashMap<InitKey, (usize, f64)> = HashMap::new();
         let mut idx = vec![0usize; axes.len()];
         for _ in 0..points {
             let point_desc = if axes.is_empty() {
@@ -628,7 +630,12 @@ impl Campaign {
                             ),
                         ));
                     }
-                    let ck = (init.clone(), lengths.map(f64::to_bits));
+                    // φ of a file without radii depends on the species settings too
+                    let ck = (
+                        init.clone(),
+                        lengths.map(f64::to_bits),
+                        [cfg.system.size_ratio, cfg.system.large_fraction].map(f64::to_bits),
+                    );
                     let (n, phi) = match init_cache.get(&ck) {
                         Some(v) => *v,
                         None => {

@@ -1268,7 +1268,20 @@ fn write_cs_run(dir: &Path, frames: bool) {
         })
         .collect();
     let phi = (CS_N / 2) as f64 * 4.0 / 3.0 * PI * (CS_A_LARGE.powi(3) + CS_A_SMALL.powi(3)) / v;
-    write_synthetic(dir, &cs_config(frames), CS_N, phi, lengths, &samples);
+    let mut cfg = cs_config(frames);
+    if !frames {
+        // without frames the analysis reads the init file: one without a radius column, so
+        // the radii come from the config's species rule
+        std::fs::create_dir_all(dir).unwrap();
+        let csv = dir.join("init.csv");
+        let rows: String = cs_positions()
+            .iter()
+            .map(|p| format!("{},{},{}\n", p[0], p[1], p[2]))
+            .collect();
+        std::fs::write(&csv, format!("x,y,z\n{rows}")).unwrap();
+        cfg.system.init = Some(csv.to_string_lossy().into_owned());
+    }
+    write_synthetic(dir, &cfg, CS_N, phi, lengths, &samples);
 }
 
 /// Radical cells, local φ, bond vectors and the N₂ lever arm of a bidisperse crystal.

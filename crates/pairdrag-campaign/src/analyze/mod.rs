@@ -160,6 +160,9 @@ pub struct PointEntry {
     /// control).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shear_stress: Option<f64>,
+    /// The runs carry the tangential lubrication modes (absent when false).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub shear_modes: bool,
     pub n: usize,
     pub replicas: usize,
     pub runs: Vec<String>,
@@ -350,6 +353,7 @@ fn analyze_point(refs: &[RunRef], opts: &AnalyzeOptions) -> Result<PointOutcome,
                 phi: meta.phi,
                 pe,
                 shear_stress: meta.shear_stress,
+                shear_modes: meta.config.model.shear_modes,
                 n: meta.n,
                 replicas: runs.len(),
                 runs: runs.iter().map(|r| r.id.clone()).collect(),

@@ -107,8 +107,17 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
     if a.points.iter().any(|p| p.shear_stress.is_some()) {
         let _ = writeln!(
             s,
-            "Stress-controlled points (σxy imposed, in kT/d³): Pe is the mean realised shear rate \
-             ⟨γ̇τ_a⟩ over the production window, and every σ/Pe is a ratio of means ⟨σ⟩/⟨γ̇⟩.\n"
+            "Stress-controlled points (σxy imposed, in kT/d³): Pe is the time-averaged realised \
+             shear rate Δγ/Δt over the production window, and every σ/Pe is a ratio of time \
+             averages ⟨σ⟩_t/⟨γ̇⟩_t.\n"
+        );
+    }
+    if a.points.iter().any(|p| p.shear_modes) {
+        let _ = writeln!(
+            s,
+            "Points with shear modes: the bonds' σxy and N₁ include the tangential lubrication \
+             force, but the bond table stores normal forces only, so N₂ of the bond subsets and \
+             the per-particle stresses count the normal forces alone.\n"
         );
     }
     if !a.skipped.is_empty() {

@@ -126,8 +126,9 @@ pub fn mean_shear_rate(folder: &Path, warmup: f64) -> Result<f64, AnalyzeError> 
     Ok(mean)
 }
 
-/// The run's radii: those of the first frame of frames.parquet, or without frames the
-/// config's species rule for `n` particles (checked: n finite positive radii).
+/// The run's radii: those of the first frame of frames.parquet; without frames those of the
+/// init file when it has a radius column, else the config's species rule for `n` particles
+/// (checked: n finite positive radii).
 fn run_radii(folder: &Path, config: &RunConfig, n: usize) -> Result<Vec<f64>, AnalyzeError> {
     let path = folder.join(pairdrag_io::FRAMES_FILE);
     let first = if path.exists() {
@@ -137,9 +138,20 @@ fn run_radii(folder: &Path, config: &RunConfig, n: usize) -> Result<Vec<f64>, An
     } else {
         None
     };
-    let (radii, source) = match first {
-        Some(f) => (f.frame.radii, path),
-        None => (
+    let (radii, source) = match (first, &config.system.init) {
+        (Some(f), _) => (f.frame.radii, path),
+        // an init file may give the radii itself (run.json records its resolved path)
+        (None, Some(init)) => {
+            let file = Path::new(init);
+            let lengths = config.system.box_lengths.unwrap_or([f64::INFINITY; 3]);
+            let (_, radii) = pairdrag_core::init::read_positions_csv(file, lengths)
+                .map_err(|e| AnalyzeError::input(file, e.to_string()))?;
+            let radii = radii.unwrap_or_else(|| {
+                species_radii(n, config.system.size_ratio, config.system.large_fraction)
+            });
+            (radii, file.to_path_buf())
+        }
+        (None, None) => (
             species_radii(n, config.system.size_ratio, config.system.large_fraction),
             folder.join("run.json"),
         ),
@@ -379,7 +391,8 @@ pub fn force_bin_width(pe: f64, largest: f64) -> f64 {
 pub fn histogram_pe(meta: &RunMeta) -> f64 {
     match meta.shear_stress {
         None => meta.pe,
-        Some(_) => 100.0 * (meta.pe / 100.0).log2().round().exp2(),
+        // 2^k with k ≥ −6, so that the 0.01 kT/d floor of the width never applies
+        Some(_) => 100.0 * (meta.pe / 100.0).log2().round().max(-6.0).exp2(),
     }
 }
 
@@ -387,7 +400,15 @@ pub fn histogram_pe(meta: &RunMeta) -> f64 {
 /// two (replicas with different largest forces).
 pub fn merge_histograms(a: &mut Histogram, b: &Histogram) -> Result<(), AnalyzeError> {
     let coarsen = |h: &Histogram, width: f64| -> Result<Histogram, AnalyzeError> {
-        let factor = (width / h.width).round() as usize;
+        let ratio = width / h.width;
+        let factor = ratio.round() as usize;
+        if !factor.is_power_of_two() || (ratio - factor as f64).abs() > 1e-9 * ratio {
+            return Err(AnalyzeError::analysis(format!(
+                "force histograms of bin widths {} and {width} kT/d cannot be merged: their \
+                 ratio is not a power of two",
+                h.width
+            )));
+        }
         let mut out = Histogram::new(width).map_err(AnalyzeError::analysis)?;
         out.counts = h.counts.chunks(factor).map(|c| c.iter().sum()).collect();
         out.rejected = h.rejected;
@@ -813,6 +834,14 @@ mod tests {
         // so replicas' widths are powers of two apart and merge
         let w = |pe| force_bin_width(histogram_pe(&meta(pe, Some(1.0))), 1e3);
         assert_eq!((w(1028.2), w(1645.1)), (8.0, 16.0));
+        // at low realised rates too: the 0.01 kT/d floor never applies (2⁻⁶ kT/d at most fine)
+        assert_eq!((w(0.9), w(1.2)), (1.0 / 64.0, 1.0 / 64.0));
+        assert_eq!(w(0.2), 1.0 / 64.0);
+        // widths that are not powers of two apart are refused, not mislabelled
+        let mut a = Histogram::new(0.01).unwrap();
+        a.add(0.005);
+        let b = Histogram::new(0.015625).unwrap();
+        assert!(merge_histograms(&mut a, &b).is_err());
     }
 
     #[test]

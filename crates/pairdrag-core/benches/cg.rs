@@ -22,13 +22,13 @@ fn main() {
         let list = build_verlet_list(&b, &pos, 1.35);
         let mut ps = PairSet::default();
         ps.update(&list, &b, &pos, &vec![0.5; n], &law);
+        let mut rhs = vec![[0.0; 3]; n];
+        ps.deterministic_forcing(1000.0, &mut rhs);
         let drag = BackgroundDrag::new(&vec![0.5; n], 0.01, false);
         let op = Resistance {
             pairs: &ps,
             drag: &drag,
         };
-        let mut rhs = vec![[0.0; 3]; n];
-        ps.deterministic_forcing(1000.0, &mut rhs);
         for threads in [1usize, 2] {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)

@@ -187,6 +187,8 @@ pub struct PairSet {
     edge_g: Vec<V3>,
     /// Per edge with shear modes.
     edge_shear: Vec<ShearEdge>,
+    /// Scratch: each pair's forcing load (reused by every forcing gather).
+    loads: Vec<PairLoad>,
     slots: Vec<(f64, Option<ActivePair>)>,
     fill: Vec<usize>,
     pub closest: Option<ClosestPair>,
@@ -332,14 +334,20 @@ impl PairSet {
     /// lever_k·τ_p + sign·ρ_p (torque rows), where `per_pair` returns (c_p, t_p, τ_p, ρ_p)
     /// as seen by the pair's i: a normal amplitude, a tangential force, a torque shared by
     /// both partners per unit lever arm, and a torque acting oppositely on the two.
-    fn gather(&self, per_pair: impl Fn(&ActivePair) -> PairLoad + Sync, out: &mut [V3]) {
-        // each pair's load once, then every particle sums its own edges in order
-        let loads: Vec<PairLoad> = self
-            .pairs
+    fn gather(&mut self, per_pair: impl Fn(&ActivePair) -> PairLoad + Sync, out: &mut [V3]) {
+        // each pair's load once (into a reused buffer), then every particle sums its own
+        // edges in order
+        let mut loads = std::mem::take(&mut self.loads);
+        self.pairs
             .par_iter()
             .with_min_len(1024)
             .map(&per_pair)
-            .collect();
+            .collect_into_vec(&mut loads);
+        self.gather_loads(&loads, out);
+        self.loads = loads;
+    }
+
+    fn gather_loads(&self, loads: &[PairLoad], out: &mut [V3]) {
         let n = self.n_particles();
         let (forces, torques) = out.split_at_mut(n);
         let rotations = self.rotations;
@@ -389,7 +397,7 @@ impl PairSet {
 
     /// out_k = Σ_{edges of k} sign · c_p · n_p for a per-pair scalar c_p: the gather that
     /// turns pair normal forces into particle forces (translational rows only).
-    pub fn gather_normal(&self, c: impl Fn(&ActivePair) -> f64 + Sync, out: &mut [V3]) {
+    pub fn gather_normal(&mut self, c: impl Fn(&ActivePair) -> f64 + Sync, out: &mut [V3]) {
         self.gather(
             |p| PairLoad {
                 normal: c(p),
@@ -402,7 +410,7 @@ impl PairSet {
     /// F_E + F_C: the affine forcing at shear rate γ̇ (α_n γ̇ r n_x n_y along n, plus with
     /// shear modes α_t r (I − nn)E∞n and the torques l r α_t n × E∞n) minus the spring
     /// forces F_c along n when `springs`.
-    pub fn forcing(&self, rate: f64, springs: bool, out: &mut [V3]) {
+    pub fn forcing(&mut self, rate: f64, springs: bool, out: &mut [V3]) {
         let rotations = self.rotations;
         self.gather(
             |p| {
@@ -429,7 +437,7 @@ impl PairSet {
     }
 
     /// F_E + F_C at shear rate γ̇ (springs included).
-    pub fn deterministic_forcing(&self, rate: f64, out: &mut [V3]) {
+    pub fn deterministic_forcing(&mut self, rate: f64, out: &mut [V3]) {
         self.forcing(rate, true, out);
     }
 
@@ -440,7 +448,7 @@ impl PairSet {
     /// keyed by (seed, step, i, j, m), m = 1, 2 (sliding), 3, 4 (pumping); one-body
     /// √(2ζ_k) ξ keyed by (seed, step, k, N + c) on u_k and (seed, step, k, N + 3 + c) on w_k.
     pub fn brownian_forcing_unit(
-        &self,
+        &mut self,
         seed: u64,
         step: u64,
         drag: &BackgroundDrag,
@@ -760,7 +768,7 @@ mod tests {
 
     #[test]
     fn pair_forces_obey_newtons_third_law() {
-        let (ps, _) = triangle();
+        let (mut ps, _) = triangle();
         let mut f = vec![[0.0; 3]; 3];
         ps.deterministic_forcing(1000.0, &mut f);
         let total = f.iter().fold([0.0; 3], |a, &b| add(a, b));
@@ -792,7 +800,7 @@ mod tests {
     fn two_sphere_squeeze_is_reynolds_with_shift() {
         // gap 0.1 along x: α = 1/(2·0.1) − 1/(2·0.25) = 3; a relative velocity 2 along n
         // gives force 6 on each sphere along the line of centres, opposing the approach.
-        let (ps, _) = pair_system(vec![[5.0, 5.0, 5.0], [6.1, 5.0, 5.0]], [10.0; 3]);
+        let (mut ps, _) = pair_system(vec![[5.0, 5.0, 5.0], [6.1, 5.0, 5.0]], [10.0; 3]);
         assert_eq!(ps.pairs.len(), 1);
         assert!((ps.pairs[0].terms.alpha - 3.0).abs() < 1e-12);
         let r = Resistance {
@@ -813,7 +821,7 @@ mod tests {
         // j up and to the right of i (n_x n_y > 0): the shear separates them and the drag
         // pulls i towards j, i.e. along +n.
         let s = 1.1 / 2f64.sqrt();
-        let (ps, _) = pair_system(vec![[5.0, 5.0, 5.0], [5.0 + s, 5.0 + s, 5.0]], [10.0; 3]);
+        let (mut ps, _) = pair_system(vec![[5.0, 5.0, 5.0], [5.0 + s, 5.0 + s, 5.0]], [10.0; 3]);
         let mut f = vec![[0.0; 3]; 2];
         ps.deterministic_forcing(100.0, &mut f);
         let a = ps.pairs[0].terms.alpha; // 1/0.2 − 2 = 3

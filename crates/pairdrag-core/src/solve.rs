@@ -331,14 +331,14 @@ mod tests {
 
     #[test]
     fn pcg_solves_with_background_drag() {
-        let (ps, _) = random_cluster();
+        let (mut ps, _) = random_cluster();
+        let n = 60;
+        let mut f = vec![[0.0; 3]; n];
+        ps.deterministic_forcing(1000.0, &mut f);
         let op = Resistance {
             pairs: &ps,
             drag: &BackgroundDrag::uniform(ps.n_particles(), 0.04),
         };
-        let n = 60;
-        let mut f = vec![[0.0; 3]; n];
-        ps.deterministic_forcing(1000.0, &mut f);
         let mut x = vec![[0.0; 3]; n];
         let mut ws = CgWorkspace::default();
         let st = solve(&op, None, &f, &mut x, 1e-10, 10_000, &mut ws).unwrap();
@@ -359,15 +359,15 @@ mod tests {
 
     #[test]
     fn zero_mode_projection_without_background_drag() {
-        let (ps, _) = random_cluster();
+        let (mut ps, _) = random_cluster();
         let n = 60;
         let comps = Components::from_pairs(n, ps.pairs.iter().map(|p| (p.i, p.j)));
+        let mut f = vec![[0.0; 3]; n];
+        ps.deterministic_forcing(100.0, &mut f);
         let op = Resistance {
             pairs: &ps,
             drag: &BackgroundDrag::uniform(ps.n_particles(), 0.0),
         };
-        let mut f = vec![[0.0; 3]; n];
-        ps.deterministic_forcing(100.0, &mut f);
         // add a uniform force: it is a pure zero-mode component and must be projected away
         let f_shifted: Vec<V3> = f.iter().map(|v| add(*v, [1.0, 2.0, 3.0])).collect();
         let mut x = vec![[0.5; 3]; n];

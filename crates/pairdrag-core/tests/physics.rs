@@ -89,7 +89,7 @@ fn cluster(n: usize, seed: u64) -> (PairSet, Vec<V3>, LeesEdwardsBox) {
 #[test]
 fn pair_noise_covariance_is_twice_the_resistance() {
     let n = 24;
-    let (ps, _, _) = cluster(n, 3);
+    let (mut ps, _, _) = cluster(n, 3);
     let zeta = 0.04;
     let dim = 3 * n;
     // R column by column

@@ -200,7 +200,7 @@ fn forces_and_torques_balance() {
     let law = shear_law();
     let (pos, radii) = cluster(12, 9);
     let n = pos.len();
-    let ps = pairs_of(&pos, &radii, &law);
+    let mut ps = pairs_of(&pos, &radii, &law);
     let drag = no_drag(&radii);
     let op = Resistance {
         pairs: &ps,
@@ -248,7 +248,7 @@ fn noise_covariance_over_all_modes_is_twice_the_resistance() {
     let law = shear_law();
     let (pos, radii) = cluster(6, 2);
     let n = pos.len();
-    let ps = pairs_of(&pos, &radii, &law);
+    let mut ps = pairs_of(&pos, &radii, &law);
     let drag = BackgroundDrag::new(&radii, 0.01, true);
     let op = Resistance {
         pairs: &ps,
@@ -292,7 +292,7 @@ fn two_sphere_sliding_and_pumping_exact_numbers() {
     let r = 1.0 + h;
     let pos = vec![[20.0; 3], [20.0 + r, 20.0, 20.0]];
     let radii = [0.5, 0.5];
-    let ps = pairs_of(&pos, &radii, &law);
+    let mut ps = pairs_of(&pos, &radii, &law);
     let at = 2.0 / 3.0 * (50f64.ln() - 2f64.ln());
     let ap = 0.1 * (50f64.ln() - 2f64.ln());
     let terms = ps.pairs[0].terms;

@@ -395,18 +395,6 @@ impl PairSet {
             });
     }
 
-    /// out_k = Σ_{edges of k} sign · c_p · n_p for a per-pair scalar c_p: the gather that
-    /// turns pair normal forces into particle forces (translational rows only).
-    pub fn gather_normal(&mut self, c: impl Fn(&ActivePair) -> f64 + Sync, out: &mut [V3]) {
-        self.gather(
-            |p| PairLoad {
-                normal: c(p),
-                ..PairLoad::default()
-            },
-            out,
-        );
-    }
-
     /// F_E + F_C: the affine forcing at shear rate γ̇ (α_n γ̇ r n_x n_y along n, plus with
     /// shear modes α_t r (I − nn)E∞n and the torques l r α_t n × E∞n) minus the spring
     /// forces F_c along n when `springs`.

@@ -267,21 +267,13 @@ impl Simulation {
             _ => {
                 let radii = cfg.system.radii();
                 let l = cubic_box_length_for(&radii, cfg.system.phi);
-                Self::check_box(cfg, [l; 3], &radii)?;
+                check_box(cfg, [l; 3], &radii)?;
                 let seed = crate::rng::hash_words(&[cfg.system.seed, 0x1417]);
                 let pos = random_packing(&radii, [l; 3], cfg.system.init_min_gap, seed)?;
                 ([l; 3], pos, radii)
             }
         };
         Self::from_parts(cfg, lengths, pos, radii)
-    }
-
-    fn list_range(cfg: &RunConfig, radii: &[f64]) -> f64 {
-        list_range(cfg, radii)
-    }
-
-    fn check_box(cfg: &RunConfig, lengths: [f64; 3], radii: &[f64]) -> Result<(), SimError> {
-        Ok(check_box(cfg, lengths, radii)?)
     }
 
     /// Starts from given positions of unit-diameter spheres in a box of the given lengths.
@@ -313,12 +305,12 @@ impl Simulation {
             }
             .into());
         }
-        Self::check_box(cfg, lengths, &radii)?;
+        check_box(cfg, lengths, &radii)?;
         let n = pos.len();
         let law = PairLaw::from_model(&cfg.model);
         let b = LeesEdwardsBox::new(lengths);
         let pos: Vec<V3> = pos.into_iter().map(|p| b.wrap(p)).collect();
-        let range = Self::list_range(cfg, &radii);
+        let range = list_range(cfg, &radii);
         let list = build_verlet_list(&b, &pos, range);
         let unknowns = if cfg.model.shear_modes { 2 * n } else { n };
         let zero = vec![[0.0; 3]; unknowns];

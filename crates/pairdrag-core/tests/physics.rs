@@ -1,5 +1,7 @@
 //! Physics validation of the whole solver that runs in CI (a few seconds each).
 
+mod common;
+
 use pairdrag_core::config::{LawKind, RunConfig};
 use pairdrag_core::laws::PairLaw;
 use pairdrag_core::neighbours::build_verlet_list;
@@ -108,33 +110,12 @@ fn pair_noise_covariance_is_twice_the_resistance() {
             r[row][c] = col[row / 3][row % 3];
         }
     }
-    let samples = 40_000u64;
-    let mut cov = vec![vec![0.0; dim]; dim];
+    let drag = BackgroundDrag::uniform(ps.n_particles(), zeta);
     let mut f = vec![[0.0; 3]; n];
-    for step in 0..samples {
-        ps.brownian_forcing_unit(
-            99,
-            step,
-            &BackgroundDrag::uniform(ps.n_particles(), zeta),
-            &mut f,
-        ); // Δt = 1
-        let flat: Vec<f64> = f.iter().flatten().copied().collect();
-        for a in 0..dim {
-            for b in 0..dim {
-                cov[a][b] += flat[a] * flat[b];
-            }
-        }
-    }
-    let mut worst: f64 = 0.0;
-    for a in 0..dim {
-        for b in 0..dim {
-            let got = cov[a][b] / samples as f64;
-            let want = 2.0 * r[a][b];
-            // sampling standard deviation of a product mean of Gaussians
-            let sd = ((4.0 * r[a][a] * r[b][b] + want * want) / samples as f64).sqrt();
-            worst = worst.max((got - want).abs() / sd);
-        }
-    }
+    let worst = common::worst_noise_covariance_deviation(&r, 40_000, |step| {
+        ps.brownian_forcing_unit(99, step, &drag, &mut f); // Δt = 1
+        f.iter().flatten().copied().collect()
+    });
     // 72² correlated elements: the largest deviation of a correct generator stays below ~5 sd
     assert!(worst < 5.5, "largest deviation {worst} sd");
     assert!(ps.pairs.len() > 20, "the test needs a connected cluster");

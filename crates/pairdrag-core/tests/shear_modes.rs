@@ -6,6 +6,8 @@
 // dense-matrix loops read best with explicit indices
 #![allow(clippy::needless_range_loop)]
 
+mod common;
+
 use pairdrag_core::config::ModelConfig;
 use pairdrag_core::laws::PairLaw;
 use pairdrag_core::lees_edwards::LeesEdwardsBox;
@@ -255,28 +257,11 @@ fn noise_covariance_over_all_modes_is_twice_the_resistance() {
         drag: &drag,
     };
     let r = dense(&op, n);
-    let dim = 6 * n;
-    let samples = 40_000u64;
-    let mut cov = vec![vec![0.0; dim]; dim];
     let mut f = vec![[0.0; 3]; 2 * n];
-    for step in 0..samples {
+    let worst = common::worst_noise_covariance_deviation(&r, 40_000, |step| {
         ps.brownian_forcing_unit(41, step, &drag, &mut f); // Δt = 1
-        let flat: Vec<f64> = f.iter().flatten().copied().collect();
-        for a in 0..dim {
-            for b in 0..dim {
-                cov[a][b] += flat[a] * flat[b];
-            }
-        }
-    }
-    let mut worst: f64 = 0.0;
-    for a in 0..dim {
-        for b in 0..dim {
-            let got = cov[a][b] / samples as f64;
-            let want = 2.0 * r[a][b];
-            let sd = ((4.0 * r[a][a] * r[b][b] + want * want) / samples as f64).sqrt();
-            worst = worst.max((got - want).abs() / sd);
-        }
-    }
+        f.iter().flatten().copied().collect()
+    });
     // 36² correlated elements: a correct generator stays below ~5 sd
     assert!(worst < 5.5, "largest deviation {worst} sd");
 }

@@ -52,6 +52,20 @@ enum Command {
     Slurm(SlurmArgs),
     /// Analyse a run or campaign folder: analysis.json, report.md and figures/*.png.
     Analyze(AnalyzeArgs),
+    /// Calibrate the coat spring (physics.md §3.3) from an analysed calibration campaign:
+    /// REPORT.md and calibration.json with the k_c whose γ̇τ_c reaches 1 at the target Pe.
+    Calibrate {
+        /// The analysed campaign folders (each holding analysis.json), e.g.
+        /// results/calibration results/calibration-floor.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Where to write REPORT.md and calibration.json.
+        #[arg(long, default_value = "results/reports/calibration")]
+        out: PathBuf,
+        /// Pe at which γ̇τ_c should first reach 1 (physics.md §3.3 step 3).
+        #[arg(long, default_value_t = 200.0)]
+        target_pe: f64,
+    },
 }
 
 #[derive(clap::Args)]
@@ -71,6 +85,20 @@ struct AnalyzeArgs {
     /// Threads (default: all cores).
     #[arg(long, default_value_t = 0)]
     threads: usize,
+    /// Put the paper's claims (physics.md §9.2) side by side at the top of the report, and
+    /// write claims.json.
+    #[arg(long)]
+    claims: bool,
+    /// With --claims: a folder holding the analysis.json of another campaign the claims use
+    /// (size-convergence, dt-check, hard-sphere-control, shear-modes); repeatable.
+    #[arg(long = "with", value_name = "DIR")]
+    with: Vec<PathBuf>,
+    /// With --claims: TOML `claim-id = "reason"` lines, the reasons shown for disagreements.
+    #[arg(long)]
+    notes: Option<PathBuf>,
+    /// File name of the report in the output folder.
+    #[arg(long, default_value = "report.md")]
+    report_name: String,
 }
 
 #[derive(clap::Args)]
@@ -342,8 +370,79 @@ fn campaign_command(args: CampaignArgs) -> i32 {
     }
 }
 
+fn calibrate_command(dirs: &[PathBuf], out: &Path, target_pe: f64) -> i32 {
+    if !(target_pe.is_finite() && target_pe > 0.0) {
+        eprintln!("error: --target-pe must be a positive number, got {target_pe}");
+        return 2;
+    }
+    match pairdrag_campaign::calibrate::calibrate_and_write(dirs, out, target_pe) {
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+        Ok(c) => {
+            let report = out.join("REPORT.md");
+            let ch = &c.chosen;
+            match (ch.spring_k, ch.permeability_floor, ch.spring_p) {
+                (Some(k), Some(f), Some(p)) => println!(
+                    "spring_k = {k} kT/d^2, permeability_floor = {f}, spring_p = {p} ({}); \
+                     back near 1 at Pe = {}: {} -> {}",
+                    ch.how,
+                    c.highest_pe,
+                    ch.returns_near_one
+                        .map_or("not measured", |b| if b { "yes" } else { "no" }),
+                    report.display()
+                ),
+                _ => println!("no calibrated setting: {} -> {}", ch.how, report.display()),
+            }
+            0
+        }
+    }
+}
+
+/// The report options of `analyze`: the extra analyses and the notes are read here, so a
+/// missing or malformed one stops before any analysis runs.
+fn report_options(args: &AnalyzeArgs) -> Result<pairdrag_campaign::analyze::ReportOptions, String> {
+    use pairdrag_campaign::analyze::{ReportOptions, ANALYSIS_FILE};
+    if !args.claims && (!args.with.is_empty() || args.notes.is_some()) {
+        return Err("--with and --notes need --claims".into());
+    }
+    if args.report_name.is_empty() || args.report_name.contains('/') {
+        return Err(format!(
+            "--report-name must be a plain file name, got {:?}",
+            args.report_name
+        ));
+    }
+    let mut opts = ReportOptions {
+        report_file: args.report_name.clone(),
+        claims: None,
+    };
+    if args.claims {
+        let mut extra = Vec::new();
+        for dir in &args.with {
+            let path = dir.join(ANALYSIS_FILE);
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| format!("--with {}: {e}", path.display()))?;
+            extra.push(
+                serde_json::from_str(&text)
+                    .map_err(|e| format!("--with {}: not valid JSON: {e}", path.display()))?,
+            );
+        }
+        let notes = match &args.notes {
+            None => Default::default(),
+            Some(p) => {
+                let text = std::fs::read_to_string(p)
+                    .map_err(|e| format!("--notes {}: {e}", p.display()))?;
+                toml::from_str(&text).map_err(|e| format!("--notes {}: {e}", p.display()))?
+            }
+        };
+        opts.claims = Some((extra, notes));
+    }
+    Ok(opts)
+}
+
 fn analyze_command(args: AnalyzeArgs) -> i32 {
-    use pairdrag_campaign::analyze::{analyze, AnalyzeOptions};
+    use pairdrag_campaign::analyze::{analyze_with, AnalyzeOptions};
     for (name, v) in [
         ("--high-force", args.high_force),
         ("--history-window", args.history_window),
@@ -358,6 +457,13 @@ fn analyze_command(args: AnalyzeArgs) -> i32 {
         history_window: args.history_window,
         ..AnalyzeOptions::default()
     };
+    let report_opts = match report_options(&args) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return 2;
+        }
+    };
     let pool = match rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads)
         .build()
@@ -368,7 +474,7 @@ fn analyze_command(args: AnalyzeArgs) -> i32 {
             return 1;
         }
     };
-    match pool.install(|| analyze(&args.dir, args.out.as_deref(), &opts)) {
+    match pool.install(|| analyze_with(&args.dir, args.out.as_deref(), &opts, &report_opts)) {
         Err(e) => {
             eprintln!("error: {e}");
             e.exit_code()
@@ -383,7 +489,7 @@ fn analyze_command(args: AnalyzeArgs) -> i32 {
                 a.bond_rows,
                 a.wall_seconds,
                 a.bond_rows_per_second,
-                out.join("report.md").display()
+                out.join(&args.report_name).display()
             );
             for s in &a.skipped {
                 println!("skipped {}: {}", s.id, s.reason);
@@ -603,6 +709,11 @@ fn main() {
         Command::Status { dir } => status_command(dir),
         Command::Slurm(args) => slurm_command(args),
         Command::Analyze(args) => analyze_command(args),
+        Command::Calibrate {
+            dirs,
+            out,
+            target_pe,
+        } => calibrate_command(&dirs, &out, target_pe),
     };
     std::process::exit(code);
 }

@@ -169,6 +169,110 @@ fn analyze_a_campaign_end_to_end() {
         without_timing(json(&out2.join("analysis.json")))
     );
 
+    // The claims side by side: REPORT.md opens with them, claims.json holds them, a note
+    // gives the reason, an extra analysis (by campaign name) feeds claim 11a.
+    let notes = dir.path().join("notes.toml");
+    std::fs::write(&notes, "\"4a\" = \"a test note\"\n").unwrap();
+    let size = dir.path().join("size");
+    std::fs::create_dir_all(&size).unwrap();
+    std::fs::write(
+        size.join("analysis.json"),
+        r#"{"campaign": "size-convergence", "points": [
+            {"pe": 1000.0, "n": 500, "grid_point": [], "results": {"scalars": {
+                "viscosity": {"mean": 12.0, "err": 0.5},
+                "contact_coordination": {"mean": 5.9, "err": 0.02}}}},
+            {"pe": 1000.0, "n": 2000, "grid_point": [], "results": {"scalars": {
+                "viscosity": {"mean": 12.5, "err": 0.5},
+                "contact_coordination": {"mean": 5.91, "err": 0.02}}}}]}"#,
+    )
+    .unwrap();
+    let out4 = dir.path().join("a4");
+    let args = |extra: &[&str]| {
+        let mut v = vec![
+            "analyze",
+            camp.to_str().unwrap(),
+            "--out",
+            out4.to_str().unwrap(),
+            "--report-name",
+            "REPORT.md",
+        ];
+        v.extend_from_slice(extra);
+        v.into_iter().map(String::from).collect::<Vec<_>>()
+    };
+    let o = Command::new(env!("CARGO_BIN_EXE_pairdrag"))
+        .args(args(&[
+            "--claims",
+            "--notes",
+            notes.to_str().unwrap(),
+            "--with",
+            size.to_str().unwrap(),
+        ]))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let report = std::fs::read_to_string(out4.join("REPORT.md")).unwrap();
+    let claims_at = report
+        .find("## The paper's claims")
+        .expect("claims section");
+    assert!(claims_at < report.find("## Flow curve").unwrap());
+    assert!(report.contains("a test note"));
+    let claims = json(&out4.join("claims.json"));
+    let claim = |id: &str| {
+        claims
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["id"] == id)
+            .unwrap()
+            .clone()
+    };
+    assert_eq!(claim("11a")["verdict"], "Agree");
+    assert_eq!(claim("12")["verdict"], "NotMeasured");
+    // a missing --with folder or notes file stops before anything is analysed
+    for bad in [
+        vec!["--claims", "--with", "/nonexistent/dir"],
+        vec!["--claims", "--notes", "/nonexistent/notes.toml"],
+        vec!["--with", size.to_str().unwrap()],
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_pairdrag"))
+            .args(args(&bad))
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{bad:?}: {}", text(&o));
+    }
+
+    // The calibration reads the criterion scalars of the analysis: one stiffness cannot
+    // bracket a crossing, which is said (exit 0) with the measured table; no analysis is exit 2.
+    let cal = dir.path().join("cal");
+    let o = run(&[
+        "calibrate",
+        out1.to_str().unwrap(),
+        "--out",
+        cal.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("no calibrated setting"), "{}", text(&o));
+    let c = json(&cal.join("calibration.json"));
+    assert_eq!(c["points"].as_array().unwrap().len(), 2);
+    for p in c["points"].as_array().unwrap() {
+        let h = p["contact_gap_median"]["mean"].as_f64().unwrap();
+        assert!(
+            h > 0.0 && h < 0.02,
+            "median contact gap {h} outside the coat range"
+        );
+        assert!(p["gamma_tau_c"]["mean"].as_f64().unwrap() > 0.0);
+    }
+    assert!(std::fs::read_to_string(cal.join("REPORT.md"))
+        .unwrap()
+        .contains("## Step 2: measured compression and criterion"));
+    let o = run(&[
+        "calibrate",
+        dir.path().to_str().unwrap(),
+        "--out",
+        cal.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+
     // A broken run is reported (exit 1, named) while the others are still analysed.
     let broken = camp.join("phi=0.54/pe=100/n=64/rep=1/bonds.parquet");
     std::fs::write(&broken, b"not a parquet file").unwrap();

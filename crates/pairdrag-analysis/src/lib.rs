@@ -1,9 +1,10 @@
 //! # pairdrag-analysis
 //!
 //! Pure functions over pairdrag samples (bonds, frames): the measurements of physics.md §7.4
-//! and §8. No file I/O here: `pairdrag-campaign::analyze` reads the Parquet files and feeds these.
+//! and §8, and the thickening criterion γ̇τ_c of §3.3. No file I/O here: `pairdrag-campaign::analyze` reads the Parquet files and feeds these.
 
 pub mod clusters;
+pub mod criterion;
 pub mod deformation;
 pub mod fit;
 pub mod network;

@@ -4,8 +4,9 @@
 //!   run of the campaign, all shards, with its status) and the run folders
 //!   `phi=…/pe=…/n=…/…/rep=…/`. A folder holding a *different* campaign (by
 //!   [`Campaign::canonical_text`]) is refused before anything runs.
-//! * Order: runs of this shard (`index mod N == K`) sorted by estimated cost, largest first,
-//!   then by index; `jobs` worker threads take the next run from that list, each run in its
+//! * Order: runs of this shard (`index mod N == K`) by replica first (every grid point's
+//!   replica 0, then every replica 1, …, so a campaign stopped part-way already has the whole
+//!   grid), then by estimated cost, largest first, then by index; `jobs` worker threads take the next run from that list, each run in its
 //!   own rayon pool of `threads_per_run` threads.
 //! * Resume is the default: `DONE` runs are skipped, incomplete ones continue from their
 //!   checkpoint, failed ones are reported again (not rerun). A failed run never stops the
@@ -388,11 +389,7 @@ pub fn run_campaign(
         .iter()
         .filter(|s| opts.shard.contains(s.index))
         .collect();
-    todo.sort_by(|a, b| {
-        Campaign::estimated_cost(b)
-            .total_cmp(&Campaign::estimated_cost(a))
-            .then(a.index.cmp(&b.index))
-    });
+    in_run_order(&mut todo);
     let next = AtomicUsize::new(0);
     let report = Mutex::new(CampaignReport::default());
     let manifest_lock = Mutex::new(());
@@ -515,4 +512,43 @@ pub fn slurm_script(
         file = campaign_file.display(),
         out = out_root.display(),
     )
+}
+
+/// The order runs are started in: replica first, then estimated cost (largest first), then
+/// index (see the module doc).
+pub fn in_run_order(todo: &mut [&RunSpec]) {
+    todo.sort_by(|a, b| {
+        a.replica
+            .cmp(&b.replica)
+            .then(Campaign::estimated_cost(b).total_cmp(&Campaign::estimated_cost(a)))
+            .then(a.index.cmp(&b.index))
+    });
+}
+
+#[cfg(test)]
+mod order_tests {
+    use super::*;
+
+    #[test]
+    fn every_grid_point_gets_its_first_replica_before_any_second_one() {
+        let text = "name = \"o\"\nreplicas = 2\nseed = 1\n[grid]\npe = [100.0, 1000.0]\n\
+                    n = [50, 200]\n[base.run]\nstrain = 1.0\nwarmup_strain = 0.5\n";
+        let c = Campaign::from_toml(text, "o.toml").unwrap();
+        let mut todo: Vec<&RunSpec> = c.runs().iter().collect();
+        in_run_order(&mut todo);
+        let ids: Vec<&str> = todo.iter().map(|s| s.id.as_str()).collect();
+        assert_eq!(
+            ids,
+            [
+                "phi=0.54/pe=100/n=200/rep=0",
+                "phi=0.54/pe=1000/n=200/rep=0",
+                "phi=0.54/pe=100/n=50/rep=0",
+                "phi=0.54/pe=1000/n=50/rep=0",
+                "phi=0.54/pe=100/n=200/rep=1",
+                "phi=0.54/pe=1000/n=200/rep=1",
+                "phi=0.54/pe=100/n=50/rep=1",
+                "phi=0.54/pe=1000/n=50/rep=1",
+            ]
+        );
+    }
 }

@@ -5,6 +5,7 @@
 //! shards, resume) builds on it.
 
 pub mod analyze;
+pub mod calibrate;
 pub mod campaign;
 pub mod run;
 pub mod spec;

@@ -297,6 +297,10 @@ pub struct RunControl {
     pub dt_spring_fraction: f64,
     /// Brownian runs: Δt ≤ this × min α h²/kT (default 0.005).
     pub dt_brownian_fraction: f64,
+    /// Multiplies all four limits above at once (default 1): 0.5 and 2 are the Δt-halved and
+    /// Δt-doubled runs of the Δt-independence check (physics.md §9.2 item 11,
+    /// `campaigns/dt-check.toml`).
+    pub dt_scale: f64,
     /// Hard floor of the time step in τ_a (default 1e-12): below it the run fails.
     pub dt_min: f64,
     /// Halvings of one step before the run fails (default 30).
@@ -322,6 +326,7 @@ impl Default for RunControl {
             dt_gap_fraction: 0.1,
             dt_spring_fraction: 0.1,
             dt_brownian_fraction: 0.005,
+            dt_scale: 1.0,
             dt_min: 1e-12,
             max_rejections: 30,
             cg_tolerance: 1e-6,
@@ -578,6 +583,7 @@ impl RunConfig {
             true,
             1.0,
         )?;
+        check_range("run.dt_scale", r.dt_scale, 0.0, true, 10.0)?;
         check_range("run.dt_min", r.dt_min, 0.0, true, 1.0)?;
         if r.max_rejections == 0 || r.max_rejections > 60 {
             return Err(bad(
@@ -639,6 +645,9 @@ mod tests {
         let mut c = RunConfig::default();
         c.model.coat_thickness = 0.2;
         assert_eq!(c.validate().unwrap_err().key, "model.coat_thickness");
+        let mut c = RunConfig::default();
+        c.run.dt_scale = 0.0;
+        assert_eq!(c.validate().unwrap_err().key, "run.dt_scale");
     }
 
     #[test]

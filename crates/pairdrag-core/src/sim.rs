@@ -579,15 +579,16 @@ impl Simulation {
                 },
             );
         let strain_limit = r.dt_max_strain / rate;
+        // run.dt_scale multiplies every limit at once (the Δt-independence check); × 1 is exact
         if best.0 < strain_limit {
             DtChoice {
-                dt: best.0,
+                dt: best.0 * r.dt_scale,
                 pair: Some((best.1, best.2, best.3)),
                 limit: best.4,
             }
         } else {
             DtChoice {
-                dt: strain_limit,
+                dt: strain_limit * r.dt_scale,
                 pair: None,
                 limit: DtLimit::Strain,
             }
@@ -1242,6 +1243,32 @@ mod tests {
                 "direct σxy = {direct}"
             );
         }
+    }
+
+    /// run.dt_scale multiplies the chosen step whichever limit binds, and leaves the choice of
+    /// the binding limit alone; 1 is the plain controller.
+    #[test]
+    fn dt_scale_multiplies_every_limit() {
+        let mut cfg = RunConfig::default();
+        cfg.system.n = 80;
+        cfg.flow.pe = Some(1000.0);
+        let mut sim = Simulation::new(&cfg).unwrap();
+        sim.run_until(0.05, &mut ()).unwrap();
+        let plain = sim.choose_dt();
+        for scale in [0.5, 2.0] {
+            sim.cfg.run.dt_scale = scale;
+            let scaled = sim.choose_dt();
+            assert_eq!(scaled.dt, plain.dt * scale);
+            assert_eq!(scaled.limit, plain.limit);
+            assert_eq!(scaled.pair, plain.pair);
+        }
+        // a strain-limited choice is scaled too
+        sim.cfg.run.dt_max_strain = 1e-9;
+        sim.cfg.run.dt_scale = 1.0;
+        let strain = sim.choose_dt();
+        assert_eq!(strain.limit, DtLimit::Strain);
+        sim.cfg.run.dt_scale = 0.5;
+        assert_eq!(sim.choose_dt().dt, 0.5 * strain.dt);
     }
 
     /// A step that would need γ̇ ≤ 0 runs at flow.min_rate and is counted.

@@ -6,6 +6,7 @@
 //! standard error of the replica mean. Grid points are processed in parallel, each holding one
 //! run's accumulators at a time, so memory does not grow with the campaign.
 
+pub mod claims;
 pub mod figures;
 pub mod report;
 pub mod results;
@@ -194,6 +195,7 @@ pub struct Analysis {
 
 pub const ANALYSIS_FILE: &str = "analysis.json";
 pub const REPORT_FILE: &str = "report.md";
+pub const CLAIMS_FILE: &str = "claims.json";
 pub const FIGURES_DIR: &str = "figures";
 
 /// The runs of a campaign folder (from manifest.json) or of a single run folder (run.json).
@@ -377,6 +379,36 @@ pub fn analyze(
     out: Option<&Path>,
     opts: &AnalyzeOptions,
 ) -> Result<Analysis, AnalyzeError> {
+    analyze_with(dir, out, opts, &ReportOptions::default())
+}
+
+/// What goes into the report besides the analysis itself.
+#[derive(Clone, Debug)]
+pub struct ReportOptions {
+    /// The report's file name (default `report.md`).
+    pub report_file: String,
+    /// The paper's claims (physics.md §9.2) side by side, from this analysis and the extra
+    /// analyses (analysis.json values of the other campaigns), with the notes' reasons; also
+    /// written as claims.json.
+    pub claims: Option<(Vec<serde_json::Value>, claims::Notes)>,
+}
+
+impl Default for ReportOptions {
+    fn default() -> Self {
+        ReportOptions {
+            report_file: REPORT_FILE.to_string(),
+            claims: None,
+        }
+    }
+}
+
+/// [`analyze`] with report options.
+pub fn analyze_with(
+    dir: &Path,
+    out: Option<&Path>,
+    opts: &AnalyzeOptions,
+    report_opts: &ReportOptions,
+) -> Result<Analysis, AnalyzeError> {
     let start = Instant::now();
     let (campaign, runs) = discover(dir)?;
     let out = out.unwrap_or(dir);
@@ -420,8 +452,18 @@ pub fn analyze(
     pairdrag_io::write_json_atomic(&out.join(ANALYSIS_FILE), &analysis)
         .map_err(|e| AnalyzeError::input(out, e.to_string()))?;
     let figures = figures::draw_all(&analysis, &out.join(FIGURES_DIR))?;
-    let text = report::render(&analysis, &figures);
-    pairdrag_io::write_bytes_atomic(&out.join(REPORT_FILE), text.as_bytes())
+    let mut text = report::render(&analysis, &figures);
+    if let Some((extra, notes)) = &report_opts.claims {
+        let main = serde_json::to_value(&analysis).map_err(AnalyzeError::analysis)?;
+        let evaluated = claims::evaluate(&main, extra);
+        pairdrag_io::write_json_atomic(&out.join(CLAIMS_FILE), &evaluated)
+            .map_err(|e| AnalyzeError::input(out, e.to_string()))?;
+        // the claims go first, after the report's opening paragraph
+        let section = claims::render(&evaluated, notes);
+        let at = text.find("\n## ").map_or(text.len(), |i| i + 1);
+        text.insert_str(at, &format!("{section}\n"));
+    }
+    pairdrag_io::write_bytes_atomic(&out.join(&report_opts.report_file), text.as_bytes())
         .map_err(|e| AnalyzeError::input(out, e.to_string()))?;
     Ok(analysis)
 }

@@ -571,6 +571,13 @@ pub fn run_scalars(
         b,
     );
     series(&mut map, "string_order", &acc.string_order, b);
+    series(
+        &mut map,
+        "criterion.contact_gap_median",
+        &acc.contact_gap_median,
+        b,
+    );
+    series(&mut map, "criterion.gamma_tau_c", &acc.gamma_tau_c, b);
     for g in &acc.graphs {
         let key = format!("clusters.{}.wrapping_fraction", g.graph.name());
         series(&mut map, &key, &g.wrapping_fraction, b);

@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use pairdrag_analysis::clusters::{clusters, Cluster, GyrationAccumulator};
+use pairdrag_analysis::criterion::median_contact_gap;
 use pairdrag_analysis::deformation::{affine_fit, unwrap_displacements};
 use pairdrag_analysis::fit::Histogram;
 use pairdrag_analysis::network::{contact_stats, percolation, Edge};
@@ -16,6 +17,7 @@ use pairdrag_analysis::structure::{
 };
 use pairdrag_analysis::voronoi::tessellate;
 use pairdrag_core::config::species_radii;
+use pairdrag_core::laws::PairLaw;
 use pairdrag_core::{Bond, BondClass, LeesEdwardsBox, RunConfig};
 use pairdrag_io::{SampleBonds, SampleFrame};
 use serde::Deserialize;
@@ -229,6 +231,12 @@ pub struct RunAccumulator {
     pub percolates: Vec<f64>,
     pub percolation_dimension: Vec<f64>,
     pub largest_contact_cluster: Vec<f64>,
+    /// Per sample: the median gap h* of the contact bonds and the criterion Pe·τ_c(h*) with
+    /// τ_c = α_c/k of the run's law for equal spheres (physics.md §3.3; samples without contact
+    /// bonds are skipped).
+    pub contact_gap_median: Vec<f64>,
+    pub gamma_tau_c: Vec<f64>,
+    law: PairLaw,
     pub partial: Vec<PartialStress>,
     /// |f_lub| thresholds from the run's force quantiles (see [`Thresholds`]).
     pub thresholds: Thresholds,
@@ -444,6 +452,7 @@ impl RunAccumulator {
             .collect::<Result<_, _>>()?;
         let history_start =
             (meta.config.run.strain - opts.history_window).max(meta.config.run.warmup_strain);
+        let law = PairLaw::from_model(&meta.config.model);
         Ok(RunAccumulator {
             forces: ForceHistograms::new(width)?,
             voronoi_forces: ForceHistograms::new(width)?,
@@ -468,6 +477,9 @@ impl RunAccumulator {
             percolates: Vec::new(),
             percolation_dimension: Vec::new(),
             largest_contact_cluster: Vec::new(),
+            contact_gap_median: Vec::new(),
+            gamma_tau_c: Vec::new(),
+            law,
             graphs: std::iter::once(Graph::Contact)
                 .chain(std::iter::once(Graph::GapBelow(opts.gap_threshold)))
                 .chain(thresholds.quantiles.iter().zip(&thresholds.clusters).map(
@@ -526,6 +538,13 @@ impl RunAccumulator {
         let stats = contact_stats(&s.bonds, n).map_err(|e| at("contacts", e.to_string()))?;
         self.contact_fraction.push(stats.contact_fraction);
         self.contact_coordination.push(stats.contact_coordination);
+        if let Some(h) = median_contact_gap(s.bonds.iter().map(|b| (b.gap, b.in_contact))) {
+            self.contact_gap_median.push(h);
+            let tau_c = self.law.relaxation_time(h);
+            if tau_c.is_finite() {
+                self.gamma_tau_c.push(self.meta.pe * tau_c);
+            }
+        }
 
         // Bond vectors n (a_i + a_j + h), image-resolved (bit-identical to n (1 + h) for radii ½).
         let distances = centre_distances(&s.bonds, Some(&self.meta.radii))

@@ -1,0 +1,870 @@
+//! The paper's claims (physics.md §9.2, items 1–12) side by side with ours: the paper's value,
+//! ours with its standard error, and a verdict by a criterion fixed here, in code, before the
+//! production numbers were seen (ARCHITECTURE.md "Claims"). The reasons for a disagreement are
+//! a scientist's reading of the numbers, so they come from a notes file (`--notes`), keyed by
+//! the claim id; a disagreement without a note says so.
+//!
+//! Inputs are analysis.json documents as JSON values: the main campaign (the paper's grid,
+//! `campaigns/melrose2000.toml`) and, by campaign name, `size-convergence`, `dt-check`,
+//! `hard-sphere-control` and `shear-modes` (`--with DIR`).
+//!
+//! A point is picked by its Pe (and N or a grid key where it matters); every estimate is the
+//! point's replica mean ± standard error. "Combined σ" of a difference is √(σ₁² + σ₂²).
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+use serde::Serialize;
+use serde_json::Value;
+
+use super::report::{table1_subset, PAPER_TABLE1};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Verdict {
+    Agree,
+    Disagree,
+    /// The points it needs are not (yet) in the analyses.
+    NotMeasured,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Claim {
+    /// Stable id: the §9.2 item and a letter (`5b`).
+    pub id: &'static str,
+    pub claim: &'static str,
+    pub paper: String,
+    pub ours: String,
+    /// The test applied, in words.
+    pub criterion: &'static str,
+    pub verdict: Verdict,
+}
+
+/// An estimate read from analysis.json.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Est {
+    pub mean: f64,
+    pub err: f64,
+}
+
+impl Est {
+    fn text(&self) -> String {
+        if self.err > 0.0 && self.err.is_finite() {
+            format!("{} ± {}", num(self.mean), num(self.err))
+        } else {
+            num(self.mean)
+        }
+    }
+}
+
+fn num(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let a = x.abs();
+    if !(1e-3..1e5).contains(&a) {
+        format!("{x:.2e}")
+    } else if a >= 100.0 {
+        format!("{x:.0}")
+    } else if a >= 10.0 {
+        format!("{x:.1}")
+    } else if a >= 1.0 {
+        format!("{x:.2}")
+    } else {
+        format!("{x:.3}")
+    }
+}
+
+/// One grid point of an analysis: its Pe, N, grid keys and scalars.
+pub struct Point<'a> {
+    pub pe: f64,
+    pub n: u64,
+    pub grid: BTreeMap<String, String>,
+    scalars: &'a Value,
+}
+
+impl Point<'_> {
+    pub fn get(&self, key: &str) -> Option<Est> {
+        let v = self.scalars.get(key)?;
+        let mean = v.get("mean")?.as_f64()?;
+        let err = v.get("err").and_then(Value::as_f64).unwrap_or(0.0);
+        mean.is_finite().then_some(Est { mean, err })
+    }
+}
+
+/// The points of an analysis.json value, sorted by (N, Pe).
+pub fn points(analysis: &Value) -> Vec<Point<'_>> {
+    let mut v: Vec<Point> = analysis
+        .get("points")
+        .and_then(Value::as_array)
+        .into_iter()
+        .flatten()
+        .filter_map(|p| {
+            let grid = p
+                .get("grid_point")?
+                .as_array()?
+                .iter()
+                .filter_map(|kv| {
+                    let kv = kv.as_array()?;
+                    Some((
+                        kv.first()?.as_str()?.to_string(),
+                        kv.get(1)?.as_str()?.to_string(),
+                    ))
+                })
+                .collect();
+            Some(Point {
+                pe: p.get("pe")?.as_f64()?,
+                n: p.get("n")?.as_u64()?,
+                grid,
+                scalars: p.get("results")?.get("scalars")?,
+            })
+        })
+        .collect();
+    v.sort_by(|a, b| a.n.cmp(&b.n).then(a.pe.total_cmp(&b.pe)));
+    v
+}
+
+fn campaign_name(a: &Value) -> Option<&str> {
+    a.get("campaign").and_then(Value::as_str)
+}
+
+/// The point at Pe (relative 1e-9) among `pts`; with several N, the largest.
+fn at<'a, 'b>(pts: &'b [Point<'a>], pe: f64) -> Option<&'b Point<'a>> {
+    pts.iter()
+        .filter(|p| (p.pe - pe).abs() <= 1e-9 * pe)
+        .max_by_key(|p| p.n)
+}
+
+fn values(pts: &[Point], pes: &[f64], key: &str) -> Option<Vec<Est>> {
+    pes.iter().map(|&pe| at(pts, pe)?.get(key)).collect()
+}
+
+fn list(pes: &[f64], vals: &[Est]) -> String {
+    pes.iter()
+        .zip(vals)
+        .map(|(pe, v)| format!("{}: {}", num(*pe), v.text()))
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+fn combined(a: Est, b: Est) -> f64 {
+    (a.err * a.err + b.err * b.err).sqrt()
+}
+
+struct Builder {
+    claims: Vec<Claim>,
+}
+
+impl Builder {
+    fn push(
+        &mut self,
+        id: &'static str,
+        claim: &'static str,
+        paper: impl Into<String>,
+        criterion: &'static str,
+        result: Option<(String, bool)>,
+    ) {
+        let (ours, verdict) = match result {
+            Some((ours, true)) => (ours, Verdict::Agree),
+            Some((ours, false)) => (ours, Verdict::Disagree),
+            None => ("–".into(), Verdict::NotMeasured),
+        };
+        self.claims.push(Claim {
+            id,
+            claim,
+            paper: paper.into(),
+            ours,
+            criterion,
+            verdict,
+        });
+    }
+}
+
+const THICK: [f64; 3] = [500.0, 1000.0, 3000.0];
+
+/// Evaluates every claim on the main analysis and the extra ones (matched by campaign name).
+pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
+    let pts = points(main);
+    let named = |name: &str| extra.iter().find(|a| campaign_name(a) == Some(name));
+    let mut b = Builder { claims: Vec::new() };
+
+    // 1. Flow curve
+    let low = [50.0, 100.0, 200.0];
+    b.push(
+        "1a",
+        "σxy/Pe roughly flat below Pe 200",
+        "flat for Pe < 200",
+        "largest/smallest σxy/Pe over Pe 50, 100, 200 ≤ 1.5",
+        values(&pts, &low, "viscosity").map(|v| {
+            let hi = v.iter().map(|e| e.mean).fold(f64::MIN, f64::max);
+            let lo = v.iter().map(|e| e.mean).fold(f64::MAX, f64::min);
+            (
+                format!("{} (ratio {})", list(&low, &v), num(hi / lo)),
+                lo > 0.0 && hi / lo <= 1.5,
+            )
+        }),
+    );
+    let grid: Vec<f64> = pts
+        .iter()
+        .filter(|p| pts.iter().filter(|q| q.pe == p.pe).map(|q| q.n).max() == Some(p.n))
+        .map(|p| p.pe)
+        .collect();
+    b.push(
+        "1b",
+        "order → disorder change between Pe 200 and 500",
+        "strings along x below Pe 200, disordered from 500",
+        "the string order ψ falls most between Pe 200 and 500 of all consecutive grid Pe, by > 3 combined σ",
+        values(&pts, &grid, "string_order").and_then(|v| {
+            let i200 = grid.iter().position(|&p| p == 200.0)?;
+            let i500 = grid.iter().position(|&p| p == 500.0)?;
+            (i500 == i200 + 1).then_some(())?;
+            let drops: Vec<f64> = v.windows(2).map(|w| w[0].mean - w[1].mean).collect();
+            let biggest = drops.iter().cloned().fold(f64::MIN, f64::max);
+            let d = drops[i200];
+            Some((
+                list(&grid, &v),
+                d == biggest && d > 3.0 * combined(v[i200], v[i500]),
+            ))
+        }),
+    );
+    b.push(
+        "1c",
+        "continued thickening in the disordered state",
+        "σxy/Pe rises from Pe 500 to 3000",
+        "σxy/Pe(500) < (1000) < (3000) and the 500→3000 rise > 2 combined σ",
+        values(&pts, &THICK, "viscosity").map(|v| {
+            (
+                list(&THICK, &v),
+                v[0].mean < v[1].mean
+                    && v[1].mean < v[2].mean
+                    && v[2].mean - v[0].mean > 2.0 * combined(v[0], v[2]),
+            )
+        }),
+    );
+    b.push(
+        "1d",
+        "thickening weakens near Pe 10⁴",
+        "weaker near 10⁴",
+        "log slope of σxy/Pe from 3000 to 10⁴ below the slope from 500 to 3000",
+        values(&pts, &[500.0, 3000.0, 10000.0], "viscosity").map(|v| {
+            let s_mid = (v[1].mean / v[0].mean).ln() / 6f64.ln();
+            let s_hi = (v[2].mean / v[1].mean).ln() / (10.0f64 / 3.0).ln();
+            (
+                format!("slopes {} (500–3000), {} (3000–10⁴)", num(s_mid), num(s_hi)),
+                s_hi < s_mid,
+            )
+        }),
+    );
+
+    // 2. Criterion
+    b.push(
+        "2a",
+        "γ̇τ_c > 1 from about Pe 200 into the thousands",
+        "> 1 from Pe ≈ 200 to ≈ 10⁴",
+        "γ̇τ_c < 1 at Pe 100 and > 1 at Pe 500, 1000, 3000 (mean ± 2σ)",
+        values(
+            &pts,
+            &[100.0, 500.0, 1000.0, 3000.0],
+            "criterion.gamma_tau_c",
+        )
+        .map(|v| {
+            (
+                list(&[100.0, 500.0, 1000.0, 3000.0], &v),
+                v[0].mean + 2.0 * v[0].err < 1.0
+                    && v[1..].iter().all(|e| e.mean - 2.0 * e.err > 1.0),
+            )
+        }),
+    );
+    b.push(
+        "2b",
+        "γ̇τ_c back to about 1 near Pe 10⁴",
+        "≈ 1 near 10⁴",
+        "γ̇τ_c(10⁴) within a factor 2 of 1",
+        at(&pts, 1e4)
+            .and_then(|p| p.get("criterion.gamma_tau_c"))
+            .map(|e| (e.text(), (0.5..=2.0).contains(&e.mean))),
+    );
+
+    // 3. Normal stresses
+    b.push(
+        "3a",
+        "N₁ < 0 in the thickening regime",
+        "N₁ < 0",
+        "N₁/Pe + 2σ < 0 at Pe 500, 1000, 3000",
+        values(&pts, &THICK, "n1_over_pe").map(|v| {
+            (
+                list(&THICK, &v),
+                v.iter().all(|e| e.mean + 2.0 * e.err < 0.0),
+            )
+        }),
+    );
+    b.push(
+        "3b",
+        "N₁ dominated by the coat lubrication",
+        "dominated by coat lubrication",
+        "the coat-lubrication part is more than half of N₁/Pe at Pe 500, 1000, 3000",
+        values(&pts, &THICK, "n1_over_pe").and_then(|tot| {
+            let coat = values(&pts, &THICK, "stress_parts.coat_lubrication.n1_over_pe")?;
+            let shares: Vec<f64> = coat
+                .iter()
+                .zip(&tot)
+                .map(|(c, t)| c.mean / t.mean)
+                .collect();
+            Some((
+                format!(
+                    "coat share {}",
+                    THICK
+                        .iter()
+                        .zip(&shares)
+                        .map(|(p, s)| format!("{}: {}", num(*p), num(*s)))
+                        .collect::<Vec<_>>()
+                        .join("; ")
+                ),
+                shares.iter().all(|&s| s > 0.5),
+            ))
+        }),
+    );
+    b.push(
+        "3c",
+        "|N₁|/Pe of the contact bonds grows with Pe",
+        "contact-bond N₁/Pe −10, −17, −33 at Pe 500, 1000, 3000",
+        "|N₁/Pe| of the contact bonds (Table 1 split) increases from 500 to 1000 to 3000",
+        values(&pts, &THICK, "table1.contact.lub_class.total.n1_over_pe").map(|v| {
+            (
+                list(&THICK, &v),
+                v[0].mean.abs() < v[1].mean.abs() && v[1].mean.abs() < v[2].mean.abs(),
+            )
+        }),
+    );
+
+    // 4. Force distributions (Voronoi bonds, physics.md §8.1–8.2)
+    let single = |p: &Point, class: &str| -> Option<(f64, f64)> {
+        let w = p.get(&format!("voronoi_force.{class}.weight1"))?.mean;
+        let aic = p.get(&format!("voronoi_force.{class}.delta_aic"))?.mean;
+        Some((w.min(1.0 - w), aic))
+    };
+    b.push(
+        "4a",
+        "Pe 100: one exponential for extension (essentially one for compression)",
+        "single exponential",
+        "extension: ΔAIC(2 vs 1 exponential) ≤ 10 or the minor component's weight < 0.1",
+        at(&pts, 100.0).and_then(|p| {
+            let (minor, aic) = single(p, "extension")?;
+            Some((
+                format!("minor weight {}, ΔAIC {}", num(minor), num(aic)),
+                aic <= 10.0 || minor < 0.1,
+            ))
+        }),
+    );
+    b.push(
+        "4b",
+        "Pe 500–3000: two exponentials, the high-force one = coats in contact",
+        "sum of two exponentials; high-force component = contact bonds",
+        "both classes: ΔAIC > 10, minor weight ≥ 0.1, contacts / high-component bonds in [0.7, 1.4], and the high component claims contacts more than other bonds",
+        THICK
+            .iter()
+            .map(|&pe| {
+                let p = at(&pts, pe)?;
+                let mut ok = true;
+                let mut parts = Vec::new();
+                for class in ["compression", "extension"] {
+                    let (minor, aic) = single(p, class)?;
+                    let share = p
+                        .get(&format!("voronoi_force.{class}.contact_share_of_high_component"))
+                        .map(|e| e.mean);
+                    let rc = p
+                        .get(&format!("voronoi_force.{class}.high_responsibility_contact"))
+                        .map(|e| e.mean);
+                    let ro = p
+                        .get(&format!("voronoi_force.{class}.high_responsibility_other"))
+                        .map(|e| e.mean);
+                    ok &= aic > 10.0
+                        && minor >= 0.1
+                        && share.is_some_and(|s| (0.7..=1.4).contains(&s))
+                        && matches!((rc, ro), (Some(c), Some(o)) if c > o);
+                    parts.push(format!(
+                        "{} {}: share {}",
+                        num(pe),
+                        &class[..4],
+                        share.map_or("–".into(), num)
+                    ));
+                }
+                Some((parts.join(", "), ok))
+            })
+            .collect::<Option<Vec<_>>>()
+            .map(|r| {
+                (
+                    r.iter().map(|x| x.0.clone()).collect::<Vec<_>>().join("; "),
+                    r.iter().all(|x| x.1),
+                )
+            }),
+    );
+
+    // 5. Contact network
+    b.push(
+        "5a",
+        "45–50 % of (Voronoi) bonds in contact",
+        "45–50 % at Pe 500–3000",
+        "Voronoi contact fraction within [0.45, 0.50] ± 2σ at Pe 500, 1000, 3000",
+        values(&pts, &THICK, "voronoi.contact_fraction").map(|v| {
+            (
+                list(&THICK, &v),
+                v.iter()
+                    .all(|e| e.mean + 2.0 * e.err >= 0.45 && e.mean - 2.0 * e.err <= 0.50),
+            )
+        }),
+    );
+    let zc = [5.2, 5.7, 5.9];
+    b.push(
+        "5b",
+        "contact coordination Z_c = 5.2, 5.7, 5.9 at Pe 500, 1000, 3000",
+        "5.2 / 5.7 / 5.9",
+        "|Z_c − paper| ≤ 0.3 at each Pe",
+        values(&pts, &THICK, "contact_coordination").map(|v| {
+            (
+                list(&THICK, &v),
+                v.iter().zip(zc).all(|(e, z)| (e.mean - z).abs() <= 0.3),
+            )
+        }),
+    );
+    b.push(
+        "5c",
+        "the contact network percolates when thickened",
+        "percolating",
+        "percolating in ≥ 90 % of the frames at Pe 500, 1000, 3000",
+        values(&pts, &THICK, "percolating_fraction")
+            .map(|v| (list(&THICK, &v), v.iter().all(|e| e.mean >= 0.9))),
+    );
+    b.push(
+        "5d",
+        "ordered regime: percolating with Z_c ≈ 3",
+        "Z_c ≈ 3, percolating (Pe 100)",
+        "at Pe 100: |Z_c − 3| ≤ 0.5 and percolating in ≥ 90 % of the frames",
+        at(&pts, 100.0).and_then(|p| {
+            let z = p.get("contact_coordination")?;
+            let perc = p.get("percolating_fraction")?;
+            Some((
+                format!("Z_c {}, percolating {}", z.text(), perc.text()),
+                (z.mean - 3.0).abs() <= 0.5 && perc.mean >= 0.9,
+            ))
+        }),
+    );
+
+    // 6. Table 1
+    let t1 = |pe: f64, class: &str, what: &str| {
+        at(&pts, pe)?.get(&format!(
+            "table1.{}.lub_class.{class}.{what}",
+            table1_subset(pe)
+        ))
+    };
+    let rows: Option<Vec<_>> = PAPER_TABLE1
+        .iter()
+        .map(|&(pe, class, n1, visco, x, y)| {
+            Some((
+                (pe, class, n1, visco, x, y),
+                t1(pe, class, "n1_over_pe")?,
+                t1(pe, class, "visco")?,
+                t1(pe, class, "fabric_x")?,
+                t1(pe, class, "fabric_y")?,
+            ))
+        })
+        .collect();
+    b.push(
+        "6a",
+        "Table 1: signs of N₁/Pe and visco of every subset",
+        "16 signs (8 rows × 2)",
+        "all 16 signs equal to the paper's",
+        rows.as_ref().map(|rows| {
+            let same = rows
+                .iter()
+                .map(|((_, _, n1, v, _, _), on1, ov, _, _)| {
+                    (n1.signum() == on1.mean.signum()) as u32
+                        + (v.signum() == ov.mean.signum()) as u32
+                })
+                .sum::<u32>();
+            (format!("{same}/16 signs agree"), same == 16)
+        }),
+    );
+    b.push(
+        "6b",
+        "Table 1: fabric principal eigenvectors (x, y)",
+        "8 eigenvectors",
+        "|x − paper| ≤ 0.05 and |y − paper| ≤ 0.05 in all 8 rows",
+        rows.as_ref().map(|rows| {
+            let within = rows
+                .iter()
+                .filter(|((_, _, _, _, x, y), _, _, ox, oy)| {
+                    (ox.mean - x).abs() <= 0.05 && (oy.mean - y).abs() <= 0.05
+                })
+                .count();
+            let worst = rows
+                .iter()
+                .map(|((_, _, _, _, x, y), _, _, ox, oy)| {
+                    (ox.mean - x).abs().max((oy.mean - y).abs())
+                })
+                .fold(0.0, f64::max);
+            (
+                format!("{within}/8 within 0.05 (largest deviation {})", num(worst)),
+                within == 8,
+            )
+        }),
+    );
+    b.push(
+        "6c",
+        "extension bonds carry ≈ 2/3 of N₁, compression ≈ 1/3",
+        "2/3 : 1/3",
+        "extension share of the contact bonds' N₁ within 0.67 ± 0.1 at Pe 500, 1000, 3000",
+        values(&pts, &THICK, "table1.contact.lub_class.extension_n1_share").map(|v| {
+            (
+                list(&THICK, &v),
+                v.iter().all(|e| (e.mean - 2.0 / 3.0).abs() <= 0.1),
+            )
+        }),
+    );
+    b.push(
+        "6d",
+        "both classes add to σxy",
+        "visco > 0 for compression and extension",
+        "visco > 0 for both classes of the contact bonds at Pe 500, 1000, 3000",
+        THICK
+            .iter()
+            .map(|&pe| {
+                Some((
+                    t1(pe, "compression", "visco")?,
+                    t1(pe, "extension", "visco")?,
+                ))
+            })
+            .collect::<Option<Vec<_>>>()
+            .map(|v| {
+                (
+                    v.iter()
+                        .zip(THICK)
+                        .map(|((c, e), pe)| format!("{}: {} / {}", num(pe), c.text(), e.text()))
+                        .collect::<Vec<_>>()
+                        .join("; "),
+                    v.iter().all(|(c, e)| c.mean > 0.0 && e.mean > 0.0),
+                )
+            }),
+    );
+
+    // 7. Cluster geometry
+    b.push(
+        "7",
+        "high-threshold clusters are branched: λ₁ ∝ M, λ₂,₃ ∝ √M",
+        "ν₁ = 1, ν₂ = ν₃ = 1/2",
+        "q0.99 force clusters at Pe 1000 and 3000: |ν₁ − 1| ≤ 0.2 and |ν₂,₃ − 0.5| ≤ 0.2",
+        [1000.0, 3000.0]
+            .iter()
+            .map(|&pe| {
+                let p = at(&pts, pe)?;
+                let nu = |k: u32| p.get(&format!("gyration.force_above_q0.99.nu{k}"));
+                Some((pe, nu(1)?, nu(2)?, nu(3)?))
+            })
+            .collect::<Option<Vec<_>>>()
+            .map(|v| {
+                (
+                    v.iter()
+                        .map(|(pe, a, b, c)| {
+                            format!("{}: {}, {}, {}", num(*pe), a.text(), b.text(), c.text())
+                        })
+                        .collect::<Vec<_>>()
+                        .join("; "),
+                    v.iter().all(|(_, a, b, c)| {
+                        (a.mean - 1.0).abs() <= 0.2
+                            && (b.mean - 0.5).abs() <= 0.2
+                            && (c.mean - 0.5).abs() <= 0.2
+                    }),
+                )
+            }),
+    );
+
+    // 8. Kinetics
+    b.push(
+        "8a",
+        "no rigid clusters; some large clusters deform at ≈ 1/4 of the affine rate",
+        "|E_c| down to ≈ 1/4 of affine",
+        "large high-force clusters at Pe 3000: smallest affine ratio in [0.1, 0.4] and the mean above it",
+        at(&pts, 3000.0).and_then(|p| {
+            let min = p.get("deformation.force.min_affine_ratio_large")?;
+            let mean = p.get("deformation.force.affine_ratio_large")?;
+            Some((
+                format!("smallest {}, mean {}", min.text(), mean.text()),
+                (0.1..=0.4).contains(&min.mean) && mean.mean > min.mean,
+            ))
+        }),
+    );
+    b.push(
+        "8b",
+        "per-particle stress eigenvalues change over ≈ 10 % strain at Pe 3000",
+        "≈ 0.1 strain",
+        "stress-history correlation strain in [0.05, 0.2] at Pe 3000",
+        at(&pts, 3000.0)
+            .and_then(|p| p.get("stress_history.correlation_strain"))
+            .map(|e| (e.text(), (0.05..=0.2).contains(&e.mean))),
+    );
+
+    // 9. Structure
+    b.push(
+        "9",
+        "low-q S(q) peaks along the flow inside the nearest-neighbour ring (all and high-force)",
+        "peaks along x at q < q_ring",
+        "Pe 1000: the S(q) peak and the high-force partial S_P(q) peak both at |q| < 2π/d with |q_x| ≥ |q_y|",
+        at(&pts, 1000.0).and_then(|p| {
+            let mut ok = true;
+            let mut parts = Vec::new();
+            for (name, k) in [("all", "sq.peak"), ("high-force", "sq.high_force_peak")] {
+                let qx = p.get(&format!("{k}.qx"))?.mean;
+                let qy = p.get(&format!("{k}.qy"))?.mean;
+                let q = qx.hypot(qy);
+                ok &= q < 2.0 * std::f64::consts::PI && qx.abs() >= qy.abs();
+                parts.push(format!("{name}: (q_x, q_y) = ({}, {})", num(qx), num(qy)));
+            }
+            Some((parts.join("; "), ok))
+        }),
+    );
+
+    // 10. Local volume fraction
+    b.push(
+        "10",
+        "local φ peaks at 0.54 (all) and 0.58–0.60 (high-force particles)",
+        "0.54; 0.58–0.60",
+        "Pe 500, 1000, 3000: all-particle peak within 0.54 ± 0.01, high-force peak in [0.575, 0.605]",
+        THICK
+            .iter()
+            .map(|&pe| {
+                let p = at(&pts, pe)?;
+                Some((p.get("local_phi.peak")?, p.get("local_phi.high_force_peak")?))
+            })
+            .collect::<Option<Vec<_>>>()
+            .map(|v| {
+                (
+                    v.iter()
+                        .zip(THICK)
+                        .map(|((a, h), pe)| format!("{}: {} / {}", num(pe), num(a.mean), num(h.mean)))
+                        .collect::<Vec<_>>()
+                        .join("; "),
+                    v.iter().all(|(a, h)| {
+                        (a.mean - 0.54).abs() <= 0.01 && (0.575..=0.605).contains(&h.mean)
+                    }),
+                )
+            }),
+    );
+
+    // 11. Numerics
+    b.push(
+        "11a",
+        "results independent of N above 500",
+        "N-independent above 500",
+        "size-convergence campaign: σxy/Pe and Z_c at N = 2000 within 2 combined σ of N = 500 at every Pe",
+        named("size-convergence").and_then(|a| {
+            let pts = points(a);
+            let mut pes: Vec<f64> = pts.iter().map(|p| p.pe).collect();
+            pes.dedup();
+            let mut parts = Vec::new();
+            let mut ok = true;
+            for pe in pes {
+                let find = |n| pts.iter().find(|p| p.pe == pe && p.n == n);
+                let (small, big) = (find(500)?, find(2000)?);
+                for key in ["viscosity", "contact_coordination"] {
+                    let (s, l) = (small.get(key)?, big.get(key)?);
+                    ok &= (s.mean - l.mean).abs() <= 2.0 * combined(s, l);
+                    parts.push(format!("Pe {} {key}: {} vs {}", num(pe), s.text(), l.text()));
+                }
+            }
+            (!parts.is_empty()).then(|| (parts.join("; "), ok))
+        }),
+    );
+    b.push(
+        "11b",
+        "results independent of Δt",
+        "independent over a decade",
+        "dt-check campaign: σxy/Pe, N₁/Pe and Z_c with the Δt limits halved and doubled within 2 combined σ of the default",
+        named("dt-check").and_then(|a| {
+            let pts = points(a);
+            let by = |s: &str| {
+                pts.iter()
+                    .find(|p| p.grid.get("run.dt_scale").map(String::as_str) == Some(s))
+            };
+            let base = by("1")?;
+            let mut parts = Vec::new();
+            let mut ok = true;
+            for s in ["0.5", "2"] {
+                let p = by(s)?;
+                for key in ["viscosity", "n1_over_pe", "contact_coordination"] {
+                    let (x, y) = (p.get(key)?, base.get(key)?);
+                    ok &= (x.mean - y.mean).abs() <= 2.0 * combined(x, y);
+                    parts.push(format!("×{s} {key}: {} vs {}", x.text(), y.text()));
+                }
+            }
+            Some((parts.join("; "), ok))
+        }),
+    );
+
+    // 12. Hard-sphere control
+    b.push(
+        "12",
+        "hard-sphere control (Reynolds drag + short springs): only weak, log-like thickening",
+        "weak thickening",
+        "hard-sphere-control campaign: σxy/Pe(10⁴)/σxy/Pe(100) < 2, and below the coated ratio",
+        named("hard-sphere-control").and_then(|a| {
+            let hs = points(a);
+            let v = values(&hs, &[100.0, 1e4], "viscosity")?;
+            let ratio = v[1].mean / v[0].mean;
+            let coated = values(&pts, &[100.0, 1e4], "viscosity").map(|c| c[1].mean / c[0].mean);
+            Some((
+                format!(
+                    "{} (ratio {}; coated ratio {})",
+                    list(&[100.0, 1e4], &v),
+                    num(ratio),
+                    coated.map_or("–".into(), num)
+                ),
+                ratio < 2.0 && coated.is_none_or(|c| ratio < c),
+            ))
+        }),
+    );
+    b.claims
+}
+
+/// Reasons for disagreements, by claim id (`--notes FILE`: a TOML table `id = "text"`).
+pub type Notes = BTreeMap<String, String>;
+
+/// The claims table, with a count line.
+pub fn render(claims: &[Claim], notes: &Notes) -> String {
+    let mut s = String::new();
+    let count = |v: Verdict| claims.iter().filter(|c| c.verdict == v).count();
+    let _ = writeln!(
+        s,
+        "## The paper's claims (physics.md §9.2) side by side\n\n{} agree, {} disagree, {} not \
+         measured yet. Criteria are fixed in `crates/pairdrag-campaign/src/analyze/claims.rs` \
+         (chosen before the production numbers were seen); ± is one standard error; reasons \
+         for disagreements are the notes file's.\n",
+        count(Verdict::Agree),
+        count(Verdict::Disagree),
+        count(Verdict::NotMeasured)
+    );
+    let _ = writeln!(
+        s,
+        "| # | claim | paper | ours | criterion | verdict | most likely reason |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+    for c in claims {
+        let verdict = match c.verdict {
+            Verdict::Agree => "agree",
+            Verdict::Disagree => "**disagree**",
+            Verdict::NotMeasured => "not measured",
+        };
+        let reason = match (c.verdict, notes.get(c.id)) {
+            (_, Some(n)) => n.clone(),
+            (Verdict::Disagree, None) => "(no note yet)".into(),
+            _ => String::new(),
+        };
+        // a `|` inside a cell (|N₁|) would end it
+        let cell = |t: &str| t.replace('|', "\\|");
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {verdict} | {} |",
+            c.id,
+            cell(c.claim),
+            cell(&c.paper),
+            cell(&c.ours),
+            cell(c.criterion),
+            cell(&reason)
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn point(pe: f64, n: u64, scalars: &[(&str, f64, f64)]) -> Value {
+        let mut m = serde_json::Map::new();
+        for (k, mean, err) in scalars {
+            m.insert(k.to_string(), json!({"mean": mean, "err": err}));
+        }
+        json!({"pe": pe, "n": n, "grid_point": [["flow.pe", pe.to_string()]],
+               "results": {"scalars": Value::Object(m)}})
+    }
+
+    fn by_id<'a>(c: &'a [Claim], id: &str) -> &'a Claim {
+        c.iter().find(|c| c.id == id).unwrap()
+    }
+
+    #[test]
+    fn flow_curve_claims_follow_their_criteria() {
+        let mk = |visc: [f64; 6]| {
+            let pes = [50.0, 100.0, 200.0, 500.0, 1000.0, 3000.0];
+            json!({"campaign": "melrose2000", "points": pes.iter().zip(visc).map(|(&pe, v)|
+                point(pe, 500, &[("viscosity", v, 0.1), ("n1_over_pe", -1.0, 0.1)])).collect::<Vec<_>>()})
+        };
+        let c = evaluate(&mk([2.0, 2.2, 2.8, 8.0, 12.0, 16.0]), &[]);
+        assert_eq!(by_id(&c, "1a").verdict, Verdict::Agree); // 2.8/2 = 1.4
+        assert_eq!(by_id(&c, "1c").verdict, Verdict::Agree);
+        assert_eq!(by_id(&c, "3a").verdict, Verdict::Agree);
+        assert_eq!(by_id(&c, "1d").verdict, Verdict::NotMeasured); // no Pe 1e4
+        assert_eq!(by_id(&c, "12").verdict, Verdict::NotMeasured);
+        let c = evaluate(&mk([2.0, 2.2, 3.2, 8.0, 12.0, 11.0]), &[]);
+        assert_eq!(by_id(&c, "1a").verdict, Verdict::Disagree); // 1.6
+        assert_eq!(by_id(&c, "1c").verdict, Verdict::Disagree);
+    }
+
+    #[test]
+    fn coordination_and_size_convergence() {
+        let main = json!({"campaign": "melrose2000", "points": [
+            point(500.0, 500, &[("contact_coordination", 5.4, 0.02)]),
+            point(1000.0, 500, &[("contact_coordination", 5.95, 0.02)]),
+            point(3000.0, 500, &[("contact_coordination", 6.1, 0.02)]),
+        ]});
+        let size = json!({"campaign": "size-convergence", "points": [
+            point(1000.0, 500, &[("viscosity", 12.0, 0.5), ("contact_coordination", 5.9, 0.02)]),
+            point(1000.0, 2000, &[("viscosity", 13.0, 0.5), ("contact_coordination", 5.93, 0.02)]),
+        ]});
+        let c = evaluate(&main, &[size]);
+        // 5.4 − 5.2 = 0.2, 5.95 − 5.7 = 0.25, 6.1 − 5.9 = 0.2: all within 0.3
+        assert_eq!(by_id(&c, "5b").verdict, Verdict::Agree);
+        // |12 − 13| = 1 ≤ 2·√0.5 = 1.41; |5.9 − 5.93| = 0.03 ≤ 0.057
+        assert_eq!(by_id(&c, "11a").verdict, Verdict::Agree);
+        let size = json!({"campaign": "size-convergence", "points": [
+            point(1000.0, 500, &[("viscosity", 12.0, 0.3), ("contact_coordination", 5.9, 0.02)]),
+            point(1000.0, 2000, &[("viscosity", 13.0, 0.3), ("contact_coordination", 5.93, 0.02)]),
+        ]});
+        // 1 > 2·√0.18 = 0.85
+        assert_eq!(
+            by_id(&evaluate(&main, &[size]), "11a").verdict,
+            Verdict::Disagree
+        );
+    }
+
+    #[test]
+    fn rendering_counts_verdicts_and_flags_unexplained_disagreements() {
+        let c = vec![
+            Claim {
+                id: "1a",
+                claim: "c",
+                paper: "p".into(),
+                ours: "o".into(),
+                criterion: "k",
+                verdict: Verdict::Disagree,
+            },
+            Claim {
+                id: "2b",
+                claim: "c",
+                paper: "p".into(),
+                ours: "o".into(),
+                criterion: "k",
+                verdict: Verdict::Disagree,
+            },
+        ];
+        let notes: Notes = [("2b".to_string(), "the floor".to_string())].into();
+        let text = render(&c, &notes);
+        assert!(text.contains("0 agree, 2 disagree, 0 not measured"));
+        assert!(text.contains("| **disagree** | (no note yet) |"));
+        assert!(text.contains("| **disagree** | the floor |"));
+        let c = vec![Claim {
+            claim: "|N₁| grows",
+            ..c[0].clone()
+        }];
+        assert!(render(&c, &notes).contains("| 1a | \\|N₁\\| grows |"));
+    }
+}

@@ -1,0 +1,91 @@
+//! Regression check of the paper reproduction (issue 6), ignored by default (about 10 minutes
+//! on 2 cores, release build):
+//!
+//! ```text
+//! cargo test --release --test reproduce -- --ignored --nocapture
+//! ```
+//!
+//! Reruns a reduced melrose2000 campaign (N = 500, Pe 100 and 1000, one replica, 8 strain
+//! units with 2 of warm-up; `campaigns/melrose-reduced.toml`) and checks its headline numbers
+//! against the committed full campaign (`results/reports/melrose2000/analysis.json`): σxy/Pe,
+//! N₁/Pe and the contact coordination within 3 combined standard errors, and the signs that
+//! the paper's claims rest on (N₁ < 0 and thickening between the two Pe).
+
+use std::path::Path;
+use std::process::Command;
+
+fn json(path: &Path) -> serde_json::Value {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_slice(&bytes).unwrap()
+}
+
+fn estimate(point: &serde_json::Value, key: &str) -> (f64, f64) {
+    let s = &point["results"]["scalars"][key];
+    (
+        s["mean"].as_f64().unwrap_or_else(|| panic!("no {key}")),
+        s["err"].as_f64().unwrap_or(0.0),
+    )
+}
+
+fn point_at(analysis: &serde_json::Value, pe: f64) -> Option<serde_json::Value> {
+    analysis["points"]
+        .as_array()?
+        .iter()
+        .find(|p| p["pe"].as_f64() == Some(pe) && p["n"].as_u64() == Some(500))
+        .cloned()
+}
+
+#[test]
+#[ignore = "10 minutes: cargo test --release --test reproduce -- --ignored"]
+fn reduced_campaign_stays_within_the_full_campaigns_error_bars() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let reference = json(&root.join("results/reports/melrose2000/analysis.json"));
+    let dir = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_pairdrag");
+    let o = Command::new(bin)
+        .args(["campaign", "--out"])
+        .arg(dir.path())
+        .arg(root.join("campaigns/melrose-reduced.toml"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let camp = dir.path().join("melrose-reduced");
+    let o = Command::new(bin)
+        .arg("analyze")
+        .arg(&camp)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let ours = json(&camp.join("analysis.json"));
+
+    let mut viscosity = Vec::new();
+    for pe in [100.0, 1000.0] {
+        let full = point_at(&reference, pe).unwrap_or_else(|| {
+            panic!(
+                "the committed melrose2000 analysis has no Pe {pe} point yet: run \
+                 scripts/reproduce-melrose.sh"
+            )
+        });
+        let reduced = point_at(&ours, pe).expect("reduced point");
+        for key in ["viscosity", "n1_over_pe", "contact_coordination"] {
+            let (a, ea) = estimate(&reduced, key);
+            let (b, eb) = estimate(&full, key);
+            let sigma = (ea * ea + eb * eb).sqrt();
+            println!("Pe {pe} {key}: reduced {a:.4} ± {ea:.4}, full {b:.4} ± {eb:.4}");
+            assert!(
+                (a - b).abs() <= 3.0 * sigma,
+                "Pe {pe} {key}: reduced {a} ± {ea} vs full {b} ± {eb} (> 3 combined σ)"
+            );
+        }
+        viscosity.push(estimate(&reduced, "viscosity").0);
+    }
+    let (n1, n1_err) = estimate(&point_at(&ours, 1000.0).unwrap(), "n1_over_pe");
+    assert!(
+        n1 + 2.0 * n1_err < 0.0,
+        "N1/Pe at Pe 1000 = {n1} ± {n1_err}"
+    );
+    assert!(
+        viscosity[1] > 2.0 * viscosity[0],
+        "no thickening: {viscosity:?}"
+    );
+}

@@ -1,23 +1,24 @@
-//! Coat-spring calibration (physics.md §3.3): from an analysed calibration campaign (a grid
-//! over Pe and `model.spring_k`, see `campaigns/calibration.toml`) to the stiffness k_c whose
-//! thickening criterion γ̇τ_c first reaches 1 at the target Pe (200), and a check of where the
-//! criterion stands at the top of the Pe grid (it should be back near 1 by Pe ≈ 10⁴).
+//! Coat calibration (physics.md §3.3): from analysed calibration campaigns (grids over Pe,
+//! `model.spring_k` and one of `model.permeability_floor` / `model.spring_p`, see
+//! `campaigns/calibration*.toml`) to the stiffness k_c whose thickening criterion γ̇τ_c first
+//! reaches 1 at the target Pe (200), and the κ₀ or p that brings it back to 1 at the top of
+//! the Pe grid (10⁴). At most these three parameters are calibrated.
 //!
 //! Procedure (the four steps of §3.3):
-//! 1. Tabulate F_c(h), k(h) = −dF_c/dh and τ_c(h) = α_c(h)/k(h) for every stiffness of the grid.
-//! 2. Per run, per production sample, the median contact-bond gap h\*, and the criterion
+//! 1. Tabulate F_c(h) and τ_c(h) = α_c(h)/k(h) for every (κ₀, p, k_c) of the grids.
+//! 2. Per run, per production sample, the median contact-bond gap h\* and the criterion
 //!    Pe·τ̃_c(h\*) (`criterion.contact_gap_median`, `criterion.gamma_tau_c` of analysis.json;
 //!    F_c is monotone so h\* is also the gap of the median contact-bond spring load).
-//! 3. Per stiffness, the Pe where the replica-mean criterion first reaches 1
-//!    ([`upward_crossing`], log–log); then the stiffness whose crossing is the target Pe
-//!    ([`interpolate_log_log`] in k_c), rounded to two significant digits and kept inside the
-//!    allowed range 3×10⁴ … 3×10⁵ kT/d².
-//! 4. The criterion at the highest Pe of the grid, interpolated log–log in k_c to the chosen
-//!    stiffness. If it is within a factor 2 of 1 ("returns to about 1"), κ₀ and p keep their
-//!    defaults; otherwise the report says that step 4 needs them adjusted.
+//! 3. Per (κ₀, p) setting and stiffness, the Pe where the replica-mean criterion first
+//!    reaches 1 ([`upward_crossing`], log–log); then the stiffness whose crossing is the
+//!    target Pe ([`interpolate_log_log`] in k_c), rounded to two significant digits. If no
+//!    stiffness of the grid brackets the target and the grid reaches an end of the allowed
+//!    range 3×10⁴ … 3×10⁵ kT/d² on the side the target lies beyond, that end.
+//! 4. The criterion at the highest Pe, interpolated log–log in k_c to each setting's
+//!    stiffness; then [`choose`] the setting along the κ₀ axis or the p axis where it is 1.
 //!
-//! Reads `DIR/analysis.json` (written by `pairdrag analyze DIR`) and one run.json for the law;
-//! writes `REPORT.md` and `calibration.json` into the output folder.
+//! Reads `DIR/analysis.json` (written by `pairdrag analyze DIR`) and each point's run.json for
+//! its law; writes `REPORT.md` and `calibration.json` into the output folder.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -85,8 +86,11 @@ pub struct SettingCalibration {
     pub curves: Vec<StiffnessCurve>,
     /// Stiffness whose crossing interpolates to the target Pe, before rounding.
     pub interpolated_spring_k: Option<f64>,
-    /// That stiffness to two significant digits, inside [`SPRING_K_RANGE`].
+    /// That stiffness to two significant digits, inside [`SPRING_K_RANGE`]; or, when no
+    /// stiffness of the grid brackets the target and the grid reaches the end of the range
+    /// on the side the target lies beyond, that end (`at_range_limit`).
     pub spring_k: Option<f64>,
+    pub at_range_limit: bool,
     /// γ̇τ_c at the highest Pe of all the campaigns, interpolated to `spring_k` (None when a
     /// curve of this setting lacks that Pe).
     pub gamma_tau_c_at_highest_pe: Option<f64>,
@@ -172,13 +176,23 @@ pub fn fit_calibration(
         .filter_map(|c| c.crossing_pe.map(|x| (c.spring_k, x)))
         .collect();
     let interpolated = interpolate_log_log(&crossings, target_pe);
-    let chosen =
-        interpolated.map(|k| round_two_digits(k).clamp(SPRING_K_RANGE.0, SPRING_K_RANGE.1));
+    // Without a bracket, a grid that reaches an end of the allowed range and still crosses on
+    // the wrong side of the target takes that end: the closest the range allows.
+    let range_limit = match (crossings.first(), crossings.last()) {
+        _ if interpolated.is_some() => None,
+        (Some(&(k, x)), _) if k == SPRING_K_RANGE.0 && x > target_pe => Some(k),
+        (_, Some(&(k, x))) if k == SPRING_K_RANGE.1 && x < target_pe => Some(k),
+        _ => None,
+    };
+    let chosen = interpolated
+        .map(|k| round_two_digits(k).clamp(SPRING_K_RANGE.0, SPRING_K_RANGE.1))
+        .or(range_limit);
     let high: Vec<(f64, f64)> = curves
         .iter()
         .map(|c| (c.spring_k, c.at_highest_pe))
         .collect();
     SettingCalibration {
+        at_range_limit: range_limit.is_some(),
         permeability_floor: model.permeability_floor,
         spring_p: model.spring_p,
         curves,
@@ -190,7 +204,9 @@ pub fn fit_calibration(
     }
 }
 
-/// The calibrated (k_c, κ₀, p) from the per-setting results.
+/// The calibrated (k_c, κ₀, p) from the per-setting results. Step 3 comes first: only
+/// settings whose k_c puts the crossing at the target (interpolated, not at a range limit)
+/// take part in step 4.
 ///
 /// * One setting: its k_c.
 /// * Otherwise the two one-parameter axes through the starting values (`base_floor`,
@@ -198,12 +214,16 @@ pub fn fit_calibration(
 ///   bracket γ̇τ_c(highest Pe) = 1 (each at its own calibrated k_c), the parameter is
 ///   interpolated to 1 (log–log in κ₀, ln γ̇τ_c linear in p) and k_c along the same axis; κ₀
 ///   and k_c are rounded to two digits, p to one decimal.
-/// * If no axis brackets 1: the setting whose value is closest to 1 in log.
+/// * If no axis brackets 1, κ₀ and p keep their starting values (moving them without reaching
+///   the target would only add a tuned number) with that setting's k_c, and step 4 is
+///   reported as not met.
 pub fn choose(settings: &[SettingCalibration], base_floor: f64, base_p: f64) -> Chosen {
     let near_one = |g: f64| (0.5..=2.0).contains(&g);
     let usable: Vec<&SettingCalibration> = settings
         .iter()
-        .filter(|s| s.spring_k.is_some() && s.gamma_tau_c_at_highest_pe.is_some())
+        .filter(|s| {
+            s.spring_k.is_some() && !s.at_range_limit && s.gamma_tau_c_at_highest_pe.is_some()
+        })
         .collect();
     if let [only] = settings {
         return Chosen {
@@ -266,23 +286,25 @@ pub fn choose(settings: &[SettingCalibration], base_floor: f64, base_p: f64) -> 
             how: format!("{name} interpolated to γ̇τ_c(highest Pe) = 1 along the {name} axis"),
         };
     }
-    match usable.iter().min_by(|a, b| {
-        let d = |s: &SettingCalibration| s.gamma_tau_c_at_highest_pe.unwrap().ln().abs();
-        d(a).total_cmp(&d(b))
-    }) {
+    match settings
+        .iter()
+        .find(|s| s.permeability_floor == base_floor && s.spring_p == base_p)
+    {
         Some(s) => Chosen {
             spring_k: s.spring_k,
-            permeability_floor: Some(s.permeability_floor),
-            spring_p: Some(s.spring_p),
+            permeability_floor: Some(base_floor),
+            spring_p: Some(base_p),
             returns_near_one: s.gamma_tau_c_at_highest_pe.map(near_one),
-            how: "no axis brackets γ̇τ_c(highest Pe) = 1: the setting closest to 1".into(),
+            how: "no setting that meets step 3 brackets γ̇τ_c(highest Pe) = 1 on either axis: \
+                  κ₀ and p keep their starting values"
+                .into(),
         },
         None => Chosen {
             spring_k: None,
             permeability_floor: None,
             spring_p: None,
             returns_near_one: None,
-            how: "no setting has a calibrated k_c".into(),
+            how: "no setting at the starting κ₀ and p was measured".into(),
         },
     }
 }
@@ -540,6 +562,15 @@ pub fn render(c: &Calibration) -> String {
             f.spring_p,
             match (f.spring_k, f.interpolated_spring_k) {
                 (Some(k), Some(i)) => format!("{} (interpolated {})", sig(k), sig(i)),
+                (Some(k), None) => format!(
+                    "{} (the end of the allowed range; it crosses at Pe {})",
+                    sig(k),
+                    opt(f
+                        .curves
+                        .iter()
+                        .find(|c| c.spring_k == k)
+                        .and_then(|c| c.crossing_pe))
+                ),
                 _ => "not bracketed by the grid".into(),
             },
             opt(f.gamma_tau_c_at_highest_pe)
@@ -623,6 +654,27 @@ pub fn render(c: &Calibration) -> String {
          the replica spread otherwise). Z_c and the contact fraction count pair-term bonds \
          (h < h_c), not Voronoi neighbours.\n"
     );
+    // How far the coats are compressed at the top of the grid, over every setting: the
+    // number that decides whether step 4 can be met at all (τ_c(h*) must fall as Pe rises).
+    let top: Vec<f64> = c
+        .points
+        .iter()
+        .filter(|p| p.pe == c.highest_pe)
+        .map(|p| p.contact_gap_median.mean)
+        .collect();
+    if !top.is_empty() {
+        let lo = top.iter().cloned().fold(f64::INFINITY, f64::min);
+        let hi = top.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let _ = writeln!(
+            s,
+            "At Pe = {} the median contact gap h* lies between {} and {} d over all {} settings \
+             measured there.\n",
+            sig(c.highest_pe),
+            sig(lo),
+            sig(hi),
+            top.len()
+        );
+    }
     let _ = writeln!(s, "## Steps 3–4: crossings\n");
     let _ = writeln!(
         s,
@@ -701,6 +753,7 @@ mod tests {
             curves: Vec::new(),
             interpolated_spring_k: Some(k),
             spring_k: Some(k),
+            at_range_limit: false,
             gamma_tau_c_at_highest_pe: Some(g),
         }
     }
@@ -754,7 +807,19 @@ mod tests {
         // 3e4 crosses at 316, 1e5 at 3162: target 200 needs k < 3e4 → no bracket
         let f = fit_calibration(&pts, &model, 200.0, 1e4);
         assert_eq!(f.interpolated_spring_k, None);
-        assert_eq!(f.spring_k, None);
+        // ... but 3e4 is the soft end of the allowed range: the closest it allows
+        assert_eq!(f.spring_k, Some(3e4));
+        assert!(f.at_range_limit);
+        // a grid that stops short of the range end gives nothing
+        let shifted: Vec<CalibrationPoint> = pts
+            .iter()
+            .map(|p| CalibrationPoint {
+                spring_k: p.spring_k * 2.0,
+                ..p.clone()
+            })
+            .collect();
+        let f = fit_calibration(&shifted, &model, 200.0, 1e4);
+        assert_eq!((f.spring_k, f.at_range_limit), (None, false));
         let c = choose(&[f], 1e-3, 1.0);
         assert_eq!((c.spring_k, c.permeability_floor), (None, Some(1e-3)));
     }
@@ -789,11 +854,21 @@ mod tests {
         assert_eq!(c.permeability_floor, Some(1e-3));
         let k = (6e4f64.ln() + (3.2 / 4.0) * (2e4f64.ln() - 6e4f64.ln())).exp();
         assert_eq!(c.spring_k, Some(round_two_digits(k)));
-        // nothing brackets 1: the setting closest to 1 in log, flagged by its own value
+        // nothing brackets 1: the starting setting, flagged by its own value
         let c = choose(&floors[..2], 1e-3, 1.0);
         assert_eq!(
-            (c.spring_k, c.permeability_floor, c.returns_near_one),
-            (Some(5e4), Some(1e-2), Some(false))
+            (
+                c.spring_k,
+                c.permeability_floor,
+                c.spring_p,
+                c.returns_near_one
+            ),
+            (Some(6e4), Some(1e-3), Some(1.0), Some(false))
         );
+        // a setting whose k_c sits at the range limit (step 3 not met) takes no part
+        let mut limited = mixed.clone();
+        limited[2].at_range_limit = true;
+        let c = choose(&limited, 1e-3, 1.0);
+        assert_eq!((c.spring_p, c.returns_near_one), (Some(1.0), Some(false)));
     }
 }

@@ -208,7 +208,8 @@ pub struct ModelConfig {
     pub coat_lubrication: CoatLubricationKind,
     /// Compression exponent m of κ(H) = d_p²[(H/2δ)^m + κ₀] (default 2) [ASSUMED].
     pub permeability_m: f64,
-    /// Permeability floor κ₀ (default 1e-3) [ASSUMED].
+    /// Permeability floor κ₀ (default 1e-3) [ASSUMED; checked by the calibration of
+    /// physics.md §3.3 step 4 and kept: 1e-2 and 0.1 leave γ̇τ_c at Pe 10⁴ unchanged].
     pub permeability_floor: f64,
     /// Prefactor c of A = c (δ/d_p)² for the multiplicative form (default 0.01) [ASSUMED].
     pub multiplicative_a: f64,
@@ -216,9 +217,12 @@ pub struct ModelConfig {
     pub multiplicative_q: f64,
     /// Coat spring law (default "power") [ASSUMED].
     pub spring_law: SpringKind,
-    /// Spring constant k_c (default 1e5 kT/d²) [ASSUMED, to calibrate].
+    /// Spring constant k_c (default 6.6e4 kT/d², calibrated by physics.md §3.3 so that γ̇τ_c
+    /// first reaches 1 at Pe 200: results/reports/calibration/REPORT.md; physics.md's starting
+    /// value was 1e5) [ASSUMED, calibrated].
     pub spring_k: f64,
-    /// Spring exponent p (default 1) [ASSUMED, to calibrate].
+    /// Spring exponent p (default 1) [ASSUMED; checked by the calibration of physics.md §3.3
+    /// step 4 and kept: p = 3 and 5 move the onset above Pe 200 at every allowed k_c].
     pub spring_p: f64,
     /// Pair drag acts for gaps h < cutoff (default 0.25 d = LF_DEM's 0.5 a) [ASSUMED].
     pub cutoff: f64,
@@ -260,7 +264,7 @@ impl Default for ModelConfig {
             multiplicative_a: 0.01,
             multiplicative_q: 2.0,
             spring_law: SpringKind::Power,
-            spring_k: 1e5,
+            spring_k: 6.6e4,
             spring_p: 1.0,
             cutoff: 0.25,
             cutoff_shift: true,

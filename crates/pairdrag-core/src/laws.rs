@@ -538,8 +538,17 @@ mod tests {
         ((a - b) / b).abs()
     }
 
+    /// The coated law with physics.md's reference parameters (m = 2, κ₀ = 1e-3, p = 1,
+    /// k_c = 1e5: the values its §2.2 and §3.3 tables are computed for), pinned so that the
+    /// tables are checked whatever the calibrated defaults are.
     fn coated() -> PairLaw {
-        PairLaw::from_model(&ModelConfig::default())
+        PairLaw::from_model(&ModelConfig {
+            permeability_m: 2.0,
+            permeability_floor: 1e-3,
+            spring_p: 1.0,
+            spring_k: 1e5,
+            ..ModelConfig::default()
+        })
     }
 
     #[test]

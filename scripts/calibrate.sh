@@ -15,4 +15,4 @@ for c in calibration calibration-floor calibration-spring; do
     "$BIN" analyze "results/$c"
 done
 "$BIN" calibrate results/calibration results/calibration-floor results/calibration-spring \
-    --out results/reports/calibration
+    --out results/reports/calibration --notes results/reports/calibration/notes.md

@@ -65,6 +65,9 @@ enum Command {
         /// Pe at which γ̇τ_c should first reach 1 (physics.md §3.3 step 3).
         #[arg(long, default_value_t = 200.0)]
         target_pe: f64,
+        /// A Markdown file appended to REPORT.md as its "Reading" section.
+        #[arg(long)]
+        notes: Option<PathBuf>,
     },
 }
 
@@ -370,12 +373,20 @@ fn campaign_command(args: CampaignArgs) -> i32 {
     }
 }
 
-fn calibrate_command(dirs: &[PathBuf], out: &Path, target_pe: f64) -> i32 {
+fn calibrate_command(dirs: &[PathBuf], out: &Path, target_pe: f64, notes: Option<&Path>) -> i32 {
     if !(target_pe.is_finite() && target_pe > 0.0) {
         eprintln!("error: --target-pe must be a positive number, got {target_pe}");
         return 2;
     }
-    match pairdrag_campaign::calibrate::calibrate_and_write(dirs, out, target_pe) {
+    let notes = match notes.map(std::fs::read_to_string).transpose() {
+        Ok(n) => n,
+        Err(e) => {
+            eprintln!("error: --notes: {e}");
+            return 2;
+        }
+    };
+    match pairdrag_campaign::calibrate::calibrate_and_write(dirs, out, target_pe, notes.as_deref())
+    {
         Err(e) => {
             eprintln!("error: {e}");
             e.exit_code()
@@ -713,7 +724,8 @@ fn main() {
             dirs,
             out,
             target_pe,
-        } => calibrate_command(&dirs, &out, target_pe),
+            notes,
+        } => calibrate_command(&dirs, &out, target_pe, notes.as_deref()),
     };
     std::process::exit(code);
 }

@@ -215,6 +215,15 @@ fn analyze_a_campaign_end_to_end() {
         .find("## The paper's claims")
         .expect("claims section");
     assert!(claims_at < report.find("## Flow curve").unwrap());
+    // the extra campaign's points beside the main campaign's at the same Pe
+    assert!(
+        report.contains("### Campaign `size-convergence` beside the main campaign"),
+        "{report}"
+    );
+    assert!(
+        report.contains("| 1000 | 2000 |  | 12.5 ± 0.500 | "),
+        "{report}"
+    );
     assert!(report.contains("a test note"));
     let claims = json(&out4.join("claims.json"));
     let claim = |id: &str| {

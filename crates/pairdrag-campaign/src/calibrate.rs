@@ -519,6 +519,19 @@ pub fn render(c: &Calibration) -> String {
         sig(c.target_pe),
         sig(c.highest_pe)
     );
+    let _ = writeln!(
+        s,
+        "Procedure: (1) tabulate F_c(h) and τ_c(h) = α_c/k for every setting; (2) per run and per \
+         production sample, the median gap h* of the contact bonds (h < 2δ; F_c is monotone, so \
+         this is also the median contact-bond spring load) and γ̇τ_c = Pe·τ_c(h*), averaged over \
+         the samples; (3) per (κ₀, p) setting, the k_c whose γ̇τ_c first reaches 1 at Pe = {} \
+         (log–log in Pe, then in k_c; two digits; inside 3e4–3e5, a grid that ends at a limit \
+         and still crosses beyond the target takes the limit); (4) γ̇τ_c at Pe = {} at that k_c, \
+         interpolated to 1 along κ₀ (p fixed) or else p (κ₀ fixed) among the settings that meet \
+         step 3; if neither axis brackets 1, κ₀ and p keep their starting values.\n",
+        sig(c.target_pe),
+        sig(c.highest_pe)
+    );
     let _ = writeln!(s, "## Result\n");
     let ch = &c.chosen;
     match (ch.spring_k, ch.permeability_floor, ch.spring_p) {
@@ -710,18 +723,25 @@ pub fn render(c: &Calibration) -> String {
     s
 }
 
-/// Calibrates `dirs` and writes `REPORT.md` and `calibration.json` into `out`.
+/// Calibrates `dirs` and writes `REPORT.md` (with `notes`, a person's reading of the numbers,
+/// appended as its last section) and `calibration.json` into `out`.
 pub fn calibrate_and_write(
     dirs: &[PathBuf],
     out: &Path,
     target_pe: f64,
+    notes: Option<&str>,
 ) -> Result<Calibration, AnalyzeError> {
     let c = calibrate(dirs, target_pe)?;
     std::fs::create_dir_all(out)
         .map_err(|e| AnalyzeError::input(out, format!("cannot create the output folder: {e}")))?;
     pairdrag_io::write_json_atomic(&out.join("calibration.json"), &c)
         .map_err(|e| AnalyzeError::input(out, e.to_string()))?;
-    pairdrag_io::write_bytes_atomic(&out.join("REPORT.md"), render(&c).as_bytes())
+    let mut text = render(&c);
+    if let Some(n) = notes {
+        text.push_str("\n## Reading\n\n");
+        text.push_str(n);
+    }
+    pairdrag_io::write_bytes_atomic(&out.join("REPORT.md"), text.as_bytes())
         .map_err(|e| AnalyzeError::input(out, e.to_string()))?;
     Ok(c)
 }

@@ -618,7 +618,7 @@ mod tests {
         assert_eq!(c.model.coat_thickness, 0.01);
         assert_eq!(c.model.pore_size, 0.0005);
         assert_eq!(c.model.cutoff, 0.25);
-        assert_eq!(c.model.spring_k, 1e5);
+        assert_eq!(c.model.spring_k, 6.6e4); // calibrated: tests/calibration_defaults.rs
         c.validate().unwrap();
     }
 

@@ -724,6 +724,62 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
     b.claims
 }
 
+/// Side tables of the other campaigns: each extra campaign's points beside the main
+/// campaign's point at the same Pe (σxy/Pe, N₁/Pe, Z_c), one table per campaign.
+pub fn render_campaigns(main: &Value, extra: &[Value]) -> String {
+    let mut s = String::new();
+    let main_pts = points(main);
+    let keys = [
+        ("σxy/Pe", "viscosity"),
+        ("N₁/Pe", "n1_over_pe"),
+        ("Z_c", "contact_coordination"),
+    ];
+    for a in extra {
+        let name = campaign_name(a).unwrap_or("?");
+        let pts = points(a);
+        if pts.is_empty() {
+            continue;
+        }
+        let _ =
+            writeln!(
+            s,
+            "### Campaign `{name}` beside the main campaign\n\n| Pe | N | grid | {} | main: {} |",
+            keys.iter().map(|k| k.0).collect::<Vec<_>>().join(" | "),
+            keys.iter().map(|k| k.0).collect::<Vec<_>>().join(" | main: ")
+        );
+        let _ = writeln!(s, "|---|---|---|{}", "---|".repeat(2 * keys.len()));
+        for p in &pts {
+            let grid: Vec<String> = p
+                .grid
+                .iter()
+                .filter(|(k, _)| !["system.phi", "flow.pe", "system.n"].contains(&k.as_str()))
+                .map(|(k, v)| format!("{k} = {v}"))
+                .collect();
+            let cell = |p: Option<&Point>, key: &str| {
+                p.and_then(|p| p.get(key)).map_or("–".into(), |e| e.text())
+            };
+            let m = at(&main_pts, p.pe);
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} |",
+                num(p.pe),
+                p.n,
+                grid.join(", "),
+                keys.iter()
+                    .map(|k| cell(Some(p), k.1))
+                    .collect::<Vec<_>>()
+                    .join(" | "),
+                keys.iter()
+                    .map(|k| cell(m, k.1))
+                    .collect::<Vec<_>>()
+                    .join(" | ")
+            );
+        }
+        let _ = writeln!(s);
+    }
+    s
+}
+
 /// Reasons for disagreements, by claim id (`--notes FILE`: a TOML table `id = "text"`).
 pub type Notes = BTreeMap<String, String>;
 

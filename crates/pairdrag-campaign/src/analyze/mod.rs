@@ -459,7 +459,11 @@ pub fn analyze_with(
         pairdrag_io::write_json_atomic(&out.join(CLAIMS_FILE), &evaluated)
             .map_err(|e| AnalyzeError::input(out, e.to_string()))?;
         // the claims go first, after the report's opening paragraph
-        let section = claims::render(&evaluated, notes);
+        let section = format!(
+            "{}\n{}",
+            claims::render(&evaluated, notes),
+            claims::render_campaigns(&main, extra)
+        );
         let at = text.find("\n## ").map_or(text.len(), |i| i + 1);
         text.insert_str(at, &format!("{section}\n"));
     }

@@ -892,6 +892,182 @@ mod tests {
         );
     }
 
+    /// A synthetic analysis built to the paper's numbers: every claim agrees; then single
+    /// changes flip single claims. This checks every key and every criterion at once.
+    fn paper_like() -> (Value, Vec<Value>) {
+        let mut by_pe: BTreeMap<u64, Vec<(String, f64, f64)>> = BTreeMap::new();
+        let mut put = |pe: f64, k: &str, mean: f64, err: f64| {
+            by_pe
+                .entry(pe.to_bits())
+                .or_default()
+                .push((k.to_string(), mean, err));
+        };
+        let pes = [50.0, 100.0, 200.0, 500.0, 1000.0, 3000.0, 1e4];
+        let visc = [2.0, 2.1, 2.3, 8.0, 12.0, 16.0, 17.0];
+        let psi = [0.5, 0.5, 0.45, 0.05, 0.04, 0.04, 0.04];
+        for ((&pe, v), p) in pes.iter().zip(visc).zip(psi) {
+            put(pe, "viscosity", v, 0.1);
+            put(pe, "string_order", p, 0.01);
+        }
+        for (pe, g) in [
+            (100.0, 0.5),
+            (500.0, 2.0),
+            (1000.0, 3.0),
+            (3000.0, 2.0),
+            (1e4, 1.2),
+        ] {
+            put(pe, "criterion.gamma_tau_c", g, 0.01);
+        }
+        put(100.0, "voronoi_force.extension.weight1", 0.95, 0.01);
+        put(100.0, "voronoi_force.extension.delta_aic", 100.0, 0.0);
+        put(100.0, "contact_coordination", 3.0, 0.05);
+        put(100.0, "percolating_fraction", 1.0, 0.0);
+        for (i, pe) in THICK.into_iter().enumerate() {
+            put(pe, "n1_over_pe", [-4.0, -6.0, -10.0][i], 0.5);
+            put(
+                pe,
+                "stress_parts.coat_lubrication.n1_over_pe",
+                [-3.0, -5.0, -8.0][i],
+                0.5,
+            );
+            put(
+                pe,
+                "table1.contact.lub_class.total.n1_over_pe",
+                [-10.0, -17.0, -33.0][i],
+                1.0,
+            );
+            put(
+                pe,
+                "table1.contact.lub_class.extension_n1_share",
+                0.66,
+                0.02,
+            );
+            put(pe, "contact_coordination", [5.2, 5.7, 5.9][i], 0.02);
+            put(pe, "voronoi.contact_fraction", 0.47, 0.005);
+            put(pe, "percolating_fraction", 1.0, 0.0);
+            put(pe, "local_phi.peak", 0.54, 0.0);
+            put(pe, "local_phi.high_force_peak", 0.59, 0.0);
+            for class in ["compression", "extension"] {
+                let k = |what: &str| format!("voronoi_force.{class}.{what}");
+                put(pe, &k("weight1"), 0.6, 0.01);
+                put(pe, &k("delta_aic"), 500.0, 0.0);
+                put(pe, &k("contact_share_of_high_component"), 1.0, 0.0);
+                put(pe, &k("high_responsibility_contact"), 0.8, 0.0);
+                put(pe, &k("high_responsibility_other"), 0.2, 0.0);
+            }
+        }
+        for &(pe, class, n1, v, x, y) in PAPER_TABLE1.iter() {
+            let k = |what: &str| format!("table1.{}.lub_class.{class}.{what}", table1_subset(pe));
+            put(pe, &k("n1_over_pe"), n1, 0.1);
+            put(pe, &k("visco"), v, 0.1);
+            put(pe, &k("fabric_x"), x, 0.01);
+            put(pe, &k("fabric_y"), y, 0.01);
+        }
+        for pe in [1000.0, 3000.0] {
+            put(pe, "gyration.force_above_q0.99.nu1", 1.05, 0.05);
+            put(pe, "gyration.force_above_q0.99.nu2", 0.5, 0.05);
+            put(pe, "gyration.force_above_q0.99.nu3", 0.45, 0.05);
+        }
+        put(
+            3000.0,
+            "deformation.force.min_affine_ratio_large",
+            0.25,
+            0.0,
+        );
+        put(3000.0, "deformation.force.affine_ratio_large", 0.8, 0.1);
+        put(3000.0, "stress_history.correlation_strain", 0.1, 0.01);
+        put(1000.0, "sq.peak.qx", 2.0, 0.1);
+        put(1000.0, "sq.peak.qy", 0.5, 0.1);
+        put(1000.0, "sq.high_force_peak.qx", 1.5, 0.1);
+        put(1000.0, "sq.high_force_peak.qy", 0.0, 0.1);
+        let main = json!({"campaign": "melrose2000", "points": by_pe.iter().map(|(pe, sc)| {
+            let sc: Vec<(&str, f64, f64)> = sc.iter().map(|(k, m, e)| (k.as_str(), *m, *e)).collect();
+            point(f64::from_bits(*pe), 500, &sc)
+        }).collect::<Vec<_>>()});
+        let vze = |v: f64, z: f64| [("viscosity", v, 0.5), ("contact_coordination", z, 0.02)];
+        let size = json!({"campaign": "size-convergence", "points": [
+            point(1000.0, 500, &vze(12.0, 5.7)), point(1000.0, 2000, &vze(12.4, 5.71))]});
+        let dt = |scale: &str, v: f64| {
+            let mut p = point(
+                1000.0,
+                500,
+                &[
+                    ("viscosity", v, 0.5),
+                    ("n1_over_pe", -6.0, 0.5),
+                    ("contact_coordination", 5.7, 0.02),
+                ],
+            );
+            p["grid_point"] = json!([["flow.pe", "1000"], ["run.dt_scale", scale]]);
+            p
+        };
+        let dt = json!({"campaign": "dt-check", "points": [dt("0.5", 12.2), dt("1", 12.0), dt("2", 11.6)]});
+        let hs = json!({"campaign": "hard-sphere-control", "points": [
+            point(100.0, 500, &[("viscosity", 2.0, 0.1)]), point(1e4, 500, &[("viscosity", 2.6, 0.1)])]});
+        (main, vec![size, dt, hs])
+    }
+
+    #[test]
+    fn a_paper_like_analysis_agrees_with_every_claim_and_single_changes_flip_single_claims() {
+        let (main, extra) = paper_like();
+        let c = evaluate(&main, &extra);
+        assert_eq!(c.len(), 27);
+        let not_agree: Vec<_> = c.iter().filter(|c| c.verdict != Verdict::Agree).collect();
+        assert!(not_agree.is_empty(), "{not_agree:#?}");
+        let ids: Vec<&str> = c.iter().map(|c| c.id).collect();
+        let mut unique = ids.clone();
+        unique.dedup();
+        assert_eq!(ids, unique);
+
+        let flipped = |path: &[&str], key: &str, mean: f64| {
+            let mut m = main.clone();
+            let pts = m["points"].as_array_mut().unwrap();
+            let pe: f64 = path[0].parse().unwrap();
+            let p = pts
+                .iter_mut()
+                .find(|p| p["pe"].as_f64() == Some(pe))
+                .unwrap();
+            p["results"]["scalars"][key]["mean"] = json!(mean);
+            let changed: Vec<&'static str> = evaluate(&m, &extra)
+                .into_iter()
+                .filter(|c| c.verdict != Verdict::Agree)
+                .map(|c| c.id)
+                .collect();
+            changed
+        };
+        assert_eq!(flipped(&["1000"], "contact_coordination", 6.1), ["5b"]);
+        assert_eq!(
+            flipped(
+                &["500"],
+                "table1.contact.lub_class.compression.fabric_x",
+                -0.69
+            ),
+            ["6b"]
+        );
+        assert_eq!(
+            flipped(&["500"], "table1.contact.lub_class.extension.visco", -1.0),
+            ["6a", "6d"]
+        );
+        assert_eq!(flipped(&["10000"], "criterion.gamma_tau_c", 40.0), ["2b"]);
+        assert_eq!(
+            flipped(&["3000"], "local_phi.high_force_peak", 0.56),
+            ["10"]
+        );
+        assert_eq!(flipped(&["1000"], "voronoi.contact_fraction", 0.60), ["5a"]);
+        assert_eq!(flipped(&["1000"], "sq.peak.qy", 3.0), ["9"]);
+        assert_eq!(
+            flipped(&["3000"], "stress_history.correlation_strain", 0.5),
+            ["8b"]
+        );
+        // without the extra campaigns their claims are not measured
+        let c = evaluate(&main, &[]);
+        let missing: Vec<&str> = c
+            .iter()
+            .filter(|c| c.verdict == Verdict::NotMeasured)
+            .map(|c| c.id)
+            .collect();
+        assert_eq!(missing, ["11a", "11b", "12"]);
+    }
+
     #[test]
     fn rendering_counts_verdicts_and_flags_unexplained_disagreements() {
         let c = vec![

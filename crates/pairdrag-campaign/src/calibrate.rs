@@ -589,6 +589,12 @@ pub fn render(c: &Calibration) -> String {
             opt(f.gamma_tau_c_at_highest_pe)
         );
     }
+    let _ = writeln!(
+        s,
+        "\n![γ̇τ_c and h* against Pe for every setting]({FIGURE_FILE})\n\n\
+         *Left: the criterion per setting, with γ̇τ_c = 1 marked. Right: the median contact gap, \
+         with contact (2δ) marked.*"
+    );
     let _ = writeln!(s, "\n## Step 1: the pair laws\n");
     let gaps = TABLE_GAPS
         .iter()
@@ -723,7 +729,60 @@ pub fn render(c: &Calibration) -> String {
     s
 }
 
-/// Calibrates `dirs` and writes `REPORT.md` (with `notes`, a person's reading of the numbers,
+/// The calibration figure, beside REPORT.md.
+pub const FIGURE_FILE: &str = "calibration.png";
+
+/// γ̇τ_c and h* against Pe, one curve per (κ₀, p, k_c).
+fn figure(c: &Calibration, path: &Path) -> Result<(), AnalyzeError> {
+    use crate::analyze::figures::{curves_figure, Panel};
+    let mut gtc = Vec::new();
+    let mut gap = Vec::new();
+    for f in &c.settings {
+        for cv in &f.curves {
+            let name = format!(
+                "κ₀ {}, p {}, k_c {}",
+                sig(f.permeability_floor),
+                f.spring_p,
+                sig(cv.spring_k)
+            );
+            let pts = c.points.iter().filter(|p| {
+                p.permeability_floor == f.permeability_floor
+                    && p.spring_p == f.spring_p
+                    && p.spring_k == cv.spring_k
+            });
+            gtc.push((
+                name.clone(),
+                pts.clone().map(|p| (p.pe, p.gamma_tau_c.mean)).collect(),
+            ));
+            gap.push((
+                name,
+                pts.map(|p| (p.pe, p.contact_gap_median.mean)).collect(),
+            ));
+        }
+    }
+    curves_figure(
+        path,
+        "Pe",
+        &[
+            Panel {
+                title: "criterion γ̇τ_c(h*)".into(),
+                y_desc: "γ̇τ_c".into(),
+                y_log: true,
+                reference: Some(1.0),
+                curves: gtc,
+            },
+            Panel {
+                title: "median contact gap h*".into(),
+                y_desc: "h* (d)".into(),
+                y_log: false,
+                reference: Some(2.0 * c.model.coat_thickness),
+                curves: gap,
+            },
+        ],
+    )
+}
+
+/// Calibrates `dirs` and writes `REPORT.md` and its figure (with `notes`, a person's reading of the numbers,
 /// appended as its last section) and `calibration.json` into `out`.
 pub fn calibrate_and_write(
     dirs: &[PathBuf],
@@ -736,6 +795,7 @@ pub fn calibrate_and_write(
         .map_err(|e| AnalyzeError::input(out, format!("cannot create the output folder: {e}")))?;
     pairdrag_io::write_json_atomic(&out.join("calibration.json"), &c)
         .map_err(|e| AnalyzeError::input(out, e.to_string()))?;
+    figure(&c, &out.join(FIGURE_FILE))?;
     let mut text = render(&c);
     if let Some(n) = notes {
         text.push_str("\n## Reading\n\n");

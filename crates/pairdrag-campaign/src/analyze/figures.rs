@@ -552,3 +552,82 @@ fn local_phi(p: &PointEntry, k: usize, path: &Path) -> Result<Option<Figure>, An
         point: Some(k),
     }))
 }
+
+/// One panel of [`curves_figure`]: a title, the y-axis label, log or linear y, an optional
+/// horizontal reference line, and named curves of (x, y) points (x on a log axis).
+pub struct Panel {
+    pub title: String,
+    pub y_desc: String,
+    pub y_log: bool,
+    pub reference: Option<f64>,
+    pub curves: Vec<(String, Vec<(f64, f64)>)>,
+}
+
+/// Side-by-side panels of curves against a logarithmic x (Pe), e.g. the calibration's γ̇τ_c
+/// and h* against Pe for every setting.
+pub fn curves_figure(path: &Path, x_desc: &str, panels: &[Panel]) -> Result<(), AnalyzeError> {
+    ensure_font()?;
+    let e = plot_err(path);
+    let root = BitMapBackend::new(path, (620 * panels.len() as u32, 520)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let areas = root.split_evenly((1, panels.len()));
+    for (area, panel) in areas.iter().zip(panels) {
+        let xs = panel.curves.iter().flat_map(|c| c.1.iter().map(|p| p.0));
+        let (x_lo, x_hi) = range_of(xs, true);
+        let ys = panel
+            .curves
+            .iter()
+            .flat_map(|c| c.1.iter().map(|p| p.1))
+            .chain(panel.reference);
+        let (y_lo, y_hi) = range_of(ys, panel.y_log);
+        let mut builder = ChartBuilder::on(area);
+        builder
+            .caption(&panel.title, (FAMILY, 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(64);
+        macro_rules! draw {
+            ($chart:expr) => {{
+                let mut chart = $chart;
+                draw_mesh(&mut chart, x_desc, &panel.y_desc, true).map_err(&e)?;
+                if let Some(r) = panel.reference {
+                    chart
+                        .draw_series(LineSeries::new(
+                            vec![(x_lo, r), (x_hi, r)],
+                            BLACK.mix(0.5).stroke_width(1),
+                        ))
+                        .map_err(&e)?;
+                }
+                for (k, (name, pts)) in panel.curves.iter().enumerate() {
+                    let color = PALETTE[k % PALETTE.len()];
+                    let dashed = k >= PALETTE.len();
+                    let style = if dashed {
+                        color.mix(0.6).stroke_width(2)
+                    } else {
+                        color.stroke_width(2)
+                    };
+                    chart
+                        .draw_series(LineSeries::new(pts.clone(), style))
+                        .map_err(&e)?
+                        .label(name.clone())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                    chart
+                        .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
+                        .map_err(&e)?;
+                }
+                draw_legend(&mut chart, SeriesLabelPosition::UpperLeft).map_err(&e)?;
+            }};
+        }
+        if panel.y_log {
+            draw!(builder
+                .build_cartesian_2d((x_lo..x_hi).log_scale(), (y_lo..y_hi).log_scale())
+                .map_err(&e)?);
+        } else {
+            draw!(builder
+                .build_cartesian_2d((x_lo..x_hi).log_scale(), y_lo..y_hi)
+                .map_err(&e)?);
+        }
+    }
+    root.present().map_err(&e)?;
+    Ok(())
+}

@@ -418,7 +418,11 @@ fn report_options(args: &AnalyzeArgs) -> Result<pairdrag_campaign::analyze::Repo
     if !args.claims && (!args.with.is_empty() || args.notes.is_some()) {
         return Err("--with and --notes need --claims".into());
     }
-    if args.report_name.is_empty() || args.report_name.contains('/') {
+    if args.report_name.is_empty()
+        || args.report_name.contains('/')
+        || args.report_name == "."
+        || args.report_name == ".."
+    {
         return Err(format!(
             "--report-name must be a plain file name, got {:?}",
             args.report_name

@@ -69,6 +69,9 @@ pub struct StiffnessCurve {
     pub spring_k: f64,
     /// Pe where γ̇τ_c first reaches 1 (None: not inside the grid).
     pub crossing_pe: Option<f64>,
+    /// The curve is already at or above 1 at its lowest Pe: the crossing lies below the grid
+    /// (extend the Pe grid downwards to use this stiffness).
+    pub starts_above: bool,
     /// Pe where it falls below 1 again (None: not inside the grid).
     pub return_pe: Option<f64>,
     /// Largest γ̇τ_c on the grid, and γ̇τ_c at the highest Pe of the grid.
@@ -101,10 +104,12 @@ pub struct Calibration {
     pub sources: Vec<PathBuf>,
     pub target_pe: f64,
     pub highest_pe: f64,
-    /// The model of the first analysed run: the coat geometry, the laws and the starting
-    /// values κ₀ and p of the one-parameter axes (k_c, κ₀ and p vary between runs).
+    /// The runs' common model (checked): the coat geometry and laws, with k_c, κ₀ and p at
+    /// the defaults, which are the starting values of step 4's axes.
     pub model: ModelConfig,
     pub points: Vec<CalibrationPoint>,
+    /// Points left out (no contact bonds, or an old analysis), with the reason.
+    pub skipped: Vec<String>,
     pub settings: Vec<SettingCalibration>,
     pub chosen: Chosen,
 }
@@ -164,6 +169,7 @@ pub fn fit_calibration(
         curves.push(StiffnessCurve {
             spring_k: k,
             crossing_pe: upward_crossing(&curve, 1.0),
+            starts_above: curve.first().is_some_and(|c| c.1 >= 1.0),
             return_pe: downward_crossing(&curve, 1.0),
             peak: curve.iter().map(|c| c.1).fold(f64::NEG_INFINITY, f64::max),
             at_highest_pe: top.unwrap_or(f64::NAN),
@@ -335,7 +341,10 @@ fn tau_c_max(law: &PairLaw, two_delta: f64) -> f64 {
 
 /// The grid points of one analysed campaign folder (`dir/analysis.json`), each with the k_c
 /// and κ₀ of its runs' recorded config; and the model of its first run.
-fn read_points(dir: &Path) -> Result<(Vec<CalibrationPoint>, ModelConfig), AnalyzeError> {
+fn read_points(
+    dir: &Path,
+    skipped: &mut Vec<String>,
+) -> Result<(Vec<CalibrationPoint>, Vec<ModelConfig>), AnalyzeError> {
     let path = dir.join(crate::analyze::ANALYSIS_FILE);
     let text = std::fs::read_to_string(&path).map_err(|e| {
         AnalyzeError::input(
@@ -350,28 +359,22 @@ fn read_points(dir: &Path) -> Result<(Vec<CalibrationPoint>, ModelConfig), Analy
         .get("points")
         .and_then(Value::as_array)
         .ok_or_else(|| bad("no `points` (not a campaign analysis)"))?;
-    let folders: BTreeMap<&str, &str> = analysis
-        .get("runs")
-        .and_then(Value::as_array)
-        .into_iter()
-        .flatten()
-        .filter_map(|r| Some((r.get("id")?.as_str()?, r.get("folder")?.as_str()?)))
-        .collect();
     let mut points = Vec::new();
-    let mut first_model = None;
+    let mut models = Vec::new();
     for p in raw_points {
         let pe = p
             .get("pe")
             .and_then(Value::as_f64)
             .ok_or_else(|| bad("a point without pe"))?;
-        let folder = p
+        // the run folder is the run id under the campaign folder (wherever it now lives)
+        let id = p
             .get("runs")
             .and_then(Value::as_array)
             .and_then(|r| r.first())
             .and_then(Value::as_str)
-            .and_then(|id| folders.get(id))
             .ok_or_else(|| bad(&format!("point Pe = {pe}: no analysed run")))?;
-        let model = read_meta(Path::new(folder))?.config.model;
+        let folder = run_folder(dir, &analysis, id)?;
+        let model = read_meta(&folder)?.config.model;
         let scalars = p
             .get("results")
             .and_then(|r| r.get("scalars"))
@@ -380,11 +383,13 @@ fn read_points(dir: &Path) -> Result<(Vec<CalibrationPoint>, ModelConfig), Analy
             estimate(scalars, "criterion.contact_gap_median"),
             estimate(scalars, "criterion.gamma_tau_c"),
         ) else {
-            return Err(bad(&format!(
-                "point Pe = {pe}, spring_k = {} has no criterion.* scalars (no contact bonds, \
-                 or an analysis from before the criterion existed: rerun analyze)",
-                model.spring_k
-            )));
+            // no contact bonds (or an analysis older than the criterion): said in the report
+            skipped.push(format!(
+                "{}: {id} has no criterion.* scalars (no contact bonds, or an analysis from \
+                 before the criterion: rerun analyze)",
+                dir.display()
+            ));
+            continue;
         };
         points.push(CalibrationPoint {
             spring_k: model.spring_k,
@@ -398,29 +403,79 @@ fn read_points(dir: &Path) -> Result<(Vec<CalibrationPoint>, ModelConfig), Analy
             contact_coordination: estimate(scalars, "contact_coordination"),
             contact_fraction: estimate(scalars, "contact_fraction"),
         });
-        first_model.get_or_insert(model);
+        models.push(model);
     }
-    let model = first_model.ok_or_else(|| bad("no grid point"))?;
-    Ok((points, model))
+    Ok((points, models))
+}
+
+/// A run's folder: the run id under the analysed folder `dir` (the analysis was written into
+/// the campaign folder), else under the analysis's `source` (it was written elsewhere with
+/// `--out`).
+fn run_folder(dir: &Path, analysis: &Value, id: &str) -> Result<PathBuf, AnalyzeError> {
+    let mut tried = vec![dir.join(id)];
+    if let Some(source) = analysis.get("source").and_then(Value::as_str) {
+        tried.push(Path::new(source).join(id));
+    }
+    tried
+        .iter()
+        .find(|f| f.join("run.json").exists())
+        .cloned()
+        .ok_or_else(|| {
+            AnalyzeError::input(
+                &tried[0],
+                format!(
+                    "run {id} not found (tried {})",
+                    tried
+                        .iter()
+                        .map(|t| t.display().to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )
+        })
 }
 
 /// Reads the analysed campaign folders `dirs` and calibrates (steps 2–4). Every folder must
 /// share the coat geometry and laws; k_c and κ₀ may vary (grid keys or base values).
 pub fn calibrate(dirs: &[PathBuf], target_pe: f64) -> Result<Calibration, AnalyzeError> {
     let mut points = Vec::new();
-    let mut model: Option<ModelConfig> = None;
+    let mut models = Vec::new();
+    let mut skipped = Vec::new();
     for dir in dirs {
-        let (pts, m) = read_points(dir)?;
+        let (pts, m) = read_points(dir, &mut skipped)?;
         points.extend(pts);
-        model.get_or_insert(m);
+        models.extend(m.into_iter().map(|m| (dir.clone(), m)));
     }
-    let model = model.ok_or_else(|| {
-        AnalyzeError::input(Path::new("."), "no campaign folder given".to_string())
+    // Only k_c, κ₀ and p may differ between the runs; the starting values of κ₀ and p (the
+    // axes of step 4) are those of the defaults.
+    let start = ModelConfig::default();
+    let common = |m: &ModelConfig| ModelConfig {
+        spring_k: start.spring_k,
+        permeability_floor: start.permeability_floor,
+        spring_p: start.spring_p,
+        ..m.clone()
+    };
+    let (_, first) = models.first().ok_or_else(|| {
+        AnalyzeError::input(
+            dirs.first().map_or(Path::new("."), |d| d.as_path()),
+            "no grid point with criterion scalars".to_string(),
+        )
     })?;
+    let model = common(first);
+    if let Some((dir, _)) = models.iter().find(|(_, m)| common(m) != model) {
+        return Err(AnalyzeError::input(
+            dir,
+            "its runs' [model] differs from the other campaigns' in more than spring_k, \
+             permeability_floor and spring_p: they cannot be calibrated together"
+                .to_string(),
+        ));
+    }
     points.sort_by(|a, b| {
-        (a.permeability_floor, a.spring_p, a.spring_k, a.pe)
-            .partial_cmp(&(b.permeability_floor, b.spring_p, b.spring_k, b.pe))
-            .unwrap()
+        a.permeability_floor
+            .total_cmp(&b.permeability_floor)
+            .then(a.spring_p.total_cmp(&b.spring_p))
+            .then(a.spring_k.total_cmp(&b.spring_k))
+            .then(a.pe.total_cmp(&b.pe))
     });
     let highest_pe = points
         .iter()
@@ -451,6 +506,7 @@ pub fn calibrate(dirs: &[PathBuf], target_pe: f64) -> Result<Calibration, Analyz
         highest_pe,
         model,
         points,
+        skipped,
         settings,
         chosen,
     })
@@ -673,6 +729,9 @@ pub fn render(c: &Calibration) -> String {
          the replica spread otherwise). Z_c and the contact fraction count pair-term bonds \
          (h < h_c), not Voronoi neighbours.\n"
     );
+    for sk in &c.skipped {
+        let _ = writeln!(s, "Skipped: {sk}.\n");
+    }
     // How far the coats are compressed at the top of the grid, over every setting: the
     // number that decides whether step 4 can be met at all (τ_c(h*) must fall as Pe rises).
     let top: Vec<f64> = c
@@ -709,7 +768,21 @@ pub fn render(c: &Calibration) -> String {
                 sig(f.permeability_floor),
                 f.spring_p,
                 sig(cv.spring_k),
-                opt(cv.crossing_pe),
+                if cv.starts_above {
+                    format!(
+                        "below {} (starts above 1)",
+                        sig(c
+                            .points
+                            .iter()
+                            .filter(|p| p.spring_k == cv.spring_k
+                                && p.permeability_floor == f.permeability_floor
+                                && p.spring_p == f.spring_p)
+                            .map(|p| p.pe)
+                            .fold(f64::INFINITY, f64::min))
+                    )
+                } else {
+                    opt(cv.crossing_pe)
+                },
                 opt(cv.return_pe),
                 sig(cv.peak),
                 if cv.at_highest_pe.is_finite() {

@@ -80,6 +80,7 @@ pub struct Point<'a> {
     pub n: u64,
     pub grid: BTreeMap<String, String>,
     scalars: &'a Value,
+    results: &'a Value,
 }
 
 impl Point<'_> {
@@ -116,6 +117,7 @@ pub fn points(analysis: &Value) -> Vec<Point<'_>> {
                 n: p.get("n")?.as_u64()?,
                 grid,
                 scalars: p.get("results")?.get("scalars")?,
+                results: p.get("results")?,
             })
         })
         .collect();
@@ -207,7 +209,10 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
         .iter()
         .filter(|p| pts.iter().filter(|q| q.pe == p.pe).map(|q| q.n).max() == Some(p.n))
         .map(|p| p.pe)
-        .collect();
+        .collect::<Vec<f64>>();
+    let mut grid = grid;
+    grid.sort_by(f64::total_cmp);
+    grid.dedup();
     b.push(
         "1b",
         "order → disorder change between Pe 200 and 500",
@@ -337,21 +342,36 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
     );
 
     // 4. Force distributions (Voronoi bonds, physics.md §8.1–8.2)
-    let single = |p: &Point, class: &str| -> Option<(f64, f64)> {
-        let w = p.get(&format!("voronoi_force.{class}.weight1"))?.mean;
-        let aic = p.get(&format!("voronoi_force.{class}.delta_aic"))?.mean;
-        Some((w.min(1.0 - w), aic))
+    // (minor weight, f₂/f₁, ΔAIC) of a class's two-exponential fit. ΔAIC grows with the
+    // number of bonds (10⁵–10⁶ here), so it cannot say "one exponential"; the weight of the
+    // minor component and the ratio of the two scales can.
+    let two_exp = |p: &Point, class: &str| -> Option<(f64, f64, f64)> {
+        let k = |what: &str| {
+            p.get(&format!("voronoi_force.{class}.{what}"))
+                .map(|e| e.mean)
+        };
+        let w = k("weight1")?;
+        let (f1, f2) = (k("f1")?, k("f2")?);
+        Some((w.min(1.0 - w), f2.max(f1) / f2.min(f1), k("delta_aic")?))
     };
+    let one = |(minor, ratio, _): (f64, f64, f64), weight: f64| minor < weight || ratio < 2.0;
     b.push(
         "4a",
         "Pe 100: one exponential for extension (essentially one for compression)",
         "single exponential",
-        "extension: ΔAIC(2 vs 1 exponential) ≤ 10 or the minor component's weight < 0.1",
+        "extension: the minor component's weight < 0.1 or the two scales within a factor 2; compression (\"essentially\"): weight < 0.2 or scales within 2",
         at(&pts, 100.0).and_then(|p| {
-            let (minor, aic) = single(p, "extension")?;
+            let ext = two_exp(p, "extension")?;
+            let comp = two_exp(p, "compression")?;
             Some((
-                format!("minor weight {}, ΔAIC {}", num(minor), num(aic)),
-                aic <= 10.0 || minor < 0.1,
+                format!(
+                    "extension: minor weight {}, f₂/f₁ {}; compression: {}, {}",
+                    num(ext.0),
+                    num(ext.1),
+                    num(comp.0),
+                    num(comp.1)
+                ),
+                one(ext, 0.1) && one(comp, 0.2),
             ))
         }),
     );
@@ -359,7 +379,7 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
         "4b",
         "Pe 500–3000: two exponentials, the high-force one = coats in contact",
         "sum of two exponentials; high-force component = contact bonds",
-        "both classes: ΔAIC > 10, minor weight ≥ 0.1, contacts / high-component bonds in [0.7, 1.4], and the high component claims contacts more than other bonds",
+        "both classes: ΔAIC > 10, minor weight ≥ 0.1, scales f₂/f₁ ≥ 2, contacts / high-component bonds in [0.7, 1.4], and the high component claims contacts more than other bonds",
         THICK
             .iter()
             .map(|&pe| {
@@ -367,7 +387,7 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
                 let mut ok = true;
                 let mut parts = Vec::new();
                 for class in ["compression", "extension"] {
-                    let (minor, aic) = single(p, class)?;
+                    let fit = two_exp(p, class)?;
                     let share = p
                         .get(&format!("voronoi_force.{class}.contact_share_of_high_component"))
                         .map(|e| e.mean);
@@ -377,8 +397,8 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
                     let ro = p
                         .get(&format!("voronoi_force.{class}.high_responsibility_other"))
                         .map(|e| e.mean);
-                    ok &= aic > 10.0
-                        && minor >= 0.1
+                    ok &= fit.2 > 10.0
+                        && !one(fit, 0.1)
                         && share.is_some_and(|s| (0.7..=1.4).contains(&s))
                         && matches!((rc, ro), (Some(c), Some(o)) if c > o);
                     parts.push(format!(
@@ -456,9 +476,10 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
             table1_subset(pe)
         ))
     };
-    let rows: Option<Vec<_>> = PAPER_TABLE1
+    // the rows that were measured (the Pe 100 high-force subset can be empty)
+    let present: Vec<_> = PAPER_TABLE1
         .iter()
-        .map(|&(pe, class, n1, visco, x, y)| {
+        .filter_map(|&(pe, class, n1, visco, x, y)| {
             Some((
                 (pe, class, n1, visco, x, y),
                 t1(pe, class, "n1_over_pe")?,
@@ -468,27 +489,35 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
             ))
         })
         .collect();
+    let rows = (!present.is_empty()).then_some(present);
     b.push(
         "6a",
         "Table 1: signs of N₁/Pe and visco of every subset",
         "16 signs (8 rows × 2)",
-        "all 16 signs equal to the paper's",
+        "every sign of the measured rows equal to the paper's (a sign of 0 counts as neither)",
         rows.as_ref().map(|rows| {
+            let same_sign = |a: f64, b: f64| a * b > 0.0;
             let same = rows
                 .iter()
                 .map(|((_, _, n1, v, _, _), on1, ov, _, _)| {
-                    (n1.signum() == on1.mean.signum()) as u32
-                        + (v.signum() == ov.mean.signum()) as u32
+                    same_sign(*n1, on1.mean) as usize + same_sign(*v, ov.mean) as usize
                 })
-                .sum::<u32>();
-            (format!("{same}/16 signs agree"), same == 16)
+                .sum::<usize>();
+            let total = 2 * rows.len();
+            (
+                format!(
+                    "{same}/{total} signs agree ({} of 8 rows measured)",
+                    rows.len()
+                ),
+                same == total,
+            )
         }),
     );
     b.push(
         "6b",
         "Table 1: fabric principal eigenvectors (x, y)",
         "8 eigenvectors",
-        "|x − paper| ≤ 0.05 and |y − paper| ≤ 0.05 in all 8 rows",
+        "|x − paper| ≤ 0.05 and |y − paper| ≤ 0.05 in every measured row",
         rows.as_ref().map(|rows| {
             let within = rows
                 .iter()
@@ -503,8 +532,12 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
                 })
                 .fold(0.0, f64::max);
             (
-                format!("{within}/8 within 0.05 (largest deviation {})", num(worst)),
-                within == 8,
+                format!(
+                    "{within}/{} rows within 0.05 (largest deviation {})",
+                    rows.len(),
+                    num(worst)
+                ),
+                within == rows.len(),
             )
         }),
     );
@@ -603,20 +636,47 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
     );
 
     // 9. Structure
+    // The map's maximum on the low-q disc 0 < |q| ≤ 0.7·2π/d (well inside the first ring at
+    // qd ≈ 7), and the median S over the disc.
+    let low_q = |map: &Value| -> Option<((f64, f64, f64), f64)> {
+        let mut disc: Vec<(f64, f64, f64)> = map
+            .as_array()?
+            .iter()
+            .filter_map(|m| {
+                Some((
+                    m.get("qx")?.as_f64()?,
+                    m.get("qy")?.as_f64()?,
+                    m.get("s")?.as_f64()?,
+                ))
+            })
+            .filter(|&(qx, qy, _)| {
+                let q = qx.hypot(qy);
+                q > 0.0 && q <= 0.7 * 2.0 * std::f64::consts::PI
+            })
+            .collect();
+        let best = *disc.iter().max_by(|a, b| a.2.total_cmp(&b.2))?;
+        disc.sort_by(|a, b| a.2.total_cmp(&b.2));
+        Some((best, disc[disc.len() / 2].2))
+    };
     b.push(
         "9",
         "low-q S(q) peaks along the flow inside the nearest-neighbour ring (all and high-force)",
-        "peaks along x at q < q_ring",
-        "Pe 1000: the S(q) peak and the high-force partial S_P(q) peak both at |q| < 2π/d with |q_x| ≥ |q_y|",
+        "peaks along x inside the first ring",
+        "Pe 1000, S(q) and the high-force S_P(q): the largest value on 0 < |q| ≤ 0.7·2π/d lies within 30° of the flow axis and is ≥ 1.5 × the median over that disc",
         at(&pts, 1000.0).and_then(|p| {
             let mut ok = true;
             let mut parts = Vec::new();
-            for (name, k) in [("all", "sq.peak"), ("high-force", "sq.high_force_peak")] {
-                let qx = p.get(&format!("{k}.qx"))?.mean;
-                let qy = p.get(&format!("{k}.qy"))?.mean;
-                let q = qx.hypot(qy);
-                ok &= q < 2.0 * std::f64::consts::PI && qx.abs() >= qy.abs();
-                parts.push(format!("{name}: (q_x, q_y) = ({}, {})", num(qx), num(qy)));
+            for (name, k) in [("all", "map"), ("high-force", "high_force_map")] {
+                let ((qx, qy, s_max), median) = low_q(p.results.get("structure")?.get(k)?)?;
+                let along_x = qy.abs() <= (30f64.to_radians()).tan() * qx.abs();
+                ok &= along_x && s_max >= 1.5 * median;
+                parts.push(format!(
+                    "{name}: max {} at (q_x, q_y) = ({}, {}), median {}",
+                    num(s_max),
+                    num(qx),
+                    num(qy),
+                    num(median)
+                ));
             }
             Some((parts.join("; "), ok))
         }),
@@ -627,23 +687,28 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
         "10",
         "local φ peaks at 0.54 (all) and 0.58–0.60 (high-force particles)",
         "0.54; 0.58–0.60",
-        "Pe 500, 1000, 3000: all-particle peak within 0.54 ± 0.01, high-force peak in [0.575, 0.605]",
+        "Pe 500, 1000, 3000: all-particle peak within 0.54 ± 0.01, high-force peak in [0.58, 0.60]",
         THICK
             .iter()
             .map(|&pe| {
                 let p = at(&pts, pe)?;
-                Some((p.get("local_phi.peak")?, p.get("local_phi.high_force_peak")?))
+                Some((
+                    p.get("local_phi.peak")?,
+                    p.get("local_phi.high_force_peak")?,
+                ))
             })
             .collect::<Option<Vec<_>>>()
             .map(|v| {
                 (
                     v.iter()
                         .zip(THICK)
-                        .map(|((a, h), pe)| format!("{}: {} / {}", num(pe), num(a.mean), num(h.mean)))
+                        .map(|((a, h), pe)| {
+                            format!("{}: {} / {}", num(pe), num(a.mean), num(h.mean))
+                        })
                         .collect::<Vec<_>>()
                         .join("; "),
                     v.iter().all(|(a, h)| {
-                        (a.mean - 0.54).abs() <= 0.01 && (0.575..=0.605).contains(&h.mean)
+                        (a.mean - 0.54).abs() <= 0.01 && (0.58..=0.60).contains(&h.mean)
                     }),
                 )
             }),
@@ -654,10 +719,11 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
         "11a",
         "results independent of N above 500",
         "N-independent above 500",
-        "size-convergence campaign: σxy/Pe and Z_c at N = 2000 within 2 combined σ of N = 500 at every Pe",
+        "size-convergence campaign: σxy/Pe and Z_c at N = 2000 within 3 combined σ of N = 500 at every Pe (3σ: several comparisons, few replicas)",
         named("size-convergence").and_then(|a| {
             let pts = points(a);
             let mut pes: Vec<f64> = pts.iter().map(|p| p.pe).collect();
+            pes.sort_by(f64::total_cmp);
             pes.dedup();
             let mut parts = Vec::new();
             let mut ok = true;
@@ -666,7 +732,7 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
                 let (small, big) = (find(500)?, find(2000)?);
                 for key in ["viscosity", "contact_coordination"] {
                     let (s, l) = (small.get(key)?, big.get(key)?);
-                    ok &= (s.mean - l.mean).abs() <= 2.0 * combined(s, l);
+                    ok &= (s.mean - l.mean).abs() <= 3.0 * combined(s, l);
                     parts.push(format!("Pe {} {key}: {} vs {}", num(pe), s.text(), l.text()));
                 }
             }
@@ -675,9 +741,9 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
     );
     b.push(
         "11b",
-        "results independent of Δt",
+        "results independent of Δt (checked over Δt halved to doubled)",
         "independent over a decade",
-        "dt-check campaign: σxy/Pe, N₁/Pe and Z_c with the Δt limits halved and doubled within 2 combined σ of the default",
+        "dt-check campaign: σxy/Pe, N₁/Pe and Z_c with the Δt limits halved and doubled within 3 combined σ of the default",
         named("dt-check").and_then(|a| {
             let pts = points(a);
             let by = |s: &str| {
@@ -691,7 +757,7 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
                 let p = by(s)?;
                 for key in ["viscosity", "n1_over_pe", "contact_coordination"] {
                     let (x, y) = (p.get(key)?, base.get(key)?);
-                    ok &= (x.mean - y.mean).abs() <= 2.0 * combined(x, y);
+                    ok &= (x.mean - y.mean).abs() <= 3.0 * combined(x, y);
                     parts.push(format!("×{s} {key}: {} vs {}", x.text(), y.text()));
                 }
             }
@@ -879,13 +945,13 @@ mod tests {
         let c = evaluate(&main, &[size]);
         // 5.4 − 5.2 = 0.2, 5.95 − 5.7 = 0.25, 6.1 − 5.9 = 0.2: all within 0.3
         assert_eq!(by_id(&c, "5b").verdict, Verdict::Agree);
-        // |12 − 13| = 1 ≤ 2·√0.5 = 1.41; |5.9 − 5.93| = 0.03 ≤ 0.057
+        // |12 − 13| = 1 ≤ 3·√0.5 = 2.1; |5.9 − 5.93| = 0.03 ≤ 0.085
         assert_eq!(by_id(&c, "11a").verdict, Verdict::Agree);
         let size = json!({"campaign": "size-convergence", "points": [
-            point(1000.0, 500, &[("viscosity", 12.0, 0.3), ("contact_coordination", 5.9, 0.02)]),
-            point(1000.0, 2000, &[("viscosity", 13.0, 0.3), ("contact_coordination", 5.93, 0.02)]),
+            point(1000.0, 500, &[("viscosity", 12.0, 0.2), ("contact_coordination", 5.9, 0.02)]),
+            point(1000.0, 2000, &[("viscosity", 13.0, 0.2), ("contact_coordination", 5.93, 0.02)]),
         ]});
-        // 1 > 2·√0.18 = 0.85
+        // 1 > 3·√0.08 = 0.85
         assert_eq!(
             by_id(&evaluate(&main, &[size]), "11a").verdict,
             Verdict::Disagree
@@ -918,8 +984,17 @@ mod tests {
         ] {
             put(pe, "criterion.gamma_tau_c", g, 0.01);
         }
-        put(100.0, "voronoi_force.extension.weight1", 0.95, 0.01);
-        put(100.0, "voronoi_force.extension.delta_aic", 100.0, 0.0);
+        for (class, w) in [("extension", 0.95), ("compression", 0.85)] {
+            put(100.0, &format!("voronoi_force.{class}.weight1"), w, 0.01);
+            put(100.0, &format!("voronoi_force.{class}.f1"), 100.0, 1.0);
+            put(100.0, &format!("voronoi_force.{class}.f2"), 300.0, 1.0);
+            put(
+                100.0,
+                &format!("voronoi_force.{class}.delta_aic"),
+                100.0,
+                0.0,
+            );
+        }
         put(100.0, "contact_coordination", 3.0, 0.05);
         put(100.0, "percolating_fraction", 1.0, 0.0);
         for (i, pe) in THICK.into_iter().enumerate() {
@@ -950,6 +1025,8 @@ mod tests {
             for class in ["compression", "extension"] {
                 let k = |what: &str| format!("voronoi_force.{class}.{what}");
                 put(pe, &k("weight1"), 0.6, 0.01);
+                put(pe, &k("f1"), 200.0, 1.0);
+                put(pe, &k("f2"), 2000.0, 10.0);
                 put(pe, &k("delta_aic"), 500.0, 0.0);
                 put(pe, &k("contact_share_of_high_component"), 1.0, 0.0);
                 put(pe, &k("high_responsibility_contact"), 0.8, 0.0);
@@ -980,10 +1057,21 @@ mod tests {
         put(1000.0, "sq.peak.qy", 0.5, 0.1);
         put(1000.0, "sq.high_force_peak.qx", 1.5, 0.1);
         put(1000.0, "sq.high_force_peak.qy", 0.0, 0.1);
-        let main = json!({"campaign": "melrose2000", "points": by_pe.iter().map(|(pe, sc)| {
+        let mut main = json!({"campaign": "melrose2000", "points": by_pe.iter().map(|(pe, sc)| {
             let sc: Vec<(&str, f64, f64)> = sc.iter().map(|(k, m, e)| (k.as_str(), *m, *e)).collect();
             point(f64::from_bits(*pe), 500, &sc)
         }).collect::<Vec<_>>()});
+        // S(q) maps at Pe 1000: a peak S = 3 at (2, 0.5) (within 30° of x) on a flat S = 1
+        // low-q disc, the first ring at |q| = 7 outside the disc
+        let map = json!([
+            {"qx": 2.0, "qy": 0.5, "s": 3.0}, {"qx": 0.0, "qy": 2.0, "s": 1.0},
+            {"qx": -1.0, "qy": -1.0, "s": 1.0}, {"qx": 3.0, "qy": -2.0, "s": 1.2},
+            {"qx": 7.0, "qy": 0.0, "s": 5.0}]);
+        for p in main["points"].as_array_mut().unwrap() {
+            if p["pe"] == 1000.0 {
+                p["results"]["structure"] = json!({"map": map, "high_force_map": map});
+            }
+        }
         let vze = |v: f64, z: f64| [("viscosity", v, 0.5), ("contact_coordination", z, 0.02)];
         let size = json!({"campaign": "size-convergence", "points": [
             point(1000.0, 500, &vze(12.0, 5.7)), point(1000.0, 2000, &vze(12.4, 5.71))]});
@@ -1013,10 +1101,8 @@ mod tests {
         assert_eq!(c.len(), 27);
         let not_agree: Vec<_> = c.iter().filter(|c| c.verdict != Verdict::Agree).collect();
         assert!(not_agree.is_empty(), "{not_agree:#?}");
-        let ids: Vec<&str> = c.iter().map(|c| c.id).collect();
-        let mut unique = ids.clone();
-        unique.dedup();
-        assert_eq!(ids, unique);
+        let ids: std::collections::BTreeSet<&str> = c.iter().map(|c| c.id).collect();
+        assert_eq!(ids.len(), c.len());
 
         let flipped = |path: &[&str], key: &str, mean: f64| {
             let mut m = main.clone();
@@ -1053,11 +1139,61 @@ mod tests {
             ["10"]
         );
         assert_eq!(flipped(&["1000"], "voronoi.contact_fraction", 0.60), ["5a"]);
-        assert_eq!(flipped(&["1000"], "sq.peak.qy", 3.0), ["9"]);
+        assert_eq!(flipped(&["200"], "string_order", 0.1), ["1b"]);
+        assert_eq!(
+            flipped(&["100"], "voronoi_force.extension.weight1", 0.7),
+            ["4a"]
+        );
+        assert_eq!(
+            flipped(&["1000"], "voronoi_force.compression.f2", 300.0),
+            ["4b"]
+        );
+        assert_eq!(
+            flipped(
+                &["3000"],
+                "table1.contact.lub_class.extension_n1_share",
+                0.5
+            ),
+            ["6c"]
+        );
+        assert_eq!(
+            flipped(&["1000"], "gyration.force_above_q0.99.nu2", 0.9),
+            ["7"]
+        );
+        assert_eq!(
+            flipped(&["3000"], "deformation.force.min_affine_ratio_large", 0.9),
+            ["8a"]
+        );
+        assert_eq!(flipped(&["500"], "criterion.gamma_tau_c", 0.9), ["2a"]);
+        assert_eq!(
+            flipped(&["1000"], "stress_parts.coat_lubrication.n1_over_pe", -2.0),
+            ["3b"]
+        );
         assert_eq!(
             flipped(&["3000"], "stress_history.correlation_strain", 0.5),
             ["8b"]
         );
+        // a peak off the flow axis, or no peak above the disc's median, fails claim 9
+        for (qy, s) in [(2.0, 3.0), (0.5, 1.1)] {
+            let mut m = main.clone();
+            for p in m["points"].as_array_mut().unwrap() {
+                if p["pe"] == 1000.0 {
+                    p["results"]["structure"]["map"][0] = json!({"qx": 2.0, "qy": qy, "s": s});
+                }
+            }
+            let c = evaluate(&m, &extra);
+            assert_eq!(by_id(&c, "9").verdict, Verdict::Disagree, "{qy} {s}");
+        }
+        // Δt and hard-sphere control
+        let mut e = extra.clone(); // 3 above 12 > 3·√(0.25 + 0.25) = 2.1
+        e[1]["points"][0]["results"]["scalars"]["viscosity"]["mean"] = json!(15.0);
+        assert_eq!(
+            by_id(&evaluate(&main, &e), "11b").verdict,
+            Verdict::Disagree
+        );
+        let mut e = extra.clone();
+        e[2]["points"][1]["results"]["scalars"]["viscosity"]["mean"] = json!(5.0);
+        assert_eq!(by_id(&evaluate(&main, &e), "12").verdict, Verdict::Disagree);
         // without the extra campaigns their claims are not measured
         let c = evaluate(&main, &[]);
         let missing: Vec<&str> = c

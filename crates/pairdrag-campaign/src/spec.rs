@@ -80,6 +80,10 @@ use toml::{Table, Value};
 /// `--dry-run` estimates.
 pub const CORE_SECONDS_PER_PARTICLE_STRAIN: f64 = 0.065;
 
+/// Cost of a shear-mode run over a squeeze-only one (measured: 56.2 against 14.6 s per strain
+/// unit at N = 500, Pe 1000, results/reports/performance/REPORT.md).
+pub const SHEAR_MODES_COST_FACTOR: f64 = 3.85;
+
 /// Upper bound on the number of runs of one campaign (guards against a mistyped grid that
 /// would take hours just to validate).
 pub const MAX_RUNS: usize = 100_000;
@@ -370,9 +374,18 @@ impl Campaign {
         self.runs.is_empty()
     }
 
-    /// Rough cost of one run in core-seconds: N × strain × [`CORE_SECONDS_PER_PARTICLE_STRAIN`].
+    /// Rough cost of one run in core-seconds: N × strain × [`CORE_SECONDS_PER_PARTICLE_STRAIN`],
+    /// divided by `run.dt_scale` (the number of steps goes as 1/Δt) and times
+    /// [`SHEAR_MODES_COST_FACTOR`] with shear modes.
     pub fn estimated_cost(spec: &RunSpec) -> f64 {
-        spec.particles as f64 * spec.config.run.strain * CORE_SECONDS_PER_PARTICLE_STRAIN
+        let c = &spec.config;
+        let modes = if c.model.shear_modes {
+            SHEAR_MODES_COST_FACTOR
+        } else {
+            1.0
+        };
+        spec.particles as f64 * c.run.strain * CORE_SECONDS_PER_PARTICLE_STRAIN * modes
+            / c.run.dt_scale
     }
 
     /// Sum of [`Campaign::estimated_cost`] over all runs, in core-seconds.
@@ -1342,6 +1355,16 @@ mod tests {
         let cost = Campaign::estimated_cost(&c.runs()[0]);
         assert!((cost - 500.0 * 2.0 * 0.065).abs() < 1e-9, "{cost}");
         assert_eq!(c.total_estimated_cost(), cost);
+        // halving Δt doubles it, shear modes multiply it
+        let c = campaign(
+            "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [500]\n[base]\nrun.strain = 2.0\n\
+             run.dt_scale = 0.5\nmodel.shear_modes = true\n",
+        );
+        let scaled = Campaign::estimated_cost(&c.runs()[0]);
+        assert!(
+            (scaled - cost * 2.0 * SHEAR_MODES_COST_FACTOR).abs() < 1e-9,
+            "{scaled}"
+        );
     }
 
     #[test]

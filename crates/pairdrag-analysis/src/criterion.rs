@@ -43,73 +43,80 @@ pub fn median_contact_gap(bonds: impl IntoIterator<Item = (f64, bool)>) -> Optio
     median(&mut gaps)
 }
 
+/// How far a lies from a0 towards a1 on a log scale: (ln a − ln a0)/(ln a1 − ln a0).
+pub fn log_fraction(a0: f64, a1: f64, a: f64) -> f64 {
+    (a.ln() - a0.ln()) / (a1.ln() - a0.ln())
+}
+
+/// The value t of the way from b0 to b1 on a log scale: exp(ln b0 + t·(ln b1 − ln b0)).
+pub fn log_lerp(b0: f64, b1: f64, t: f64) -> f64 {
+    (b0.ln() + t * (b1.ln() - b0.ln())).exp()
+}
+
+/// The first window (x0, y0)–(x1, y1) of `points` where `brackets(y0, y1)` holds, with the
+/// x where y = `level` (ln y interpolated linearly: t = log_fraction(y0, y1, level), then
+/// `x_at(x0, x1, t)`). `None` for a non-positive y or level, or when no window brackets.
+fn first_bracket(
+    points: &[(f64, f64)],
+    level: f64,
+    brackets: impl Fn(f64, f64) -> bool,
+    x_at: impl Fn(f64, f64, f64) -> f64,
+) -> Option<f64> {
+    if points.iter().any(|&(_, y)| !(y > 0.0)) || level <= 0.0 {
+        return None;
+    }
+    points.windows(2).find_map(|w| {
+        let ((x0, y0), (x1, y1)) = (w[0], w[1]);
+        brackets(y0, y1).then(|| x_at(x0, x1, log_fraction(y0, y1, level)))
+    })
+}
+
+fn positive_x(points: &[(f64, f64)]) -> bool {
+    points.iter().all(|&(x, _)| x > 0.0)
+}
+
 /// The first x at which the curve `(x_k, y_k)` (sorted by x, all x and y > 0) reaches `level`
 /// from below: between the first pair with y_k < level ≤ y_{k+1},
 /// ln x = ln x_k + (ln level − ln y_k)·(ln x_{k+1} − ln x_k)/(ln y_{k+1} − ln y_k).
 /// `None` when the curve starts at or above the level (no crossing inside the grid) or never
 /// reaches it, or when a value is not positive.
 pub fn upward_crossing(points: &[(f64, f64)], level: f64) -> Option<f64> {
-    if points.iter().any(|&(x, y)| !(x > 0.0 && y > 0.0)) || level <= 0.0 {
+    if !positive_x(points) || points.first()?.1 >= level {
         return None;
     }
-    if points.first()?.1 >= level {
-        return None;
-    }
-    points.windows(2).find_map(|w| {
-        let ((x0, y0), (x1, y1)) = (w[0], w[1]);
-        (y0 < level && y1 >= level).then(|| {
-            let t = (level.ln() - y0.ln()) / (y1.ln() - y0.ln());
-            (x0.ln() + t * (x1.ln() - x0.ln())).exp()
-        })
-    })
+    first_bracket(points, level, |y0, y1| y0 < level && y1 >= level, log_lerp)
 }
 
 /// The first downward crossing: the first x after the curve has been at or above `level` where
 /// it falls below it again (same log–log interpolation as [`upward_crossing`]); `None` if it
 /// never falls back inside the grid.
 pub fn downward_crossing(points: &[(f64, f64)], level: f64) -> Option<f64> {
-    if points.iter().any(|&(x, y)| !(x > 0.0 && y > 0.0)) || level <= 0.0 {
+    if !positive_x(points) {
         return None;
     }
-    points.windows(2).find_map(|w| {
-        let ((x0, y0), (x1, y1)) = (w[0], w[1]);
-        (y0 >= level && y1 < level).then(|| {
-            let t = (level.ln() - y0.ln()) / (y1.ln() - y0.ln());
-            (x0.ln() + t * (x1.ln() - x0.ln())).exp()
-        })
-    })
+    first_bracket(points, level, |y0, y1| y0 >= level && y1 < level, log_lerp)
+}
+
+/// Whether r0 and r1 lie on either side of the target (either direction).
+fn straddle(target: f64) -> impl Fn(f64, f64) -> bool {
+    move |r0, r1| (r0 - target) * (r1 - target) <= 0.0 && r0 != r1
 }
 
 /// The parameter p at which a measured response r(p) takes the value `target`, from points
 /// `(p_k, r_k)` sorted by p: log–log interpolation between the first bracketing pair (r_k and
 /// r_{k+1} on either side of the target, in either direction). `None` when no pair brackets it.
 pub fn interpolate_log_log(points: &[(f64, f64)], target: f64) -> Option<f64> {
-    if points.iter().any(|&(p, r)| !(p > 0.0 && r > 0.0)) || target <= 0.0 {
+    if !positive_x(points) {
         return None;
     }
-    points.windows(2).find_map(|w| {
-        let ((p0, r0), (p1, r1)) = (w[0], w[1]);
-        let brackets = (r0 - target) * (r1 - target) <= 0.0 && r0 != r1;
-        brackets.then(|| {
-            let t = (target.ln() - r0.ln()) / (r1.ln() - r0.ln());
-            (p0.ln() + t * (p1.ln() - p0.ln())).exp()
-        })
-    })
+    first_bracket(points, target, straddle(target), log_lerp)
 }
 
 /// As [`interpolate_log_log`] with the parameter on a linear axis (an exponent such as the
 /// spring's p): ln r is interpolated linearly in p.
 pub fn interpolate_lin_log(points: &[(f64, f64)], target: f64) -> Option<f64> {
-    if points.iter().any(|&(_, r)| r <= 0.0 || r.is_nan()) || target <= 0.0 {
-        return None;
-    }
-    points.windows(2).find_map(|w| {
-        let ((p0, r0), (p1, r1)) = (w[0], w[1]);
-        let brackets = (r0 - target) * (r1 - target) <= 0.0 && r0 != r1;
-        brackets.then(|| {
-            let t = (target.ln() - r0.ln()) / (r1.ln() - r0.ln());
-            p0 + t * (p1 - p0)
-        })
+    first_bracket(points, target, straddle(target), |p0, p1, t| {
+        p0 + t * (p1 - p0)
     })
 }
 

@@ -25,7 +25,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use pairdrag_analysis::criterion::{
-    downward_crossing, interpolate_lin_log, interpolate_log_log, upward_crossing,
+    downward_crossing, interpolate_lin_log, interpolate_log_log, log_fraction, log_lerp,
+    upward_crossing,
 };
 use pairdrag_core::config::ModelConfig;
 use pairdrag_core::laws::PairLaw;
@@ -279,8 +280,7 @@ pub fn choose(settings: &[SettingCalibration], base_floor: f64, base_p: f64) -> 
             // k_c linear in ln along p
             k.windows(2).find_map(|w| {
                 let ((p0, k0), (p1, k1)) = (w[0], w[1]);
-                (p0 <= x && x <= p1)
-                    .then(|| (k0.ln() + (x - p0) / (p1 - p0) * (k1.ln() - k0.ln())).exp())
+                (p0 <= x && x <= p1).then(|| log_lerp(k0, k1, (x - p0) / (p1 - p0)))
             })
         }
         .map(round_two_digits);
@@ -323,10 +323,8 @@ fn value_at(points: &[(f64, f64)], k: f64) -> Option<f64> {
     }
     points.windows(2).find_map(|w| {
         let ((k0, r0), (k1, r1)) = (w[0], w[1]);
-        (k0 < k && k < k1 && r0 > 0.0 && r1 > 0.0).then(|| {
-            let t = (k.ln() - k0.ln()) / (k1.ln() - k0.ln());
-            (r0.ln() + t * (r1.ln() - r0.ln())).exp()
-        })
+        (k0 < k && k < k1 && r0 > 0.0 && r1 > 0.0)
+            .then(|| log_lerp(r0, r1, log_fraction(k0, k1, k)))
     })
 }
 

@@ -62,7 +62,7 @@ fn first_bracket(
     brackets: impl Fn(f64, f64) -> bool,
     x_at: impl Fn(f64, f64, f64) -> f64,
 ) -> Option<f64> {
-    if points.iter().any(|&(_, y)| !(y > 0.0)) || level <= 0.0 {
+    if points.iter().any(|&(_, y)| y.is_nan() || y <= 0.0) || level <= 0.0 {
         return None;
     }
     points.windows(2).find_map(|w| {

@@ -20,10 +20,9 @@ fn main() {
     let dir = std::path::PathBuf::from(args.next().expect(usage));
     let out = args.next().expect(usage);
     let advance: f64 = args.next().map_or(0.0, |a| a.parse().expect(usage));
-    let run: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("run.json")).expect("run.json"),
-    )
-    .expect("run.json is JSON");
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).expect("run.json"))
+            .expect("run.json is JSON");
     let cfg: RunConfig = serde_json::from_value(run["config"].clone()).expect("run.json config");
     let bytes = std::fs::read(dir.join("checkpoint.bin")).expect("checkpoint.bin");
     let ck = pairdrag_io::decode_checkpoint(&bytes).expect("a valid checkpoint");
@@ -42,10 +41,22 @@ fn main() {
     ps.deterministic_forcing(sim.shear_rate(), &mut rhs);
     let mut f = std::io::BufWriter::new(std::fs::File::create(&out).expect("OUT.txt"));
     let [lx, ly, lz] = snap.lengths;
-    writeln!(f, "{} {} {lx} {ly} {lz} {}", pos.len(), ps.pairs.len(), snap.strain).unwrap();
+    writeln!(
+        f,
+        "{} {} {lx} {ly} {lz} {}",
+        pos.len(),
+        ps.pairs.len(),
+        snap.strain
+    )
+    .unwrap();
     for p in &ps.pairs {
         let [nx, ny, nz] = p.n;
-        writeln!(f, "{} {} {:e} {nx:e} {ny:e} {nz:e} {:e}", p.i, p.j, p.terms.alpha, p.h).unwrap();
+        writeln!(
+            f,
+            "{} {} {:e} {nx:e} {ny:e} {nz:e} {:e}",
+            p.i, p.j, p.terms.alpha, p.h
+        )
+        .unwrap();
     }
     for (k, &x) in pos.iter().enumerate() {
         let w = b.wrap(x);

@@ -13,6 +13,8 @@
 #   coated-nb the coated model without Brownian forces
 #   coated-shear   the coated model with the shear (tangential) modes and rotations
 #   coated-stress  the coated model under stress control at σxy = 12000 kT/d³ (≈ Pe 1000)
+#   coated-bonds   the coated model with bonds.parquet written every sample (0.01 strain):
+#             what the bond writer costs the run (the "output %" column)
 #   anchor    LF_DEM's reference case (../shared/anchors.md) in our hard-sphere law set:
 #             regularised Reynolds 1/(h + 5e-4 d), range 0.25 d, short stiff repulsion
 #             (range 0.01 d, k = 1e8 kT/d^2: the default 1e6 lets pairs collapse at Pe = 1000
@@ -31,6 +33,7 @@ cases="${CASES:-coated anchor}"
 model() {
   case "$1" in
     coated) printf 'law = "coated"\nbrownian = true\n' ;;
+    coated-bonds) printf 'law = "coated"\nbrownian = true\n' ;;
     coated-nb) printf 'law = "coated"\nbrownian = false\n' ;;
     coated-shear) printf 'law = "coated"\nbrownian = true\nshear_modes = true\n' ;;
     coated-stress) printf 'law = "coated"\nbrownian = true\n' ;;
@@ -40,8 +43,8 @@ model() {
 }
 
 {
-  echo "| case | N | threads | strain | wall s/strain | steps/strain | CG it/solve | solve % | pairs % | neighbours % | brownian % | other % | peak RSS MB |"
-  echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+  echo "| case | N | threads | strain | wall s/strain | steps/strain | CG it/solve | solve % | pairs % | neighbours % | brownian % | output % | other % | peak RSS MB |"
+  echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 } | tee "$out/table.md"
 for c in $cases; do
   for n in $sizes; do
@@ -66,7 +69,7 @@ warmup_strain = 0.0
 sample_every = 0.01
 frames_every = 0.0
 [output]
-bonds = false
+bonds = $(if [ "$c" = coated-bonds ]; then echo true; else echo false; fi)
 frames = false
 TOML
       run="$out/$c-n$n-t$t"
@@ -80,12 +83,12 @@ s = json.load(open(sys.argv[1]))
 t = s["time_split"]
 total = sum(t.values()) or 1.0
 pct = lambda k: 100.0 * t[k] / total
-other = 100.0 - pct("solve") - pct("pairs") - pct("neighbours") - pct("brownian")
+other = 100.0 - pct("solve") - pct("pairs") - pct("neighbours") - pct("brownian") - pct("output")
 rss = s.get("peak_rss_mb")
 rss = f"{rss:.0f}" if rss else "–"
 print(f"| {sys.argv[2]} | {sys.argv[3]} | {sys.argv[4]} | {sys.argv[5]} | {s['wall_seconds_per_strain']:.1f} | "
       f"{s['steps_per_strain']:.0f} | {s['cg_iterations_per_solve']:.0f} | {pct('solve'):.1f} | {pct('pairs'):.1f} | "
-      f"{pct('neighbours'):.1f} | {pct('brownian'):.1f} | {other:.1f} | {rss} |")
+      f"{pct('neighbours'):.1f} | {pct('brownian'):.1f} | {pct('output'):.2f} | {other:.1f} | {rss} |")
 PY
     done
   done

@@ -4,6 +4,16 @@
 //! every iterate are projected to zero mean velocity on each connected component of the drag
 //! graph (the ζ → 0⁺ limit; an isolated particle gets u = 0).
 //!
+//! With background drag, the three uniform translations W = {1 ⊗ e_c} are deflated (Nicolaides
+//! deflation, as in Saad et al., SIAM J. Sci. Comput. 21, 1909 (2000)): the pair terms do not
+//! act on a uniform translation, so R W = (ζ_k e_c)_k and E = Wᵀ R W = (Σ_k ζ_k) I. The start
+//! is corrected to x += W E⁻¹ Wᵀ r (so Wᵀ r = 0), and every preconditioned residual to
+//! z −= W E⁻¹ (R W)ᵀ z, i.e. z_k −= Σ_j ζ_j z_j / Σ_j ζ_j on the translational rows. These modes
+//! have eigenvalue ζ ≈ 10⁻⁷ of the diagonal scale; the one-body Brownian force excites them and
+//! block Jacobi resolves them slowly (scripts/solver-study.py: 2192 → 813 iterations for a
+//! Brownian right-hand side at Pe 3000, N = 500; the deterministic F_E + F_C has no net force
+//! and is unaffected). The solution is that of R x = b; only the path to it changes.
+//!
 //! Dot products are summed over fixed chunks of particles and then in chunk order, so the
 //! result does not depend on the number of threads.
 
@@ -101,6 +111,51 @@ pub struct CgWorkspace {
     partials: Vec<f64>,
     pair_partials: Vec<(f64, f64)>,
     sums: Vec<V3>,
+    vector_partials: Vec<(V3, V3)>,
+}
+
+/// The deflation of the uniform translations (module doc): the translational drag ζ_k and
+/// its sum.
+struct TranslationDeflation<'a> {
+    zeta: &'a [f64],
+    zeta_sum: f64,
+}
+
+impl TranslationDeflation<'_> {
+    /// (Σ_k r_k, Σ_k ζ_k z_k / Σ ζ) over the translational rows, in fixed chunks.
+    fn sums(&self, r: &[V3], z: &[V3], partials: &mut Vec<(V3, V3)>) -> (V3, V3) {
+        let n = self.zeta.len();
+        r[..n]
+            .par_chunks(PARTICLE_CHUNK)
+            .zip(z[..n].par_chunks(PARTICLE_CHUNK))
+            .zip(self.zeta.par_chunks(PARTICLE_CHUNK))
+            .with_min_len(CHUNKS_PER_TASK)
+            .map(|((r, z), zeta)| {
+                let (mut sr, mut sz) = ([0.0; 3], [0.0; 3]);
+                for k in 0..r.len() {
+                    sr = add(sr, r[k]);
+                    sz = add(sz, scale(zeta[k], z[k]));
+                }
+                (sr, sz)
+            })
+            .collect_into_vec(partials);
+        let (mut sr, mut sz) = ([0.0; 3], [0.0; 3]);
+        for (a, b) in partials.iter() {
+            sr = add(sr, *a);
+            sz = add(sz, *b);
+        }
+        (sr, scale(1.0 / self.zeta_sum, sz))
+    }
+
+    /// x += W E⁻¹ Wᵀ r and r −= R W E⁻¹ Wᵀ r: afterwards Σ_k r_k = 0.
+    fn correct_start(&self, x: &mut [V3], r: &mut [V3], partials: &mut Vec<(V3, V3)>) {
+        let (sr, _) = self.sums(r, r, partials);
+        let c = scale(1.0 / self.zeta_sum, sr);
+        for (k, &zeta) in self.zeta.iter().enumerate() {
+            x[k] = add(x[k], c);
+            r[k] = sub(r[k], scale(zeta, c));
+        }
+    }
 }
 
 /// Inverse of a symmetric 3×3 [xx, yy, zz, xy, xz, yz]; a tiny multiple of the trace is
@@ -164,6 +219,21 @@ pub fn solve(
     max_iterations: u32,
     ws: &mut CgWorkspace,
 ) -> Result<CgStats, SolveError> {
+    pcg(op, components, b, x, tol, max_iterations, ws, true)
+}
+
+/// [`solve`], with the deflation of the uniform translations switchable (for its tests).
+#[allow(clippy::too_many_arguments)]
+fn pcg(
+    op: &Resistance,
+    components: Option<&Components>,
+    b: &[V3],
+    x: &mut [V3],
+    tol: f64,
+    max_iterations: u32,
+    ws: &mut CgWorkspace,
+    deflate: bool,
+) -> Result<CgStats, SolveError> {
     let n = b.len();
     for v in [&mut ws.r, &mut ws.z, &mut ws.p, &mut ws.q] {
         v.resize(n, [0.0; 3]);
@@ -172,6 +242,21 @@ pub fn solve(
     ws.inverse.resize(n, [0.0; 6]);
     op.diagonal_blocks(&mut ws.blocks);
     let regularise = if op.has_drag() { 1e-12 } else { 1e-3 };
+    let deflation =
+        (deflate && components.is_none() && op.has_drag()).then(|| TranslationDeflation {
+            zeta: &op.drag.translational,
+            zeta_sum: op.drag.translational.iter().sum(),
+        });
+    // the preconditioned residual's correction d (z_k − d on translational rows) and its
+    // effect on r·z (r·(z − d) = r·z − (Σ r)·d)
+    let correction = |r: &[V3], z: &[V3], partials: &mut Vec<(V3, V3)>| match &deflation {
+        Some(d) => {
+            let (sr, mean) = d.sums(r, z, partials);
+            (mean, dot(sr, mean))
+        }
+        None => ([0.0; 3], 0.0),
+    };
+    let n_translational = deflation.as_ref().map_or(0, |d| d.zeta.len());
     ws.inverse
         .par_iter_mut()
         .with_min_len(PARTICLE_CHUNK)
@@ -196,14 +281,21 @@ pub fn solve(
     for (r, q) in ws.r.iter_mut().zip(&ws.q) {
         *r = sub(*r, *q);
     }
+    if let Some(d) = &deflation {
+        d.correct_start(x, &mut ws.r, &mut ws.vector_partials);
+    }
     for ((z, r), m) in ws.z.iter_mut().zip(&ws.r).zip(&ws.inverse) {
         *z = apply_block(m, *r);
     }
     if let Some(c) = components {
         c.project(&mut ws.z, &mut ws.sums);
     }
+    let (mean, rz_shift) = correction(&ws.r, &ws.z, &mut ws.vector_partials);
     ws.p.copy_from_slice(&ws.z);
-    let mut rz = pdot(&ws.r, &ws.z, &mut ws.partials);
+    ws.p[..n_translational]
+        .iter_mut()
+        .for_each(|p| *p = sub(*p, mean));
+    let mut rz = pdot(&ws.r, &ws.z, &mut ws.partials) - rz_shift;
     let mut r_norm = pdot(&ws.r, &ws.r, &mut ws.partials).sqrt();
     let mut it = 0u32;
     let mut pairs_partials = std::mem::take(&mut ws.pair_partials);
@@ -224,14 +316,21 @@ pub fn solve(
                 break;
             }
             restarts += 1;
+            if let Some(d) = &deflation {
+                d.correct_start(x, &mut ws.r, &mut ws.vector_partials);
+            }
             for ((z, r), m) in ws.z.iter_mut().zip(&ws.r).zip(&ws.inverse) {
                 *z = apply_block(m, *r);
             }
             if let Some(c) = components {
                 c.project(&mut ws.z, &mut ws.sums);
             }
+            let (mean, rz_shift) = correction(&ws.r, &ws.z, &mut ws.vector_partials);
             ws.p.copy_from_slice(&ws.z);
-            rz = pdot(&ws.r, &ws.z, &mut ws.partials);
+            ws.p[..n_translational]
+                .iter_mut()
+                .for_each(|p| *p = sub(*p, mean));
+            rz = pdot(&ws.r, &ws.z, &mut ws.partials) - rz_shift;
         }
         if it >= max_iterations {
             return Err(SolveError::NotConverged {
@@ -290,19 +389,28 @@ pub fn solve(
             c.project(&mut ws.z, &mut ws.sums);
             rz_new = pdot(&ws.r, &ws.z, &mut ws.partials);
         }
+        let (mean, rz_shift) = correction(&ws.r, &ws.z, &mut ws.vector_partials);
+        rz_new -= rz_shift;
         it += 1;
         if !r_norm.is_finite() {
             return Err(SolveError::NonFinite { iterations: it });
         }
-        // (3) p = z + βp
+        // (3) p = z + βp (z − d on the translational rows with deflation)
         let beta = rz_new / rz;
         rz = rz_new;
         ws.p.par_chunks_mut(PARTICLE_CHUNK)
             .zip(ws.z.par_chunks(PARTICLE_CHUNK))
+            .enumerate()
             .with_min_len(CHUNKS_PER_TASK)
-            .for_each(|(p, z)| {
-                for (pk, zk) in p.iter_mut().zip(z) {
-                    *pk = add(*zk, scale(beta, *pk));
+            .for_each(|(c, (p, z))| {
+                let first = c * PARTICLE_CHUNK;
+                for (o, (pk, zk)) in p.iter_mut().zip(z).enumerate() {
+                    let zk = if first + o < n_translational {
+                        sub(*zk, mean)
+                    } else {
+                        *zk
+                    };
+                    *pk = add(zk, scale(beta, *pk));
                 }
             });
     }
@@ -355,6 +463,120 @@ mod tests {
         // warm start from the solution converges at once
         let st2 = solve(&op, None, &f, &mut x, 1e-8, 10_000, &mut ws).unwrap();
         assert!(st2.iterations <= 2, "{st2:?}");
+    }
+
+    /// Relative residual ‖R x − b‖ / ‖b‖.
+    fn residual(op: &Resistance, x: &[V3], b: &[V3]) -> f64 {
+        let mut rx = vec![[0.0; 3]; x.len()];
+        op.apply(x, &mut rx);
+        let err: f64 = rx
+            .iter()
+            .zip(b)
+            .map(|(a, c)| dot(sub(*a, *c), sub(*a, *c)))
+            .sum();
+        (err / b.iter().map(|v| dot(*v, *v)).sum::<f64>()).sqrt()
+    }
+
+    /// A dense sheared-like packing (N = 500, φ = 0.54, coated law) and one unit Brownian
+    /// force (pairwise plus one-body), with background drag 0.01·6πηa.
+    fn brownian_system(n: usize, shear_modes: bool) -> (PairSet, BackgroundDrag, Vec<V3>) {
+        let model = crate::config::ModelConfig {
+            shear_modes,
+            ..Default::default()
+        };
+        let law = crate::laws::PairLaw::from_model(&model);
+        let l = crate::units::cubic_box_length(n, 0.54);
+        let radii = vec![0.5; n];
+        let pos = crate::init::random_packing(&radii, [l; 3], 0.005, 3).unwrap();
+        let b = crate::LeesEdwardsBox::new([l; 3]);
+        let list = crate::neighbours::build_verlet_list(&b, &pos, 1.35);
+        let mut ps = PairSet::default();
+        ps.update(&list, &b, &pos, &radii, &law);
+        let drag = BackgroundDrag::new(&radii, 0.01, shear_modes);
+        let mut f = vec![[0.0; 3]; ps.unknowns()];
+        ps.brownian_forcing_unit(7, 0, &drag, &mut f);
+        (ps, drag, f)
+    }
+
+    #[test]
+    fn deflating_the_uniform_translations_cuts_the_brownian_solve_to_the_same_solution() {
+        for shear_modes in [false, true] {
+            let (ps, drag, f) = brownian_system(500, shear_modes);
+            let op = Resistance {
+                pairs: &ps,
+                drag: &drag,
+            };
+            let m = f.len();
+            let mut ws = CgWorkspace::default();
+            let (mut plain, mut deflated) = (vec![[0.0; 3]; m], vec![[0.0; 3]; m]);
+            let st_plain = pcg(&op, None, &f, &mut plain, 1e-8, 100_000, &mut ws, false).unwrap();
+            let st = solve(&op, None, &f, &mut deflated, 1e-8, 100_000, &mut ws).unwrap();
+            // the same system solved: both residuals within the tolerance (up to the 10× the
+            // true-residual check accepts), and the two solutions agree
+            assert!(residual(&op, &plain, &f) <= 1e-7, "{shear_modes}");
+            assert!(residual(&op, &deflated, &f) <= 1e-7, "{shear_modes}");
+            let diff: f64 = plain
+                .iter()
+                .zip(&deflated)
+                .map(|(a, b)| dot(sub(*a, *b), sub(*a, *b)))
+                .sum();
+            let size: f64 = plain.iter().map(|a| dot(*a, *a)).sum();
+            assert!(
+                (diff / size).sqrt() < 1e-4,
+                "{shear_modes}: {}",
+                (diff / size).sqrt()
+            );
+            // and in far fewer iterations
+            assert!(
+                (st.iterations as f64) < 0.7 * st_plain.iterations as f64,
+                "{shear_modes}: {st:?} against {st_plain:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn deflation_solves_a_force_free_right_hand_side_no_slower() {
+        // pair forces only (no net force): b has no uniform part, but the block-Jacobi
+        // residuals do, so deflation can still help (744 -> 489 iterations here)
+        let (mut ps, _, _) = brownian_system(500, false);
+        let drag = BackgroundDrag::new(&vec![0.5; 500], 0.01, false);
+        let mut f = vec![[0.0; 3]; 500];
+        ps.deterministic_forcing(1000.0, &mut f);
+        let op = Resistance {
+            pairs: &ps,
+            drag: &drag,
+        };
+        let mut ws = CgWorkspace::default();
+        let (mut plain, mut deflated) = (vec![[0.0; 3]; 500], vec![[0.0; 3]; 500]);
+        let a = pcg(&op, None, &f, &mut plain, 1e-6, 100_000, &mut ws, false).unwrap();
+        let b = solve(&op, None, &f, &mut deflated, 1e-6, 100_000, &mut ws).unwrap();
+        assert!(b.iterations <= a.iterations, "{a:?} {b:?}");
+        assert!(residual(&op, &deflated, &f) <= 1e-5);
+        // against a tight reference, the deflated solution is no less accurate: at 1e-6 the
+        // plain solve leaves most of its error in the slow uniform translation
+        let mut reference = vec![[0.0; 3]; 500];
+        pcg(
+            &op,
+            None,
+            &f,
+            &mut reference,
+            1e-12,
+            100_000,
+            &mut ws,
+            false,
+        )
+        .unwrap();
+        let error = |x: &[V3]| {
+            let d: f64 = x
+                .iter()
+                .zip(&reference)
+                .map(|(p, r)| dot(sub(*p, *r), sub(*p, *r)))
+                .sum();
+            (d / reference.iter().map(|r| dot(*r, *r)).sum::<f64>()).sqrt()
+        };
+        let (e_plain, e_deflated) = (error(&plain), error(&deflated));
+        // measured: plain 1.3e-3, deflated 1.2e-4
+        assert!(e_deflated <= e_plain, "{e_deflated} > {e_plain}");
     }
 
     #[test]

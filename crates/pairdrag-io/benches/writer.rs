@@ -2,8 +2,9 @@
 //!
 //! `cargo bench -p pairdrag-io --bench writer` feeds realistic bond rows to [`RunWriters`]
 //! (bonds only, default options) and prints rows/s (rows over the wall seconds of all
-//! `sample()` calls plus `finish()`, one thread feeding) and bytes per row of the finished
-//! file. It then encodes the same rows, cut into row groups as the writer does, with
+//! `sample()` calls plus `finish()`, one thread feeding, the file's encoder thread beside it),
+//! the feeding thread's own rate (what a run's solver thread pays) and bytes per row of the
+//! finished file. It then encodes the same rows, cut into row groups as the writer does, with
 //! alternative `WriterProperties` so encodings, zstd levels and page settings can be compared.
 //!
 //! The rows are the bonds of `results/quick/phi=0.54/pe=1000/n=200/rep=0/bonds.parquet` when
@@ -176,10 +177,12 @@ fn bonds_only() -> WriterOptions {
     }
 }
 
-/// Best of [`REPEATS`]: (rows/s, bytes/row) of `RunWriters` end to end.
-fn bench_run_writers(rows: &Rows) -> (f64, f64) {
+/// Best of [`REPEATS`]: (rows/s, bytes/row) of `RunWriters` end to end, and rows/s of the
+/// feeding (solver's) thread alone: the `sample()` calls, while the encoder threads run beside.
+fn bench_run_writers(rows: &Rows) -> ((f64, f64), f64) {
     let dir = tempfile::tempdir().expect("temp dir");
     let mut best = f64::INFINITY;
+    let mut best_feed = f64::INFINITY;
     let mut bytes = 0;
     for _ in 0..REPEATS {
         let run = dir.path().join("run");
@@ -189,6 +192,7 @@ fn bench_run_writers(rows: &Rows) -> (f64, f64) {
         for (index, strain, bonds) in &rows.samples {
             w.sample(&sample(*index, *strain, bonds)).expect("sample");
         }
+        best_feed = best_feed.min(start.elapsed().as_secs_f64());
         w.finish().expect("finish");
         best = best.min(start.elapsed().as_secs_f64());
         bytes = std::fs::metadata(run.join("bonds.parquet"))
@@ -198,7 +202,10 @@ fn bench_run_writers(rows: &Rows) -> (f64, f64) {
             std::fs::copy(run.join("bonds.parquet"), keep).expect("copy bonds.parquet");
         }
     }
-    (rows.rows as f64 / best, bytes as f64 / rows.rows as f64)
+    (
+        (rows.rows as f64 / best, bytes as f64 / rows.rows as f64),
+        rows.rows as f64 / best_feed,
+    )
 }
 
 /// The rows as record batches of `ROW_GROUP_ROWS` rows (the writer's row groups).
@@ -334,9 +341,14 @@ fn main() {
     let report = |name: &str, (rate, size): (f64, f64)| {
         println!("{name:<58} {:>12.2} {size:>10.2}", rate / 1e6);
     };
+    let (end_to_end, feed) = bench_run_writers(&rows);
     report(
         "RunWriters end to end (sample()+finish(), writer.rs)",
-        bench_run_writers(&rows),
+        end_to_end,
+    );
+    println!(
+        "(the solver's thread alone, sample() calls: {:.2} M rows/s; encoding runs on one thread per file)",
+        feed / 1e6
     );
 
     let start = Instant::now();

@@ -1,10 +1,12 @@
 //! Streaming Parquet writers for one run: `stress.parquet`, `bonds.parquet`, `frames.parquet`.
 //!
 //! [`RunWriters`] is an [`Observer`]: every [`Sample`] appends rows to in-memory column buffers;
-//! when a buffer holds a row group's worth of rows it becomes one `RecordBatch`, is written and
-//! closes a row group, so memory is bounded by the row-group size and never grows with the run.
-//! Files live at `<name>.tmp` until [`RunWriters::finish`] writes the footers, fsyncs and renames
-//! them.
+//! when a buffer holds a row group's worth of rows its columns go to the file's encoder thread
+//! ([`BackgroundFile`], a bounded crossbeam channel), which writes them as one row group. So
+//! Parquet encoding and zstd run beside the solver, not on its thread, and memory is bounded
+//! by a few row groups per file and never grows with the run. Files live at `<name>.tmp` until
+//! [`RunWriters::finish`] has every row group written, then writes the footers, fsyncs and
+//! renames them.
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -105,7 +107,6 @@ struct TableFile {
     path: PathBuf,
     schema: SchemaRef,
     writer: ArrowWriter<File>,
-    poisoned: bool,
 }
 
 impl TableFile {
@@ -123,38 +124,23 @@ impl TableFile {
             path,
             schema,
             writer,
-            poisoned: false,
         })
     }
 
-    /// Writes the columns as one batch and closes the row group. A failure poisons the file.
+    /// Writes the columns as one batch and closes the row group.
     fn write_row_group(&mut self, columns: Vec<ArrayRef>) -> Result<(), IoError> {
-        if self.poisoned {
-            return Err(IoError::Poisoned {
-                path: self.tmp.clone(),
-            });
-        }
-        let result = RecordBatch::try_new(self.schema.clone(), columns)
-            .map_err(|e| IoError::arrow(&self.tmp, e))
-            .and_then(|batch| {
-                self.writer
-                    .write(&batch)
-                    .map_err(|e| IoError::parquet(&self.tmp, e))?;
-                self.writer
-                    .flush()
-                    .map_err(|e| IoError::parquet(&self.tmp, e))
-            });
-        if result.is_err() {
-            self.poisoned = true;
-        }
-        result
+        let batch = RecordBatch::try_new(self.schema.clone(), columns)
+            .map_err(|e| IoError::arrow(&self.tmp, e))?;
+        self.writer
+            .write(&batch)
+            .map_err(|e| IoError::parquet(&self.tmp, e))?;
+        self.writer
+            .flush()
+            .map_err(|e| IoError::parquet(&self.tmp, e))
     }
 
     /// Writes the footer, fsyncs and renames onto the final name.
     fn finish(self) -> Result<(), IoError> {
-        if self.poisoned {
-            return Err(IoError::Poisoned { path: self.tmp });
-        }
         let file = self
             .writer
             .into_inner()
@@ -176,34 +162,141 @@ trait RowBuffer: Default {
 /// Most rows a buffer reserves at once; bigger row groups grow past it as needed.
 const RESERVE_ROWS: usize = 1 << 16;
 
-/// A file plus the rows not yet written to it.
+/// What the solver's thread sends to a file's encoder thread.
+enum ToEncoder {
+    RowGroup(Vec<ArrayRef>),
+    /// Write the footer, fsync and rename. A channel closed without it (writers dropped after
+    /// a failed run) leaves the file at its temporary name, as a crash would.
+    Finish,
+}
+
+/// Row groups a file's channel holds before the solver's thread waits for its encoder: with
+/// the group being filled and the one being encoded, at most four row groups of a table are in
+/// memory at once.
+const ENCODER_QUEUE: usize = 2;
+
+/// A [`TableFile`] owned by its own encoder thread: Arrow → Parquet encoding and compression of
+/// each row group run off the solver's thread, which only fills column buffers. Row groups
+/// arrive over a bounded crossbeam channel in the order they were sent, so the file's bytes do
+/// not depend on the threading. An encoder failure stops the thread; the next call on this
+/// file returns that error (it names the file), and the file keeps its temporary name.
+struct BackgroundFile {
+    tmp: PathBuf,
+    sender: Option<crossbeam_channel::Sender<ToEncoder>>,
+    worker: Option<std::thread::JoinHandle<Result<(), IoError>>>,
+}
+
+impl BackgroundFile {
+    fn spawn(mut file: TableFile) -> Result<BackgroundFile, IoError> {
+        let tmp = file.tmp.clone();
+        let (sender, receiver) = crossbeam_channel::bounded::<ToEncoder>(ENCODER_QUEUE);
+        let name = tmp
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        let worker = std::thread::Builder::new()
+            .name(format!("encode {name}"))
+            .spawn(move || {
+                for message in receiver {
+                    match message {
+                        ToEncoder::RowGroup(columns) => file.write_row_group(columns)?,
+                        ToEncoder::Finish => return file.finish(),
+                    }
+                }
+                Ok(())
+            })
+            .map_err(|e| IoError::io(&tmp, e))?;
+        Ok(BackgroundFile {
+            tmp,
+            sender: Some(sender),
+            worker: Some(worker),
+        })
+    }
+
+    /// The encoder's error if it has stopped early (it only stops early on an error).
+    fn check(&mut self) -> Result<(), IoError> {
+        if self.worker.as_ref().is_some_and(|w| w.is_finished()) || self.worker.is_none() {
+            return Err(self.join());
+        }
+        Ok(())
+    }
+
+    fn write_row_group(&mut self, columns: Vec<ArrayRef>) -> Result<(), IoError> {
+        self.check()?;
+        let sent = self
+            .sender
+            .as_ref()
+            .map(|s| s.send(ToEncoder::RowGroup(columns)));
+        match sent {
+            Some(Ok(())) => Ok(()),
+            _ => Err(self.join()),
+        }
+    }
+
+    /// Waits for every row group to be written, then the footer and the rename.
+    fn finish(mut self) -> Result<(), IoError> {
+        self.check()?;
+        let sent = self.sender.take().map(|s| s.send(ToEncoder::Finish));
+        if !matches!(sent, Some(Ok(()))) {
+            return Err(self.join());
+        }
+        match self.worker.take().map(|w| w.join()) {
+            Some(Ok(result)) => result,
+            _ => Err(self.panicked()),
+        }
+    }
+
+    /// The stopped encoder's error (a later call gets [`IoError::Poisoned`]).
+    fn join(&mut self) -> IoError {
+        self.sender = None;
+        match self.worker.take().map(|w| w.join()) {
+            Some(Ok(Err(e))) => e,
+            Some(Err(_)) => self.panicked(),
+            _ => IoError::Poisoned {
+                path: self.tmp.clone(),
+            },
+        }
+    }
+
+    fn panicked(&self) -> IoError {
+        IoError::invalid(&self.tmp, "the Parquet encoder thread panicked")
+    }
+}
+
+impl Drop for BackgroundFile {
+    /// Closing the channel without [`ToEncoder::Finish`] makes the encoder write what it has
+    /// been sent and stop at the temporary name; waiting for it means no thread still holds
+    /// the file when a retried run creates it again.
+    fn drop(&mut self) {
+        self.sender = None;
+        if let Some(w) = self.worker.take() {
+            let _ = w.join();
+        }
+    }
+}
+
+/// A file plus the rows not yet sent to it.
 struct Table<B: RowBuffer> {
-    file: TableFile,
+    file: BackgroundFile,
     rows: B,
     rows_per_group: usize,
 }
 
 impl<B: RowBuffer> Table<B> {
-    fn new(file: TableFile, rows_per_group: usize) -> Table<B> {
+    fn new(file: TableFile, rows_per_group: usize) -> Result<Table<B>, IoError> {
         let mut rows = B::default();
         rows.reserve(rows_per_group.min(RESERVE_ROWS));
-        Table {
-            file,
+        Ok(Table {
+            file: BackgroundFile::spawn(file)?,
             rows,
             rows_per_group,
-        }
+        })
     }
 
-    fn check(&self) -> Result<(), IoError> {
-        if self.file.poisoned {
-            return Err(IoError::Poisoned {
-                path: self.file.tmp.clone(),
-            });
-        }
-        Ok(())
+    fn check(&mut self) -> Result<(), IoError> {
+        self.file.check()
     }
 
-    /// Writes a row group once the buffer is full.
+    /// Sends a row group once the buffer is full.
     fn flush_if_full(&mut self) -> Result<(), IoError> {
         if self.rows.len() >= self.rows_per_group {
             self.flush()?;
@@ -526,15 +619,15 @@ impl RunWriters {
             true => Some(Table::new(
                 open(STRESS_FILE, stress_schema(), STRESS_ROWS_PER_GROUP)?,
                 STRESS_ROWS_PER_GROUP,
-            )),
+            )?),
             false => None,
         };
         let bonds = match options.bonds {
-            true => Some(Table::new(open(BONDS_FILE, bonds_schema(), rows)?, rows)),
+            true => Some(Table::new(open(BONDS_FILE, bonds_schema(), rows)?, rows)?),
             false => None,
         };
         let frames = match options.frames {
-            true => Some(Table::new(open(FRAMES_FILE, frames_schema(), rows)?, rows)),
+            true => Some(Table::new(open(FRAMES_FILE, frames_schema(), rows)?, rows)?),
             false => None,
         };
         Ok(RunWriters {
@@ -617,5 +710,52 @@ impl RunWriters {
 impl Observer for RunWriters {
     fn sample(&mut self, s: &Sample) -> Result<(), ObserverError> {
         self.write_sample(s).map_err(Into::into)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bonds_file(dir: &Path) -> TableFile {
+        TableFile::create(
+            dir.join(BONDS_FILE),
+            bonds_schema(),
+            writer_properties(&WriterOptions::default(), 16),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn an_encoder_failure_reaches_the_caller_and_keeps_the_temporary_name() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut file = BackgroundFile::spawn(bonds_file(dir.path())).unwrap();
+        // no columns at all: the encoder thread cannot build a batch of the bonds schema
+        let _ = file.write_row_group(Vec::new());
+        let e = file.finish().unwrap_err();
+        assert!(matches!(e, IoError::Arrow { .. }), "{e}");
+        assert_eq!(e.path(), dir.path().join("bonds.parquet.tmp"));
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        assert_eq!(names, ["bonds.parquet.tmp"]);
+    }
+
+    #[test]
+    fn later_calls_after_an_encoder_failure_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut file = BackgroundFile::spawn(bonds_file(dir.path())).unwrap();
+        let _ = file.write_row_group(Vec::new());
+        // the first call that sees the stopped encoder returns its error, later ones Poisoned
+        let first = loop {
+            if let Err(e) = file.write_row_group(Vec::new()) {
+                break e;
+            }
+        };
+        assert!(matches!(first, IoError::Arrow { .. }), "{first}");
+        let again = file.write_row_group(Vec::new()).unwrap_err();
+        assert!(matches!(again, IoError::Poisoned { .. }), "{again}");
+        assert!(matches!(file.finish(), Err(IoError::Poisoned { .. })));
     }
 }

@@ -1,0 +1,36 @@
+//! Continues a run from its checkpoint for a short strain window, writing nothing, and prints
+//! the solver's counters: for A/B comparisons of solver changes on real sheared states
+//! (results/reports/performance/REPORT.md).
+//!   cargo run --release --example continue_run -- RUN_DIR STRAIN_WINDOW
+//! RUN_DIR holds `run.json` and `checkpoint.bin` (copy it first if its campaign is running).
+use pairdrag_core::config::RunConfig;
+use pairdrag_core::sim::Simulation;
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let usage = "usage: continue_run RUN_DIR STRAIN_WINDOW";
+    let dir = std::path::PathBuf::from(args.next().expect(usage));
+    let window: f64 = args.next().expect(usage).parse().expect(usage);
+    let run: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("run.json")).expect("run.json"),
+    )
+    .expect("run.json is JSON");
+    let cfg: RunConfig = serde_json::from_value(run["config"].clone()).expect("run.json config");
+    let bytes = std::fs::read(dir.join("checkpoint.bin")).expect("checkpoint.bin");
+    let ck = pairdrag_io::decode_checkpoint(&bytes).expect("a valid checkpoint");
+    let mut sim = Simulation::restore(&cfg, ck.snapshot).expect("restore");
+    let before = sim.stats();
+    let start = std::time::Instant::now();
+    let until = sim.strain() + window;
+    let after = sim.run_until(until, &mut ()).expect("run");
+    let solves = after.solves - before.solves;
+    println!(
+        "{}: strain {:.4} + {window}: {} steps, {solves} solves, {:.1} CG iterations per solve, {:.2} s wall ({} threads)",
+        dir.display(),
+        until - window,
+        after.steps - before.steps,
+        (after.cg_iterations - before.cg_iterations) as f64 / solves as f64,
+        start.elapsed().as_secs_f64(),
+        rayon::current_num_threads()
+    );
+}

@@ -11,10 +11,9 @@ fn main() {
     let usage = "usage: continue_run RUN_DIR STRAIN_WINDOW";
     let dir = std::path::PathBuf::from(args.next().expect(usage));
     let window: f64 = args.next().expect(usage).parse().expect(usage);
-    let run: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("run.json")).expect("run.json"),
-    )
-    .expect("run.json is JSON");
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).expect("run.json"))
+            .expect("run.json is JSON");
     let cfg: RunConfig = serde_json::from_value(run["config"].clone()).expect("run.json config");
     let bytes = std::fs::read(dir.join("checkpoint.bin")).expect("checkpoint.bin");
     let ck = pairdrag_io::decode_checkpoint(&bytes).expect("a valid checkpoint");

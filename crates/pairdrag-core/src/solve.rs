@@ -477,19 +477,30 @@ mod tests {
         (err / b.iter().map(|v| dot(*v, *v)).sum::<f64>()).sqrt()
     }
 
-    /// A dense sheared-like packing (N = 500, φ = 0.54, coated law) and one unit Brownian
-    /// force (pairwise plus one-body), with background drag 0.01·6πηa.
-    fn brownian_system(n: usize, shear_modes: bool) -> (PairSet, BackgroundDrag, Vec<V3>) {
+    /// A dense random packing (φ = 0.54, coated law; every second sphere of radius
+    /// `large_radius`, the others 1/2) and one unit Brownian force (pairwise plus one-body),
+    /// with background drag 0.01·6πηa_k.
+    fn brownian_system(
+        n: usize,
+        shear_modes: bool,
+        large_radius: f64,
+    ) -> (PairSet, BackgroundDrag, Vec<V3>) {
         let model = crate::config::ModelConfig {
             shear_modes,
             ..Default::default()
         };
         let law = crate::laws::PairLaw::from_model(&model);
-        let l = crate::units::cubic_box_length(n, 0.54);
-        let radii = vec![0.5; n];
+        let radii: Vec<f64> = (0..n)
+            .map(|k| if k % 2 == 1 { large_radius } else { 0.5 })
+            .collect();
+        let volume: f64 = radii
+            .iter()
+            .map(|a| 4.0 / 3.0 * std::f64::consts::PI * a * a * a)
+            .sum();
+        let l = (volume / 0.54).cbrt();
         let pos = crate::init::random_packing(&radii, [l; 3], 0.005, 3).unwrap();
         let b = crate::LeesEdwardsBox::new([l; 3]);
-        let list = crate::neighbours::build_verlet_list(&b, &pos, 1.35);
+        let list = crate::neighbours::build_verlet_list(&b, &pos, 2.0 * large_radius + 0.35);
         let mut ps = PairSet::default();
         ps.update(&list, &b, &pos, &radii, &law);
         let drag = BackgroundDrag::new(&radii, 0.01, shear_modes);
@@ -500,8 +511,10 @@ mod tests {
 
     #[test]
     fn deflating_the_uniform_translations_cuts_the_brownian_solve_to_the_same_solution() {
-        for shear_modes in [false, true] {
-            let (ps, drag, f) = brownian_system(500, shear_modes);
+        // squeeze only, with shear modes, and bidisperse (ζ_k differ: W is no eigenvector of
+        // the preconditioned operator, the deflation must still be exact)
+        for (shear_modes, large) in [(false, 0.5), (true, 0.5), (false, 0.7)] {
+            let (ps, drag, f) = brownian_system(500, shear_modes, large);
             let op = Resistance {
                 pairs: &ps,
                 drag: &drag,
@@ -538,7 +551,7 @@ mod tests {
     fn deflation_solves_a_force_free_right_hand_side_no_slower() {
         // pair forces only (no net force): b has no uniform part, but the block-Jacobi
         // residuals do, so deflation can still help (744 -> 489 iterations here)
-        let (mut ps, _, _) = brownian_system(500, false);
+        let (mut ps, _, _) = brownian_system(500, false, 0.5);
         let drag = BackgroundDrag::new(&vec![0.5; 500], 0.01, false);
         let mut f = vec![[0.0; 3]; 500];
         ps.deterministic_forcing(1000.0, &mut f);

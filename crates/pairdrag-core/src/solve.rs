@@ -11,8 +11,9 @@
 //! z −= W E⁻¹ (R W)ᵀ z, i.e. z_k −= Σ_j ζ_j z_j / Σ_j ζ_j on the translational rows. These modes
 //! have eigenvalue ζ ≈ 10⁻⁷ of the diagonal scale; the one-body Brownian force excites them and
 //! block Jacobi resolves them slowly (scripts/solver-study.py: 2192 → 813 iterations for a
-//! Brownian right-hand side at Pe 3000, N = 500; the deterministic F_E + F_C has no net force
-//! and is unaffected). The solution is that of R x = b; only the path to it changes.
+//! Brownian right-hand side at Pe 3000, N = 500). The deterministic F_E + F_C has no net force,
+//! but block-Jacobi residuals do, so it can gain too (709 → 707 at Pe 3000; 744 → 489 on a
+//! fresh packing, tests below). The solution is that of R x = b; only the path to it changes.
 //!
 //! Dot products are summed over fixed chunks of particles and then in chunk order, so the
 //! result does not depend on the number of threads.
@@ -318,6 +319,7 @@ fn pcg(
             restarts += 1;
             if let Some(d) = &deflation {
                 d.correct_start(x, &mut ws.r, &mut ws.vector_partials);
+                r_norm = pdot(&ws.r, &ws.r, &mut ws.partials).sqrt();
             }
             for ((z, r), m) in ws.z.iter_mut().zip(&ws.r).zip(&ws.inverse) {
                 *z = apply_block(m, *r);
@@ -539,7 +541,8 @@ mod tests {
                 "{shear_modes}: {}",
                 (diff / size).sqrt()
             );
-            // and in far fewer iterations
+            // and in far fewer iterations (measured: 841 against 1488 squeeze only, 477 against
+            // 1005 with shear modes, 1106 against 1858 bidisperse)
             assert!(
                 (st.iterations as f64) < 0.7 * st_plain.iterations as f64,
                 "{shear_modes}: {st:?} against {st_plain:?}"

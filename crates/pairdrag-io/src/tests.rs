@@ -479,6 +479,31 @@ fn dropped_writers_leave_only_tmp_files() {
     );
 }
 
+#[test]
+fn writers_dropped_mid_run_can_be_recreated_at_once_in_the_same_folder() {
+    // a failed run's writers are dropped, and the retry opens the same temporary files at
+    // once: the encoder threads of the first set must be gone by then, or they would write
+    // into the retry's files
+    let dir = tempfile::tempdir().unwrap();
+    for _ in 0..5 {
+        let mut first = RunWriters::create(dir.path(), &options(4)).unwrap();
+        feed(&mut first, 40);
+        drop(first);
+        let mut retry = RunWriters::create(dir.path(), &options(4)).unwrap();
+        feed(&mut retry, 3);
+        retry.finish().unwrap();
+        assert_eq!(count_rows(&dir.path().join(STRESS_FILE)).unwrap(), 3);
+        assert_eq!(
+            count_rows(&dir.path().join(BONDS_FILE)).unwrap(),
+            3 * BONDS_PER_SAMPLE
+        );
+        assert_eq!(
+            count_rows(&dir.path().join(FRAMES_FILE)).unwrap(),
+            2 * N_PARTICLES
+        );
+    }
+}
+
 /// A stand-in for a simulation that fails after `fail_at` samples.
 fn failing_run(obs: &mut impl Observer, fail_at: u64) -> Result<(), String> {
     for index in 0..100 {

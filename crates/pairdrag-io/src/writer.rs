@@ -251,6 +251,8 @@ impl BackgroundFile {
         match self.worker.take().map(|w| w.join()) {
             Some(Ok(Err(e))) => e,
             Some(Err(_)) => self.panicked(),
+            // already joined; (an encoder that returned Ok before Finish cannot happen: it
+            // only stops early on an error or when the channel closes, i.e. after drop)
             _ => IoError::Poisoned {
                 path: self.tmp.clone(),
             },

@@ -1,15 +1,16 @@
-//! Regression check of the paper reproduction (issue 6), ignored by default (about 10 minutes
+//! Regression check of the paper reproduction (issue 6), ignored by default (about 25 minutes
 //! on 2 cores, release build):
 //!
 //! ```text
 //! cargo test --release --test reproduce -- --ignored --nocapture
 //! ```
 //!
-//! Reruns a reduced melrose2000 campaign (N = 500, Pe 100 and 1000, one replica, 8 strain
-//! units with 2 of warm-up; `campaigns/melrose-reduced.toml`) and checks its headline numbers
-//! against the committed full campaign (`results/reports/melrose2000/analysis.json`): σxy/Pe,
-//! N₁/Pe and the contact coordination within 3 combined standard errors, and the signs that
-//! the paper's claims rest on (N₁ < 0 and thickening between the two Pe).
+//! Reruns a reduced melrose2000 campaign (N = 500, Pe 100 and 1000, 3 replicas, 20 strain
+//! units with the full campaign's 10 of warm-up; `campaigns/melrose-reduced.toml`, which says
+//! why not shorter) and checks its headline numbers against the committed full campaign
+//! (`results/reports/melrose2000/analysis.json`): σxy/Pe, N₁/Pe and the contact coordination
+//! within 3 combined standard errors (the reduced side's error is its replicas' spread), and
+//! the signs that the paper's claims rest on (N₁ < 0 and thickening between the two Pe).
 
 use std::path::Path;
 use std::process::Command;
@@ -36,7 +37,7 @@ fn point_at(analysis: &serde_json::Value, pe: f64) -> Option<serde_json::Value> 
 }
 
 #[test]
-#[ignore = "10 minutes: cargo test --release --test reproduce -- --ignored"]
+#[ignore = "25 minutes: cargo test --release --test reproduce -- --ignored"]
 fn reduced_campaign_stays_within_the_full_campaigns_error_bars() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let reference = json(&root.join("results/reports/melrose2000/analysis.json"));

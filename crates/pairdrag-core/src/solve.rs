@@ -210,7 +210,8 @@ const CHUNKS_PER_TASK: usize = 16;
 ///
 /// Each iteration is three fused parallel passes over fixed chunks of particles:
 /// (1) q = R p with the partial sums of p·q; (2) x += αp, r −= αq, z = M⁻¹r with the partial
-/// sums of r·z and r·r; (3) p = z + βp.
+/// sums of r·z and r·r; (3) p = z + βp. With background drag one more O(N) pass between (2)
+/// and (3) sums Σ r_k and Σ ζ_k z_k for the deflation of the uniform translations (module doc).
 pub fn solve(
     op: &Resistance,
     components: Option<&Components>,

@@ -3,21 +3,14 @@
 //! (results/reports/performance/REPORT.md).
 //!   cargo run --release --example continue_run -- RUN_DIR STRAIN_WINDOW
 //! RUN_DIR holds `run.json` and `checkpoint.bin` (copy it first if its campaign is running).
-use pairdrag_core::config::RunConfig;
-use pairdrag_core::sim::Simulation;
+mod common;
 
 fn main() {
     let mut args = std::env::args().skip(1);
     let usage = "usage: continue_run RUN_DIR STRAIN_WINDOW";
     let dir = std::path::PathBuf::from(args.next().expect(usage));
     let window: f64 = args.next().expect(usage).parse().expect(usage);
-    let run: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).expect("run.json"))
-            .expect("run.json is JSON");
-    let cfg: RunConfig = serde_json::from_value(run["config"].clone()).expect("run.json config");
-    let bytes = std::fs::read(dir.join("checkpoint.bin")).expect("checkpoint.bin");
-    let ck = pairdrag_io::decode_checkpoint(&bytes).expect("a valid checkpoint");
-    let mut sim = Simulation::restore(&cfg, ck.snapshot).expect("restore");
+    let mut sim = common::restore_run(&dir);
     let before = sim.stats();
     let start = std::time::Instant::now();
     let until = sim.strain() + window;

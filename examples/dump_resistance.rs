@@ -7,10 +7,10 @@
 //! Format: a header `N n_pairs Lx Ly Lz strain`, one line per pair `i j alpha nx ny nz h`
 //! (R's off-diagonal block is −alpha·n nᵀ), then one line per particle: wrapped position,
 //! the deterministic right-hand side F_E + F_C, and the solver's warm start.
-use pairdrag_core::config::RunConfig;
+mod common;
 use pairdrag_core::neighbours::build_verlet_list;
 use pairdrag_core::resistance::PairSet;
-use pairdrag_core::sim::{list_range, Simulation};
+use pairdrag_core::sim::list_range;
 use pairdrag_core::LeesEdwardsBox;
 use std::io::Write;
 
@@ -20,13 +20,7 @@ fn main() {
     let dir = std::path::PathBuf::from(args.next().expect(usage));
     let out = args.next().expect(usage);
     let advance: f64 = args.next().map_or(0.0, |a| a.parse().expect(usage));
-    let run: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).expect("run.json"))
-            .expect("run.json is JSON");
-    let cfg: RunConfig = serde_json::from_value(run["config"].clone()).expect("run.json config");
-    let bytes = std::fs::read(dir.join("checkpoint.bin")).expect("checkpoint.bin");
-    let ck = pairdrag_io::decode_checkpoint(&bytes).expect("a valid checkpoint");
-    let mut sim = Simulation::restore(&cfg, ck.snapshot).expect("restore");
+    let mut sim = common::restore_run(&dir);
     if advance > 0.0 {
         let until = sim.strain() + advance;
         sim.run_until(until, &mut ()).expect("advance");
@@ -34,7 +28,7 @@ fn main() {
     let snap = sim.snapshot();
     let (pos, radii) = (sim.positions(), sim.radii());
     let b = LeesEdwardsBox::new(snap.lengths).with_strain(snap.strain);
-    let list = build_verlet_list(&b, pos, list_range(&cfg, radii));
+    let list = build_verlet_list(&b, pos, list_range(sim.config(), radii));
     let mut ps = PairSet::default();
     ps.update(&list, &b, pos, radii, sim.law());
     let mut rhs = vec![[0.0; 3]; pos.len()];
@@ -73,6 +67,6 @@ fn main() {
         pos.len(),
         ps.pairs.len(),
         snap.strain,
-        cfg.model.background_drag
+        sim.config().model.background_drag
     );
 }

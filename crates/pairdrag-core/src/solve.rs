@@ -198,6 +198,49 @@ fn pdot(a: &[V3], b: &[V3], partials: &mut Vec<f64>) -> f64 {
     partials.iter().sum()
 }
 
+/// The correction d of a preconditioned residual z under the deflation (z_k − d on the
+/// translational rows) and its effect on r·z: r·(z − d) = r·z − (Σ r)·d. Zero without.
+fn residual_correction(
+    deflation: Option<&TranslationDeflation>,
+    r: &[V3],
+    z: &[V3],
+    partials: &mut Vec<(V3, V3)>,
+) -> (V3, f64) {
+    match deflation {
+        Some(d) => {
+            let (sr, mean) = d.sums(r, z, partials);
+            (mean, dot(sr, mean))
+        }
+        None => ([0.0; 3], 0.0),
+    }
+}
+
+/// The first search direction from the residual in `ws.r` (at the start and at a restart):
+/// the deflation's start correction, z = M⁻¹r (projected), p = z − d; returns r·z.
+fn first_direction(
+    x: &mut [V3],
+    components: Option<&Components>,
+    deflation: Option<&TranslationDeflation>,
+    ws: &mut CgWorkspace,
+) -> f64 {
+    if let Some(d) = deflation {
+        d.correct_start(x, &mut ws.r, &mut ws.vector_partials);
+    }
+    for ((z, r), m) in ws.z.iter_mut().zip(&ws.r).zip(&ws.inverse) {
+        *z = apply_block(m, *r);
+    }
+    if let Some(c) = components {
+        c.project(&mut ws.z, &mut ws.sums);
+    }
+    let (mean, rz_shift) = residual_correction(deflation, &ws.r, &ws.z, &mut ws.vector_partials);
+    ws.p.copy_from_slice(&ws.z);
+    let n_translational = deflation.map_or(0, |d| d.zeta.len());
+    ws.p[..n_translational]
+        .iter_mut()
+        .for_each(|p| *p = sub(*p, mean));
+    pdot(&ws.r, &ws.z, &mut ws.partials) - rz_shift
+}
+
 /// Chunks of [`PARTICLE_CHUNK`] particles per parallel task in the CG passes: a CG iteration
 /// is only a few microseconds of work at N ≈ 500, so splitting it finer costs more in
 /// synchronisation than it gains on 2 cores. The partition into chunks, and so every partial
@@ -249,16 +292,6 @@ fn pcg(
             zeta: &op.drag.translational,
             zeta_sum: op.drag.translational.iter().sum(),
         });
-    // the preconditioned residual's correction d (z_k − d on translational rows) and its
-    // effect on r·z (r·(z − d) = r·z − (Σ r)·d)
-    let correction = |r: &[V3], z: &[V3], partials: &mut Vec<(V3, V3)>| match &deflation {
-        Some(d) => {
-            let (sr, mean) = d.sums(r, z, partials);
-            (mean, dot(sr, mean))
-        }
-        None => ([0.0; 3], 0.0),
-    };
-    let n_translational = deflation.as_ref().map_or(0, |d| d.zeta.len());
     ws.inverse
         .par_iter_mut()
         .with_min_len(PARTICLE_CHUNK)
@@ -283,21 +316,7 @@ fn pcg(
     for (r, q) in ws.r.iter_mut().zip(&ws.q) {
         *r = sub(*r, *q);
     }
-    if let Some(d) = &deflation {
-        d.correct_start(x, &mut ws.r, &mut ws.vector_partials);
-    }
-    for ((z, r), m) in ws.z.iter_mut().zip(&ws.r).zip(&ws.inverse) {
-        *z = apply_block(m, *r);
-    }
-    if let Some(c) = components {
-        c.project(&mut ws.z, &mut ws.sums);
-    }
-    let (mean, rz_shift) = correction(&ws.r, &ws.z, &mut ws.vector_partials);
-    ws.p.copy_from_slice(&ws.z);
-    ws.p[..n_translational]
-        .iter_mut()
-        .for_each(|p| *p = sub(*p, mean));
-    let mut rz = pdot(&ws.r, &ws.z, &mut ws.partials) - rz_shift;
+    let mut rz = first_direction(x, components, deflation.as_ref(), ws);
     let mut r_norm = pdot(&ws.r, &ws.r, &mut ws.partials).sqrt();
     let mut it = 0u32;
     let mut pairs_partials = std::mem::take(&mut ws.pair_partials);
@@ -318,22 +337,11 @@ fn pcg(
                 break;
             }
             restarts += 1;
-            if let Some(d) = &deflation {
-                d.correct_start(x, &mut ws.r, &mut ws.vector_partials);
+            rz = first_direction(x, components, deflation.as_ref(), ws);
+            if deflation.is_some() {
+                // the start correction changed r
                 r_norm = pdot(&ws.r, &ws.r, &mut ws.partials).sqrt();
             }
-            for ((z, r), m) in ws.z.iter_mut().zip(&ws.r).zip(&ws.inverse) {
-                *z = apply_block(m, *r);
-            }
-            if let Some(c) = components {
-                c.project(&mut ws.z, &mut ws.sums);
-            }
-            let (mean, rz_shift) = correction(&ws.r, &ws.z, &mut ws.vector_partials);
-            ws.p.copy_from_slice(&ws.z);
-            ws.p[..n_translational]
-                .iter_mut()
-                .for_each(|p| *p = sub(*p, mean));
-            rz = pdot(&ws.r, &ws.z, &mut ws.partials) - rz_shift;
         }
         if it >= max_iterations {
             return Err(SolveError::NotConverged {
@@ -392,8 +400,10 @@ fn pcg(
             c.project(&mut ws.z, &mut ws.sums);
             rz_new = pdot(&ws.r, &ws.z, &mut ws.partials);
         }
-        let (mean, rz_shift) = correction(&ws.r, &ws.z, &mut ws.vector_partials);
+        let (mean, rz_shift) =
+            residual_correction(deflation.as_ref(), &ws.r, &ws.z, &mut ws.vector_partials);
         rz_new -= rz_shift;
+        let n_translational = deflation.as_ref().map_or(0, |d| d.zeta.len());
         it += 1;
         if !r_norm.is_finite() {
             return Err(SolveError::NonFinite { iterations: it });

@@ -2,10 +2,10 @@
 //!
 //! `cargo bench -p pairdrag-io --bench writer` feeds realistic bond rows to [`RunWriters`]
 //! (bonds only, default options) and prints rows/s (rows over the wall seconds of all
-//! `sample()` calls plus `finish()`, one thread feeding, the file's encoder thread beside it),
-//! the feeding thread's own rate (what a run's solver thread pays) and bytes per row of the
-//! finished file. It then encodes the same rows, cut into row groups as the writer does, with
-//! alternative `WriterProperties` so encodings, zstd levels and page settings can be compared.
+//! `sample()` calls plus `finish()`, one thread feeding, the file's encoder thread beside it)
+//! and bytes per row of the finished file. It then encodes the same rows, cut into row groups
+//! as the writer does, with alternative `WriterProperties` so encodings, zstd levels and page
+//! settings can be compared.
 //!
 //! The rows are the bonds of `results/quick/phi=0.54/pe=1000/n=200/rep=0/bonds.parquet` when
 //! that file exists (samples repeated with new indices and strains up to [`TARGET_ROWS`]),
@@ -177,12 +177,12 @@ fn bonds_only() -> WriterOptions {
     }
 }
 
-/// Best of [`REPEATS`]: (rows/s, bytes/row) of `RunWriters` end to end, and rows/s of the
-/// feeding (solver's) thread alone: the `sample()` calls, while the encoder threads run beside.
-fn bench_run_writers(rows: &Rows) -> ((f64, f64), f64) {
+/// Best of [`REPEATS`]: (rows/s, bytes/row) of `RunWriters` end to end. The feeding thread
+/// alone is not timed: with nothing else to do it waits on the bounded channel, so it would
+/// show the encoder's rate; what a run's solver thread pays is the batch building below.
+fn bench_run_writers(rows: &Rows) -> (f64, f64) {
     let dir = tempfile::tempdir().expect("temp dir");
     let mut best = f64::INFINITY;
-    let mut best_feed = f64::INFINITY;
     let mut bytes = 0;
     for _ in 0..REPEATS {
         let run = dir.path().join("run");
@@ -192,7 +192,6 @@ fn bench_run_writers(rows: &Rows) -> ((f64, f64), f64) {
         for (index, strain, bonds) in &rows.samples {
             w.sample(&sample(*index, *strain, bonds)).expect("sample");
         }
-        best_feed = best_feed.min(start.elapsed().as_secs_f64());
         w.finish().expect("finish");
         best = best.min(start.elapsed().as_secs_f64());
         bytes = std::fs::metadata(run.join("bonds.parquet"))
@@ -202,10 +201,7 @@ fn bench_run_writers(rows: &Rows) -> ((f64, f64), f64) {
             std::fs::copy(run.join("bonds.parquet"), keep).expect("copy bonds.parquet");
         }
     }
-    (
-        (rows.rows as f64 / best, bytes as f64 / rows.rows as f64),
-        rows.rows as f64 / best_feed,
-    )
+    (rows.rows as f64 / best, bytes as f64 / rows.rows as f64)
 }
 
 /// The rows as record batches of `ROW_GROUP_ROWS` rows (the writer's row groups).
@@ -341,21 +337,16 @@ fn main() {
     let report = |name: &str, (rate, size): (f64, f64)| {
         println!("{name:<58} {:>12.2} {size:>10.2}", rate / 1e6);
     };
-    let (end_to_end, feed) = bench_run_writers(&rows);
     report(
         "RunWriters end to end (sample()+finish(), writer.rs)",
-        end_to_end,
-    );
-    println!(
-        "(the solver's thread alone, sample() calls: {:.2} M rows/s; encoding runs on one thread per file)",
-        feed / 1e6
+        bench_run_writers(&rows),
     );
 
     let start = Instant::now();
     let batches = record_batches(&rows);
     let build = start.elapsed().as_secs_f64();
     println!(
-        "(building the Arrow batches alone: {:.2} M rows/s)",
+        "(building the Arrow batches alone, what a run's solver thread does: {:.2} M rows/s)",
         rows.rows as f64 / build / 1e6
     );
     let variants: Vec<(&str, WriterProperties)> = vec![

@@ -1,5 +1,5 @@
 //! Continues a run from its checkpoint for a short strain window, writing nothing, and prints
-//! the solver's counters: for A/B comparisons of solver changes on real sheared states
+//! the solver's counters and which time-step limit bound: for A/B comparisons of solver changes on real sheared states
 //! (results/reports/performance/REPORT.md).
 //!   cargo run --release --example continue_run -- RUN_DIR STRAIN_WINDOW
 //! RUN_DIR holds `run.json` and `checkpoint.bin` (copy it first if its campaign is running).
@@ -25,4 +25,6 @@ fn main() {
         start.elapsed().as_secs_f64(),
         rayon::current_num_threads()
     );
+    // counted since the restore, so these are the window's own
+    println!("time-step limits: {:?}", sim.dt_limit_counts());
 }

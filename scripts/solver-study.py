@@ -8,8 +8,10 @@ for one pairwise Brownian right-hand side, with
   block Jacobi (what pairdrag uses), symmetric block Gauss-Seidel, block Jacobi over
   strongly bonded clusters (up to 64 particles), a two-level method with the rigid-body modes
   of 4x4x4 spatial aggregates, and deflation by the k softest exact eigenvectors (k = 50,
-  100, 200); with --stale LATER.txt, also the same eigenvectors used on a later state.
-  python3 scripts/solver-study.py STATE.txt [--stale LATER.txt] [--zeta 0.04]
+  100, 200); with --stale LATER.txt, also the same eigenvectors used on a later state; with
+  --coarse, deflation by the uniform translations of spatial aggregates (1^3 ... 6^3 cells)
+  and of greedy clusters over the strongest bonds (cheap coarse spaces: no eigensolve).
+  python3 scripts/solver-study.py STATE.txt [--stale LATER.txt] [--coarse] [--zeta 0.04]
 Needs numpy and scipy. zeta = background_drag * 6 pi eta a = 0.01 * 4 by default.
 """
 import argparse
@@ -98,9 +100,9 @@ def symmetric_gauss_seidel(r):
                                             lower=False)
 
 
-def strong_clusters(n, pairs, max_size):
-    """Greedy breadth-first aggregates over bonds stronger than the median alpha."""
-    threshold = np.median(pairs[:, 2])
+def strong_clusters(n, pairs, max_size, quantile=0.5):
+    """Greedy breadth-first aggregates over bonds stronger than the given alpha quantile."""
+    threshold = np.quantile(pairs[:, 2], quantile)
     adjacency = [[] for _ in range(n)]
     for i, j, a in pairs[:, :3]:
         if a > threshold:
@@ -173,6 +175,30 @@ def rigid_two_level(r, jacobi, pos, lengths, strain, cells):
     return apply
 
 
+def spatial_labels(pos, lengths, cells):
+    """Aggregate of each particle: its cell in a cells^3 grid over the box."""
+    label = np.floor(pos / lengths * cells).astype(int) % cells
+    return (label[:, 0] * cells + label[:, 1]) * cells + label[:, 2]
+
+
+def translations(label):
+    """W: one column per (aggregate, axis), 1 on the aggregate's rows of that axis."""
+    _, dense = np.unique(label, return_inverse=True)
+    n = len(label)
+    rows = (3 * np.arange(n)[:, None] + np.arange(3)).ravel()
+    cols = (3 * dense[:, None] + np.arange(3)).ravel()
+    return sp.csc_matrix((np.ones(3 * n), (rows, cols)), shape=(3 * n, 3 * (dense.max() + 1)))
+
+
+def sparse_deflated_iterations(r, b, jacobi, w):
+    """Deflated PCG with a sparse W (E = W^T R W is small and dense)."""
+    rw = (r @ w).tocsc()
+    e_inv = np.linalg.inv((w.T @ rw).toarray())
+    rw_t = rw.T.tocsr()
+    x0 = w @ (e_inv @ (w.T @ b))
+    return pcg(r, b, jacobi, lambda z: z - w @ (e_inv @ (rw_t @ z)), x0=x0)
+
+
 def softest_modes(r, n):
     """Generalised eigenpairs of R v = lambda D v (D the 3x3 diagonal blocks), ascending."""
     d = np.zeros((3 * n, 3 * n))
@@ -198,6 +224,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('state')
     ap.add_argument('--stale', help='a later state: deflate it with the first state\'s modes')
+    ap.add_argument('--coarse', action='store_true',
+                    help='also deflate by translations of aggregates and strong clusters')
     ap.add_argument('--zeta', type=float, default=0.04)
     args = ap.parse_args()
     n, pairs, parts, lengths, strain = load(args.state)
@@ -219,24 +247,34 @@ def main():
         ("two-level, rigid modes of 4^3 aggregates",
          rigid_two_level(r, jacobi, pos, lengths, strain, 4)),
     ]
-    print(f"{'preconditioner':48s} {'F_E + F_C':>10s} {'Brownian':>10s}")
+    print(f"{'preconditioner':72s} {'F_E + F_C':>10s} {'Brownian':>10s}")
     for name, m in rows:
-        print(f"{name:48s} {pcg(r, det, m):10d} {pcg(r, noise, m):10d}")
+        print(f"{name:72s} {pcg(r, det, m):10d} {pcg(r, noise, m):10d}")
     for k in [50, 100, 200]:
         w = modes[:, :k]
-        print(f"{'block Jacobi + deflation, %d exact modes' % k:48s} "
+        print(f"{'block Jacobi + deflation, %d exact modes' % k:72s} "
               f"{deflated_iterations(r, det, jacobi, w):10d} "
               f"{deflated_iterations(r, noise, jacobi, w):10d}")
+    if args.coarse:
+        coarse = [(f"translations of {c}^3 spatial aggregates", spatial_labels(pos, lengths, c))
+                  for c in range(1, 7)]
+        coarse += [(f"translations of clusters <= {m}, bonds above alpha q{q:g}",
+                    strong_clusters(n, pairs, m, q)) for q in [0.5, 0.85] for m in [4, 16, 64]]
+        for name, label in coarse:
+            w = translations(label)
+            row = f"block Jacobi + {name} ({w.shape[1]})"
+            print(f"{row:72s} {sparse_deflated_iterations(r, det, jacobi, w):10d} "
+                  f"{sparse_deflated_iterations(r, noise, jacobi, w):10d}")
     if args.stale:
         n2, pairs2, parts2, _, strain2 = load(args.stale)
         r2 = resistance(n2, pairs2, args.zeta)
         jacobi2 = block_jacobi(r2, n2)
         noise2 = brownian_rhs(n2, pairs2, args.zeta, 2)
         print(f"{args.stale} (strain {strain2 - strain:+.4f}), Brownian right-hand side:")
-        print(f"{'block Jacobi':48s} {'':10s} {pcg(r2, noise2, jacobi2):10d}")
+        print(f"{'block Jacobi':72s} {'':10s} {pcg(r2, noise2, jacobi2):10d}")
         for k in [50, 100, 200]:
             label = "  + deflation by the earlier state's %d modes" % k
-            print(f"{label:48s} {'':10s} "
+            print(f"{label:72s} {'':10s} "
                   f"{deflated_iterations(r2, noise2, jacobi2, modes[:, :k]):10d}")
 
 

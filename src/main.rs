@@ -314,12 +314,19 @@ fn campaign_command(args: CampaignArgs) -> i32 {
             );
         }
         let total: f64 = mine.iter().map(|s| Campaign::estimated_cost(s)).sum();
+        // a run is one process: the wall time is at least the longest run's
+        let longest = mine
+            .iter()
+            .map(|s| Campaign::estimated_cost(s))
+            .fold(0.0, f64::max);
+        let wall = (total / jobs.max(1) as f64).max(longest);
         println!(
-            "{} runs (shard {shard} of {} in all), estimated {:.2} core-hours, about {:.2} h wall with {jobs} jobs × {threads_per_run} threads",
+            "{} runs (shard {shard} of {} in all), estimated {:.2} core-hours (measured rates of the coated model, good to about 2x), about {:.2} h wall with {jobs} jobs × {threads_per_run} threads (the longest run {:.2} h)",
             mine.len(),
             campaign.len(),
             total / 3600.0,
-            total / 3600.0 / jobs.max(1) as f64
+            wall / 3600.0,
+            longest / 3600.0
         );
         return 0;
     }

@@ -451,3 +451,43 @@ fn slurm_script_runs_one_shard_per_array_task() {
     // Slurm opens the log file before the script runs: its folder must exist already
     assert!(results.join("tiny").join("slurm").is_dir());
 }
+
+/// The number after `label` in `--dry-run`'s summary line, e.g. "estimated 1.23 core-hours".
+fn number_before(text: &str, label: &str) -> f64 {
+    let head = &text[..text
+        .find(label)
+        .unwrap_or_else(|| panic!("{label} in {text}"))];
+    head.split_whitespace().last().unwrap().parse().unwrap()
+}
+
+/// `--dry-run` prices runs by Pe from the measured table (spec.rs `COST_BY_PE`), and the wall
+/// time is at least the longest run's, however many jobs there are.
+#[test]
+fn dry_run_prices_runs_by_pe_and_bounds_the_wall_time_by_the_longest_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(
+        dir.path(),
+        "c.toml",
+        "name = \"cost\"\nreplicas = 1\nseed = 1\n[grid]\npe = [100.0, 10000.0]\nn = [500]\n\
+         [base.run]\nstrain = 60.0\nwarmup_strain = 10.0\n",
+    );
+    let out = dir.path().join("out");
+    let o = run(&[
+        "campaign",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--jobs",
+        "2",
+        "--dry-run",
+    ]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    // 500 particles × 60 strain units × (0.027 + 3.5) core-s, in hours
+    let total = number_before(&t, "core-hours (measured");
+    assert!((total - 500.0 * 60.0 * 3.527 / 3600.0).abs() < 0.006, "{t}");
+    // the Pe 10⁴ run alone (29.17 h) is longer than half the total (14.7 h)
+    let wall = number_before(&t, "h wall");
+    assert!((wall - 500.0 * 60.0 * 3.5 / 3600.0).abs() < 0.006, "{t}");
+    assert!(!out.exists(), "a dry run writes nothing");
+}

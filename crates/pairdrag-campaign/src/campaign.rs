@@ -539,15 +539,16 @@ mod order_tests {
         let ids: Vec<&str> = todo.iter().map(|s| s.id.as_str()).collect();
         assert_eq!(
             ids,
+            // within a replica by estimated cost: N first, then Pe 1000 above Pe 100
             [
-                "phi=0.54/pe=100/n=200/rep=0",
                 "phi=0.54/pe=1000/n=200/rep=0",
-                "phi=0.54/pe=100/n=50/rep=0",
+                "phi=0.54/pe=100/n=200/rep=0",
                 "phi=0.54/pe=1000/n=50/rep=0",
-                "phi=0.54/pe=100/n=200/rep=1",
+                "phi=0.54/pe=100/n=50/rep=0",
                 "phi=0.54/pe=1000/n=200/rep=1",
-                "phi=0.54/pe=100/n=50/rep=1",
+                "phi=0.54/pe=100/n=200/rep=1",
                 "phi=0.54/pe=1000/n=50/rep=1",
+                "phi=0.54/pe=100/n=50/rep=1",
             ]
         );
     }

@@ -74,11 +74,46 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 use toml::{Table, Value};
 
-/// Rough single-thread cost of one particle through one strain unit, in core-seconds
-/// (measured ≈ 32 s per strain unit at N = 500 on the development machine). Real costs
-/// depend on Pe, φ, the law and the time-step limits; this only orders runs and sizes
-/// `--dry-run` estimates.
-pub const CORE_SECONDS_PER_PARTICLE_STRAIN: f64 = 0.065;
+/// Measured cost of one particle through one strain unit, in core-seconds, for the default
+/// model (coated, Brownian, squeeze only) at N = 500 and φ = 0.54, by Pe: campaign runs with
+/// 2 jobs on this project's 2-core machine, deflated solver (ARCHITECTURE.md, "Cost
+/// estimates", gives the runs and how the Pe 3000 and 10⁴ values were projected). The cost
+/// falls to Pe 200, then rises ~100× to Pe 10⁴: the coats compress to gaps of ~10⁻⁶ d and the
+/// gap-resolution limit of physics.md §6.4 shortens Δt. Trust it to about a factor 2.
+pub const COST_BY_PE: [(f64, f64); 7] = [
+    (50.0, 0.040),
+    (100.0, 0.027),
+    (200.0, 0.013),
+    (500.0, 0.025),
+    (1000.0, 0.045),
+    (3000.0, 0.50),
+    (10000.0, 3.5),
+];
+
+/// The cost per particle grows as N^COST_SIZE_EXPONENT about N = 500 (more CG iterations and
+/// more steps per strain unit in a bigger box): 2.44× per particle from N = 500 to 2000,
+/// `scripts/bench-run.sh` coated case at Pe 1000 (results/reports/performance/REPORT.md).
+pub const COST_SIZE_EXPONENT: f64 = 0.64;
+
+/// Under stress control each step solves the parts of U apart: 36.0 against 14.6 s per strain
+/// unit at N = 500 (REPORT.md, session 3). Such runs are priced at Pe 1000.
+pub const STRESS_CONTROL_COST_FACTOR: f64 = 2.5;
+
+/// [`COST_BY_PE`] at `pe`: log-log interpolation between its points, its end values outside.
+pub fn core_seconds_per_particle_strain(pe: f64) -> f64 {
+    let (first, last) = (COST_BY_PE[0], COST_BY_PE[COST_BY_PE.len() - 1]);
+    // (a NaN Pe, which validation refuses, also gets the first value)
+    if pe.is_nan() || pe <= first.0 {
+        return first.1;
+    }
+    if pe >= last.0 {
+        return last.1;
+    }
+    let k = COST_BY_PE.partition_point(|&(p, _)| p <= pe);
+    let ((p0, c0), (p1, c1)) = (COST_BY_PE[k - 1], COST_BY_PE[k]);
+    let t = (pe / p0).ln() / (p1 / p0).ln();
+    (c0.ln() + t * (c1 / c0).ln()).exp()
+}
 
 /// Cost of a shear-mode run over a squeeze-only one (measured: 56.2 against 14.6 s per strain
 /// unit at N = 500, Pe 1000, results/reports/performance/REPORT.md).
@@ -374,9 +409,12 @@ impl Campaign {
         self.runs.is_empty()
     }
 
-    /// Rough cost of one run in core-seconds: N × strain × [`CORE_SECONDS_PER_PARTICLE_STRAIN`],
-    /// divided by `run.dt_scale` (the number of steps goes as 1/Δt) and times
-    /// [`SHEAR_MODES_COST_FACTOR`] with shear modes.
+    /// Rough cost of one run in core-seconds:
+    /// N × strain × [`core_seconds_per_particle_strain`](Pe) × (N / 500)^[`COST_SIZE_EXPONENT`],
+    /// divided by `run.dt_scale` (the number of steps goes as 1/Δt), times
+    /// [`SHEAR_MODES_COST_FACTOR`] with shear modes and [`STRESS_CONTROL_COST_FACTOR`] under
+    /// stress control (priced at Pe 1000). The other laws and switches are priced as the
+    /// default model. It orders runs (largest first) and sizes `--dry-run` estimates.
     pub fn estimated_cost(spec: &RunSpec) -> f64 {
         let c = &spec.config;
         let modes = if c.model.shear_modes {
@@ -384,7 +422,12 @@ impl Campaign {
         } else {
             1.0
         };
-        spec.particles as f64 * c.run.strain * CORE_SECONDS_PER_PARTICLE_STRAIN * modes
+        let per_particle = match c.flow.shear_stress {
+            Some(_) => core_seconds_per_particle_strain(1000.0) * STRESS_CONTROL_COST_FACTOR,
+            None => core_seconds_per_particle_strain(c.flow.rate_pe().unwrap_or(1000.0)),
+        };
+        let n = spec.particles as f64;
+        n * c.run.strain * per_particle * (n / 500.0).powf(COST_SIZE_EXPONENT) * modes
             / c.run.dt_scale
     }
 
@@ -1348,23 +1391,63 @@ mod tests {
     }
 
     #[test]
-    fn estimated_cost_scales_with_n_and_strain() {
+    fn estimated_cost_scales_with_n_strain_and_pe() {
         let c = campaign(
-            "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [500]\n[base]\nrun.strain = 2.0\n",
+            "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [500]\n[base]\nrun.strain = 2.0\n\
+             flow.pe = 1000.0\n",
         );
         let cost = Campaign::estimated_cost(&c.runs()[0]);
-        assert!((cost - 500.0 * 2.0 * 0.065).abs() < 1e-9, "{cost}");
+        // the table's Pe 1000 point at N = 500: 500 × 2 × 0.045
+        assert!((cost - 45.0).abs() < 1e-9, "{cost}");
         assert_eq!(c.total_estimated_cost(), cost);
         // halving Δt doubles it, shear modes multiply it
         let c = campaign(
             "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [500]\n[base]\nrun.strain = 2.0\n\
-             run.dt_scale = 0.5\nmodel.shear_modes = true\n",
+             flow.pe = 1000.0\nrun.dt_scale = 0.5\nmodel.shear_modes = true\n",
         );
         let scaled = Campaign::estimated_cost(&c.runs()[0]);
         assert!(
             (scaled - cost * 2.0 * SHEAR_MODES_COST_FACTOR).abs() < 1e-9,
             "{scaled}"
         );
+        // 4× the particles: 4 × 4^0.64 = 9.68×; Pe 10⁴ costs 3.5 / 0.045 = 77.8× Pe 1000
+        let c = campaign(
+            "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [2000]\npe = [1000.0, 10000.0]\n\
+             [base]\nrun.strain = 2.0\n",
+        );
+        let costs: Vec<f64> = c.runs().iter().map(Campaign::estimated_cost).collect();
+        assert!(
+            (costs[0] / cost - 4.0 * 4f64.powf(0.64)).abs() < 1e-9,
+            "{costs:?}"
+        );
+        assert!(
+            (costs[1] / costs[0] - 3.5 / 0.045).abs() < 1e-9,
+            "{costs:?}"
+        );
+        // stress control: priced at Pe 1000, times the stress-control factor
+        let c = campaign(
+            "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [500]\n[base]\nrun.strain = 2.0\n\
+             flow.shear_stress = 5000.0\n",
+        );
+        let stress = Campaign::estimated_cost(&c.runs()[0]);
+        assert!(
+            (stress - cost * STRESS_CONTROL_COST_FACTOR).abs() < 1e-9,
+            "{stress}"
+        );
+    }
+
+    /// Log-log interpolation: exact at the table's points, the geometric mean of the costs at
+    /// the geometric mean of two neighbouring Pe, the end values outside.
+    #[test]
+    fn cost_per_particle_strain_interpolates_the_measured_table() {
+        for (pe, cost) in COST_BY_PE {
+            assert!((core_seconds_per_particle_strain(pe) / cost - 1.0).abs() < 1e-12);
+        }
+        let mid = core_seconds_per_particle_strain((3000.0f64 * 10000.0).sqrt());
+        assert!((mid - (0.50f64 * 3.5).sqrt()).abs() < 1e-12, "{mid}");
+        assert_eq!(core_seconds_per_particle_strain(1.0), 0.040);
+        assert_eq!(core_seconds_per_particle_strain(3e4), 3.5);
+        assert_eq!(core_seconds_per_particle_strain(f64::NAN), 0.040);
     }
 
     #[test]

@@ -5,8 +5,8 @@ use clap::{Parser, Subcommand};
 use indicatif::MultiProgress;
 use indicatif::{ProgressBar, ProgressStyle};
 use pairdrag_campaign::campaign::{
-    campaign_status, default_jobs, prepare_folder, run_campaign, slurm_script, CampaignOptions,
-    CampaignProgress, RunState,
+    campaign_status, default_jobs, prepare_folder, run_campaign, scheduled_wall_seconds,
+    slurm_script, CampaignOptions, CampaignProgress, RunState, CAMPAIGN_COPY,
 };
 use pairdrag_campaign::spec::{Campaign, RunSpec, Shard};
 use pairdrag_campaign::{load_config, run_point, RunOptions, RunOutcome};
@@ -314,12 +314,11 @@ fn campaign_command(args: CampaignArgs) -> i32 {
             );
         }
         let total: f64 = mine.iter().map(|s| Campaign::estimated_cost(s)).sum();
-        // a run is one process: the wall time is at least the longest run's
         let longest = mine
             .iter()
             .map(|s| Campaign::estimated_cost(s))
             .fold(0.0, f64::max);
-        let wall = (total / jobs.max(1) as f64).max(longest);
+        let wall = scheduled_wall_seconds(&mine, jobs);
         println!(
             "{} runs (shard {shard} of {} in all), estimated {:.2} core-hours (measured rates of the coated model, good to about 2x), about {:.2} h wall with {jobs} jobs × {threads_per_run} threads (the longest run {:.2} h)",
             mine.len(),
@@ -535,12 +534,48 @@ fn status_command(dir: PathBuf) -> i32 {
             e.exit_code()
         }
         Ok(m) => {
-            println!("{:<12} {:>14}  run", "status", "strain");
+            // the dry-run estimates of runs with no measured rate yet (from the folder's copy
+            // of the campaign file; without it those runs get no estimate)
+            let estimates: HashMap<usize, f64> = Campaign::load(&dir.join(CAMPAIGN_COPY))
+                .map(|c| {
+                    c.runs()
+                        .iter()
+                        .map(|s| (s.index, Campaign::estimated_cost(s)))
+                        .collect()
+                })
+                .unwrap_or_default();
+            println!(
+                "{:<12} {:>14} {:>9} {:>8}  run",
+                "status", "strain", "s/strain", "h left"
+            );
             let mut counts: HashMap<&str, usize> = HashMap::new();
+            let (mut measured, mut estimated) = ((0usize, 0.0f64), (0usize, 0.0f64));
             for e in &m.runs {
                 *counts.entry(e.status.as_str()).or_default() += 1;
+                let open = matches!(
+                    e.status,
+                    RunState::Running | RunState::Interrupted | RunState::Pending
+                );
+                let left = (e.strain_target - e.strain).max(0.0);
+                let hours = match (open, e.seconds_per_strain, estimates.get(&e.index)) {
+                    (true, Some(rate), _) => {
+                        let h = left * rate / 3600.0;
+                        measured = (measured.0 + 1, measured.1 + h);
+                        format!("{h:.2}")
+                    }
+                    (true, None, Some(cost)) => {
+                        let h = cost * left / e.strain_target.max(f64::MIN_POSITIVE) / 3600.0;
+                        estimated = (estimated.0 + 1, estimated.1 + h);
+                        format!("{h:.2}*")
+                    }
+                    _ => String::new(),
+                };
+                let rate = e
+                    .seconds_per_strain
+                    .filter(|_| open)
+                    .map_or_else(String::new, |r| format!("{r:.1}"));
                 println!(
-                    "{:<12} {:>6.2}/{:<7} {}{}",
+                    "{:<12} {:>6.2}/{:<7} {rate:>9} {hours:>8}  {}{}",
                     e.status.as_str(),
                     e.strain,
                     e.strain_target,
@@ -562,6 +597,15 @@ fn status_command(dir: PathBuf) -> i32 {
                 m.runs.len(),
                 summary.join(", ")
             );
+            if measured.0 + estimated.0 > 0 {
+                println!(
+                    "about {:.1} core-hours left: {} runs at their recent rate (s/strain, the \
+                     last ~10 min of the process that ran them), {} by the dry-run estimate (*)",
+                    measured.1 + estimated.1,
+                    measured.0,
+                    estimated.0
+                );
+            }
             i32::from(counts.contains_key("failed"))
         }
     }

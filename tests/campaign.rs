@@ -452,7 +452,8 @@ fn slurm_script_runs_one_shard_per_array_task() {
     assert!(results.join("tiny").join("slurm").is_dir());
 }
 
-/// The number after `label` in `--dry-run`'s summary line, e.g. "estimated 1.23 core-hours".
+/// The number just before `label` in `--dry-run`'s summary line, e.g. "estimated 1.23
+/// core-hours".
 fn number_before(text: &str, label: &str) -> f64 {
     let head = &text[..text
         .find(label)
@@ -490,4 +491,40 @@ fn dry_run_prices_runs_by_pe_and_bounds_the_wall_time_by_the_longest_run() {
     let wall = number_before(&t, "h wall");
     assert!((wall - 500.0 * 60.0 * 3.5 / 3600.0).abs() < 0.006, "{t}");
     assert!(!out.exists(), "a dry run writes nothing");
+}
+
+/// `status` shows an unfinished run's recent s/strain (progress.json) and the hours it has
+/// left at that rate, prices runs without a rate by the dry-run estimate (marked *), and
+/// sums both.
+#[test]
+fn status_shows_hours_left_from_the_recorded_rate() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = write(tmp.path(), "tiny.toml", &tiny_short());
+    let out = tmp.path().join("out");
+    assert!(campaign(&file, &out).status.success());
+    let camp = out.join("tiny");
+    // run 0 (pe = 300) as a process killed at strain 0.01 would leave it
+    let run0 = camp.join("phi=0.54/pe=300/n=64/rep=0");
+    std::fs::remove_file(run0.join("DONE")).unwrap();
+    std::fs::write(
+        run0.join("progress.json"),
+        r#"{"strain": 0.01, "step": 40, "seconds_per_strain": 36000.0}"#,
+    )
+    .unwrap();
+    // run 1 (pe = 1000) as if never started
+    std::fs::remove_dir_all(camp.join("phi=0.54/pe=1000/n=64/rep=0")).unwrap();
+    let o = run(&["status", camp.to_str().unwrap()]);
+    let t = text(&o);
+    // 0.04 strain units left × 36 000 s = 0.40 h
+    let line = t.lines().find(|l| l.contains("pe=300")).unwrap();
+    assert!(line.starts_with("interrupted"), "{t}");
+    assert!(line.contains("36000.0") && line.contains(" 0.40 "), "{t}");
+    // the pending run: 64 × 0.05 × 0.045 × (64/500)^0.64 core-s, far below 0.01 h
+    let line = t.lines().find(|l| l.contains("pe=1000")).unwrap();
+    assert!(line.starts_with("pending") && line.contains("0.00*"), "{t}");
+    assert!(
+        t.contains("about 0.4 core-hours left: 1 runs at their recent rate"),
+        "{t}"
+    );
+    assert!(t.contains(", 1 by the dry-run estimate (*)"), "{t}");
 }

@@ -122,6 +122,10 @@ pub struct ManifestEntry {
     pub status: RunState,
     pub strain: f64,
     pub error: Option<String>,
+    /// Wall seconds per strain unit over the last few minutes of the process running it (or
+    /// that last ran it), from progress.json; absent for runs not started or already ended.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seconds_per_strain: Option<f64>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -134,6 +138,44 @@ pub struct Manifest {
 struct ProgressRecord {
     strain: f64,
     step: u64,
+    /// See [`RateWindow`] (absent in files written before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    seconds_per_strain: Option<f64>,
+}
+
+/// Wall seconds per strain unit over the last [`RateWindow::SPAN`] seconds of a run: the
+/// cost per strain unit changes as a state thickens (tenfold within a Pe 10⁴ run), so a
+/// recent window predicts the rest of the run better than the average since its start.
+#[derive(Default)]
+pub struct RateWindow {
+    /// (seconds since the run started in this process, strain), oldest first.
+    points: std::collections::VecDeque<(f64, f64)>,
+}
+
+impl RateWindow {
+    /// Seconds of history kept.
+    pub const SPAN: f64 = 600.0;
+    /// Shortest history that gives a rate.
+    pub const MIN_SPAN: f64 = 30.0;
+
+    /// Adds a point and returns (t − t₀)/(γ − γ₀) against the oldest point of the last
+    /// [`Self::SPAN`] seconds, once that spans at least [`Self::MIN_SPAN`] seconds and some
+    /// strain.
+    pub fn push(&mut self, seconds: f64, strain: f64) -> Option<f64> {
+        self.points.push_back((seconds, strain));
+        while self.points.len() > 2 && seconds - self.points[1].0 >= Self::SPAN {
+            self.points.pop_front();
+        }
+        let (t0, g0) = *self.points.front()?;
+        (seconds - t0 >= Self::MIN_SPAN && strain > g0).then(|| (seconds - t0) / (strain - g0))
+    }
+}
+
+/// The recent wall seconds per strain unit recorded in a run folder's progress.json.
+pub fn recorded_rate(dir: &Path) -> Option<f64> {
+    pairdrag_io::read_json::<ProgressRecord>(&dir.join(PROGRESS))
+        .ok()?
+        .seconds_per_strain
 }
 
 /// The state of one run folder.
@@ -181,6 +223,13 @@ fn campaign_run_state(
     folder: &Path,
 ) -> (RunState, f64, Option<String>) {
     let (mut state, strain, mut error) = run_state(&campaign_dir.join(folder));
+    if state == RunState::Running
+        && lock_path(campaign_dir, index).exists()
+        && !locked_elsewhere(campaign_dir, index)
+    {
+        // fresh progress.json, but no process holds the run: killed moments ago
+        state = RunState::Interrupted;
+    }
     if matches!(state, RunState::Pending | RunState::Interrupted) {
         if locked_elsewhere(campaign_dir, index) {
             state = RunState::Running;
@@ -207,6 +256,7 @@ fn entry(campaign_dir: &Path, spec: &RunSpec) -> ManifestEntry {
         status,
         strain,
         error,
+        seconds_per_strain: recorded_rate(&campaign_dir.join(&spec.folder)),
     }
 }
 
@@ -243,6 +293,7 @@ pub fn campaign_status(campaign_dir: &Path) -> Result<Manifest, RunError> {
         e.status = status;
         e.strain = strain;
         e.error = error;
+        e.seconds_per_strain = recorded_rate(&campaign_dir.join(&e.folder));
     }
     Ok(m)
 }
@@ -342,6 +393,8 @@ struct RunProgress<'a> {
     shown: &'a dyn CampaignProgress,
     last_write: Instant,
     last_step: (Instant, u64),
+    started: Instant,
+    rate: RateWindow,
 }
 
 impl Observer for RunProgress<'_> {
@@ -355,10 +408,14 @@ impl Observer for RunProgress<'_> {
         };
         self.last_step = (Instant::now(), s.step);
         self.shown.sample(self.spec, s.strain, rate);
+        let seconds_per_strain = self
+            .rate
+            .push(self.started.elapsed().as_secs_f64(), s.strain);
         if self.last_write.elapsed() > Duration::from_secs(5) || s.index == 0 {
             let rec = ProgressRecord {
                 strain: s.strain,
                 step: s.step,
+                seconds_per_strain,
             };
             // a progress file is a courtesy: failing to write it must not fail the run
             let _ = pairdrag_io::write_json_atomic(&self.dir.join(PROGRESS), &rec);
@@ -427,6 +484,8 @@ pub fn run_campaign(
                     shown,
                     last_write: Instant::now(),
                     last_step: (Instant::now(), 0),
+                    started: Instant::now(),
+                    rate: RateWindow::default(),
                 };
                 let run_opts = RunOptions {
                     threads: opts.threads_per_run,
@@ -525,6 +584,23 @@ pub fn in_run_order(todo: &mut [&RunSpec]) {
     });
 }
 
+/// Wall seconds of `runs` on `jobs` workers: started in [`in_run_order`], each run on the
+/// first worker to come free, each taking its [`Campaign::estimated_cost`] (a run is one
+/// process, so extra workers do not shorten it).
+pub fn scheduled_wall_seconds(runs: &[&RunSpec], jobs: usize) -> f64 {
+    let mut order = runs.to_vec();
+    in_run_order(&mut order);
+    let mut free_at = vec![0.0f64; jobs.max(1)];
+    for spec in order {
+        let first = free_at
+            .iter_mut()
+            .min_by(|a, b| a.total_cmp(b))
+            .expect("at least one worker");
+        *first += Campaign::estimated_cost(spec);
+    }
+    free_at.into_iter().fold(0.0, f64::max)
+}
+
 #[cfg(test)]
 mod order_tests {
     use super::*;
@@ -551,5 +627,91 @@ mod order_tests {
                 "phi=0.54/pe=100/n=50/rep=1",
             ]
         );
+    }
+
+    /// Three replicas of a cheap and a dear run on 2 workers: the dear replicas 1 and 2 queue
+    /// behind replica 0, so the wall time is two dear runs plus a cheap one, not half the total.
+    #[test]
+    fn the_wall_time_counts_runs_queued_behind_long_ones() {
+        let text = "name = \"w\"\nreplicas = 3\nseed = 1\n[grid]\npe = [100.0, 10000.0]\n\
+                    n = [500]\n[base.run]\nstrain = 60.0\nwarmup_strain = 10.0\n";
+        let c = Campaign::from_toml(text, "w.toml").unwrap();
+        let runs: Vec<&RunSpec> = c.runs().iter().collect();
+        let (cheap, dear) = (500.0 * 60.0 * 0.027, 500.0 * 60.0 * 3.5);
+        // worker A: dear, cheap, dear; worker B: cheap, dear, cheap
+        let wall = scheduled_wall_seconds(&runs, 2);
+        assert!((wall - (2.0 * dear + cheap)).abs() < 1e-6, "{wall}");
+        assert!(wall > c.total_estimated_cost() / 2.0);
+        // one worker: the total; as many workers as runs: the longest run
+        assert!((scheduled_wall_seconds(&runs, 1) - c.total_estimated_cost()).abs() < 1e-6);
+        assert!((scheduled_wall_seconds(&runs, 6) - dear).abs() < 1e-6);
+    }
+}
+
+#[cfg(test)]
+mod status_tests {
+    use super::*;
+
+    /// Seconds per strain unit against the oldest point of the last 600 s, once it spans
+    /// 30 s and some strain.
+    #[test]
+    fn the_rate_is_taken_over_the_last_ten_minutes() {
+        let mut w = RateWindow::default();
+        assert_eq!(w.push(0.0, 1.0), None);
+        assert_eq!(w.push(20.0, 1.125), None, "shorter than MIN_SPAN");
+        assert_eq!(w.push(40.0, 1.25), Some(160.0));
+        // the strain stands still (a long sample interval): no rate from a zero span
+        let mut still = RateWindow::default();
+        still.push(0.0, 2.0);
+        assert_eq!(still.push(60.0, 2.0), None);
+        // 100 s per strain unit for 1000 s, then 800 s: the window forgets the start
+        let mut w = RateWindow::default();
+        for k in 0..=10 {
+            w.push(100.0 * k as f64, k as f64);
+        }
+        let mut last = None;
+        for k in 1..=10 {
+            last = w.push(1000.0 + 100.0 * k as f64, 10.0 + 0.125 * k as f64);
+        }
+        // at t = 2000 the oldest point kept is the last one ≥ 600 s old: t = 1400, γ = 10.5
+        assert_eq!(last, Some(600.0 / 0.75));
+    }
+
+    /// A run whose progress.json is fresh but whose lock nobody holds was killed a moment ago
+    /// (interrupted); while a process holds the lock it is running.
+    #[test]
+    fn fresh_progress_without_the_lock_is_interrupted() {
+        let camp = tempfile::tempdir().unwrap();
+        let folder = Path::new("pe=1000/rep=0");
+        let run = camp.path().join(folder);
+        std::fs::create_dir_all(&run).unwrap();
+        std::fs::write(run.join("run.json"), "{}").unwrap();
+        let rec = ProgressRecord {
+            strain: 1.5,
+            step: 10,
+            seconds_per_strain: Some(42.0),
+        };
+        pairdrag_io::write_json_atomic(&run.join(PROGRESS), &rec).unwrap();
+        // no lock file at all (a run started outside a campaign): fresh progress means running
+        assert_eq!(
+            campaign_run_state(camp.path(), 0, folder).0,
+            RunState::Running
+        );
+        std::fs::create_dir_all(camp.path().join(LOCKS)).unwrap();
+        let lock = std::fs::File::create(lock_path(camp.path(), 0)).unwrap();
+        assert_eq!(
+            campaign_run_state(camp.path(), 0, folder),
+            (RunState::Interrupted, 1.5, None)
+        );
+        lock.lock().unwrap();
+        assert_eq!(
+            campaign_run_state(camp.path(), 0, folder).0,
+            RunState::Running
+        );
+        assert_eq!(recorded_rate(&run), Some(42.0));
+        // a progress.json from before the rate was recorded still reads
+        std::fs::write(run.join(PROGRESS), r#"{"strain": 2.0, "step": 20}"#).unwrap();
+        assert_eq!(recorded_rate(&run), None);
+        assert_eq!(campaign_run_state(camp.path(), 0, folder).1, 2.0);
     }
 }

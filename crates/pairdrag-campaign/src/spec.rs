@@ -78,8 +78,9 @@ use toml::{Table, Value};
 /// model (coated, Brownian, squeeze only) at N = 500 and φ = 0.54, by Pe: campaign runs with
 /// 2 jobs on this project's 2-core machine, deflated solver (ARCHITECTURE.md, "Cost
 /// estimates", gives the runs and how the Pe 3000 and 10⁴ values were projected). The cost
-/// falls to Pe 200, then rises ~100× to Pe 10⁴: the coats compress to gaps of ~10⁻⁶ d and the
-/// gap-resolution limit of physics.md §6.4 shortens Δt. Trust it to about a factor 2.
+/// falls to Pe 200, then rises ~80× from Pe 1000 to 10⁴: the coats compress to gaps of
+/// ~10⁻⁶ d and the gap, spring and Brownian limits of physics.md §6.4 shorten Δt. Trust it to
+/// about a factor 2.
 pub const COST_BY_PE: [(f64, f64); 7] = [
     (50.0, 0.040),
     (100.0, 0.027),
@@ -1410,7 +1411,7 @@ mod tests {
             (scaled - cost * 2.0 * SHEAR_MODES_COST_FACTOR).abs() < 1e-9,
             "{scaled}"
         );
-        // 4× the particles: 4 × 4^0.64 = 9.68×; Pe 10⁴ costs 3.5 / 0.045 = 77.8× Pe 1000
+        // 4× the particles: 4 × 4^0.64 = 9.71×; Pe 10⁴ costs 3.5 / 0.045 = 77.8× Pe 1000
         let c = campaign(
             "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [2000]\npe = [1000.0, 10000.0]\n\
              [base]\nrun.strain = 2.0\n",

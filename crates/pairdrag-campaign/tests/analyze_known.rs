@@ -971,6 +971,7 @@ fn entry(index: usize, id: &str, replica: u32, status: RunState) -> ManifestEntr
         status,
         strain: strain_of(LAST),
         error: None,
+        seconds_per_strain: None,
     }
 }
 

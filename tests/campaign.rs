@@ -47,12 +47,19 @@ fn tiny_short() -> String {
 
 /// `pairdrag campaign FILE --out OUT`.
 fn campaign(file: &Path, out: &Path) -> Output {
-    run(&[
+    campaign_with(file, out, &[])
+}
+
+/// `pairdrag campaign FILE --out OUT` + `extra` arguments.
+fn campaign_with(file: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
         "campaign",
         file.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
-    ])
+    ];
+    args.extend_from_slice(extra);
+    run(&args)
 }
 
 fn write(dir: &Path, name: &str, body: &str) -> PathBuf {
@@ -402,14 +409,7 @@ sample_every = 0.01
 "#;
     let file = write(tmp.path(), "mixed.toml", body);
     let out = tmp.path().join("out");
-    let o = run(&[
-        "campaign",
-        file.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--jobs",
-        "2",
-    ]);
+    let o = campaign_with(&file, &out, &["--jobs", "2"]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let o = run(&["status", out.join("mixed").to_str().unwrap()]);
     let t = text(&o);
@@ -473,15 +473,7 @@ fn dry_run_prices_runs_by_pe_and_bounds_the_wall_time_by_the_longest_run() {
          [base.run]\nstrain = 60.0\nwarmup_strain = 10.0\n",
     );
     let out = dir.path().join("out");
-    let o = run(&[
-        "campaign",
-        file.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--jobs",
-        "2",
-        "--dry-run",
-    ]);
+    let o = campaign_with(&file, &out, &["--jobs", "2", "--dry-run"]);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
     // 500 particles × 60 strain units × (0.027 + 3.5) core-s, in hours

@@ -142,8 +142,7 @@ def rigid_two_level(r, jacobi, pos, lengths, strain, cells):
     """Multiplicative two-level: coarse solve on the 3 translations + 3 rotations of each
     spatial aggregate, block-Jacobi smoothing, coarse solve again (symmetric)."""
     n = len(pos)
-    label = np.floor(pos / lengths * cells).astype(int) % cells
-    label = (label[:, 0] * cells + label[:, 1]) * cells + label[:, 2]
+    label = spatial_labels(pos, lengths, cells)
     rows, cols, vals = [], [], []
     for c in np.unique(label):
         members = np.where(label == c)[0]

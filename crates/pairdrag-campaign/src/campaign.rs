@@ -144,8 +144,9 @@ struct ProgressRecord {
 }
 
 /// Wall seconds per strain unit over the last [`RateWindow::SPAN`] seconds of a run: the
-/// cost per strain unit changes as a state thickens (tenfold within a Pe 10⁴ run), so a
-/// recent window predicts the rest of the run better than the average since its start.
+/// cost per strain unit changes as a state thickens (steps per strain unit grow 125× over
+/// the first 12 strain units of a Pe 10⁴ run), so a recent window predicts the rest of the
+/// run better than the average since its start.
 #[derive(Default)]
 pub struct RateWindow {
     /// (seconds since the run started in this process, strain), oldest first.

@@ -3,6 +3,7 @@
 //! (results/reports/performance/REPORT.md).
 //!   cargo run --release --example continue_run -- RUN_DIR STRAIN_WINDOW
 //! RUN_DIR holds `run.json` and `checkpoint.bin` (copy it first if its campaign is running).
+//! `PRECONDITIONER=block_jacobi` (or `factor`) overrides the run's `run.preconditioner`.
 mod common;
 
 fn main() {
@@ -27,4 +28,5 @@ fn main() {
     );
     // counted since the restore, so these are the window's own
     println!("time-step limits: {:?}", sim.dt_limit_counts());
+    println!("stale factors built: {}", sim.factorizations());
 }

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Speed of one state point at phi = 0.54, Pe = 1000: wall seconds per strain unit, time steps per
+# Speed of one state point at phi = 0.54, Pe = 1000 (or $PE): wall seconds per strain unit, time steps per
 # strain unit, CG iterations per solve, where the time goes (summary.json `time_split`) and the
 # peak RSS, for each case x N x thread count. Each run starts from a fresh random packing, so
 # the numbers include the start-up transient (contacts forming over the first strain units).
@@ -7,6 +7,7 @@
 #   scripts/bench-run.sh                                   # N = 500 and 2000, 1 and 2 threads
 #   SIZES="500 2000 8000 16000" THREADS="1 2" scripts/bench-run.sh
 #   CASES="anchor" STRAIN_500=2 scripts/bench-run.sh
+#   PE=100 PRECONDITIONERS="block_jacobi factor" CASES=coated THREADS=1 scripts/bench-run.sh
 #
 # Cases:
 #   coated    the coated model with Brownian forces (the production model)
@@ -29,6 +30,9 @@ mkdir -p "$out"
 sizes="${SIZES:-500 2000}"
 threads="${THREADS:-1 2}"
 cases="${CASES:-coated anchor}"
+pe="${PE:-1000.0}"
+# run.preconditioner values to compare (auto, block_jacobi, factor)
+preconditioners="${PRECONDITIONERS:-auto}"
 
 model() {
   case "$1" in
@@ -43,8 +47,8 @@ model() {
 }
 
 {
-  echo "| case | N | threads | strain | wall s/strain | steps/strain | CG it/solve | solve % | pairs % | neighbours % | brownian % | output % | other % | peak RSS MB |"
-  echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+  echo "| case | Pe | preconditioner | N | threads | strain | wall s/strain | steps/strain | CG it/solve | solve % | pairs % | neighbours % | brownian % | output % | other % | peak RSS MB |"
+  echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 } | tee "$out/table.md"
 for c in $cases; do
   for n in $sizes; do
@@ -53,14 +57,15 @@ for c in $cases; do
     if [ "$n" -le 500 ]; then default=1.0; elif [ "$n" -le 2000 ]; then default=0.25; fi
     strain="${!var:-$default}"
     for t in $threads; do
-      cfg="$out/$c-n$n.toml"
+    for pc in $preconditioners; do
+      cfg="$out/$c-n$n-$pc.toml"
       cat > "$cfg" <<TOML
 [system]
 n = $n
 phi = 0.54
 seed = 1
 [flow]
-$(if [ "$c" = coated-stress ]; then echo 'shear_stress = 12000.0'; else echo 'pe = 1000.0'; fi)
+$(if [ "$c" = coated-stress ]; then echo 'shear_stress = 12000.0'; else echo "pe = $pe"; fi)
 [model]
 $(model "$c")
 [run]
@@ -68,16 +73,17 @@ strain = $strain
 warmup_strain = 0.0
 sample_every = 0.01
 frames_every = 0.0
+preconditioner = "$pc"
 [output]
 bonds = $(if [ "$c" = coated-bonds ]; then echo true; else echo false; fi)
 frames = false
 TOML
-      run="$out/$c-n$n-t$t"
+      run="$out/$c-n$n-t$t-$pc"
       if ! ./target/release/pairdrag run "$cfg" --out "$run" --threads "$t" >/dev/null 2>"$run.log"; then
-        echo "| $c | $n | $t | $strain | failed: $(tail -1 "$run.log") |" | tee -a "$out/table.md"
+        echo "| $c | $pe | $pc | $n | $t | $strain | failed: $(tail -1 "$run.log") |" | tee -a "$out/table.md"
         continue
       fi
-      python3 - "$run/summary.json" "$c" "$n" "$t" "$strain" <<'PY' | tee -a "$out/table.md"
+      python3 - "$run/summary.json" "$c" "$n" "$t" "$strain" "$pe" "$pc" <<'PY' | tee -a "$out/table.md"
 import json, sys
 s = json.load(open(sys.argv[1]))
 t = s["time_split"]
@@ -86,10 +92,11 @@ pct = lambda k: 100.0 * t[k] / total
 other = 100.0 - pct("solve") - pct("pairs") - pct("neighbours") - pct("brownian") - pct("output")
 rss = s.get("peak_rss_mb")
 rss = f"{rss:.0f}" if rss else "–"
-print(f"| {sys.argv[2]} | {sys.argv[3]} | {sys.argv[4]} | {sys.argv[5]} | {s['wall_seconds_per_strain']:.1f} | "
+print(f"| {sys.argv[2]} | {sys.argv[6]} | {sys.argv[7]} | {sys.argv[3]} | {sys.argv[4]} | {sys.argv[5]} | {s['wall_seconds_per_strain']:.1f} | "
       f"{s['steps_per_strain']:.0f} | {s['cg_iterations_per_solve']:.0f} | {pct('solve'):.1f} | {pct('pairs'):.1f} | "
       f"{pct('neighbours'):.1f} | {pct('brownian'):.1f} | {pct('output'):.2f} | {other:.1f} | {rss} |")
 PY
+    done
     done
   done
 done

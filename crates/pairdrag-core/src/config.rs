@@ -315,6 +315,14 @@ pub struct RunControl {
     pub cg_tolerance: f64,
     /// CG iteration limit per solve (default 20000).
     pub cg_max_iterations: u32,
+    /// The CG preconditioner (default "auto"): "block_jacobi" (inverse 3×3 diagonal blocks
+    /// with the uniform translations deflated), "factor" (a sparse Cholesky factor of R at
+    /// an earlier step, refreshed when its solves slow down; squeeze mode with background
+    /// drag only) or "auto" (the factor where it applies and N ≤ 500, else block Jacobi).
+    /// See ARCHITECTURE.md "Solver: the stale Cholesky factor". Written out only when not
+    /// "auto", so run folders from before this key still resume from their checkpoints.
+    #[serde(skip_serializing_if = "PreconditionerChoice::is_auto")]
+    pub preconditioner: PreconditionerChoice,
     /// Verlet skin (default 0.1 d).
     pub neighbour_skin: f64,
 }
@@ -335,8 +343,32 @@ impl Default for RunControl {
             max_rejections: 30,
             cg_tolerance: 1e-6,
             cg_max_iterations: 20000,
+            preconditioner: PreconditionerChoice::Auto,
             neighbour_skin: 0.1,
         }
+    }
+}
+
+/// `run.preconditioner` (see [`RunControl::preconditioner`]).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PreconditionerChoice {
+    #[default]
+    Auto,
+    BlockJacobi,
+    Factor,
+}
+
+/// "auto" uses the factor up to this many particles. Measured from fresh packings at Pe 1000
+/// (`scripts/bench-run.sh`, 1 thread): N = 500 10.1 → 7.7 s per strain unit, but N = 1000
+/// 30.4 → 36.9 and N = 2000 79.1 → 127.5, because the factor's fill, and so the cost of
+/// building and applying it, grows faster than N (ARCHITECTURE.md "Solver: the stale
+/// Cholesky factor").
+pub const FACTOR_AUTO_MAX_PARTICLES: usize = 500;
+
+impl PreconditionerChoice {
+    pub fn is_auto(&self) -> bool {
+        *self == PreconditionerChoice::Auto
     }
 }
 
@@ -598,6 +630,16 @@ impl RunConfig {
         check_range("run.cg_tolerance", r.cg_tolerance, 0.0, true, 1e-2)?;
         if r.cg_max_iterations == 0 {
             return Err(bad("run.cg_max_iterations", "must be at least 1"));
+        }
+        if r.preconditioner == PreconditionerChoice::Factor
+            && (m.shear_modes || m.background_drag == 0.0)
+        {
+            return Err(bad(
+                "run.preconditioner",
+                "\"factor\" needs squeeze mode only (model.shear_modes = false) and \
+                 model.background_drag > 0 (R positive definite); use \"auto\" or \
+                 \"block_jacobi\"",
+            ));
         }
         check_range("run.neighbour_skin", r.neighbour_skin, 0.0, true, 1.0)?;
         if self.output.row_group_rows < 1024 {

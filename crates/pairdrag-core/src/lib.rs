@@ -9,6 +9,7 @@
 //! stress in kT/d³. Vectors are plain `[f64; 3]`.
 
 pub mod config;
+pub mod factor;
 pub mod init;
 pub mod laws;
 pub mod lees_edwards;
@@ -28,4 +29,4 @@ pub use lees_edwards::LeesEdwardsBox;
 pub use observe::{
     Bond, BondClass, Frame, Observer, ObserverError, Sample, StressParts, StressTensor,
 };
-pub use sim::{DtLimitCounts, RunStats, SimError, Simulation, Snapshot, StageTimes};
+pub use sim::{DtLimitCounts, FactorState, RunStats, SimError, Simulation, Snapshot, StageTimes};

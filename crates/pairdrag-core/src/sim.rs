@@ -22,13 +22,14 @@
 //! `solve_stress_control`); the whole step then runs at that rate.
 
 use crate::config::RunConfig;
+use crate::factor::ResistanceFactor;
 use crate::init::{cubic_box_length_for, random_packing, InitError};
 use crate::laws::PairLaw;
 use crate::lees_edwards::LeesEdwardsBox;
 use crate::neighbours::{build_verlet_list, RebuildTracker, VerletList};
 use crate::observe::{Bond, BondClass, Frame, Observer, ObserverError, Sample, StressParts};
 use crate::resistance::{BackgroundDrag, PairSet, Resistance};
-use crate::solve::{solve, CgWorkspace, Components, SolveError};
+use crate::solve::{pcg, CgWorkspace, Components, Preconditioner, SolveError};
 use crate::stress::{lubrication_stress, spring_stress};
 use crate::vec3::{add, dot, norm, scale, sub, V3};
 use rayon::prelude::*;
@@ -139,6 +140,24 @@ pub struct Snapshot {
     pub next_frame: f64,
     pub iterations_since_sample: u64,
     pub solves_since_sample: u64,
+    /// The stale-factor preconditioner (`run.preconditioner`): where its factor was built
+    /// (the positions and strain of that step; empty when there is none) and its refresh
+    /// state, so that a restored run rebuilds the same factor.
+    pub factor: FactorState,
+}
+
+/// Where the stale Cholesky factor was built and how it has done since
+/// ([`Simulation::refresh_rule`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FactorState {
+    /// Positions at the step the factor was built (empty: no factor yet).
+    pub positions: Vec<V3>,
+    pub strain: f64,
+    /// Accepted steps since, and CG iterations in them.
+    pub steps: u64,
+    pub iterations: u64,
+    /// Rebuild before the next step's solves.
+    pub due: bool,
 }
 
 /// Which limit of §6.4 set a time step, and at which pair.
@@ -227,6 +246,14 @@ pub struct Simulation {
     cg: CgWorkspace,
     iterations_since_sample: u64,
     solves_since_sample: u64,
+    /// `run.preconditioner` resolved: use the stale factor.
+    use_factor: bool,
+    factor: Option<ResistanceFactor>,
+    factor_state: FactorState,
+    /// CG iterations of the step being taken (all its solves and attempts).
+    step_iterations: u64,
+    /// Factors built since the simulation was built or restored (measurement only).
+    factorizations: u64,
     times: StageTimes,
     dt_limits: DtLimitCounts,
 }
@@ -364,6 +391,11 @@ impl Simulation {
             cg: CgWorkspace::default(),
             iterations_since_sample: 0,
             solves_since_sample: 0,
+            use_factor: uses_factor(cfg, n),
+            factor: None,
+            factor_state: FactorState::default(),
+            step_iterations: 0,
+            factorizations: 0,
             cfg: cfg.clone(),
         })
     }
@@ -386,6 +418,7 @@ impl Simulation {
             next_frame: self.next_frame,
             iterations_since_sample: self.iterations_since_sample,
             solves_since_sample: self.solves_since_sample,
+            factor: self.factor_state.clone(),
         }
     }
 
@@ -419,7 +452,64 @@ impl Simulation {
         // the list must see the images at the snapshot's Lees–Edwards offset
         sim.list = build_verlet_list(&sim.le_box(sim.strain), &sim.pos, sim.list.range);
         sim.tracker.reset(sim.strain);
+        if sim.use_factor && snap.factor.positions.len() == sim.pos.len() {
+            // the pairs within the cutoff, in (i, j) order, do not depend on which complete
+            // list found them: this is the factor the interrupted run was using
+            let origin = &snap.factor.positions;
+            let b = sim.le_box(snap.factor.strain);
+            let list = build_verlet_list(&b, origin, sim.list.range);
+            let mut pairs = PairSet::default();
+            pairs.update(&list, &b, origin, &sim.radii, &sim.law);
+            sim.factor = Some(sim.build_factor(&pairs)?);
+            sim.factor_state = snap.factor;
+        }
         Ok(sim)
+    }
+
+    /// The factor of R at `pairs` (with this run's background drag).
+    fn build_factor(&mut self, pairs: &PairSet) -> Result<ResistanceFactor, SimError> {
+        self.factorizations += 1;
+        let op = Resistance {
+            pairs,
+            drag: &self.drag,
+        };
+        ResistanceFactor::new(&op).map_err(|e| SimError::Solver {
+            step: self.step,
+            strain: self.strain,
+            stage: STAGE0,
+            source: SolveError::Factor(e.to_string()),
+        })
+    }
+
+    /// Builds the factor at this step's configuration (stage-0 pairs) if there is none or
+    /// the refresh rule asked for it.
+    fn refresh_factor(&mut self) -> Result<(), SimError> {
+        if !self.use_factor || (self.factor.is_some() && !self.factor_state.due) {
+            return Ok(());
+        }
+        let pairs = std::mem::take(&mut self.st0);
+        let built = self.build_factor(&pairs);
+        self.st0 = pairs;
+        self.factor = Some(built?);
+        self.factor_state = FactorState {
+            positions: self.pos.clone(),
+            strain: self.strain,
+            steps: 0,
+            iterations: 0,
+            due: false,
+        };
+        Ok(())
+    }
+
+    /// After an accepted step that took `w` CG iterations, s steps and W iterations (this
+    /// one included) since the factor was built: rebuild when w·s > C + W, i.e. when this
+    /// step cost more than the average step since the build, the build's cost C included.
+    /// While the iterations grow with the factor's age, that average is smallest there (the
+    /// rule of replacement at the minimum mean cost). C = [`FACTOR_COST_IN_ITERATIONS`].
+    fn refresh_rule(state: &mut FactorState, w: u64) {
+        state.steps += 1;
+        state.iterations += w;
+        state.due = w * state.steps > FACTOR_COST_IN_ITERATIONS + state.iterations;
     }
 
     pub fn config(&self) -> &RunConfig {
@@ -447,6 +537,11 @@ impl Simulation {
     /// Which limit set the time steps (see [`DtLimitCounts`]).
     pub fn dt_limit_counts(&self) -> DtLimitCounts {
         self.dt_limits
+    }
+
+    /// Stale factors built since the simulation was built or restored (measurement only).
+    pub fn factorizations(&self) -> u64 {
+        self.factorizations
     }
 
     /// Where the wall time went (see [`StageTimes`]).
@@ -642,7 +737,11 @@ impl Simulation {
             },
             drag: &self.drag,
         };
-        let result = solve(
+        let m = match (self.factor.as_mut(), comps) {
+            (Some(f), None) => Preconditioner::Factor(f),
+            _ => Preconditioner::BlockJacobi { deflate: true },
+        };
+        let result = pcg(
             &op,
             comps,
             &self.rhs,
@@ -650,6 +749,7 @@ impl Simulation {
             self.cfg.run.cg_tolerance,
             self.cfg.run.cg_max_iterations,
             &mut self.cg,
+            m,
         );
         *self.velocity_mut(out) = x;
         let st = result.map_err(|source| SimError::Solver {
@@ -660,6 +760,7 @@ impl Simulation {
         })?;
         self.stats.solves += 1;
         self.stats.cg_iterations += st.iterations as u64;
+        self.step_iterations += st.iterations as u64;
         self.solves_since_sample += 1;
         self.iterations_since_sample += st.iterations as u64;
         Ok(())
@@ -796,6 +897,9 @@ impl Simulation {
             });
         }
         self.comps0 = self.components_of(Stage::Zero);
+        lap(&mut t, &mut self.times.pairs);
+        self.refresh_factor()?;
+        lap(&mut t, &mut self.times.solve);
         if let Some(target) = self.stress_target {
             lap(&mut t, &mut self.times.pairs);
             self.rate = self.solve_stress_control(target)?;
@@ -979,6 +1083,10 @@ impl Simulation {
             self.time += dt;
             self.step += 1;
             self.stats.steps = self.step;
+            if self.factor.is_some() {
+                Self::refresh_rule(&mut self.factor_state, self.step_iterations);
+            }
+            self.step_iterations = 0;
             let counts = &mut self.dt_limits;
             match (halvings > 0, clipped, choice.limit) {
                 (true, _, _) => counts.halved += 1,
@@ -1146,6 +1254,23 @@ enum Out {
 }
 
 /// Verlet-list range: the largest contact distance 2a_max plus cutoff and skin.
+/// The cost of building the stale factor in units of one CG iteration preconditioned by it
+/// (two triangular solves and a product R·p): at N = 500 on melrose2000 states the symbolic
+/// and numeric factorisation took 1.4–5.6 and 7.9–9.6 ms against 0.38 ms for the solves
+/// (the `faerproto` measurement in ARCHITECTURE.md).
+const FACTOR_COST_IN_ITERATIONS: u64 = 30;
+
+/// Whether `run.preconditioner` means the stale factor for a run of `n` particles.
+fn uses_factor(cfg: &RunConfig, n: usize) -> bool {
+    use crate::config::{PreconditionerChoice, FACTOR_AUTO_MAX_PARTICLES};
+    let applies = !cfg.model.shear_modes && cfg.model.background_drag > 0.0;
+    match cfg.run.preconditioner {
+        PreconditionerChoice::BlockJacobi => false,
+        PreconditionerChoice::Factor => applies,
+        PreconditionerChoice::Auto => applies && n <= FACTOR_AUTO_MAX_PARTICLES,
+    }
+}
+
 pub fn list_range(cfg: &RunConfig, radii: &[f64]) -> f64 {
     let a_max = radii.iter().copied().fold(crate::laws::RADIUS, f64::max);
     2.0 * a_max + cfg.model.cutoff + cfg.run.neighbour_skin
@@ -1247,6 +1372,70 @@ mod tests {
 
     /// run.dt_scale multiplies the chosen step whichever limit binds, and leaves the choice of
     /// the binding limit alone; 1 is the plain controller.
+    /// Rebuild when a step costs more than the mean step since the build, the build (30
+    /// iterations) included: steps of 3, 3, 5, 5, 15 iterations give means (30 + W)/s of
+    /// 33, 18, 13.7, 11.5, 12.2 after each; only the fifth (15·5 = 75 > 30 + 31) asks for it.
+    #[test]
+    fn the_factor_is_rebuilt_at_the_minimum_mean_cost() {
+        assert_eq!(FACTOR_COST_IN_ITERATIONS, 30);
+        let mut state = FactorState::default();
+        let mut due = Vec::new();
+        for w in [3, 3, 5, 5, 15] {
+            Simulation::refresh_rule(&mut state, w);
+            due.push(state.due);
+        }
+        assert_eq!(due, [false, false, false, false, true]);
+        assert_eq!((state.steps, state.iterations), (5, 31));
+        // a step exactly at the mean does not
+        let mut at_mean = FactorState {
+            steps: 2,
+            iterations: 10,
+            ..Default::default()
+        };
+        Simulation::refresh_rule(&mut at_mean, 20); // 20·3 = 60 = 30 + 30
+        assert!(!at_mean.due);
+    }
+
+    /// "auto" is the factor for squeeze mode with background drag up to
+    /// FACTOR_AUTO_MAX_PARTICLES, block Jacobi otherwise; "factor" with shear modes is a
+    /// config error naming the key.
+    #[test]
+    fn auto_picks_the_factor_where_it_pays() {
+        use crate::config::{PreconditionerChoice, FACTOR_AUTO_MAX_PARTICLES};
+        let mut c = RunConfig::default();
+        assert_eq!(c.run.preconditioner, PreconditionerChoice::Auto);
+        assert!(uses_factor(&c, 500));
+        assert!(uses_factor(&c, FACTOR_AUTO_MAX_PARTICLES));
+        assert!(!uses_factor(&c, FACTOR_AUTO_MAX_PARTICLES + 1));
+        c.run.preconditioner = PreconditionerChoice::Factor;
+        assert!(uses_factor(&c, 100_000));
+        c.run.preconditioner = PreconditionerChoice::BlockJacobi;
+        assert!(!uses_factor(&c, 500));
+        c.run.preconditioner = PreconditionerChoice::Auto;
+        c.model.background_drag = 0.0;
+        assert!(!uses_factor(&c, 500));
+        c.model.background_drag = 0.01;
+        c.model.shear_modes = true;
+        assert!(!uses_factor(&c, 500));
+        c.run.preconditioner = PreconditionerChoice::Factor;
+        assert_eq!(c.validate().unwrap_err().key, "run.preconditioner");
+    }
+
+    /// The default is not written out, so configs (and checkpoints) from before the key
+    /// compare equal; a chosen value is.
+    #[test]
+    fn the_preconditioner_key_is_written_only_when_chosen() {
+        let c = RunConfig::default();
+        let text = toml::to_string(&c).unwrap();
+        assert!(!text.contains("preconditioner"), "{text}");
+        let mut f = c.clone();
+        f.run.preconditioner = crate::config::PreconditionerChoice::BlockJacobi;
+        let text = toml::to_string(&f).unwrap();
+        assert!(text.contains("preconditioner = \"block_jacobi\""), "{text}");
+        let back: RunConfig = toml::from_str(&text).unwrap();
+        assert_eq!(back, f);
+    }
+
     #[test]
     fn dt_scale_multiplies_every_limit() {
         let mut cfg = RunConfig::default();

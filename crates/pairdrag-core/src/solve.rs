@@ -18,6 +18,7 @@
 //! Dot products are summed over fixed chunks of particles and then in chunk order, so the
 //! result does not depend on the number of threads.
 
+use crate::factor::ResistanceFactor;
 use crate::resistance::{Resistance, PARTICLE_CHUNK};
 use crate::vec3::{add, dot, scale, sub, V3};
 use rayon::prelude::*;
@@ -38,6 +39,8 @@ pub enum SolveError {
     },
     #[error("conjugate gradients produced a non-finite value (after {iterations} iterations)")]
     NonFinite { iterations: u32 },
+    #[error("{0}")]
+    Factor(String),
 }
 
 /// Connected components of the drag graph, for the zero-mode projection.
@@ -215,19 +218,34 @@ fn residual_correction(
     }
 }
 
+/// The preconditioner M of the PCG.
+pub enum Preconditioner<'f> {
+    /// Inverse 3×3 diagonal blocks; with background drag and `deflate` the uniform
+    /// translations are deflated (module doc).
+    BlockJacobi { deflate: bool },
+    /// M = R₀ = L Lᵀ of an earlier configuration ([`crate::factor`]).
+    Factor(&'f mut ResistanceFactor),
+}
+
 /// The first search direction from the residual in `ws.r` (at the start and at a restart):
 /// the deflation's start correction, z = M⁻¹r (projected), p = z − d; returns r·z.
 fn first_direction(
     x: &mut [V3],
     components: Option<&Components>,
     deflation: Option<&TranslationDeflation>,
+    factor: Option<&mut ResistanceFactor>,
     ws: &mut CgWorkspace,
 ) -> f64 {
     if let Some(d) = deflation {
         d.correct_start(x, &mut ws.r, &mut ws.vector_partials);
     }
-    for ((z, r), m) in ws.z.iter_mut().zip(&ws.r).zip(&ws.inverse) {
-        *z = apply_block(m, *r);
+    if let Some(f) = factor {
+        ws.z.copy_from_slice(&ws.r);
+        f.solve_in_place(&mut ws.z);
+    } else {
+        for ((z, r), m) in ws.z.iter_mut().zip(&ws.r).zip(&ws.inverse) {
+            *z = apply_block(m, *r);
+        }
     }
     if let Some(c) = components {
         c.project(&mut ws.z, &mut ws.sums);
@@ -264,12 +282,14 @@ pub fn solve(
     max_iterations: u32,
     ws: &mut CgWorkspace,
 ) -> Result<CgStats, SolveError> {
-    pcg(op, components, b, x, tol, max_iterations, ws, true)
+    let m = Preconditioner::BlockJacobi { deflate: true };
+    pcg(op, components, b, x, tol, max_iterations, ws, m)
 }
 
-/// [`solve`], with the deflation of the uniform translations switchable (for its tests).
+/// PCG with the preconditioner `m` ([`solve`] is block Jacobi with the deflation). A
+/// factor needs background drag and no zero-mode projection (`components` is None).
 #[allow(clippy::too_many_arguments)]
-fn pcg(
+pub fn pcg(
     op: &Resistance,
     components: Option<&Components>,
     b: &[V3],
@@ -277,26 +297,34 @@ fn pcg(
     tol: f64,
     max_iterations: u32,
     ws: &mut CgWorkspace,
-    deflate: bool,
+    m: Preconditioner,
 ) -> Result<CgStats, SolveError> {
     let n = b.len();
     for v in [&mut ws.r, &mut ws.z, &mut ws.p, &mut ws.q] {
         v.resize(n, [0.0; 3]);
     }
-    ws.blocks.resize(n, [0.0; 6]);
+    let (deflate, mut factor) = match m {
+        Preconditioner::BlockJacobi { deflate } => (deflate, None),
+        Preconditioner::Factor(f) => (false, Some(f)),
+    };
+    debug_assert!(factor.is_none() || (components.is_none() && op.has_drag()));
+    // sized even when unused: pass (2) zips over it
     ws.inverse.resize(n, [0.0; 6]);
-    op.diagonal_blocks(&mut ws.blocks);
-    let regularise = if op.has_drag() { 1e-12 } else { 1e-3 };
+    if factor.is_none() {
+        ws.blocks.resize(n, [0.0; 6]);
+        op.diagonal_blocks(&mut ws.blocks);
+        let regularise = if op.has_drag() { 1e-12 } else { 1e-3 };
+        ws.inverse
+            .par_iter_mut()
+            .with_min_len(PARTICLE_CHUNK)
+            .zip(ws.blocks.par_iter())
+            .for_each(|(inv, blk)| *inv = symmetric_inverse(*blk, regularise));
+    }
     let deflation =
         (deflate && components.is_none() && op.has_drag()).then(|| TranslationDeflation {
             zeta: &op.drag.translational,
             zeta_sum: op.drag.translational.iter().sum(),
         });
-    ws.inverse
-        .par_iter_mut()
-        .with_min_len(PARTICLE_CHUNK)
-        .zip(ws.blocks.par_iter())
-        .for_each(|(inv, blk)| *inv = symmetric_inverse(*blk, regularise));
 
     // r = P(b) − R x, with x projected too
     ws.r.copy_from_slice(b);
@@ -316,7 +344,7 @@ fn pcg(
     for (r, q) in ws.r.iter_mut().zip(&ws.q) {
         *r = sub(*r, *q);
     }
-    let mut rz = first_direction(x, components, deflation.as_ref(), ws);
+    let mut rz = first_direction(x, components, deflation.as_ref(), factor.as_deref_mut(), ws);
     let mut r_norm = pdot(&ws.r, &ws.r, &mut ws.partials).sqrt();
     let mut it = 0u32;
     let mut pairs_partials = std::mem::take(&mut ws.pair_partials);
@@ -337,7 +365,7 @@ fn pcg(
                 break;
             }
             restarts += 1;
-            rz = first_direction(x, components, deflation.as_ref(), ws);
+            rz = first_direction(x, components, deflation.as_ref(), factor.as_deref_mut(), ws);
             if deflation.is_some() {
                 // the start correction changed r
                 r_norm = pdot(&ws.r, &ws.r, &mut ws.partials).sqrt();
@@ -374,7 +402,9 @@ fn pcg(
         if !alpha.is_finite() {
             return Err(SolveError::NonFinite { iterations: it });
         }
-        // (2) x += αp, r −= αq, z = M⁻¹ r, with r·z and r·r
+        // (2) x += αp, r −= αq, z = M⁻¹ r, with r·z and r·r (z and r·z after the pass with a
+        // factor: its triangular solves are sequential over all unknowns)
+        let blocks = factor.is_none();
         x.par_chunks_mut(PARTICLE_CHUNK)
             .zip(ws.r.par_chunks_mut(PARTICLE_CHUNK))
             .zip(ws.z.par_chunks_mut(PARTICLE_CHUNK))
@@ -387,8 +417,10 @@ fn pcg(
                 for k in 0..x.len() {
                     x[k] = add(x[k], scale(alpha, p[k]));
                     r[k] = sub(r[k], scale(alpha, q[k]));
-                    z[k] = apply_block(&m[k], r[k]);
-                    rz += dot(r[k], z[k]);
+                    if blocks {
+                        z[k] = apply_block(&m[k], r[k]);
+                        rz += dot(r[k], z[k]);
+                    }
                     rr += dot(r[k], r[k]);
                 }
                 (rz, rr)
@@ -396,6 +428,11 @@ fn pcg(
             .collect_into_vec(&mut pairs_partials);
         let mut rz_new: f64 = pairs_partials.iter().map(|t| t.0).sum();
         r_norm = pairs_partials.iter().map(|t| t.1).sum::<f64>().sqrt();
+        if let Some(f) = factor.as_deref_mut() {
+            ws.z.copy_from_slice(&ws.r);
+            f.solve_in_place(&mut ws.z);
+            rz_new = pdot(&ws.r, &ws.z, &mut ws.partials);
+        }
         if let Some(c) = components {
             c.project(&mut ws.z, &mut ws.sums);
             rz_new = pdot(&ws.r, &ws.z, &mut ws.partials);
@@ -438,6 +475,9 @@ fn pcg(
 mod tests {
     use super::*;
     use crate::resistance::{BackgroundDrag, PairSet};
+
+    /// Block Jacobi without the deflation.
+    const PLAIN: Preconditioner = Preconditioner::BlockJacobi { deflate: false };
 
     fn random_cluster() -> (PairSet, Vec<V3>) {
         let law = crate::laws::PairLaw::from_model(&crate::config::ModelConfig::default());
@@ -498,6 +538,17 @@ mod tests {
         shear_modes: bool,
         large_radius: f64,
     ) -> (PairSet, BackgroundDrag, Vec<V3>) {
+        moved_system(n, shear_modes, large_radius, 0.0)
+    }
+
+    /// [`brownian_system`] with every sphere k moved by `shift`·(sin 1.7k, cos 2.3k,
+    /// sin(0.9k + 1)) (a nearby configuration).
+    fn moved_system(
+        n: usize,
+        shear_modes: bool,
+        large_radius: f64,
+        shift: f64,
+    ) -> (PairSet, BackgroundDrag, Vec<V3>) {
         let model = crate::config::ModelConfig {
             shear_modes,
             ..Default::default()
@@ -511,7 +562,12 @@ mod tests {
             .map(|a| 4.0 / 3.0 * std::f64::consts::PI * a * a * a)
             .sum();
         let l = (volume / 0.54).cbrt();
-        let pos = crate::init::random_packing(&radii, [l; 3], 0.005, 3).unwrap();
+        let mut pos = crate::init::random_packing(&radii, [l; 3], 0.005, 3).unwrap();
+        for (k, p) in pos.iter_mut().enumerate() {
+            let t = k as f64;
+            let d = [(1.7 * t).sin(), (2.3 * t).cos(), (0.9 * t + 1.0).sin()];
+            *p = add(*p, scale(shift, d));
+        }
         let b = crate::LeesEdwardsBox::new([l; 3]);
         let list = crate::neighbours::build_verlet_list(&b, &pos, 2.0 * large_radius + 0.35);
         let mut ps = PairSet::default();
@@ -535,7 +591,7 @@ mod tests {
             let m = f.len();
             let mut ws = CgWorkspace::default();
             let (mut plain, mut deflated) = (vec![[0.0; 3]; m], vec![[0.0; 3]; m]);
-            let st_plain = pcg(&op, None, &f, &mut plain, 1e-8, 100_000, &mut ws, false).unwrap();
+            let st_plain = pcg(&op, None, &f, &mut plain, 1e-8, 100_000, &mut ws, PLAIN).unwrap();
             let st = solve(&op, None, &f, &mut deflated, 1e-8, 100_000, &mut ws).unwrap();
             // the same system solved: both residuals within the tolerance (up to the 10× the
             // true-residual check accepts), and the two solutions agree
@@ -575,7 +631,7 @@ mod tests {
         };
         let mut ws = CgWorkspace::default();
         let (mut plain, mut deflated) = (vec![[0.0; 3]; 500], vec![[0.0; 3]; 500]);
-        let a = pcg(&op, None, &f, &mut plain, 1e-6, 100_000, &mut ws, false).unwrap();
+        let a = pcg(&op, None, &f, &mut plain, 1e-6, 100_000, &mut ws, PLAIN).unwrap();
         let b = solve(&op, None, &f, &mut deflated, 1e-6, 100_000, &mut ws).unwrap();
         assert!(b.iterations <= a.iterations, "{a:?} {b:?}");
         assert!(residual(&op, &deflated, &f) <= 1e-5);
@@ -590,7 +646,7 @@ mod tests {
             1e-12,
             100_000,
             &mut ws,
-            false,
+            PLAIN,
         )
         .unwrap();
         let error = |x: &[V3]| {
@@ -604,6 +660,93 @@ mod tests {
         let (e_plain, e_deflated) = (error(&plain), error(&deflated));
         // measured: plain 1.3e-3, deflated 1.2e-4
         assert!(e_deflated <= e_plain, "{e_deflated} > {e_plain}");
+    }
+
+    /// Relative distance ‖a − b‖ / ‖b‖.
+    fn distance(a: &[V3], b: &[V3]) -> f64 {
+        let d: f64 = a
+            .iter()
+            .zip(b)
+            .map(|(p, q)| dot(sub(*p, *q), sub(*p, *q)))
+            .sum();
+        (d / b.iter().map(|q| dot(*q, *q)).sum::<f64>()).sqrt()
+    }
+
+    #[test]
+    fn the_factor_inverts_the_resistance_it_was_built_from() {
+        let (ps, drag, _) = brownian_system(500, false, 0.5);
+        let op = Resistance {
+            pairs: &ps,
+            drag: &drag,
+        };
+        let mut factor = ResistanceFactor::new(&op).unwrap();
+        assert_eq!(factor.particles(), 500);
+        let x: Vec<V3> = (0..500)
+            .map(|k| {
+                let t = k as f64;
+                [(0.37 * t).sin(), (1.3 * t).cos(), (0.11 * t * t).sin()]
+            })
+            .collect();
+        let mut b = vec![[0.0; 3]; 500];
+        op.apply(&x, &mut b);
+        factor.solve_in_place(&mut b);
+        // a direct solve: round-off times the condition number (measured 2.7e-12)
+        assert!(distance(&b, &x) < 1e-9, "{:e}", distance(&b, &x));
+    }
+
+    /// The factor of a nearby configuration preconditions R to the same solution as block
+    /// Jacobi, in a few iterations instead of hundreds.
+    #[test]
+    fn a_stale_factor_solves_a_nearby_resistance_in_a_few_iterations() {
+        let (old, drag, _) = moved_system(500, false, 0.5, 0.0);
+        let (now, _, f) = moved_system(500, false, 0.5, 2e-4);
+        let mut factor = ResistanceFactor::new(&Resistance {
+            pairs: &old,
+            drag: &drag,
+        })
+        .unwrap();
+        let op = Resistance {
+            pairs: &now,
+            drag: &drag,
+        };
+        let mut ws = CgWorkspace::default();
+        let (mut jacobi, mut stale) = (vec![[0.0; 3]; 500], vec![[0.0; 3]; 500]);
+        let a = solve(&op, None, &f, &mut jacobi, 1e-8, 100_000, &mut ws).unwrap();
+        let m = Preconditioner::Factor(&mut factor);
+        let b = pcg(&op, None, &f, &mut stale, 1e-8, 100_000, &mut ws, m).unwrap();
+        assert!(residual(&op, &stale, &f) <= 1e-7);
+        assert!(
+            distance(&stale, &jacobi) < 1e-6,
+            "{:e}",
+            distance(&stale, &jacobi)
+        );
+        // measured: 8 against 838 (tolerance 1e-8)
+        assert!(b.iterations <= 10 && a.iterations > 200, "{a:?} {b:?}");
+        // the factor of R itself: one iteration
+        let mut exact = ResistanceFactor::new(&op).unwrap();
+        let mut x = vec![[0.0; 3]; 500];
+        let m = Preconditioner::Factor(&mut exact);
+        let c = pcg(&op, None, &f, &mut x, 1e-8, 100_000, &mut ws, m).unwrap();
+        assert_eq!(c.iterations, 1, "{c:?}");
+    }
+
+    #[test]
+    fn the_factor_refuses_shear_modes_and_zero_drag() {
+        let (ps, drag, _) = brownian_system(60, true, 0.5);
+        let op = Resistance {
+            pairs: &ps,
+            drag: &drag,
+        };
+        let err = ResistanceFactor::new(&op).unwrap_err();
+        assert_eq!(err, crate::factor::FactorError::Unsupported);
+        let (ps, _, _) = brownian_system(60, false, 0.5);
+        let none = BackgroundDrag::uniform(60, 0.0);
+        let op = Resistance {
+            pairs: &ps,
+            drag: &none,
+        };
+        let err = ResistanceFactor::new(&op).unwrap_err();
+        assert_eq!(err, crate::factor::FactorError::Unsupported);
     }
 
     #[test]

@@ -2,7 +2,7 @@
 
 mod common;
 
-use pairdrag_core::config::{LawKind, RunConfig};
+use pairdrag_core::config::{LawKind, PreconditionerChoice, RunConfig};
 use pairdrag_core::laws::PairLaw;
 use pairdrag_core::neighbours::build_verlet_list;
 use pairdrag_core::resistance::{BackgroundDrag, PairSet, Resistance};
@@ -197,18 +197,29 @@ fn run_in_pool(threads: usize, cfg: &RunConfig) -> (Record, Vec<V3>) {
     })
 }
 
-/// Same seed, 1 or 2 threads: bit-identical stress, bond forces and positions. N = 1100 so
-/// that every per-particle and per-pair loop is split across threads.
+/// Same seed, 1 or 2 threads: bit-identical stress, bond forces and positions, with either
+/// preconditioner. N = 1100 so that every per-particle and per-pair loop is split across
+/// threads.
 #[test]
 fn bit_identical_for_one_and_two_threads() {
-    let mut c = RunConfig::default();
-    c.system.n = 1100;
-    c.flow.pe = Some(300.0);
-    c.run.strain = 0.004;
-    c.run.warmup_strain = 0.0;
-    c.run.sample_every = 0.002;
-    let (a, pa) = run_in_pool(1, &c);
-    let (b, pb) = run_in_pool(2, &c);
+    for preconditioner in [
+        PreconditionerChoice::BlockJacobi,
+        PreconditionerChoice::Factor,
+    ] {
+        let mut c = RunConfig::default();
+        c.system.n = 1100;
+        c.flow.pe = Some(300.0);
+        c.run.strain = 0.004;
+        c.run.warmup_strain = 0.0;
+        c.run.sample_every = 0.002;
+        c.run.preconditioner = preconditioner;
+        same_for_one_and_two_threads(&c);
+    }
+}
+
+fn same_for_one_and_two_threads(c: &RunConfig) {
+    let (a, pa) = run_in_pool(1, c);
+    let (b, pb) = run_in_pool(2, c);
     assert_eq!(a.rows.len(), 2);
     for (x, y) in a.rows.iter().zip(&b.rows) {
         assert_eq!(x.0, y.0);
@@ -230,8 +241,18 @@ fn short_run(dt_scale: f64) -> (f64, f64) {
 }
 
 fn short_run_with(dt_scale: f64, cg_tolerance: f64) -> (f64, f64) {
+    short_run_preconditioned(dt_scale, cg_tolerance, PreconditionerChoice::Auto)
+}
+
+/// The viscosity of a 2-strain run at Pe 1000, N = 64, and its standard error.
+fn short_run_preconditioned(
+    dt_scale: f64,
+    cg_tolerance: f64,
+    preconditioner: PreconditionerChoice,
+) -> (f64, f64) {
     let mut c = RunConfig::default();
     c.run.cg_tolerance = cg_tolerance;
+    c.run.preconditioner = preconditioner;
     c.system.n = 64;
     c.system.seed = 4;
     c.flow.pe = Some(1000.0);
@@ -283,6 +304,22 @@ fn tightening_the_solver_tolerance_leaves_the_viscosity_unchanged() {
     );
 }
 
+/// The stale-factor preconditioner solves the same equations to the same tolerance as
+/// block Jacobi: the viscosity agrees within the statistical error of the difference (shared
+/// noise, as for the tolerance check above).
+#[test]
+fn the_stale_factor_leaves_the_viscosity_unchanged() {
+    let tol = RunConfig::default().run.cg_tolerance;
+    let (v1, e1) = short_run_preconditioned(1.0, tol, PreconditionerChoice::BlockJacobi);
+    let (v2, e2) = short_run_preconditioned(1.0, tol, PreconditionerChoice::Factor);
+    let combined = (e1 * e1 + e2 * e2).sqrt();
+    assert!(v1 > 0.0 && v2 > 0.0);
+    assert!(
+        (v1 - v2).abs() < 2.0 * combined,
+        "block Jacobi: {v1} ± {e1}; factor: {v2} ± {e2}"
+    );
+}
+
 /// Without background drag the solver projects out the per-component translations
 /// (physics.md §6.3); a short Brownian run must still go through with finite stress.
 #[test]
@@ -301,10 +338,22 @@ fn runs_without_background_drag() {
     assert_eq!(acc.numbers().background_drag_power_fraction, 0.0);
 }
 
-/// A run continued from a snapshot ends bit-identical to one that was never interrupted.
+/// A run continued from a snapshot ends bit-identical to one that was never interrupted,
+/// with either preconditioner. With the stale factor the snapshot falls between two
+/// rebuilds, so the restored run must rebuild the factor of the earlier configuration.
 #[test]
 fn restore_from_snapshot_is_bit_identical() {
+    for preconditioner in [
+        PreconditionerChoice::BlockJacobi,
+        PreconditionerChoice::Factor,
+    ] {
+        restore_is_bit_identical_with(preconditioner);
+    }
+}
+
+fn restore_is_bit_identical_with(preconditioner: PreconditionerChoice) {
     let mut c = RunConfig::default();
+    c.run.preconditioner = preconditioner;
     c.system.n = 64;
     c.flow.pe = Some(100.0);
     c.run.strain = 0.3;
@@ -317,11 +366,21 @@ fn restore_from_snapshot_is_bit_identical() {
     let mut first = Simulation::new(&c).unwrap();
     let mut rec = Record::default();
     // far enough for the Lees–Edwards offset to have moved by much more than the skin
-    while first.strain() < 0.2 {
+    // (and, with the factor, to a step that does not rebuild it: the restored run must then
+    // rebuild the one of the earlier configuration)
+    while first.strain() < 0.2 || first.snapshot().factor.due {
         first.advance(c.run.strain, &mut rec).unwrap();
     }
     let snap = first.snapshot();
     drop(first);
+    if preconditioner == PreconditionerChoice::Factor {
+        assert_eq!(snap.factor.positions.len(), 64);
+        assert!(
+            snap.factor.steps > 0 && !snap.factor.due,
+            "{:?}",
+            snap.factor
+        );
+    }
     let mut second = Simulation::restore(&c, snap).unwrap();
     second.run(&mut rec).unwrap();
     assert_eq!(rec.rows.len(), rec_whole.rows.len());

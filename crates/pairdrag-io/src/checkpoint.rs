@@ -1,22 +1,27 @@
 //! `checkpoint.bin`: the state that lets a run continue bit-identically (design.md §5).
 //!
-//! Layout, all little-endian: magic `PDCKPT02` (`PDCKPT01` files, without radii, still load); the resolved run config as JSON (u64 length +
+//! Layout, all little-endian: magic `PDCKPT03` (`PDCKPT02` files, without the factor block,
+//! and `PDCKPT01` files, also without radii, still load); the resolved run config as JSON (u64 length +
 //! bytes), to refuse a checkpoint of a different config; the number of complete output
 //! segments (u32), of bond rows written (u64) and the wall seconds so far (f64); the simulation [`Snapshot`] (box lengths,
 //! N, positions, radii, solver warm start, strain, time, step, run counters, sampling schedule); the
-//! summary accumulator's series (count, then length + values each); finally an FNV-1a 64
+//! summary accumulator's series (count, then length + values each); the stale-factor
+//! preconditioner's state (positions it was built at, its strain, steps and iterations since,
+//! refresh due as 0/1); finally an FNV-1a 64
 //! checksum of everything before it, so a truncated or damaged file is detected. Floats are
 //! stored as their bit patterns: restoring is exact.
 
 use std::path::Path;
 
-use pairdrag_core::{RunStats, Snapshot};
+use pairdrag_core::{FactorState, RunStats, Snapshot};
 
 use crate::error::IoError;
 use crate::json::write_bytes_atomic;
 
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
-const MAGIC: &[u8; 8] = b"PDCKPT02";
+const MAGIC: &[u8; 8] = b"PDCKPT03";
+/// The layout before the factor block.
+const MAGIC_V2: &[u8; 8] = b"PDCKPT02";
 /// The layout before radii were stored (all radii 1/2).
 const MAGIC_V1: &[u8; 8] = b"PDCKPT01";
 
@@ -118,6 +123,12 @@ pub fn encode_checkpoint(c: &Checkpoint) -> Vec<u8> {
     e.u64(s.solves_since_sample);
     e.u64(c.summary_series.len() as u64);
     c.summary_series.iter().for_each(|v| e.f64s(v));
+    let f = &s.factor;
+    e.v3s(&f.positions);
+    e.f64(f.strain);
+    e.u64(f.steps);
+    e.u64(f.iterations);
+    e.u64(f.due as u64);
     let sum = fnv1a64(&e.0);
     e.u64(sum);
     e.0
@@ -126,7 +137,8 @@ pub fn encode_checkpoint(c: &Checkpoint) -> Vec<u8> {
 pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
     let (body, tail) = bytes.split_at_checked(bytes.len().checked_sub(8)?)?;
     let v1 = body.starts_with(MAGIC_V1);
-    if !(body.starts_with(MAGIC) || v1)
+    let v2 = body.starts_with(MAGIC_V2);
+    if !(body.starts_with(MAGIC) || v1 || v2)
         || u64::from_le_bytes(tail.try_into().ok()?) != fnv1a64(body)
     {
         return None;
@@ -165,9 +177,24 @@ pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
         next_frame: d.f64()?,
         iterations_since_sample: d.u64()?,
         solves_since_sample: d.u64()?,
+        factor: FactorState::default(),
     };
+    let mut snapshot = snapshot;
     let k = d.len()?;
     let summary_series = (0..k).map(|_| d.f64s()).collect::<Option<Vec<_>>>()?;
+    if !(v1 || v2) {
+        snapshot.factor = FactorState {
+            positions: d.v3s()?,
+            strain: d.f64()?,
+            steps: d.u64()?,
+            iterations: d.u64()?,
+            due: match d.u64()? {
+                0 => false,
+                1 => true,
+                _ => return None,
+            },
+        };
+    }
     (d.at == body.len()).then_some(Checkpoint {
         config_json,
         segments,
@@ -225,9 +252,42 @@ mod tests {
                 next_frame: 0.5,
                 iterations_since_sample: 17,
                 solves_since_sample: 2,
+                factor: FactorState {
+                    positions: vec![[0.3, 0.2, 0.1], [2.0, 1.0 / 7.0, 3.0]],
+                    strain: 0.25,
+                    steps: 12,
+                    iterations: 75,
+                    due: true,
+                },
             },
             summary_series: vec![vec![1.5, 2.5], vec![], vec![f64::NAN]],
         }
+    }
+
+    /// The bytes of `c` without the factor block, as `PDCKPT02` wrote them.
+    fn version_2_bytes(c: &Checkpoint) -> Vec<u8> {
+        let mut bytes = encode_checkpoint(c);
+        let block = 8 + 24 * c.snapshot.factor.positions.len() + 4 * 8;
+        let body = bytes.len() - 8;
+        bytes.drain(body - block..body);
+        bytes[..8].copy_from_slice(MAGIC_V2);
+        let body = bytes.len() - 8;
+        let sum = fnv1a64(&bytes[..body]);
+        bytes[body..].copy_from_slice(&sum.to_le_bytes());
+        bytes
+    }
+
+    /// A `PDCKPT02` file (written before the stale factor) loads with no factor: the
+    /// restored run builds one at its first step.
+    #[test]
+    fn version_2_checkpoints_load_without_a_factor() {
+        let c = sample();
+        let back = decode_checkpoint(&version_2_bytes(&c)).expect("a version-2 file loads");
+        assert_eq!(back.snapshot.factor, FactorState::default());
+        let mut expected = c.snapshot.clone();
+        expected.factor = FactorState::default();
+        assert_eq!(back.snapshot, expected);
+        assert_eq!(back.summary_series[0], vec![1.5, 2.5]);
     }
 
     /// A `PDCKPT01` file (written before radii were stored) loads with empty radii, which
@@ -236,7 +296,7 @@ mod tests {
     fn version_1_checkpoints_still_load() {
         let mut c = sample();
         c.snapshot.radii.clear();
-        let mut bytes = encode_checkpoint(&c);
+        let mut bytes = version_2_bytes(&c);
         // drop the (empty) radii block: its u64 length follows the positions
         let at = 8 + 8 + c.config_json.len() + 8 + 8 + 8 + 3 * 8 + 8 + 2 * 3 * 8;
         assert_eq!(bytes[at..at + 8], 0u64.to_le_bytes());
@@ -246,6 +306,7 @@ mod tests {
         let sum = fnv1a64(&bytes[..body]);
         bytes[body..].copy_from_slice(&sum.to_le_bytes());
         let back = decode_checkpoint(&bytes).expect("a version-1 file loads");
+        c.snapshot.factor = FactorState::default();
         assert_eq!(back.snapshot, c.snapshot);
     }
 

@@ -10,8 +10,12 @@ for one pairwise Brownian right-hand side, with
   of 4x4x4 spatial aggregates, and deflation by the k softest exact eigenvectors (k = 50,
   100, 200); with --stale LATER.txt, also the same eigenvectors used on a later state; with
   --coarse, deflation by the uniform translations of spatial aggregates (1^3 ... 6^3 cells)
-  and of greedy clusters over the strongest bonds (cheap coarse spaces: no eigensolve).
-  python3 scripts/solver-study.py STATE.txt [--stale LATER.txt] [--coarse] [--zeta 0.04]
+  and of greedy clusters over the strongest bonds (cheap coarse spaces: no eigensolve); with
+  --stale-factor LATER.txt ..., the sparse factor of the first state's R as the preconditioner
+  of each later state's R (pairdrag's run.preconditioner = "factor"; SuperLU in symmetric
+  mode stands in for faer's Cholesky: the same factor, up to round-off).
+  python3 scripts/solver-study.py STATE.txt [--stale LATER.txt] [--coarse]
+      [--stale-factor LATER.txt ...] [--zeta 0.04]
 Needs numpy and scipy. zeta = background_drag * 6 pi eta a = 0.01 * 4 by default.
 """
 import argparse
@@ -225,6 +229,8 @@ def main():
     ap.add_argument('--stale', help='a later state: deflate it with the first state\'s modes')
     ap.add_argument('--coarse', action='store_true',
                     help='also deflate by translations of aggregates and strong clusters')
+    ap.add_argument('--stale-factor', nargs='+', default=[],
+                    help='later states: precondition them with the first state\'s factor')
     ap.add_argument('--zeta', type=float, default=0.04)
     args = ap.parse_args()
     n, pairs, parts, lengths, strain = load(args.state)
@@ -275,6 +281,18 @@ def main():
             label = "  + deflation by the earlier state's %d modes" % k
             print(f"{label:72s} {'':10s} "
                   f"{deflated_iterations(r2, noise2, jacobi2, modes[:, :k]):10d}")
+    if args.stale_factor:
+        lu = spl.splu(r.tocsc(), permc_spec='MMD_AT_PLUS_A', diag_pivot_thresh=0.0,
+                      options=dict(SymmetricMode=True))
+        print(f"factor of {args.state}: {lu.L.nnz} nonzeros in L")
+        for later in args.stale_factor:
+            n2, pairs2, parts2, _, strain2 = load(later)
+            r2 = resistance(n2, pairs2, args.zeta)
+            det2, noise2 = parts2[:, 3:6].ravel(), brownian_rhs(n2, pairs2, args.zeta, 2)
+            label = f"{later} (strain {strain2 - strain:+.4f}): block Jacobi / stale factor"
+            print(f"{label:72s} {pcg(r2, det2, block_jacobi(r2, n2)):10d} "
+                  f"{pcg(r2, det2, lu.solve):10d} (F_E + F_C), "
+                  f"{pcg(r2, noise2, lu.solve):d} (Brownian)")
 
 
 if __name__ == '__main__':

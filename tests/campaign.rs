@@ -476,12 +476,17 @@ fn dry_run_prices_runs_by_pe_and_bounds_the_wall_time_by_the_longest_run() {
     let o = campaign_with(&file, &out, &["--jobs", "2", "--dry-run"]);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
-    // 500 particles × 60 strain units × (0.027 + 3.5) core-s, in hours
+    // 500 particles × 60 strain units × (0.027 / 1.07 + 3.5 / 3.8) core-s, in hours: the
+    // block-Jacobi table over the stale factor's speed-up (N = 500 uses it)
     let total = number_before(&t, "core-hours (measured");
-    assert!((total - 500.0 * 60.0 * 3.527 / 3600.0).abs() < 0.006, "{t}");
-    // the Pe 10⁴ run alone (29.17 h) is longer than half the total (14.7 h)
+    let expected = 500.0 * 60.0 * (0.027 / 1.07 + 3.5 / 3.8) / 3600.0;
+    assert!((total - expected).abs() < 0.006, "{t}");
+    // the Pe 10⁴ run alone (7.68 h) is longer than half the total (3.9 h)
     let wall = number_before(&t, "h wall");
-    assert!((wall - 500.0 * 60.0 * 3.5 / 3600.0).abs() < 0.006, "{t}");
+    assert!(
+        (wall - 500.0 * 60.0 * 3.5 / 3.8 / 3600.0).abs() < 0.006,
+        "{t}"
+    );
     assert!(!out.exists(), "a dry run writes nothing");
 }
 

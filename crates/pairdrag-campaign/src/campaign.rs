@@ -638,7 +638,8 @@ mod order_tests {
                     n = [500]\n[base.run]\nstrain = 60.0\nwarmup_strain = 10.0\n";
         let c = Campaign::from_toml(text, "w.toml").unwrap();
         let runs: Vec<&RunSpec> = c.runs().iter().collect();
-        let (cheap, dear) = (500.0 * 60.0 * 0.027, 500.0 * 60.0 * 3.5);
+        // the block-Jacobi table over the stale factor's speed-up (N = 500 uses it)
+        let (cheap, dear) = (500.0 * 60.0 * 0.027 / 1.07, 500.0 * 60.0 * 3.5 / 3.8);
         // worker A: dear, cheap, dear; worker B: cheap, dear, cheap
         let wall = scheduled_wall_seconds(&runs, 2);
         assert!((wall - (2.0 * dear + cheap)).abs() < 1e-6, "{wall}");

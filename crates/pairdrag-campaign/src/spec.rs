@@ -76,7 +76,8 @@ use toml::{Table, Value};
 
 /// Measured cost of one particle through one strain unit, in core-seconds, for the default
 /// model (coated, Brownian, squeeze only) at N = 500 and φ = 0.54, by Pe: campaign runs with
-/// 2 jobs on this project's 2-core machine, deflated solver (ARCHITECTURE.md, "Cost
+/// 2 jobs on this project's 2-core machine, block-Jacobi solver with the deflation (runs that
+/// use the stale factor divide it by [`FACTOR_SPEEDUP_BY_PE`]; ARCHITECTURE.md, "Cost
 /// estimates", gives the runs and how the Pe 3000 and 10⁴ values were projected). The cost
 /// falls to Pe 200, then rises ~80× from Pe 1000 to 10⁴: the coats compress to gaps of
 /// ~10⁻⁶ d and the gap, spring and Brownian limits of physics.md §6.4 shorten Δt. Trust it to
@@ -100,18 +101,37 @@ pub const COST_SIZE_EXPONENT: f64 = 0.64;
 /// unit at N = 500 (REPORT.md, session 3). Such runs are priced at Pe 1000.
 pub const STRESS_CONTROL_COST_FACTOR: f64 = 2.5;
 
+/// How much faster a run is with the stale-factor preconditioner than with block Jacobi, by
+/// Pe (N = 500, 1 thread; ARCHITECTURE.md "Solver: the stale Cholesky factor"): Pe 50 and 100
+/// 23.5/27.9 and 13.0/12.2 s per strain unit, Pe 1000 10.1/7.7 (fresh packings,
+/// `scripts/bench-run.sh`); Pe 3000 and 10⁴ 4.66/1.54 and 9.41/2.47 s over a strain window
+/// continued from the melrose2000 checkpoints (`examples/continue_run.rs`). Single
+/// measurements, ±25 %.
+pub const FACTOR_SPEEDUP_BY_PE: [(f64, f64); 5] = [
+    (50.0, 0.84),
+    (100.0, 1.07),
+    (1000.0, 1.31),
+    (3000.0, 3.0),
+    (10000.0, 3.8),
+];
+
 /// [`COST_BY_PE`] at `pe`: log-log interpolation between its points, its end values outside.
 pub fn core_seconds_per_particle_strain(pe: f64) -> f64 {
-    let (first, last) = (COST_BY_PE[0], COST_BY_PE[COST_BY_PE.len() - 1]);
-    // (a NaN Pe, which validation refuses, also gets the first value)
+    log_log_interpolate(&COST_BY_PE, pe)
+}
+
+/// `table` (points (Pe, value), Pe increasing) at `pe`: log-log interpolation between its
+/// points, its end values outside (and for a NaN Pe, which validation refuses, the first).
+fn log_log_interpolate(table: &[(f64, f64)], pe: f64) -> f64 {
+    let (first, last) = (table[0], table[table.len() - 1]);
     if pe.is_nan() || pe <= first.0 {
         return first.1;
     }
     if pe >= last.0 {
         return last.1;
     }
-    let k = COST_BY_PE.partition_point(|&(p, _)| p <= pe);
-    let ((p0, c0), (p1, c1)) = (COST_BY_PE[k - 1], COST_BY_PE[k]);
+    let k = table.partition_point(|&(p, _)| p <= pe);
+    let ((p0, c0), (p1, c1)) = (table[k - 1], table[k]);
     let t = (pe / p0).ln() / (p1 / p0).ln();
     (c0.ln() + t * (c1 / c0).ln()).exp()
 }
@@ -414,8 +434,9 @@ impl Campaign {
     /// N × strain × [`core_seconds_per_particle_strain`](Pe) × (N / 500)^[`COST_SIZE_EXPONENT`],
     /// divided by `run.dt_scale` (the number of steps goes as 1/Δt), times
     /// [`SHEAR_MODES_COST_FACTOR`] with shear modes and [`STRESS_CONTROL_COST_FACTOR`] under
-    /// stress control (priced at Pe 1000). The other laws and switches are priced as the
-    /// default model. It orders runs (largest first) and sizes `--dry-run` estimates.
+    /// stress control (priced at Pe 1000), over [`FACTOR_SPEEDUP_BY_PE`] when the run uses
+    /// the stale factor. The other laws and switches are priced as the default model. It
+    /// orders runs (largest first) and sizes `--dry-run` estimates.
     pub fn estimated_cost(spec: &RunSpec) -> f64 {
         let c = &spec.config;
         let modes = if c.model.shear_modes {
@@ -423,10 +444,16 @@ impl Campaign {
         } else {
             1.0
         };
-        let per_particle = match c.flow.shear_stress {
-            Some(_) => core_seconds_per_particle_strain(1000.0) * STRESS_CONTROL_COST_FACTOR,
-            None => core_seconds_per_particle_strain(c.flow.rate_pe().unwrap_or(1000.0)),
+        let (pe, control) = match c.flow.shear_stress {
+            Some(_) => (1000.0, STRESS_CONTROL_COST_FACTOR),
+            None => (c.flow.rate_pe().unwrap_or(1000.0), 1.0),
         };
+        let speedup = if pairdrag_core::sim::uses_factor(c, spec.particles) {
+            log_log_interpolate(&FACTOR_SPEEDUP_BY_PE, pe)
+        } else {
+            1.0
+        };
+        let per_particle = core_seconds_per_particle_strain(pe) * control / speedup;
         let n = spec.particles as f64;
         n * c.run.strain * per_particle * (n / 500.0).powf(COST_SIZE_EXPONENT) * modes
             / c.run.dt_scale
@@ -1398,7 +1425,14 @@ mod tests {
              flow.pe = 1000.0\n",
         );
         let cost = Campaign::estimated_cost(&c.runs()[0]);
-        // the table's Pe 1000 point at N = 500: 500 × 2 × 0.045
+        // the table's Pe 1000 point at N = 500 (block Jacobi, which "auto" uses above
+        // N = 500 and with shear modes): 500 × 2 × 0.045, over 1.31 with the factor
+        assert!((cost - 45.0 / 1.31).abs() < 1e-9, "{cost}");
+        let c = campaign(
+            "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [500]\n[base]\nrun.strain = 2.0\n\
+             flow.pe = 1000.0\nrun.preconditioner = \"block_jacobi\"\n",
+        );
+        let cost = Campaign::estimated_cost(&c.runs()[0]);
         assert!((cost - 45.0).abs() < 1e-9, "{cost}");
         assert_eq!(c.total_estimated_cost(), cost);
         // halving Δt doubles it, shear modes multiply it
@@ -1428,7 +1462,7 @@ mod tests {
         // stress control: priced at Pe 1000, times the stress-control factor
         let c = campaign(
             "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [500]\n[base]\nrun.strain = 2.0\n\
-             flow.shear_stress = 5000.0\n",
+             flow.shear_stress = 5000.0\nrun.preconditioner = \"block_jacobi\"\n",
         );
         let stress = Campaign::estimated_cost(&c.runs()[0]);
         assert!(
@@ -1449,6 +1483,11 @@ mod tests {
         assert_eq!(core_seconds_per_particle_strain(1.0), 0.040);
         assert_eq!(core_seconds_per_particle_strain(3e4), 3.5);
         assert_eq!(core_seconds_per_particle_strain(f64::NAN), 0.040);
+        // the factor's speed-up between its points: Pe 2000 from 1.31 (1000) and 3.0 (3000)
+        let t = 2f64.ln() / 3f64.ln();
+        let mid = log_log_interpolate(&FACTOR_SPEEDUP_BY_PE, 2000.0);
+        assert!((mid - (1.31f64.ln() + t * (3.0f64 / 1.31).ln()).exp()).abs() < 1e-12);
+        assert_eq!(log_log_interpolate(&FACTOR_SPEEDUP_BY_PE, 1e5), 3.8);
     }
 
     #[test]

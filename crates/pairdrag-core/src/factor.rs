@@ -6,8 +6,9 @@
 //! next (Δt keeps every gap change below 0.1 h), so M = R₀ is close to R: M⁻¹R = I + E with E
 //! small, and PCG needs a handful of iterations where block Jacobi needs hundreds (the soft
 //! modes of the near-isostatic contact network are in R₀ exactly). On a melrose2000 state at
-//! Pe 3000, N = 500 (scripts/solver-study.py states), a factor 10⁻⁴ strain old takes 4
-//! iterations to 10⁻⁶, 10⁻³ old 10, against ~1100 for block Jacobi. The three uniform
+//! Pe 3000, N = 500, a factor 10⁻⁴ strain old takes 4 iterations to 10⁻⁶, 10⁻³ old 10,
+//! against ~710 for block Jacobi (`scripts/solver-study.py STATE --stale-factor LATER…`,
+//! performance REPORT.md "Session 7"). The three uniform
 //! translations need no deflation: R W = ζ W = R₀ W for every R, so M⁻¹R W = W.
 //!
 //! faer's supernodal LLᵀ with its AMD ordering, always sequential (`Par::Seq`): the factor,

@@ -1255,13 +1255,15 @@ enum Out {
 
 /// Verlet-list range: the largest contact distance 2a_max plus cutoff and skin.
 /// The cost of building the stale factor in units of one CG iteration preconditioned by it
-/// (two triangular solves and a product R·p): at N = 500 on melrose2000 states the symbolic
-/// and numeric factorisation took 1.4–5.6 and 7.9–9.6 ms against 0.38 ms for the solves
-/// (the `faerproto` measurement in ARCHITECTURE.md).
+/// (two triangular solves and a product R·p). At N = 500 the build over one application
+/// measured 25 on melrose2000 states with the other core busy (9.5–15 ms against 0.38 ms) and
+/// 58 on a fresh packing (`cargo bench -p pairdrag-core --bench factor`: 10.6 ms against
+/// 0.18 ms). The mean cost per step is flat near the optimum of the rule: 60 instead of 30
+/// ran the same Pe 10⁴ window in 2.25–3.06 s against 2.47–2.91 s (27 builds against 43).
 const FACTOR_COST_IN_ITERATIONS: u64 = 30;
 
 /// Whether `run.preconditioner` means the stale factor for a run of `n` particles.
-fn uses_factor(cfg: &RunConfig, n: usize) -> bool {
+pub fn uses_factor(cfg: &RunConfig, n: usize) -> bool {
     use crate::config::{PreconditionerChoice, FACTOR_AUTO_MAX_PARTICLES};
     let applies = !cfg.model.shear_modes && cfg.model.background_drag > 0.0;
     match cfg.run.preconditioner {

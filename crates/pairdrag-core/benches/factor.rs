@@ -1,0 +1,57 @@
+//! The stale-factor preconditioner's two costs (ARCHITECTURE.md "Solver: the stale Cholesky
+//! factor"): building L Lᵀ = R (symbolic + numeric, faer supernodal, AMD) and applying it
+//! (two triangular solves), on the resistance of a fresh random packing at φ = 0.54 (coated
+//! law, background drag 0.01·6πηa), 1 thread, best of several. Also the stored values of L.
+//!   cargo bench -p pairdrag-core --bench factor
+//! The build over the application is what the rebuild rule counts as the build's cost
+//! (`FACTOR_COST_IN_ITERATIONS` in sim.rs, in preconditioned iterations).
+
+use pairdrag_core::config::RunConfig;
+use pairdrag_core::factor::ResistanceFactor;
+use pairdrag_core::laws::PairLaw;
+use pairdrag_core::neighbours::build_verlet_list;
+use pairdrag_core::resistance::{BackgroundDrag, PairSet, Resistance};
+use pairdrag_core::LeesEdwardsBox;
+use std::time::Instant;
+
+fn best_of(reps: usize, mut f: impl FnMut()) -> f64 {
+    (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn main() {
+    for n in [500usize, 1000, 2000] {
+        let l = pairdrag_core::units::cubic_box_length(n, 0.54);
+        let pos = pairdrag_core::init::random_packing(&vec![0.5; n], [l; 3], 0.005, 1).unwrap();
+        let b = LeesEdwardsBox::new([l; 3]);
+        let law = PairLaw::from_model(&RunConfig::default().model);
+        let list = build_verlet_list(&b, &pos, 1.35);
+        let mut ps = PairSet::default();
+        ps.update(&list, &b, &pos, &vec![0.5; n], &law);
+        let drag = BackgroundDrag::new(&vec![0.5; n], 0.01, false);
+        let op = Resistance {
+            pairs: &ps,
+            drag: &drag,
+        };
+        let build = best_of(5, || {
+            ResistanceFactor::new(&op).unwrap();
+        });
+        let mut factor = ResistanceFactor::new(&op).unwrap();
+        let mut v: Vec<[f64; 3]> = (0..n).map(|k| [(k as f64).sin(), 1.0, 0.5]).collect();
+        let apply = best_of(20, || factor.solve_in_place(&mut v));
+        println!(
+            "N = {n:5}: {} pairs, L {} values ({:.1} MB), build {:7.2} ms, apply {:6.3} ms, build/apply {:5.1}",
+            ps.pairs.len(),
+            factor.factor_values(),
+            factor.factor_values() as f64 * 8e-6,
+            build * 1e3,
+            apply * 1e3,
+            build / apply
+        );
+    }
+}

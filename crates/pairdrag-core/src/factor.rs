@@ -151,7 +151,7 @@ impl ResistanceFactor {
 
     /// v ← R₀⁻¹ v (two sparse triangular solves).
     pub fn solve_in_place(&mut self, v: &mut [V3]) {
-        debug_assert_eq!(3 * v.len(), self.rhs.len());
+        assert_eq!(3 * v.len(), self.rhs.len(), "unknowns of the factor");
         for (dst, src) in self.rhs.chunks_exact_mut(3).zip(v.iter()) {
             dst.copy_from_slice(src);
         }

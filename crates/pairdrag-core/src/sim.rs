@@ -153,9 +153,9 @@ pub struct FactorState {
     /// Positions at the step the factor was built (empty: no factor yet).
     pub positions: Vec<V3>,
     pub strain: f64,
-    /// Accepted steps since, and CG iterations in them.
+    /// Accepted steps since, and the sum over them of each step's CG iterations per solve.
     pub steps: u64,
-    pub iterations: u64,
+    pub iterations_per_solve: f64,
     /// Rebuild before the next step's solves.
     pub due: bool,
 }
@@ -250,8 +250,9 @@ pub struct Simulation {
     use_factor: bool,
     factor: Option<ResistanceFactor>,
     factor_state: FactorState,
-    /// CG iterations of the step being taken (all its solves and attempts).
+    /// CG iterations and solves of the step being taken (all its attempts).
     step_iterations: u64,
+    step_solves: u64,
     /// Factors built since the simulation was built or restored (measurement only).
     factorizations: u64,
     times: StageTimes,
@@ -395,6 +396,7 @@ impl Simulation {
             factor: None,
             factor_state: FactorState::default(),
             step_iterations: 0,
+            step_solves: 0,
             factorizations: 0,
             cfg: cfg.clone(),
         })
@@ -452,7 +454,8 @@ impl Simulation {
         // the list must see the images at the snapshot's Lees–Edwards offset
         sim.list = build_verlet_list(&sim.le_box(sim.strain), &sim.pos, sim.list.range);
         sim.tracker.reset(sim.strain);
-        if sim.use_factor && snap.factor.positions.len() == sim.pos.len() {
+        // (a factor due for a rebuild is built at the first step instead)
+        if sim.use_factor && snap.factor.positions.len() == sim.pos.len() && !snap.factor.due {
             // the pairs within the cutoff, in (i, j) order, do not depend on which complete
             // list found them: this is the factor the interrupted run was using
             let origin = &snap.factor.positions;
@@ -495,21 +498,23 @@ impl Simulation {
             positions: self.pos.clone(),
             strain: self.strain,
             steps: 0,
-            iterations: 0,
+            iterations_per_solve: 0.0,
             due: false,
         };
         Ok(())
     }
 
-    /// After an accepted step that took `w` CG iterations, s steps and W iterations (this
-    /// one included) since the factor was built: rebuild when w·s > C + W, i.e. when this
-    /// step cost more than the average step since the build, the build's cost C included.
-    /// While the iterations grow with the factor's age, that average is smallest there (the
-    /// rule of replacement at the minimum mean cost). C = [`FACTOR_COST_IN_ITERATIONS`].
-    fn refresh_rule(state: &mut FactorState, w: u64) {
+    /// After an accepted step whose solves took w CG iterations each on average, s steps and
+    /// W = Σ w (this one included) since the factor was built: rebuild when w·s > C + W, i.e.
+    /// when this step cost more than the average step since the build, the build's cost C
+    /// included. While the iterations grow with the factor's age, that average is smallest
+    /// there (the rule of replacement at the minimum mean cost). Per solve, so that sampling
+    /// steps (four solves instead of two) and halved attempts do not look staler.
+    /// C = [`FACTOR_COST_PER_SOLVE`].
+    fn refresh_rule(state: &mut FactorState, w: f64) {
         state.steps += 1;
-        state.iterations += w;
-        state.due = w * state.steps > FACTOR_COST_IN_ITERATIONS + state.iterations;
+        state.iterations_per_solve += w;
+        state.due = w * state.steps as f64 > FACTOR_COST_PER_SOLVE + state.iterations_per_solve;
     }
 
     pub fn config(&self) -> &RunConfig {
@@ -761,6 +766,7 @@ impl Simulation {
         self.stats.solves += 1;
         self.stats.cg_iterations += st.iterations as u64;
         self.step_iterations += st.iterations as u64;
+        self.step_solves += 1;
         self.solves_since_sample += 1;
         self.iterations_since_sample += st.iterations as u64;
         Ok(())
@@ -1083,10 +1089,11 @@ impl Simulation {
             self.time += dt;
             self.step += 1;
             self.stats.steps = self.step;
-            if self.factor.is_some() {
-                Self::refresh_rule(&mut self.factor_state, self.step_iterations);
+            if self.factor.is_some() && self.step_solves > 0 {
+                let per_solve = self.step_iterations as f64 / self.step_solves as f64;
+                Self::refresh_rule(&mut self.factor_state, per_solve);
             }
-            self.step_iterations = 0;
+            (self.step_iterations, self.step_solves) = (0, 0);
             let counts = &mut self.dt_limits;
             match (halvings > 0, clipped, choice.limit) {
                 (true, _, _) => counts.halved += 1,
@@ -1253,14 +1260,15 @@ enum Out {
     U0E,
 }
 
-/// Verlet-list range: the largest contact distance 2a_max plus cutoff and skin.
 /// The cost of building the stale factor in units of one CG iteration preconditioned by it
-/// (two triangular solves and a product R·p). At N = 500 the build over one application
-/// measured 25 on melrose2000 states with the other core busy (9.5–15 ms against 0.38 ms) and
-/// 58 on a fresh packing (`cargo bench -p pairdrag-core --bench factor`: 10.6 ms against
-/// 0.18 ms). The mean cost per step is flat near the optimum of the rule: 60 instead of 30
-/// ran the same Pe 10⁴ window in 2.25–3.06 s against 2.47–2.91 s (27 builds against 43).
-const FACTOR_COST_IN_ITERATIONS: u64 = 30;
+/// (two triangular solves and a product R·p) in each of a plain step's two solves, i.e. the
+/// build's cost over twice an iteration's. At N = 500 the build over one application of the
+/// factor measured 25–39 on melrose2000 states with the other core busy (9.5–15 ms against
+/// 0.38 ms) and 58 on a fresh packing (`cargo bench -p pairdrag-core --bench factor`:
+/// 10.6 ms against 0.18 ms; an iteration also does R·p, so somewhat less per iteration),
+/// i.e. 12–29 here. The mean cost per step is flat near the optimum of the rule: twice this
+/// value ran the same Pe 10⁴ window in 2.25–3.06 s against 2.47–2.91 s (27 builds against 43).
+const FACTOR_COST_PER_SOLVE: f64 = 15.0;
 
 /// Whether `run.preconditioner` means the stale factor for a run of `n` particles.
 pub fn uses_factor(cfg: &RunConfig, n: usize) -> bool {
@@ -1273,6 +1281,7 @@ pub fn uses_factor(cfg: &RunConfig, n: usize) -> bool {
     }
 }
 
+/// Verlet-list range: the largest contact distance 2a_max plus cutoff and skin.
 pub fn list_range(cfg: &RunConfig, radii: &[f64]) -> f64 {
     let a_max = radii.iter().copied().fold(crate::laws::RADIUS, f64::max);
     2.0 * a_max + cfg.model.cutoff + cfg.run.neighbour_skin
@@ -1372,29 +1381,28 @@ mod tests {
         }
     }
 
-    /// run.dt_scale multiplies the chosen step whichever limit binds, and leaves the choice of
-    /// the binding limit alone; 1 is the plain controller.
-    /// Rebuild when a step costs more than the mean step since the build, the build (30
-    /// iterations) included: steps of 3, 3, 5, 5, 15 iterations give means (30 + W)/s of
-    /// 33, 18, 13.7, 11.5, 12.2 after each; only the fifth (15·5 = 75 > 30 + 31) asks for it.
+    /// Rebuild when a step costs more than the mean step since the build, the build (15
+    /// iterations per solve) included: steps of 1.5, 1.5, 2.5, 2.5, 7.5 iterations per solve
+    /// give means (15 + W)/s of 16.5, 9, 6.83, 5.75, 6.1 after each; only the fifth
+    /// (7.5·5 = 37.5 > 15 + 15.5) asks for it.
     #[test]
     fn the_factor_is_rebuilt_at_the_minimum_mean_cost() {
-        assert_eq!(FACTOR_COST_IN_ITERATIONS, 30);
+        assert_eq!(FACTOR_COST_PER_SOLVE, 15.0);
         let mut state = FactorState::default();
         let mut due = Vec::new();
-        for w in [3, 3, 5, 5, 15] {
+        for w in [1.5, 1.5, 2.5, 2.5, 7.5] {
             Simulation::refresh_rule(&mut state, w);
             due.push(state.due);
         }
         assert_eq!(due, [false, false, false, false, true]);
-        assert_eq!((state.steps, state.iterations), (5, 31));
+        assert_eq!((state.steps, state.iterations_per_solve), (5, 15.5));
         // a step exactly at the mean does not
         let mut at_mean = FactorState {
             steps: 2,
-            iterations: 10,
+            iterations_per_solve: 5.0,
             ..Default::default()
         };
-        Simulation::refresh_rule(&mut at_mean, 20); // 20·3 = 60 = 30 + 30
+        Simulation::refresh_rule(&mut at_mean, 10.0); // 10·3 = 30 = 15 + 15
         assert!(!at_mean.due);
     }
 
@@ -1402,7 +1410,7 @@ mod tests {
     /// FACTOR_AUTO_MAX_PARTICLES, block Jacobi otherwise; "factor" with shear modes is a
     /// config error naming the key.
     #[test]
-    fn auto_picks_the_factor_where_it_pays() {
+    fn auto_picks_the_factor_for_squeeze_mode_up_to_500_particles() {
         use crate::config::{PreconditionerChoice, FACTOR_AUTO_MAX_PARTICLES};
         let mut c = RunConfig::default();
         assert_eq!(c.run.preconditioner, PreconditionerChoice::Auto);
@@ -1438,6 +1446,8 @@ mod tests {
         assert_eq!(back, f);
     }
 
+    /// run.dt_scale multiplies the chosen step whichever limit binds, and leaves the choice of
+    /// the binding limit alone; 1 is the plain controller.
     #[test]
     fn dt_scale_multiplies_every_limit() {
         let mut cfg = RunConfig::default();

@@ -340,18 +340,17 @@ fn runs_without_background_drag() {
 
 /// A run continued from a snapshot ends bit-identical to one that was never interrupted,
 /// with either preconditioner. With the stale factor the snapshot falls between two
-/// rebuilds, so the restored run must rebuild the factor of the earlier configuration.
+/// rebuilds, so the restored run must rebuild the factor of the earlier configuration; or
+/// just before a rebuild, which the restored run must then do at its first step.
 #[test]
 fn restore_from_snapshot_is_bit_identical() {
-    for preconditioner in [
-        PreconditionerChoice::BlockJacobi,
-        PreconditionerChoice::Factor,
-    ] {
-        restore_is_bit_identical_with(preconditioner);
-    }
+    restore_is_bit_identical_with(PreconditionerChoice::BlockJacobi, false);
+    restore_is_bit_identical_with(PreconditionerChoice::Factor, false);
+    restore_is_bit_identical_with(PreconditionerChoice::Factor, true);
 }
 
-fn restore_is_bit_identical_with(preconditioner: PreconditionerChoice) {
+/// `due`: snapshot at a step after which the factor is to be rebuilt.
+fn restore_is_bit_identical_with(preconditioner: PreconditionerChoice, due: bool) {
     let mut c = RunConfig::default();
     c.run.preconditioner = preconditioner;
     c.system.n = 64;
@@ -366,23 +365,27 @@ fn restore_is_bit_identical_with(preconditioner: PreconditionerChoice) {
     let mut first = Simulation::new(&c).unwrap();
     let mut rec = Record::default();
     // far enough for the Lees–Edwards offset to have moved by much more than the skin
-    // (and, with the factor, to a step that does not rebuild it: the restored run must then
-    // rebuild the one of the earlier configuration)
-    while first.strain() < 0.2 || first.snapshot().factor.due {
+    // (and, with the factor, to a step with the rebuild flag as asked)
+    let factor = preconditioner == PreconditionerChoice::Factor;
+    while first.strain() < 0.2 || (factor && first.snapshot().factor.due != due) {
         first.advance(c.run.strain, &mut rec).unwrap();
     }
     let snap = first.snapshot();
     drop(first);
-    if preconditioner == PreconditionerChoice::Factor {
+    if factor {
         assert_eq!(snap.factor.positions.len(), 64);
         assert!(
-            snap.factor.steps > 0 && !snap.factor.due,
+            snap.factor.steps > 0 && snap.factor.due == due,
             "{:?}",
             snap.factor
         );
     }
     let mut second = Simulation::restore(&c, snap).unwrap();
     second.run(&mut rec).unwrap();
+    if factor {
+        // the restored factor, and rebuilds after it
+        assert!(second.factorizations() > 1, "{}", second.factorizations());
+    }
     assert_eq!(rec.rows.len(), rec_whole.rows.len());
     for (x, y) in rec.rows.iter().zip(&rec_whole.rows) {
         assert_eq!(x.1.map(f64::to_bits), y.1.map(f64::to_bits));

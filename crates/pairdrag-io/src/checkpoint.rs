@@ -1,13 +1,14 @@
 //! `checkpoint.bin`: the state that lets a run continue bit-identically (design.md §5).
 //!
-//! Layout, all little-endian: magic `PDCKPT03` (`PDCKPT02` files, without the factor block,
-//! and `PDCKPT01` files, also without radii, still load); the resolved run config as JSON (u64 length +
+//! Layout, all little-endian: magic `PDCKPT04` (`PDCKPT03` files, whose factor block counts
+//! CG iterations per step, `PDCKPT02` files, without the factor block, and `PDCKPT01`
+//! files, also without radii, still load); the resolved run config as JSON (u64 length +
 //! bytes), to refuse a checkpoint of a different config; the number of complete output
 //! segments (u32), of bond rows written (u64) and the wall seconds so far (f64); the simulation [`Snapshot`] (box lengths,
 //! N, positions, radii, solver warm start, strain, time, step, run counters, sampling schedule); the
 //! summary accumulator's series (count, then length + values each); the stale-factor
-//! preconditioner's state (positions it was built at, its strain, steps and iterations since,
-//! refresh due as 0/1); finally an FNV-1a 64
+//! preconditioner's state (positions it was built at, its strain, steps since and the sum of
+//! their CG iterations per solve, refresh due as 0/1); finally an FNV-1a 64
 //! checksum of everything before it, so a truncated or damaged file is detected. Floats are
 //! stored as their bit patterns: restoring is exact.
 
@@ -19,7 +20,9 @@ use crate::error::IoError;
 use crate::json::write_bytes_atomic;
 
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
-const MAGIC: &[u8; 8] = b"PDCKPT03";
+const MAGIC: &[u8; 8] = b"PDCKPT04";
+/// The factor block's iteration count as a u64 sum of iterations per step (commit 6f1ffef).
+const MAGIC_V3: &[u8; 8] = b"PDCKPT03";
 /// The layout before the factor block.
 const MAGIC_V2: &[u8; 8] = b"PDCKPT02";
 /// The layout before radii were stored (all radii 1/2).
@@ -127,7 +130,7 @@ pub fn encode_checkpoint(c: &Checkpoint) -> Vec<u8> {
     e.v3s(&f.positions);
     e.f64(f.strain);
     e.u64(f.steps);
-    e.u64(f.iterations);
+    e.f64(f.iterations_per_solve);
     e.u64(f.due as u64);
     let sum = fnv1a64(&e.0);
     e.u64(sum);
@@ -138,7 +141,8 @@ pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
     let (body, tail) = bytes.split_at_checked(bytes.len().checked_sub(8)?)?;
     let v1 = body.starts_with(MAGIC_V1);
     let v2 = body.starts_with(MAGIC_V2);
-    if !(body.starts_with(MAGIC) || v1 || v2)
+    let v3 = body.starts_with(MAGIC_V3);
+    if !(body.starts_with(MAGIC) || v1 || v2 || v3)
         || u64::from_le_bytes(tail.try_into().ok()?) != fnv1a64(body)
     {
         return None;
@@ -187,7 +191,8 @@ pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
             positions: d.v3s()?,
             strain: d.f64()?,
             steps: d.u64()?,
-            iterations: d.u64()?,
+            // version 3 counted per step, with two solves in a plain step
+            iterations_per_solve: if v3 { d.u64()? as f64 / 2.0 } else { d.f64()? },
             due: match d.u64()? {
                 0 => false,
                 1 => true,
@@ -256,7 +261,7 @@ mod tests {
                     positions: vec![[0.3, 0.2, 0.1], [2.0, 1.0 / 7.0, 3.0]],
                     strain: 0.25,
                     steps: 12,
-                    iterations: 75,
+                    iterations_per_solve: 37.5,
                     due: true,
                 },
             },
@@ -275,6 +280,24 @@ mod tests {
         let sum = fnv1a64(&bytes[..body]);
         bytes[body..].copy_from_slice(&sum.to_le_bytes());
         bytes
+    }
+
+    /// A `PDCKPT03` file (iterations per step as a u64) loads with them halved: two solves in
+    /// a plain step.
+    #[test]
+    fn version_3_checkpoints_load_with_iterations_per_solve() {
+        let c = sample();
+        let mut bytes = encode_checkpoint(&c);
+        // the f64 after the factor's positions, strain and steps, before `due` and the sum
+        let at = bytes.len() - 8 - 8 - 8;
+        assert_eq!(bytes[at..at + 8], 37.5f64.to_bits().to_le_bytes());
+        bytes[at..at + 8].copy_from_slice(&75u64.to_le_bytes());
+        bytes[..8].copy_from_slice(MAGIC_V3);
+        let body = bytes.len() - 8;
+        let sum = fnv1a64(&bytes[..body]);
+        bytes[body..].copy_from_slice(&sum.to_le_bytes());
+        let back = decode_checkpoint(&bytes).expect("a version-3 file loads");
+        assert_eq!(back.snapshot, c.snapshot);
     }
 
     /// A `PDCKPT02` file (written before the stale factor) loads with no factor: the

@@ -5,23 +5,15 @@
 //! The fresh packing has fewer contacts than a sheared state, so the iteration counts are
 //! lower than in runs; the cost per iteration is what this measures.
 
-use pairdrag_core::config::RunConfig;
-use pairdrag_core::laws::PairLaw;
-use pairdrag_core::neighbours::build_verlet_list;
-use pairdrag_core::resistance::{BackgroundDrag, PairSet, Resistance};
+mod common;
+
+use pairdrag_core::resistance::{BackgroundDrag, Resistance};
 use pairdrag_core::solve::{solve, CgWorkspace};
-use pairdrag_core::LeesEdwardsBox;
 use std::time::Instant;
 
 fn main() {
     for n in [2000usize, 8000, 16000] {
-        let l = pairdrag_core::units::cubic_box_length(n, 0.54);
-        let pos = pairdrag_core::init::random_packing(&vec![0.5; n], [l; 3], 0.005, 1).unwrap();
-        let b = LeesEdwardsBox::new([l; 3]);
-        let law = PairLaw::from_model(&RunConfig::default().model);
-        let list = build_verlet_list(&b, &pos, 1.35);
-        let mut ps = PairSet::default();
-        ps.update(&list, &b, &pos, &vec![0.5; n], &law);
+        let mut ps = common::packing_pairs(n);
         let mut rhs = vec![[0.0; 3]; n];
         ps.deterministic_forcing(1000.0, &mut rhs);
         let drag = BackgroundDrag::new(&vec![0.5; n], 0.01, false);

@@ -6,12 +6,10 @@
 //! The build over the application is what the rebuild rule counts as the build's cost
 //! (`FACTOR_COST_PER_SOLVE` in sim.rs, in preconditioned iterations per solve of a step).
 
-use pairdrag_core::config::RunConfig;
+mod common;
+
 use pairdrag_core::factor::ResistanceFactor;
-use pairdrag_core::laws::PairLaw;
-use pairdrag_core::neighbours::build_verlet_list;
-use pairdrag_core::resistance::{BackgroundDrag, PairSet, Resistance};
-use pairdrag_core::LeesEdwardsBox;
+use pairdrag_core::resistance::{BackgroundDrag, Resistance};
 use std::time::Instant;
 
 fn best_of(reps: usize, mut f: impl FnMut()) -> f64 {
@@ -26,13 +24,7 @@ fn best_of(reps: usize, mut f: impl FnMut()) -> f64 {
 
 fn main() {
     for n in [500usize, 1000, 2000] {
-        let l = pairdrag_core::units::cubic_box_length(n, 0.54);
-        let pos = pairdrag_core::init::random_packing(&vec![0.5; n], [l; 3], 0.005, 1).unwrap();
-        let b = LeesEdwardsBox::new([l; 3]);
-        let law = PairLaw::from_model(&RunConfig::default().model);
-        let list = build_verlet_list(&b, &pos, 1.35);
-        let mut ps = PairSet::default();
-        ps.update(&list, &b, &pos, &vec![0.5; n], &law);
+        let ps = common::packing_pairs(n);
         let drag = BackgroundDrag::new(&vec![0.5; n], 0.01, false);
         let op = Resistance {
             pairs: &ps,

@@ -3,12 +3,10 @@
 //!   cargo bench -p pairdrag-core --bench matvec
 //! Prints ns per product and per particle.
 
-use pairdrag_core::config::RunConfig;
-use pairdrag_core::laws::PairLaw;
-use pairdrag_core::neighbours::build_verlet_list;
+mod common;
+
 use pairdrag_core::resistance::{BackgroundDrag, PairSet, Resistance};
 use pairdrag_core::vec3::V3;
-use pairdrag_core::LeesEdwardsBox;
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -85,13 +83,7 @@ fn main() {
         .unwrap();
     pool.install(|| {
         for n in [500usize, 2000] {
-            let l = pairdrag_core::units::cubic_box_length(n, 0.54);
-            let pos = pairdrag_core::init::random_packing(&vec![0.5; n], [l; 3], 0.005, 1).unwrap();
-            let b = LeesEdwardsBox::new([l; 3]);
-            let law = PairLaw::from_model(&RunConfig::default().model);
-            let list = build_verlet_list(&b, &pos, 1.35);
-            let mut ps = PairSet::default();
-            ps.update(&list, &b, &pos, &vec![0.5; pos.len()], &law);
+            let ps = common::packing_pairs(n);
             let op = Resistance {
             pairs: &ps,
             drag: &BackgroundDrag::uniform(ps.n_particles(), 0.04),

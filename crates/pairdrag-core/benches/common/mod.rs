@@ -1,0 +1,18 @@
+//! Shared by the solver benches: the squeeze pair set of a fresh random packing of n equal
+//! spheres at φ = 0.54 (coated law, list range 1.35 d, packing seed 1).
+use pairdrag_core::config::RunConfig;
+use pairdrag_core::laws::PairLaw;
+use pairdrag_core::neighbours::build_verlet_list;
+use pairdrag_core::resistance::PairSet;
+use pairdrag_core::LeesEdwardsBox;
+
+pub fn packing_pairs(n: usize) -> PairSet {
+    let l = pairdrag_core::units::cubic_box_length(n, 0.54);
+    let pos = pairdrag_core::init::random_packing(&vec![0.5; n], [l; 3], 0.005, 1).unwrap();
+    let b = LeesEdwardsBox::new([l; 3]);
+    let law = PairLaw::from_model(&RunConfig::default().model);
+    let list = build_verlet_list(&b, &pos, 1.35);
+    let mut ps = PairSet::default();
+    ps.update(&list, &b, &pos, &vec![0.5; n], &law);
+    ps
+}

@@ -1,6 +1,7 @@
 //! Preconditioned conjugate gradients for R u = b (physics.md §6.3): block-Jacobi
-//! preconditioner (inverse 3×3 diagonal blocks), warm start from the caller's u, stop at
-//! ‖r‖ ≤ tol·‖b‖. Without background drag R has zero modes; then the right-hand side and
+//! preconditioner (inverse 3×3 diagonal blocks), or a sparse Cholesky factor of R at an
+//! earlier configuration ([`Preconditioner::Factor`], `crate::factor`), warm start from the
+//! caller's u, stop at ‖r‖ ≤ tol·‖b‖. Without background drag R has zero modes; then the right-hand side and
 //! every iterate are projected to zero mean velocity on each connected component of the drag
 //! graph (the ζ → 0⁺ limit; an isolated particle gets u = 0).
 //!

@@ -519,16 +519,21 @@ mod tests {
         assert!(st2.iterations <= 2, "{st2:?}");
     }
 
+    /// Relative distance ‖a − b‖ / ‖b‖.
+    fn distance(a: &[V3], b: &[V3]) -> f64 {
+        let d: f64 = a
+            .iter()
+            .zip(b)
+            .map(|(p, q)| dot(sub(*p, *q), sub(*p, *q)))
+            .sum();
+        (d / b.iter().map(|q| dot(*q, *q)).sum::<f64>()).sqrt()
+    }
+
     /// Relative residual ‖R x − b‖ / ‖b‖.
     fn residual(op: &Resistance, x: &[V3], b: &[V3]) -> f64 {
         let mut rx = vec![[0.0; 3]; x.len()];
         op.apply(x, &mut rx);
-        let err: f64 = rx
-            .iter()
-            .zip(b)
-            .map(|(a, c)| dot(sub(*a, *c), sub(*a, *c)))
-            .sum();
-        (err / b.iter().map(|v| dot(*v, *v)).sum::<f64>()).sqrt()
+        distance(&rx, b)
     }
 
     /// A dense random packing (φ = 0.54, coated law; every second sphere of radius
@@ -650,27 +655,10 @@ mod tests {
             PLAIN,
         )
         .unwrap();
-        let error = |x: &[V3]| {
-            let d: f64 = x
-                .iter()
-                .zip(&reference)
-                .map(|(p, r)| dot(sub(*p, *r), sub(*p, *r)))
-                .sum();
-            (d / reference.iter().map(|r| dot(*r, *r)).sum::<f64>()).sqrt()
-        };
+        let error = |x: &[V3]| distance(x, &reference);
         let (e_plain, e_deflated) = (error(&plain), error(&deflated));
         // measured: plain 1.3e-3, deflated 1.2e-4
         assert!(e_deflated <= e_plain, "{e_deflated} > {e_plain}");
-    }
-
-    /// Relative distance ‖a − b‖ / ‖b‖.
-    fn distance(a: &[V3], b: &[V3]) -> f64 {
-        let d: f64 = a
-            .iter()
-            .zip(b)
-            .map(|(p, q)| dot(sub(*p, *q), sub(*p, *q)))
-            .sum();
-        (d / b.iter().map(|q| dot(*q, *q)).sum::<f64>()).sqrt()
     }
 
     #[test]

@@ -9,8 +9,14 @@
 //! units with the full campaign's 10 of warm-up; `campaigns/melrose-reduced.toml`, which says
 //! why not shorter) and checks its headline numbers against the committed full campaign
 //! (`results/reports/melrose2000/analysis.json`): σxy/Pe, N₁/Pe and the contact coordination
-//! within 3 combined standard errors (the reduced side's error is its replicas' spread), and
-//! the signs that the paper's claims rest on (N₁ < 0 and thickening between the two Pe).
+//! within 3 combined standard errors, and the signs that the paper's claims rest on (N₁ < 0
+//! and thickening between the two Pe).
+//!
+//! Each side's standard error is the larger of two estimates of the error of its replica mean
+//! (see [`standard_error`]): the replicas' spread, which three runs can make far too small
+//! (session 7: three Pe 1000 replicas agreed to ±0.30 while each run's own batch-means error
+//! was 1–2), and the runs' mean batch-means error over √n, which short windows make too small
+//! (session 5). Decided, and written into ARCHITECTURE.md, before the check's next run.
 
 use std::path::Path;
 use std::process::Command;
@@ -26,6 +32,31 @@ fn estimate(point: &serde_json::Value, key: &str) -> (f64, f64) {
         s["mean"].as_f64().unwrap_or_else(|| panic!("no {key}")),
         s["err"].as_f64().unwrap_or(0.0),
     )
+}
+
+/// The standard error of a grid point's replica mean of `key`:
+/// max(SE_spread, mean_i(SE_i)/√n), where SE_spread is the point's own error (the spread of
+/// its n replicas; for n = 1 the run's batch-means error) and SE_i the batch-means error of
+/// run i, read from the analysis' `runs` list.
+fn standard_error(analysis: &serde_json::Value, point: &serde_json::Value, key: &str) -> f64 {
+    let spread = estimate(point, key).1;
+    let ids: Vec<&str> = point["runs"]
+        .as_array()
+        .expect("a point lists its runs")
+        .iter()
+        .map(|id| id.as_str().expect("run id"))
+        .collect();
+    let per_run: Vec<f64> = analysis["runs"]
+        .as_array()
+        .expect("the analysis lists its runs")
+        .iter()
+        .filter(|r| ids.contains(&r["id"].as_str().unwrap_or("")))
+        .map(|r| r["scalars"][key]["err"].as_f64().unwrap_or(0.0))
+        .collect();
+    assert_eq!(per_run.len(), ids.len(), "{key}: a run of {ids:?} is missing");
+    let n = per_run.len() as f64;
+    let batch_means = per_run.iter().sum::<f64>() / n / n.sqrt();
+    spread.max(batch_means)
 }
 
 fn point_at(analysis: &serde_json::Value, pe: f64) -> Option<serde_json::Value> {
@@ -69,8 +100,8 @@ fn reduced_campaign_stays_within_the_full_campaigns_error_bars() {
         });
         let reduced = point_at(&ours, pe).expect("reduced point");
         for key in ["viscosity", "n1_over_pe", "contact_coordination"] {
-            let (a, ea) = estimate(&reduced, key);
-            let (b, eb) = estimate(&full, key);
+            let (a, ea) = (estimate(&reduced, key).0, standard_error(&ours, &reduced, key));
+            let (b, eb) = (estimate(&full, key).0, standard_error(&reference, &full, key));
             let sigma = (ea * ea + eb * eb).sqrt();
             println!("Pe {pe} {key}: reduced {a:.4} ± {ea:.4}, full {b:.4} ± {eb:.4}");
             assert!(

@@ -1,12 +1,13 @@
 //! Shared by the solver-study examples: a run folder's config and checkpointed state.
 use pairdrag_core::config::RunConfig;
-use pairdrag_core::sim::Simulation;
+use pairdrag_core::sim::{Simulation, Snapshot};
 use std::path::Path;
 
-/// The run's simulation restored from `checkpoint.bin` with the config of `run.json`; the
+/// The run's config (from `run.json`) and its checkpointed state (`checkpoint.bin`); the
 /// environment variable `PRECONDITIONER` (auto, block_jacobi, factor) overrides
 /// `run.preconditioner`, for A/B comparisons.
-pub fn restore_run(dir: &Path) -> Simulation {
+#[allow(dead_code)] // each example uses one of the two functions
+pub fn load_run(dir: &Path) -> (RunConfig, Snapshot) {
     let run: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).expect("run.json"))
             .expect("run.json is JSON");
@@ -18,5 +19,12 @@ pub fn restore_run(dir: &Path) -> Simulation {
     }
     let bytes = std::fs::read(dir.join("checkpoint.bin")).expect("checkpoint.bin");
     let ck = pairdrag_io::decode_checkpoint(&bytes).expect("a valid checkpoint");
-    Simulation::restore(&cfg, ck.snapshot).expect("restore")
+    (cfg, ck.snapshot)
+}
+
+/// The run's simulation restored from its checkpoint ([`load_run`]).
+#[allow(dead_code)]
+pub fn restore_run(dir: &Path) -> Simulation {
+    let (cfg, snapshot) = load_run(dir);
+    Simulation::restore(&cfg, snapshot).expect("restore")
 }

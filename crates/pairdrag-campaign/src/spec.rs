@@ -115,6 +115,23 @@ pub const FACTOR_SPEEDUP_BY_PE: [(f64, f64); 5] = [
     (10000.0, 3.8),
 ];
 
+/// Above N = 500 the factor's gain falls as (500/N)^FACTOR_SPEEDUP_SIZE_EXPONENT (its fill
+/// grows faster than N): at N = 2000, thickened states tiled 2×1×2 from the N = 500
+/// melrose2000 runs (`examples/replicate_run.rs`, `pairdrag run` from a tiled frame) gave
+/// 18.83/11.55 s = 1.63× at Pe 3000 against 3.0 at N = 500, whence ln(3.0/1.63)/ln 4 = 0.44;
+/// at Pe 1000 14.83/14.57 s = 1.02× thickened and 0.62× on a fresh packing, about the
+/// 1.31 · 4^−0.44 = 0.71 this gives. A one-point fit; not used below N = 500.
+pub const FACTOR_SPEEDUP_SIZE_EXPONENT: f64 = 0.44;
+
+/// The stale factor's speed-up over block Jacobi for a run at `pe` with `n` particles:
+/// [`FACTOR_SPEEDUP_BY_PE`](Pe) × min(1, (500/n)^[`FACTOR_SPEEDUP_SIZE_EXPONENT`]).
+pub fn factor_speedup(pe: f64, n: usize) -> f64 {
+    let size = (500.0 / n as f64)
+        .powf(FACTOR_SPEEDUP_SIZE_EXPONENT)
+        .min(1.0);
+    log_log_interpolate(&FACTOR_SPEEDUP_BY_PE, pe) * size
+}
+
 /// [`COST_BY_PE`] at `pe`: log-log interpolation between its points, its end values outside.
 pub fn core_seconds_per_particle_strain(pe: f64) -> f64 {
     log_log_interpolate(&COST_BY_PE, pe)
@@ -434,8 +451,8 @@ impl Campaign {
     /// N × strain × [`core_seconds_per_particle_strain`](Pe) × (N / 500)^[`COST_SIZE_EXPONENT`],
     /// divided by `run.dt_scale` (the number of steps goes as 1/Δt), times
     /// [`SHEAR_MODES_COST_FACTOR`] with shear modes and [`STRESS_CONTROL_COST_FACTOR`] under
-    /// stress control (priced at Pe 1000), over [`FACTOR_SPEEDUP_BY_PE`] when the run uses
-    /// the stale factor. The other laws and switches are priced as the default model. It
+    /// stress control (priced at Pe 1000), over [`factor_speedup`] when the run uses the
+    /// stale factor. The other laws and switches are priced as the default model. It
     /// orders runs (largest first) and sizes `--dry-run` estimates.
     pub fn estimated_cost(spec: &RunSpec) -> f64 {
         let c = &spec.config;
@@ -449,7 +466,7 @@ impl Campaign {
             None => (c.flow.rate_pe().unwrap_or(1000.0), 1.0),
         };
         let speedup = if pairdrag_core::sim::uses_factor(c, spec.particles) {
-            log_log_interpolate(&FACTOR_SPEEDUP_BY_PE, pe)
+            factor_speedup(pe, spec.particles)
         } else {
             1.0
         };
@@ -1488,6 +1505,22 @@ mod tests {
         let mid = log_log_interpolate(&FACTOR_SPEEDUP_BY_PE, 2000.0);
         assert!((mid - (1.31f64.ln() + t * (3.0f64 / 1.31).ln()).exp()).abs() < 1e-12);
         assert_eq!(log_log_interpolate(&FACTOR_SPEEDUP_BY_PE, 1e5), 3.8);
+    }
+
+    /// The factor's speed-up is the N = 500 table up to N = 500 and falls as N^−0.44 above:
+    /// at N = 2000 and Pe 3000, 3.0 · 4^−0.44 = 1.6301 (the measured 1.63).
+    #[test]
+    fn factor_speedup_falls_with_size_above_500() {
+        // (the table's own points come back to rounding: exp(ln 3.0))
+        assert!((factor_speedup(3000.0, 50) - 3.0).abs() < 1e-12);
+        assert!((factor_speedup(3000.0, 500) - 3.0).abs() < 1e-12);
+        let at_2000 = factor_speedup(3000.0, 2000);
+        assert!(
+            (at_2000 - 3.0 * 4f64.powf(-0.44)).abs() < 1e-12,
+            "{at_2000}"
+        );
+        assert!((at_2000 - 1.6301).abs() < 1e-4, "{at_2000}");
+        assert!((factor_speedup(1000.0, 2000) - 0.7118).abs() < 1e-4);
     }
 
     #[test]

@@ -53,7 +53,11 @@ fn standard_error(analysis: &serde_json::Value, point: &serde_json::Value, key: 
         .filter(|r| ids.contains(&r["id"].as_str().unwrap_or("")))
         .map(|r| r["scalars"][key]["err"].as_f64().unwrap_or(0.0))
         .collect();
-    assert_eq!(per_run.len(), ids.len(), "{key}: a run of {ids:?} is missing");
+    assert_eq!(
+        per_run.len(),
+        ids.len(),
+        "{key}: a run of {ids:?} is missing"
+    );
     let n = per_run.len() as f64;
     let batch_means = per_run.iter().sum::<f64>() / n / n.sqrt();
     spread.max(batch_means)
@@ -100,8 +104,14 @@ fn reduced_campaign_stays_within_the_full_campaigns_error_bars() {
         });
         let reduced = point_at(&ours, pe).expect("reduced point");
         for key in ["viscosity", "n1_over_pe", "contact_coordination"] {
-            let (a, ea) = (estimate(&reduced, key).0, standard_error(&ours, &reduced, key));
-            let (b, eb) = (estimate(&full, key).0, standard_error(&reference, &full, key));
+            let (a, ea) = (
+                estimate(&reduced, key).0,
+                standard_error(&ours, &reduced, key),
+            );
+            let (b, eb) = (
+                estimate(&full, key).0,
+                standard_error(&reference, &full, key),
+            );
             let sigma = (ea * ea + eb * eb).sqrt();
             println!("Pe {pe} {key}: reduced {a:.4} ± {ea:.4}, full {b:.4} ± {eb:.4}");
             assert!(

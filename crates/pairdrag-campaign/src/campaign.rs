@@ -146,11 +146,16 @@ struct ProgressRecord {
 /// Wall seconds per strain unit over the last [`RateWindow::SPAN`] seconds of a run: the
 /// cost per strain unit changes as a state thickens (steps per strain unit grow 125× over
 /// the first 12 strain units of a Pe 10⁴ run), so a recent window predicts the rest of the
-/// run better than the average since its start.
+/// run better than the average since its start. Time the process spent stopped (SIGSTOP, a
+/// Slurm suspend) is left out: a gap between samples more than [`RateWindow::PAUSE_FACTOR`]
+/// times the one before, and longer than [`RateWindow::MIN_SPAN`], counts as one interval
+/// like the one before it.
 #[derive(Default)]
 pub struct RateWindow {
-    /// (seconds since the run started in this process, strain), oldest first.
+    /// (running seconds since the run started in this process, strain), oldest first.
     points: std::collections::VecDeque<(f64, f64)>,
+    /// Seconds left out as pauses so far.
+    paused: f64,
 }
 
 impl RateWindow {
@@ -158,11 +163,23 @@ impl RateWindow {
     pub const SPAN: f64 = 600.0;
     /// Shortest history that gives a rate.
     pub const MIN_SPAN: f64 = 30.0;
+    /// A gap this many times the previous sample interval is a pause.
+    pub const PAUSE_FACTOR: f64 = 10.0;
 
-    /// Adds a point and returns (t − t₀)/(γ − γ₀) against the oldest point of the last
-    /// [`Self::SPAN`] seconds, once that spans at least [`Self::MIN_SPAN`] seconds and some
-    /// strain.
+    /// Adds a point (`seconds` of wall time since the run started in this process) and returns
+    /// (t − t₀)/(γ − γ₀) in running time against the oldest point of the last [`Self::SPAN`]
+    /// running seconds, once that spans at least [`Self::MIN_SPAN`] seconds and some strain.
     pub fn push(&mut self, seconds: f64, strain: f64) -> Option<f64> {
+        let n = self.points.len();
+        if n >= 2 {
+            let last = self.points[n - 1].0;
+            let previous = last - self.points[n - 2].0;
+            let gap = seconds - self.paused - last;
+            if gap > Self::MIN_SPAN && gap > Self::PAUSE_FACTOR * previous {
+                self.paused += gap - previous;
+            }
+        }
+        let seconds = seconds - self.paused;
         self.points.push_back((seconds, strain));
         while self.points.len() > 2 && seconds - self.points[1].0 >= Self::SPAN {
             self.points.pop_front();
@@ -677,6 +694,28 @@ mod status_tests {
         }
         // at t = 2000 the oldest point kept is the last one ≥ 600 s old: t = 1400, γ = 10.5
         assert_eq!(last, Some(600.0 / 0.75));
+    }
+
+    /// 10 s per 0.1 strain unit, then the process is stopped for an hour: the hour counts as
+    /// one 10 s interval, so the rate stays 100 s per strain unit; a slowdown of less than
+    /// 10× per interval is real and counts.
+    #[test]
+    fn a_pause_is_left_out_of_the_rate() {
+        let mut w = RateWindow::default();
+        for k in 0..=10 {
+            w.push(10.0 * k as f64, 0.1 * k as f64);
+        }
+        let after = w.push(100.0 + 3600.0, 1.1);
+        assert!((after.unwrap() - 100.0).abs() < 1e-9, "{after:?}");
+        let next = w.push(3700.0 + 10.0, 1.2);
+        assert!((next.unwrap() - 100.0).abs() < 1e-9, "{next:?}");
+        // 10 s, then 90 s per interval: 9× is a slowdown, not a pause
+        let mut slow = RateWindow::default();
+        for k in 0..=3 {
+            slow.push(10.0 * k as f64, 0.1 * k as f64);
+        }
+        let r = slow.push(30.0 + 90.0, 0.4).unwrap();
+        assert!((r - 120.0 / 0.4).abs() < 1e-9, "{r}");
     }
 
     /// A run whose progress.json is fresh but whose lock nobody holds was killed a moment ago

@@ -51,7 +51,11 @@ fn standard_error(analysis: &serde_json::Value, point: &serde_json::Value, key: 
         .expect("the analysis lists its runs")
         .iter()
         .filter(|r| ids.contains(&r["id"].as_str().unwrap_or("")))
-        .map(|r| r["scalars"][key]["err"].as_f64().unwrap_or(0.0))
+        .map(|r| {
+            r["scalars"][key]["err"]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{key}: run {} has no batch-means error", r["id"]))
+        })
         .collect();
     assert_eq!(
         per_run.len(),
@@ -121,7 +125,11 @@ fn reduced_campaign_stays_within_the_full_campaigns_error_bars() {
         }
         viscosity.push(estimate(&reduced, "viscosity").0);
     }
-    let (n1, n1_err) = estimate(&point_at(&ours, 1000.0).unwrap(), "n1_over_pe");
+    let at_1000 = point_at(&ours, 1000.0).unwrap();
+    let (n1, n1_err) = (
+        estimate(&at_1000, "n1_over_pe").0,
+        standard_error(&ours, &at_1000, "n1_over_pe"),
+    );
     assert!(
         n1 + 2.0 * n1_err < 0.0,
         "N1/Pe at Pe 1000 = {n1} ± {n1_err}"
@@ -129,5 +137,34 @@ fn reduced_campaign_stays_within_the_full_campaigns_error_bars() {
     assert!(
         viscosity[1] > 2.0 * viscosity[0],
         "no thickening: {viscosity:?}"
+    );
+}
+
+/// max(spread, mean batch-means error / √n) on a hand-made analysis: spread 0.3 and run
+/// errors 2, 1, 0 give 1/√3; a point whose spread is larger keeps it; a run without an error
+/// is refused rather than counted as 0.
+#[test]
+fn standard_error_is_the_larger_of_the_spread_and_the_runs_errors() {
+    let analysis = serde_json::json!({
+        "points": [],
+        "runs": [
+            {"id": "a", "scalars": {"v": {"mean": 1.0, "err": 2.0}}},
+            {"id": "b", "scalars": {"v": {"mean": 1.0, "err": 1.0}}},
+            {"id": "c", "scalars": {"v": {"mean": 1.0, "err": 0.0}}},
+            {"id": "d", "scalars": {"v": {"mean": 1.0, "err": null}}},
+        ],
+    });
+    let point = |spread: f64, runs: &[&str]| serde_json::json!({"runs": runs, "results": {"scalars": {"v": {"mean": 1.0, "err": spread}}}});
+    let se = standard_error(&analysis, &point(0.3, &["a", "b", "c"]), "v");
+    assert!((se - 1.0 / 3f64.sqrt()).abs() < 1e-15, "{se}");
+    assert_eq!(
+        standard_error(&analysis, &point(0.9, &["a", "b", "c"]), "v"),
+        0.9
+    );
+    let missing =
+        std::panic::catch_unwind(|| standard_error(&analysis, &point(0.3, &["a", "d"]), "v"));
+    assert!(
+        missing.is_err(),
+        "a run without an error must not count as 0"
     );
 }

@@ -77,7 +77,7 @@ use toml::{Table, Value};
 /// Measured cost of one particle through one strain unit, in core-seconds, for the default
 /// model (coated, Brownian, squeeze only) at N = 500 and φ = 0.54, by Pe: campaign runs with
 /// 2 jobs on this project's 2-core machine, block-Jacobi solver with the deflation (runs that
-/// use the stale factor divide it by [`FACTOR_SPEEDUP_BY_PE`]; ARCHITECTURE.md, "Cost
+/// use the stale factor divide it by [`factor_speedup`]; ARCHITECTURE.md, "Cost
 /// estimates", gives the runs and how the Pe 3000 and 10⁴ values were projected). The cost
 /// falls to Pe 200, then rises ~80× from Pe 1000 to 10⁴: the coats compress to gaps of
 /// ~10⁻⁶ d and the gap, spring and Brownian limits of physics.md §6.4 shorten Δt. Trust it to
@@ -117,10 +117,12 @@ pub const FACTOR_SPEEDUP_BY_PE: [(f64, f64); 5] = [
 
 /// Above N = 500 the factor's gain falls as (500/N)^FACTOR_SPEEDUP_SIZE_EXPONENT (its fill
 /// grows faster than N): at N = 2000, thickened states tiled 2×1×2 from the N = 500
-/// melrose2000 runs (`examples/replicate_run.rs`, `pairdrag run` from a tiled frame) gave
-/// 18.83/11.55 s = 1.63× at Pe 3000 against 3.0 at N = 500, whence ln(3.0/1.63)/ln 4 = 0.44;
-/// at Pe 1000 14.83/14.57 s = 1.02× thickened and 0.62× on a fresh packing, about the
-/// 1.31 · 4^−0.44 = 0.71 this gives. A one-point fit; not used below N = 500.
+/// melrose2000 runs (`examples/replicate_run.rs`, `pairdrag run` from a frame tiled by
+/// `scripts/tile-frame.py`) gave 18.83/11.55 s = 1.63× at Pe 3000 against 3.0 at N = 500,
+/// whence ln(3.0/1.63)/ln 4 = 0.44. This gives 1.31 · 4^−0.44 = 0.71 at Pe 1000, between the
+/// 1.02× measured on a thickened state and the 0.62× of a fresh packing, so for whole runs it
+/// is likely pessimistic there. A one-point fit, on a 2:1:2 slab (the tiled box keeps the
+/// N = 500 height) rather than the cubic N = 2000 box; not used below N = 500.
 pub const FACTOR_SPEEDUP_SIZE_EXPONENT: f64 = 0.44;
 
 /// The stale factor's speed-up over block Jacobi for a run at `pe` with `n` particles:
@@ -1476,6 +1478,16 @@ mod tests {
             (costs[1] / costs[0] - 3.5 / 0.045).abs() < 1e-9,
             "{costs:?}"
         );
+        // the factor chosen at N = 2000, Pe 3000: 2000 × 2 × 0.50 × 4^0.64 over
+        // 3.0 · 4^−0.44 (factor_speedup), against 2000 × 2 × 0.50 × 4^0.64 with "auto"
+        let text = "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [2000]\n[base]\n\
+                    run.strain = 2.0\nflow.pe = 3000.0\n";
+        let auto = Campaign::estimated_cost(&campaign(text).runs()[0]);
+        assert!((auto - 2000.0 * 4f64.powf(0.64)).abs() < 1e-9, "{auto}");
+        let c = campaign(&format!("{text}run.preconditioner = \"factor\"\n"));
+        let factor = Campaign::estimated_cost(&c.runs()[0]);
+        let expected = 2000.0 * 4f64.powf(0.64) / (3.0 * 4f64.powf(-0.44));
+        assert!((factor - expected).abs() < 1e-9, "{factor}");
         // stress control: priced at Pe 1000, times the stress-control factor
         let c = campaign(
             "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [500]\n[base]\nrun.strain = 2.0\n\

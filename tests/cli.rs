@@ -79,6 +79,8 @@ fn tiny_run_writes_all_outputs() {
         assert!(summary.get(key).is_some(), "summary.json lacks {key}");
     }
     assert_eq!(summary["status"], "done");
+    // "auto" at N = 64 in squeeze mode with background drag: the stale factor
+    assert_eq!(summary["preconditioner"], "factor");
     assert!((summary["strain"].as_f64().unwrap() - 0.06).abs() < 1e-12);
     // 6 samples at strain 0, 0.01, …, 0.05; frames at 0 and 0.03
     let stress = pairdrag_io::read_stress(&out.join("stress.parquet")).unwrap();

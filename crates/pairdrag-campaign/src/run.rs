@@ -182,6 +182,9 @@ pub struct RunSummary {
     /// campaign process), when known.
     pub peak_rss_mb: Option<f64>,
     pub threads: usize,
+    /// The CG preconditioner the run used, "factor" or "block_jacobi": what
+    /// `run.preconditioner` resolved to (run.json keeps "auto" implicit).
+    pub preconditioner: &'static str,
     /// Mean shear rate γ̇τ_a of the production window (the imposed Pe under rate control,
     /// the realised mean rate under stress control; viscosities are then ⟨σ⟩/⟨γ̇⟩).
     pub pe: f64,
@@ -550,6 +553,11 @@ fn summarise(
         dt_limits: sim.dt_limit_counts(),
         peak_rss_mb: peak_rss_mb(),
         threads,
+        preconditioner: if pairdrag_core::sim::uses_factor(cfg, sim.n_particles()) {
+            "factor"
+        } else {
+            "block_jacobi"
+        },
         pe: match cfg.shear_rate() {
             Some(rate) => rate,
             None => nums.shear_rate.mean,

@@ -320,7 +320,7 @@ fn campaign_command(args: CampaignArgs) -> i32 {
             .fold(0.0, f64::max);
         let wall = scheduled_wall_seconds(&mine, jobs);
         println!(
-            "{} runs (shard {shard} of {} in all), estimated {:.2} core-hours (measured rates of the coated model, good to about 2x), about {:.2} h wall with {jobs} jobs × {threads_per_run} threads (the longest run {:.2} h)",
+            "{} runs (shard {shard} of {} in all), estimated {:.2} core-hours (measured rates by law, Pe and N, good to about 2x), about {:.2} h wall with {jobs} jobs × {threads_per_run} threads (the longest run {:.2} h)",
             mine.len(),
             campaign.len(),
             total / 3600.0,

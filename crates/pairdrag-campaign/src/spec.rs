@@ -65,7 +65,7 @@
 //! changes the seeds (or ids) of the runs that already existed; every replica gets its own
 //! seed because `rep=<r>` is part of the id.
 
-use pairdrag_core::config::{ConfigError, RunConfig};
+use pairdrag_core::config::{ConfigError, LawKind, RunConfig};
 use pairdrag_core::rng::hash_words;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeSet, HashMap};
@@ -158,6 +158,17 @@ fn log_log_interpolate(table: &[(f64, f64)], pe: f64) -> f64 {
 /// Cost of a shear-mode run over a squeeze-only one (measured: 56.2 against 14.6 s per strain
 /// unit at N = 500, Pe 1000, results/reports/performance/REPORT.md).
 pub const SHEAR_MODES_COST_FACTOR: f64 = 3.85;
+
+/// Hard-sphere law: core-seconds per particle per strain unit at N = 500 when the spring sets
+/// every step, at k/Pe = [`HARD_SPHERE_REFERENCE_K_PER_PE`]: 84 s per strain unit at Pe 100
+/// (k = 10⁷) and 75 at Pe 10⁴ (k = 10⁹), both 22 000 steps per strain unit, 1 thread, with the
+/// stale factor (ARCHITECTURE.md "Hard-sphere law") → 0.16. The spring limit's steps per
+/// strain unit go as k/Pe, so a run is priced at 0.16 · max(1, (k/Pe)/10⁵); below 10⁵ other
+/// limits take over (not measured).
+pub const HARD_SPHERE_COST: f64 = 0.16;
+
+/// The k/Pe of the [`HARD_SPHERE_COST`] measurements.
+pub const HARD_SPHERE_REFERENCE_K_PER_PE: f64 = 1e5;
 
 /// Upper bound on the number of runs of one campaign (guards against a mistyped grid that
 /// would take hours just to validate).
@@ -454,7 +465,8 @@ impl Campaign {
     /// divided by `run.dt_scale` (the number of steps goes as 1/Δt), times
     /// [`SHEAR_MODES_COST_FACTOR`] with shear modes and [`STRESS_CONTROL_COST_FACTOR`] under
     /// stress control (priced at Pe 1000), over [`factor_speedup`] when the run uses the
-    /// stale factor. The other laws and switches are priced as the default model. It
+    /// stale factor. The hard-sphere law replaces the Pe table by [`HARD_SPHERE_COST`] (its
+    /// own measurements, with the factor); other switches are priced as the default model. It
     /// orders runs (largest first) and sizes `--dry-run` estimates.
     pub fn estimated_cost(spec: &RunSpec) -> f64 {
         let c = &spec.config;
@@ -472,7 +484,14 @@ impl Campaign {
         } else {
             1.0
         };
-        let per_particle = core_seconds_per_particle_strain(pe) * control / speedup;
+        let per_particle = match c.model.law {
+            LawKind::HardSphere => {
+                let rate = c.shear_rate().unwrap_or(1000.0);
+                let k_per_pe = c.model_for_pairs().hs_spring_k / rate;
+                HARD_SPHERE_COST * (k_per_pe / HARD_SPHERE_REFERENCE_K_PER_PE).max(1.0) * control
+            }
+            LawKind::Coated => core_seconds_per_particle_strain(pe) * control / speedup,
+        };
         let n = spec.particles as f64;
         n * c.run.strain * per_particle * (n / 500.0).powf(COST_SIZE_EXPONENT) * modes
             / c.run.dt_scale
@@ -1478,6 +1497,21 @@ mod tests {
             (costs[1] / costs[0] - 3.5 / 0.045).abs() < 1e-9,
             "{costs:?}"
         );
+        // hard spheres: 500 × 2 × 0.16 at k/Pe = 10⁵ whatever the Pe; k = 10⁷ fixed at
+        // Pe 10⁴ (k/Pe = 10³) is still priced at 0.16, at Pe 10 (10⁶) at 10 × 0.16
+        let hs = |model: &str, pe: f64| {
+            let c = campaign(&format!(
+                "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [500]\n[base]\n\
+                 run.strain = 2.0\nflow.pe = {pe:?}\nmodel.law = \"hard_sphere\"\n{model}"
+            ));
+            Campaign::estimated_cost(&c.runs()[0])
+        };
+        for pe in [100.0, 10000.0] {
+            let cost = hs("model.hs_spring_k_per_pe = 1e5\n", pe);
+            assert!((cost - 160.0).abs() < 1e-9, "{cost}");
+        }
+        assert!((hs("model.hs_spring_k = 1e7\n", 10000.0) - 160.0).abs() < 1e-9);
+        assert!((hs("model.hs_spring_k = 1e7\n", 10.0) - 1600.0).abs() < 1e-9);
         // the factor chosen at N = 2000, Pe 3000: 2000 × 2 × 0.50 × 4^0.64 over
         // 3.0 · 4^−0.44 (factor_speedup), against 2000 × 2 × 0.50 × 4^0.64 with "auto"
         let text = "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [2000]\n[base]\n\

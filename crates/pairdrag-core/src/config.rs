@@ -250,6 +250,14 @@ pub struct ModelConfig {
     pub hs_spring_range: f64,
     /// Hard-sphere law: stiffness of the short spring F = k (range − h) (default 1e6 kT/d²).
     pub hs_spring_k: f64,
+    /// Hard-sphere law, rate control: when given, the spring stiffness is
+    /// k = hs_spring_k_per_pe · Pe (Pe = γ̇τ_a, physics.md §1.2) instead of `hs_spring_k`, so
+    /// the largest spring force k · range grows with the shear forces and the compression
+    /// (range − h)/range of a loaded contact does not depend on Pe: the hard-sphere limit at
+    /// every Pe. A fixed k is overrun at high Pe (k = 10⁷ fails at Pe 10⁴, ARCHITECTURE.md
+    /// "Hard-sphere law"). Unset by default.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hs_spring_k_per_pe: Option<f64>,
 }
 
 impl Default for ModelConfig {
@@ -277,6 +285,7 @@ impl Default for ModelConfig {
             min_gap: 1e-7,
             hs_spring_range: 0.01,
             hs_spring_k: 1e6,
+            hs_spring_k_per_pe: None,
         }
     }
 }
@@ -454,6 +463,17 @@ impl RunConfig {
             .map(|pe| self.flow.pe_convention.to_primary(pe))
     }
 
+    /// The model the pair law is built from: [`ModelConfig::hs_spring_k_per_pe`], when given,
+    /// resolved against the shear rate, hs_spring_k = hs_spring_k_per_pe · Pe; otherwise the
+    /// model as given.
+    pub fn model_for_pairs(&self) -> ModelConfig {
+        let mut m = self.model.clone();
+        if let (Some(per_pe), Some(rate)) = (m.hs_spring_k_per_pe, self.shear_rate()) {
+            m.hs_spring_k = per_pe * rate;
+        }
+        m
+    }
+
     /// This config with every default written out (`flow.pe` = 1000 when neither `pe` nor
     /// `shear_stress` was given): what run.json records.
     pub fn resolved(&self) -> RunConfig {
@@ -565,6 +585,25 @@ impl RunConfig {
         check_range("model.min_gap", m.min_gap, 0.0, true, 1e-3)?;
         check_range("model.hs_spring_range", m.hs_spring_range, 0.0, true, 0.5)?;
         check_range("model.hs_spring_k", m.hs_spring_k, 0.0, false, 1e12)?;
+        if let Some(per_pe) = m.hs_spring_k_per_pe {
+            check_range("model.hs_spring_k_per_pe", per_pe, 0.0, false, 1e12)?;
+            if self.flow.stress_controlled() {
+                return Err(bad(
+                    "model.hs_spring_k_per_pe",
+                    "needs rate control (flow.pe): under flow.shear_stress the rate is not \
+                     known in advance; give model.hs_spring_k instead",
+                ));
+            }
+            if self.model_for_pairs().hs_spring_k > 1e12 {
+                return Err(bad(
+                    "model.hs_spring_k_per_pe",
+                    format!(
+                        "{per_pe} × Pe = {} kT/d² is above the limit of 1e12",
+                        self.model_for_pairs().hs_spring_k
+                    ),
+                ));
+            }
+        }
         let contact_range = match m.law {
             LawKind::Coated => 2.0 * m.coat_thickness,
             LawKind::HardSphere => m.hs_spring_range,
@@ -694,6 +733,48 @@ mod tests {
         let mut c = RunConfig::default();
         c.run.dt_scale = 0.0;
         assert_eq!(c.validate().unwrap_err().key, "run.dt_scale");
+    }
+
+    /// k = hs_spring_k_per_pe · Pe in the primary convention (Pe = γ̇τ_a): 1e5 · 1e4 = 1e9
+    /// at Pe 10⁴; with Pe given in the "eta_a3" convention the primary rate is 6π times the
+    /// number; unset, hs_spring_k is used as given.
+    #[test]
+    fn hs_spring_k_per_pe_scales_the_spring_with_the_rate() {
+        let text =
+            "[flow]\npe = 10000.0\n[model]\nlaw = \"hard_sphere\"\nhs_spring_k_per_pe = 1e5\n";
+        let c = RunConfig::from_toml(text).unwrap();
+        c.validate().unwrap();
+        assert_eq!(c.model_for_pairs().hs_spring_k, 1e9);
+        assert_eq!(
+            c.model.hs_spring_k, 1e6,
+            "the given value stays in the config"
+        );
+        let mut eta = c.clone();
+        eta.flow.pe_convention = PeConvention::EtaA3;
+        eta.flow.pe = Some(100.0);
+        let k = eta.model_for_pairs().hs_spring_k;
+        assert!(
+            (k - 1e5 * 6.0 * std::f64::consts::PI * 100.0).abs() < 1e-3,
+            "{k}"
+        );
+        let plain = RunConfig::default();
+        assert_eq!(plain.model_for_pairs(), plain.model);
+        // refused: not positive, above the stiffness limit once scaled, under stress control
+        let mut bad = c.clone();
+        bad.model.hs_spring_k_per_pe = Some(-1.0);
+        assert_eq!(bad.validate().unwrap_err().key, "model.hs_spring_k_per_pe");
+        bad.model.hs_spring_k_per_pe = Some(1e9);
+        assert_eq!(bad.validate().unwrap_err().key, "model.hs_spring_k_per_pe");
+        let mut stress = c.clone();
+        stress.flow.pe = None;
+        stress.flow.shear_stress = Some(100.0);
+        let e = stress.validate().unwrap_err();
+        assert_eq!(e.key, "model.hs_spring_k_per_pe");
+        assert!(e.message.contains("rate control"), "{e}");
+        // unset: not written out, so earlier run.json files read back unchanged
+        let text = toml::to_string(&RunConfig::default()).unwrap();
+        assert!(text.contains("hs_spring_k ="), "{text}");
+        assert!(!text.contains("hs_spring_k_per_pe"), "{text}");
     }
 
     #[test]

@@ -335,7 +335,7 @@ impl Simulation {
         }
         check_box(cfg, lengths, &radii)?;
         let n = pos.len();
-        let law = PairLaw::from_model(&cfg.model);
+        let law = PairLaw::from_model(&cfg.model_for_pairs());
         let b = LeesEdwardsBox::new(lengths);
         let pos: Vec<V3> = pos.into_iter().map(|p| b.wrap(p)).collect();
         let range = list_range(cfg, &radii);

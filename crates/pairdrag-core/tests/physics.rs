@@ -73,6 +73,39 @@ fn two_sphere_squeeze_against_analytic_reynolds() {
     );
 }
 
+/// `model.hs_spring_k_per_pe` is the spring k = hs_spring_k_per_pe · Pe: the two-sphere
+/// squeeze above at Pe 2 with hs_spring_k_per_pe = 50 ends bit for bit where hs_spring_k = 100
+/// does, and not where the fixed default k = 10⁶ it overrides would.
+#[test]
+fn the_rate_scaled_hard_sphere_spring_is_k_per_pe_times_pe() {
+    let final_gap = |k: Option<f64>, per_pe: Option<f64>| {
+        let mut c = quiet_config();
+        c.model.law = LawKind::HardSphere;
+        c.model.hs_spring_range = 0.2;
+        if let Some(k) = k {
+            c.model.hs_spring_k = k;
+        }
+        c.model.hs_spring_k_per_pe = per_pe;
+        c.flow.pe = Some(2.0);
+        c.run.strain = 0.05;
+        c.run.warmup_strain = 0.0;
+        c.run.sample_every = 0.05;
+        c.run.frames_every = 0.0;
+        c.run.dt_max_strain = 1e-4;
+        let pos = vec![[5.0, 5.0, 5.0], [6.05, 5.0, 5.0]];
+        let mut sim = Simulation::from_positions(&c, [10.0; 3], pos).unwrap();
+        sim.run(&mut ()).unwrap();
+        let p = sim.positions();
+        p[1][0] - p[0][0] - 1.0
+    };
+    let fixed = final_gap(Some(100.0), None);
+    let scaled = final_gap(None, Some(50.0));
+    assert_eq!(fixed.to_bits(), scaled.to_bits(), "{fixed} vs {scaled}");
+    assert!(fixed > 0.1, "the spring pushed the pair apart: {fixed}");
+    let stiff = final_gap(None, None);
+    assert!((stiff - fixed).abs() > 1e-3, "{stiff} vs {fixed}");
+}
+
 fn cluster(n: usize, seed: u64) -> (PairSet, Vec<V3>, LeesEdwardsBox) {
     let l = pairdrag_core::units::cubic_box_length(n, 0.5);
     let pos = pairdrag_core::init::random_packing(&vec![0.5; n], [l; 3], 0.005, seed).unwrap();

@@ -452,7 +452,7 @@ impl RunAccumulator {
             .collect::<Result<_, _>>()?;
         let history_start =
             (meta.config.run.strain - opts.history_window).max(meta.config.run.warmup_strain);
-        let law = PairLaw::from_model(&meta.config.model);
+        let law = PairLaw::from_model(&meta.config.model_for_pairs());
         Ok(RunAccumulator {
             forces: ForceHistograms::new(width)?,
             voronoi_forces: ForceHistograms::new(width)?,

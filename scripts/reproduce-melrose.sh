@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The paper reproduction of issue 6 in one command: every campaign, then the side-by-side
 # report results/reports/melrose2000/REPORT.md (claims of physics.md §9.2, figures).
-#   scripts/reproduce-melrose.sh          # ~67 core-hours in all (dry-run estimates); resumes
+#   scripts/reproduce-melrose.sh          # ~65 core-hours in all (dry-run estimates); resumes
 #   REPORT_ONLY=1 scripts/reproduce-melrose.sh   # only re-analyse what has finished
 # Campaigns run in this order (the paper's grid first); each resumes from its checkpoints, so
 # the script can be stopped and restarted at any time. For a cluster use `pairdrag slurm`.

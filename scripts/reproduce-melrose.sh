@@ -17,11 +17,19 @@ if [ -z "${REPORT_ONLY:-}" ]; then
         "$BIN" campaign "campaigns/$c.toml" --out results --jobs "$JOBS"
     done
 fi
-# Analyses of the other campaigns (their analysis.json is what the claims read); a campaign
-# with no finished run yet is left out.
+# Analyses of the other campaigns (their analysis.json is what the claims read). A campaign
+# whose run folders are not on this machine (a fresh clone, a lost disk), or whose analysis
+# fails, keeps the analysis.json already in the report folder (the committed one), said on
+# stderr; a campaign with neither is left out.
 WITH=()
 for c in $EXTRA; do
-    if [ -d "results/$c" ] && "$BIN" analyze "results/$c" --out "$OUT/$c"; then
+    if [ -d "results/$c" ]; then
+        "$BIN" analyze "results/$c" --out "$OUT/$c" ||
+            echo "reproduce-melrose: the analysis of results/$c failed; keeping $OUT/$c/analysis.json if there is one" >&2
+    elif [ -f "$OUT/$c/analysis.json" ]; then
+        echo "reproduce-melrose: no results/$c here; using the committed $OUT/$c/analysis.json" >&2
+    fi
+    if [ -f "$OUT/$c/analysis.json" ]; then
         WITH+=(--with "$OUT/$c")
     fi
 done

@@ -1,5 +1,5 @@
-//! Regression check of the paper reproduction (issue 6), ignored by default (about 25 minutes
-//! on 2 cores, release build):
+//! Regression check of the paper reproduction (issue 6), ignored by default (about 20 minutes
+//! on 2 cores, release build; 18 min measured in session 8):
 //!
 //! ```text
 //! cargo test --release --test reproduce -- --ignored --nocapture

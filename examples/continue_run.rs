@@ -12,18 +12,15 @@ fn main() {
     let dir = std::path::PathBuf::from(args.next().expect(usage));
     let window: f64 = args.next().expect(usage).parse().expect(usage);
     let mut sim = common::restore_run(&dir);
-    let before = sim.stats();
-    let start = std::time::Instant::now();
-    let until = sim.strain() + window;
-    let after = sim.run_until(until, &mut ()).expect("run");
-    let solves = after.solves - before.solves;
+    let w = common::run_window(&mut sim, window);
     println!(
-        "{}: strain {:.4} + {window}: {} steps, {solves} solves, {:.1} CG iterations per solve, {:.2} s wall ({} threads)",
+        "{}: strain {:.4} + {window}: {} steps, {} solves, {:.1} CG iterations per solve, {:.2} s wall ({} threads)",
         dir.display(),
-        until - window,
-        after.steps - before.steps,
-        (after.cg_iterations - before.cg_iterations) as f64 / solves as f64,
-        start.elapsed().as_secs_f64(),
+        w.strain_start,
+        w.steps,
+        w.solves,
+        w.iterations_per_solve,
+        w.wall_seconds,
         rayon::current_num_threads()
     );
     // counted since the restore, so these are the window's own

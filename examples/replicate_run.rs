@@ -53,19 +53,16 @@ fn main() {
         ..small
     };
     let mut sim = Simulation::restore(&cfg, snapshot).expect("restore the tiled state");
-    let before = sim.stats();
-    let start = std::time::Instant::now();
-    let until = sim.strain() + window;
-    let after = sim.run_until(until, &mut ()).expect("run");
-    let solves = after.solves - before.solves;
+    let w = common::run_window(&mut sim, window);
     println!(
-        "{} tiled {nx}x1x{nz} (N = {}): strain {:.4} + {window}: {} steps, {solves} solves, {:.1} CG iterations per solve, {:.2} s wall ({} threads), {} stale factors built",
+        "{} tiled {nx}x1x{nz} (N = {}): strain {:.4} + {window}: {} steps, {} solves, {:.1} CG iterations per solve, {:.2} s wall ({} threads), {} stale factors built",
         dir.display(),
         n * copies,
-        until - window,
-        after.steps - before.steps,
-        (after.cg_iterations - before.cg_iterations) as f64 / solves as f64,
-        start.elapsed().as_secs_f64(),
+        w.strain_start,
+        w.steps,
+        w.solves,
+        w.iterations_per_solve,
+        w.wall_seconds,
         rayon::current_num_threads(),
         sim.factorizations()
     );

@@ -22,6 +22,33 @@ pub fn load_run(dir: &Path) -> (RunConfig, Snapshot) {
     (cfg, ck.snapshot)
 }
 
+/// What a strain window of a restored run cost.
+#[allow(dead_code)]
+pub struct Window {
+    pub strain_start: f64,
+    pub steps: u64,
+    pub solves: u64,
+    pub iterations_per_solve: f64,
+    pub wall_seconds: f64,
+}
+
+/// Runs `sim` for `window` more strain units, writing nothing, and counts the solver's work.
+#[allow(dead_code)]
+pub fn run_window(sim: &mut Simulation, window: f64) -> Window {
+    let before = sim.stats();
+    let start = std::time::Instant::now();
+    let strain_start = sim.strain();
+    let after = sim.run_until(strain_start + window, &mut ()).expect("run");
+    let solves = after.solves - before.solves;
+    Window {
+        strain_start,
+        steps: after.steps - before.steps,
+        solves,
+        iterations_per_solve: (after.cg_iterations - before.cg_iterations) as f64 / solves as f64,
+        wall_seconds: start.elapsed().as_secs_f64(),
+    }
+}
+
 /// The run's simulation restored from its checkpoint ([`load_run`]).
 #[allow(dead_code)]
 pub fn restore_run(dir: &Path) -> Simulation {

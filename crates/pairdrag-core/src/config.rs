@@ -594,13 +594,11 @@ impl RunConfig {
                      known in advance; give model.hs_spring_k instead",
                 ));
             }
-            if self.model_for_pairs().hs_spring_k > 1e12 {
+            let k = self.model_for_pairs().hs_spring_k;
+            if k > 1e12 {
                 return Err(bad(
                     "model.hs_spring_k_per_pe",
-                    format!(
-                        "{per_pe} × Pe = {} kT/d² is above the limit of 1e12",
-                        self.model_for_pairs().hs_spring_k
-                    ),
+                    format!("{per_pe} × Pe = {k} kT/d² is above the limit of 1e12"),
                 ));
             }
         }

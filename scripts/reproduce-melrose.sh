@@ -5,6 +5,13 @@
 #   REPORT_ONLY=1 scripts/reproduce-melrose.sh   # only re-analyse what has finished
 # Campaigns run in this order (the paper's grid first); each resumes from its checkpoints, so
 # the script can be stopped and restarted at any time. For a cluster use `pairdrag slurm`.
+#
+# Finished runs are kept in the report folder as reduced run folders (run.json, summary.json,
+# DONE and the run's digest.json.gz, about a MB; no Parquet files): $OUT/runs/ for the main
+# campaign, $OUT/<campaign>/runs/ for the others. They are committed, and on a machine that
+# lacks a finished run (a fresh clone) its reduced folder is put into results/<campaign>/
+# first, so the runner skips it and the analysis merges its digest (ARCHITECTURE.md, "Run
+# digests").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 JOBS=${JOBS:-2}
@@ -12,20 +19,62 @@ cargo build --release --quiet
 BIN=target/release/pairdrag
 OUT=results/reports/melrose2000
 EXTRA="size-convergence dt-check hard-sphere-control shear-modes"
+REDUCED="run.json summary.json DONE digest.json.gz"
+
+saved_of() { # the reduced run folders of campaign $1
+    if [ "$1" = melrose2000 ]; then echo "$OUT/runs"; else echo "$OUT/$1/runs"; fi
+}
+
+restore() { # saved reduced runs that results/$1 has not finished go there
+    local camp=results/$1 saved
+    saved=$(saved_of "$1")
+    [ -f "$saved/manifest.json" ] || return 0
+    mkdir -p "$camp"
+    [ -f "$camp/manifest.json" ] || cp "$saved/manifest.json" "$camp/"
+    local run f n=0
+    while read -r run; do
+        [ -f "$camp/$run/DONE" ] && continue
+        rm -rf "${camp:?}/$run"
+        mkdir -p "$camp/$run"
+        for f in $REDUCED; do cp "$saved/$run/$f" "$camp/$run/"; done
+        n=$((n + 1))
+    done < <(cd "$saved" && find . -name DONE -printf '%h\n' | sort)
+    [ "$n" = 0 ] || echo "reproduce-melrose: $n finished runs of $1 restored from $saved" >&2
+}
+
+save() { # the reduced form of every finished, digested run of results/$1
+    local camp=results/$1 saved run f
+    saved=$(saved_of "$1")
+    [ -f "$camp/manifest.json" ] || return 0
+    mkdir -p "$saved"
+    cp "$camp/manifest.json" "$saved/"
+    while read -r run; do
+        [ -f "$camp/$run/DONE" ] || continue
+        mkdir -p "$saved/$run"
+        for f in $REDUCED; do
+            cmp -s "$camp/$run/$f" "$saved/$run/$f" || cp "$camp/$run/$f" "$saved/$run/"
+        done
+    done < <(cd "$camp" && find . -name digest.json.gz -printf '%h\n' | sort)
+}
+
+for c in melrose2000 $EXTRA; do
+    restore "$c"
+done
 if [ -z "${REPORT_ONLY:-}" ]; then
     for c in melrose2000 $EXTRA; do
         "$BIN" campaign "campaigns/$c.toml" --out results --jobs "$JOBS"
     done
 fi
 # Analyses of the other campaigns (their analysis.json is what the claims read). A campaign
-# whose run folders are not on this machine (a fresh clone, a lost disk), or whose analysis
-# fails, keeps the analysis.json already in the report folder (the committed one), said on
-# stderr; a campaign with neither is left out.
+# with neither run folders nor reduced ones here, or whose analysis fails, keeps the
+# analysis.json already in the report folder (the committed one), said on stderr; a campaign
+# with none of these is left out.
 WITH=()
 for c in $EXTRA; do
     if [ -d "results/$c" ]; then
-        "$BIN" analyze "results/$c" --out "$OUT/$c" ||
+        "$BIN" analyze "results/$c" --out "$OUT/$c" --digests ||
             echo "reproduce-melrose: the analysis of results/$c failed; keeping $OUT/$c/analysis.json if there is one" >&2
+        save "$c"
     elif [ -f "$OUT/$c/analysis.json" ]; then
         echo "reproduce-melrose: no results/$c here; using the committed $OUT/$c/analysis.json" >&2
     fi
@@ -33,5 +82,9 @@ for c in $EXTRA; do
         WITH+=(--with "$OUT/$c")
     fi
 done
-"$BIN" analyze results/melrose2000 --out "$OUT" --report-name REPORT.md --claims \
-    --notes "$OUT/notes.toml" "${WITH[@]}"
+# The main campaign: its failed runs are listed in the report (exit 1), the others saved.
+status=0
+"$BIN" analyze results/melrose2000 --out "$OUT" --report-name REPORT.md --claims --digests \
+    --notes "$OUT/notes.toml" "${WITH[@]}" || status=$?
+save melrose2000
+exit "$status"

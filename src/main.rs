@@ -102,6 +102,11 @@ struct AnalyzeArgs {
     /// File name of the report in the output folder.
     #[arg(long, default_value = "report.md")]
     report_name: String,
+    /// Also write each analysed run's digest (digest.json.gz) into its run folder: with
+    /// run.json, summary.json and DONE it is a reduced run folder that analyses like the full
+    /// one without the Parquet files (ARCHITECTURE.md, "Run digests").
+    #[arg(long)]
+    digests: bool,
 }
 
 #[derive(clap::Args)]
@@ -437,6 +442,7 @@ fn report_options(args: &AnalyzeArgs) -> Result<pairdrag_campaign::analyze::Repo
     let mut opts = ReportOptions {
         report_file: args.report_name.clone(),
         claims: None,
+        write_digests: args.digests,
     };
     if args.claims {
         let mut extra = Vec::new();

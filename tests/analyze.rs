@@ -398,3 +398,150 @@ frames_every = 0.05
     assert!(report.contains("Points with shear modes"), "{report}");
     assert!(report.contains("Stress-controlled points"), "{report}");
 }
+
+/// Copies the files of a reduced run folder (run.json, summary.json, DONE, digest.json.gz).
+fn copy_reduced(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for f in ["run.json", "summary.json", "DONE", "digest.json.gz"] {
+        std::fs::copy(from.join(f), to.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+    }
+}
+
+/// analysis.json without what differs between two copies of one campaign: timing, the
+/// source and run folders, and which runs came from digests.
+fn comparable(mut v: serde_json::Value) -> serde_json::Value {
+    v = without_timing(v);
+    for r in v["runs"].as_array_mut().unwrap() {
+        let o = r.as_object_mut().unwrap();
+        o.remove("folder");
+        o.remove("from_digest");
+    }
+    v
+}
+
+/// Run digests: `analyze --digests` writes one per run; a campaign of reduced run folders
+/// (no Parquet files), or one mixing reduced and full runs, gives the same analysis.json, bit
+/// for bit; a digest written under other options, or a damaged one, is refused by name.
+#[test]
+fn digests_rebuild_the_analysis_without_the_parquet_files() {
+    const TWO: &str = r#"
+name = "two"
+replicas = 2
+seed = 5
+[grid]
+pe = [1000.0]
+n = [64]
+[base.run]
+strain = 0.4
+warmup_strain = 0.1
+sample_every = 0.01
+frames_every = 0.05
+"#;
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("two.toml");
+    std::fs::write(&file, TWO).unwrap();
+    let results = dir.path().join("results");
+    let o = run(&[
+        "campaign",
+        file.to_str().unwrap(),
+        "--out",
+        results.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let camp = results.join("two");
+    let runs = ["phi=0.54/pe=1000/n=64/rep=0", "phi=0.54/pe=1000/n=64/rep=1"];
+
+    let full = dir.path().join("full");
+    let o = run(&[
+        "analyze",
+        camp.to_str().unwrap(),
+        "--out",
+        full.to_str().unwrap(),
+        "--digests",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let want = json(&full.join("analysis.json"));
+    for r in runs {
+        assert!(camp.join(r).join("digest.json.gz").is_file(), "{r}");
+    }
+    assert!(want["runs"][0].get("from_digest").is_none());
+
+    // every run reduced
+    let reduced = dir.path().join("reduced");
+    std::fs::create_dir_all(&reduced).unwrap();
+    std::fs::copy(camp.join("manifest.json"), reduced.join("manifest.json")).unwrap();
+    for r in runs {
+        copy_reduced(&camp.join(r), &reduced.join(r));
+    }
+    let out = dir.path().join("from-digests");
+    let o = run(&[
+        "analyze",
+        reduced.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let got = json(&out.join("analysis.json"));
+    assert_eq!(got["runs"][0]["from_digest"], true);
+    assert_eq!(got["bond_rows"], want["bond_rows"]);
+    assert_eq!(got["bond_rows_per_second"], 0.0);
+    assert_eq!(comparable(got), comparable(want.clone()));
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        report.contains("2 of the 2 runs were merged from their digests"),
+        "{report}"
+    );
+
+    // replica 1 reduced, replica 0 read from its Parquet files
+    std::fs::remove_dir_all(reduced.join(runs[0])).unwrap();
+    copy_dir(&camp.join(runs[0]), &reduced.join(runs[0]));
+    let o = run(&[
+        "analyze",
+        reduced.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let got = json(&out.join("analysis.json"));
+    assert!(got["runs"][0].get("from_digest").is_none());
+    assert_eq!(got["runs"][1]["from_digest"], true);
+    assert_eq!(comparable(got), comparable(want));
+
+    // other options than the digest's: refused, naming the run's digest
+    let o = run(&[
+        "analyze",
+        reduced.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--high-force",
+        "1000",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("other analysis options"), "{}", text(&o));
+    assert!(text(&o).contains("rep=1/digest.json.gz"), "{}", text(&o));
+
+    // a damaged digest: refused, naming the file
+    std::fs::write(reduced.join(runs[1]).join("digest.json.gz"), b"not gzip").unwrap();
+    let o = run(&[
+        "analyze",
+        reduced.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("not a gzip file"), "{}", text(&o));
+    assert!(text(&o).contains("rep=1/digest.json.gz"), "{}", text(&o));
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let target = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &target);
+        } else {
+            std::fs::copy(e.path(), target).unwrap();
+        }
+    }
+}

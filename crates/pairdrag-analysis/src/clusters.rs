@@ -137,7 +137,7 @@ pub struct GyrationScaling {
     pub fits: [Option<PowerLaw>; 3],
 }
 
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 struct BinSums {
     clusters: u64,
     m_sum: u64,
@@ -149,7 +149,7 @@ struct BinSums {
 /// Bins are logarithmic with ratio 2^(1/2): bin k holds the sizes with 2^k ≤ M² < 2^(k+1)
 /// (integer arithmetic, so the bin edges are exact). Accumulate per sample, `merge` in a fixed
 /// order, then `finish`.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GyrationAccumulator {
     bins: Vec<BinSums>,
 }

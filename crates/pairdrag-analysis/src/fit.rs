@@ -40,7 +40,7 @@ pub const MAX_BINS: usize = 1 << 24;
 /// demand. NaN, ±∞, negative values and values beyond [`MAX_BINS`] bins are not binned; they are
 /// counted in `rejected` so that a caller can report them (|f| is never negative, so any such
 /// value is a bug upstream, not data).
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Histogram {
     pub width: f64,
     pub counts: Vec<u64>,

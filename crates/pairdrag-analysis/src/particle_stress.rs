@@ -110,7 +110,7 @@ fn min_max(s: &Sym3, index: usize) -> Result<(f64, f64), ParticleStressError> {
 }
 
 /// System extremes of the per-particle stress eigenvalues.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StressExtremes {
     /// min over particles of the smallest eigenvalue (most compressive, negative when compressed).
     pub most_compressive: f64,
@@ -163,7 +163,7 @@ pub fn most_stressed(stresses: &[Sym3], k: usize) -> Result<Vec<u32>, ParticleSt
 }
 
 /// One recorded sample of a [`StressHistory`].
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StressSample {
     pub strain: f64,
     /// (λ_min, λ_max) of each tracked particle, in the order of `StressHistory::tracked`.
@@ -173,7 +173,7 @@ pub struct StressSample {
 
 /// History of per-particle stress eigenvalues for the Fig. 3 analogue (physics.md §8.6): the
 /// same particles followed every Δγ ≈ 10⁻³, plus the system extremes.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StressHistory {
     pub tracked: Vec<u32>,
     pub samples: Vec<StressSample>,

@@ -237,7 +237,7 @@ pub struct SqPoint {
 /// so each value goes to the nearest grid point (i, j) = (round(q_x/δq_x), round(q_y/δq_y)).
 /// The grid covers |i| ≤ ⌈q_max/δq_x⌉ + 1, |j| ≤ ⌈q_max/δq_y⌉ + 1; values outside it are counted
 /// in `dropped`.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SqMap {
     pub lengths: [f64; 3],
     pub q_max: f64,

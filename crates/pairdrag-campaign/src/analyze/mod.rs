@@ -7,6 +7,7 @@
 //! run's accumulators at a time, so memory does not grow with the campaign.
 
 pub mod claims;
+pub mod digest;
 pub mod figures;
 pub mod report;
 pub mod results;
@@ -17,13 +18,14 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::campaign::Manifest;
+use digest::RunDigest;
 use results::{aggregate, results_of, run_scalars, Estimate, Mergeable, Results};
 
 /// Settings of the analysis. Defaults are the choices documented in ARCHITECTURE.md.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AnalyzeOptions {
     /// |f_lub| threshold (kT/d) of Table 1's high-force subset (the paper's Pe = 100 rows):
     /// 2×10³ kT/d as in the paper (physics.md §7.4).
@@ -147,6 +149,9 @@ pub struct RunEntry {
     pub scalars: BTreeMap<String, Estimate>,
     /// This run alone: fits, histograms, S(q) map, clusters, deformation, stress history.
     pub results: Results,
+    /// Merged from the run's digest, not read from its Parquet files (absent when false).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub from_digest: bool,
 }
 
 /// A grid point: its replicas merged.
@@ -182,8 +187,11 @@ pub struct Analysis {
     pub source: PathBuf,
     pub campaign: Option<String>,
     pub options: AnalyzeOptions,
+    /// Bond rows of every analysed run (for a run merged from its digest, as counted when the
+    /// digest was written).
     pub bond_rows: u64,
     pub wall_seconds: f64,
+    /// Rows read from Parquet files in this analysis per wall second (digests left out).
     pub bond_rows_per_second: f64,
     pub points: Vec<PointEntry>,
     pub runs: Vec<RunEntry>,
@@ -272,11 +280,17 @@ struct PointOutcome {
     failed: Vec<Skipped>,
 }
 
-/// One run: its entry and its mergeable accumulators.
-fn analyze_one(
+/// One run's digest: from its Parquet files, or, for a reduced run folder (a digest and no
+/// bonds.parquet), read back ([`digest::RunDigest::read`]). With `write_digest` a digest made
+/// from the Parquet files is also written into the run folder.
+fn digest_of(
     r: &RunRef,
     opts: &AnalyzeOptions,
-) -> Result<(RunEntry, Mergeable, run::RunMeta), AnalyzeError> {
+    write_digest: bool,
+) -> Result<RunDigest, AnalyzeError> {
+    if digest::is_reduced(&r.folder) {
+        return RunDigest::read(&r.folder, opts);
+    }
     let acc = run::analyze_run(&r.folder, opts)?;
     if acc.samples == 0 {
         return Err(AnalyzeError::analysis(format!(
@@ -285,26 +299,53 @@ fn analyze_one(
         ))
         .in_run(&r.folder));
     }
-    let mut scalars = run_scalars(&acc, opts)?;
-    let (bond_rows, samples, frames) = (acc.bond_rows, acc.samples, acc.frames);
-    let meta = acc.meta.clone();
-    let m = Mergeable::of(acc);
-    let results = results_of(&m, BTreeMap::new(), opts);
+    let scalars = run_scalars(&acc, opts)?;
+    let d = RunDigest {
+        version: digest::DIGEST_VERSION,
+        options: opts.clone(),
+        bond_rows: acc.bond_rows,
+        samples: acc.samples,
+        frames: acc.frames,
+        meta: acc.meta.clone(),
+        scalars,
+        mergeable: Mergeable::of(acc),
+    };
+    if write_digest {
+        d.write(&r.folder)?;
+    }
+    Ok(d)
+}
+
+/// One run: its entry and its mergeable accumulators.
+fn analyze_one(
+    r: &RunRef,
+    opts: &AnalyzeOptions,
+    write_digest: bool,
+) -> Result<(RunEntry, Mergeable, run::RunMeta), AnalyzeError> {
+    let from_digest = digest::is_reduced(&r.folder);
+    let d = digest_of(r, opts, write_digest)?;
+    let mut scalars = d.scalars;
+    let results = results_of(&d.mergeable, BTreeMap::new(), opts);
     results::fit_scalars(&mut scalars, &results);
     let entry = RunEntry {
         id: r.id.clone(),
         folder: r.folder.clone(),
         replica: r.replica,
-        bond_rows,
-        samples,
-        frames,
+        bond_rows: d.bond_rows,
+        samples: d.samples,
+        frames: d.frames,
         scalars,
         results,
+        from_digest,
     };
-    Ok((entry, m, meta))
+    Ok((entry, d.mergeable, d.meta))
 }
 
-fn analyze_point(refs: &[RunRef], opts: &AnalyzeOptions) -> Result<PointOutcome, AnalyzeError> {
+fn analyze_point(
+    refs: &[RunRef],
+    opts: &AnalyzeOptions,
+    write_digests: bool,
+) -> Result<PointOutcome, AnalyzeError> {
     let mut merged: Option<Mergeable> = None;
     let mut runs = Vec::new();
     let mut skipped = Vec::new();
@@ -319,7 +360,7 @@ fn analyze_point(refs: &[RunRef], opts: &AnalyzeOptions) -> Result<PointOutcome,
             });
             continue;
         }
-        let (entry, m, run_meta) = match analyze_one(r, opts) {
+        let (entry, m, run_meta) = match analyze_one(r, opts, write_digests) {
             Ok(x) => x,
             Err(e) => {
                 failed.push(Skipped {
@@ -391,6 +432,9 @@ pub struct ReportOptions {
     /// analyses (analysis.json values of the other campaigns), with the notes' reasons; also
     /// written as claims.json.
     pub claims: Option<(Vec<serde_json::Value>, claims::Notes)>,
+    /// Write each analysed run's digest (`digest.json.gz`) into its run folder, so that the
+    /// run can later be merged without its Parquet files ([`digest`]).
+    pub write_digests: bool,
 }
 
 impl Default for ReportOptions {
@@ -398,6 +442,7 @@ impl Default for ReportOptions {
         ReportOptions {
             report_file: REPORT_FILE.to_string(),
             claims: None,
+            write_digests: false,
         }
     }
 }
@@ -416,7 +461,7 @@ pub fn analyze_with(
         .map_err(|e| AnalyzeError::input(out, format!("cannot create the output folder: {e}")))?;
     let outcomes: Vec<PointOutcome> = group(runs)
         .par_iter()
-        .map(|refs| analyze_point(refs, opts))
+        .map(|refs| analyze_point(refs, opts, report_opts.write_digests))
         .collect::<Result<_, _>>()?;
     let mut analysis = Analysis {
         source: dir.to_path_buf(),
@@ -447,7 +492,14 @@ pub fn analyze_with(
     }
     analysis.bond_rows = analysis.runs.iter().map(|r| r.bond_rows).sum();
     analysis.wall_seconds = start.elapsed().as_secs_f64();
-    analysis.bond_rows_per_second = analysis.bond_rows as f64 / analysis.wall_seconds;
+    // the rate of the rows read here, not of those merged from digests
+    let read: u64 = analysis
+        .runs
+        .iter()
+        .filter(|r| !r.from_digest)
+        .map(|r| r.bond_rows)
+        .sum();
+    analysis.bond_rows_per_second = read as f64 / analysis.wall_seconds;
     // The numbers first, so a figure that cannot be drawn loses nothing else.
     pairdrag_io::write_json_atomic(&out.join(ANALYSIS_FILE), &analysis)
         .map_err(|e| AnalyzeError::input(out, e.to_string()))?;

@@ -104,6 +104,23 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
         a.wall_seconds,
         a.bond_rows_per_second
     );
+    let digested: Vec<&str> = a
+        .runs
+        .iter()
+        .filter(|r| r.from_digest)
+        .map(|r| r.id.as_str())
+        .collect();
+    if !digested.is_empty() {
+        let _ = writeln!(
+            s,
+            "{} of the {} runs were merged from their digests (`digest.json.gz`: the run's \
+             accumulators and scalars as written when its Parquet files were analysed; \
+             ARCHITECTURE.md, \"Run digests\"), so their bond rows were counted then; the rate \
+             counts the rows read here.\n",
+            digested.len(),
+            a.runs.len()
+        );
+    }
     if a.points.iter().any(|p| p.shear_stress.is_some()) {
         let _ = writeln!(
             s,

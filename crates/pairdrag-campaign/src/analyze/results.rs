@@ -12,16 +12,23 @@ use pairdrag_analysis::particle_stress::{autocorrelation_strain, StressHistory};
 use pairdrag_analysis::radii::all_equal;
 use pairdrag_analysis::structure::{SqMap, SqPoint};
 use pairdrag_core::units::RELATIVE_VISCOSITY_FACTOR;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::run::{ForceHistograms, Graph, GraphAcc, RunAccumulator};
 use super::{AnalyzeError, AnalyzeOptions};
 
 /// A mean with its standard error (`None` when it cannot be estimated).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Estimate {
+    /// JSON writes a NaN mean as null; it reads back as NaN.
+    #[serde(deserialize_with = "null_as_nan")]
     pub mean: f64,
     pub err: Option<f64>,
+}
+
+/// A JSON number, or null (what serde_json writes for NaN and ±∞) as NaN.
+fn null_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 impl From<MeanErr> for Estimate {
@@ -143,7 +150,8 @@ pub struct Results {
     pub stress_history: Option<HistoryResults>,
 }
 
-/// The parts of [`RunAccumulator`] that merge over replicas.
+/// The parts of [`RunAccumulator`] that merge over replicas (kept in a run's digest).
+#[derive(Serialize, Deserialize)]
 pub struct Mergeable {
     pub forces: ForceHistograms,
     pub voronoi_forces: ForceHistograms,

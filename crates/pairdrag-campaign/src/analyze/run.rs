@@ -26,7 +26,7 @@ use super::{AnalyzeError, AnalyzeOptions};
 
 /// What run.json (and, for the realised rate and the radii, stress.parquet and the first frame)
 /// tells the analysis.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, Deserialize)]
 pub struct RunMeta {
     pub folder: PathBuf,
     pub config: RunConfig,
@@ -164,7 +164,7 @@ fn run_radii(folder: &Path, config: &RunConfig, n: usize) -> Result<Vec<f64>, An
 
 /// |f| histograms of one bond set, by lubrication class (0 = compression, 1 = extension), for
 /// all bonds and for bonds with coats in contact.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, Deserialize)]
 pub struct ForceHistograms {
     pub all: [Histogram; 2],
     pub contact: [Histogram; 2],
@@ -273,7 +273,7 @@ struct PendingClusters {
 }
 
 /// Which bonds are the edges of a cluster graph (physics.md §8.4).
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, Deserialize)]
 pub enum Graph {
     /// Coats in contact, h < 2δ.
     Contact,
@@ -301,7 +301,7 @@ impl Graph {
     }
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, Deserialize)]
 pub struct GraphAcc {
     pub graph: Graph,
     pub gyration: GyrationAccumulator,

@@ -1,0 +1,110 @@
+//! A run's digest (`digest.json.gz` in its folder): everything the campaign analysis takes
+//! from a finished run — its scalars with their batch-means errors, its mergeable
+//! accumulators (full-resolution histograms, S(q) maps, cluster statistics), its metadata —
+//! so that the run can be merged into a grid point without its Parquet files.
+//!
+//! Why: a run's bonds.parquet is hundreds of MB and is not committed; a digest is about a MB
+//! gzipped. A folder holding `run.json`, `summary.json`, `DONE` and the digest (a *reduced*
+//! run folder) analyses exactly like the full one: the report is rebuilt bit for bit from
+//! digests on a machine that never had the bond files (ARCHITECTURE.md, "Run digests").
+//!
+//! A digest is valid only for the analysis that wrote it: it records [`DIGEST_VERSION`] and
+//! the [`AnalyzeOptions`], and reading one written under other options or another version is
+//! an error naming the run (re-analyse the full run folder to refresh it).
+
+use std::collections::BTreeMap;
+use std::io::{Read, Write};
+use std::path::Path;
+
+use flate2::read::GzDecoder;
+use flate2::write::GzEncoder;
+use serde::{Deserialize, Serialize};
+
+use super::results::{Estimate, Mergeable};
+use super::run::RunMeta;
+use super::{AnalyzeError, AnalyzeOptions};
+
+/// File name of a run's digest inside its run folder.
+pub const DIGEST_FILE: &str = "digest.json.gz";
+
+/// Bumped whenever what a run's analysis computes changes (an accumulator, a scalar's
+/// definition), so that stale digests are refused rather than merged with new runs.
+pub const DIGEST_VERSION: u32 = 1;
+
+/// One finished run's analysis, as merged into its grid point.
+#[derive(Serialize, Deserialize)]
+pub struct RunDigest {
+    /// [`DIGEST_VERSION`] of the analysis that wrote it.
+    pub version: u32,
+    /// The options it was analysed with.
+    pub options: AnalyzeOptions,
+    pub meta: RunMeta,
+    pub bond_rows: u64,
+    pub samples: u64,
+    pub frames: u64,
+    /// The run's scalars (`run_scalars`), before the fits of its histograms are added.
+    pub scalars: BTreeMap<String, Estimate>,
+    pub mergeable: Mergeable,
+}
+
+impl RunDigest {
+    /// Writes `folder/digest.json.gz` (temporary name, then rename).
+    pub fn write(&self, folder: &Path) -> Result<(), AnalyzeError> {
+        let path = folder.join(DIGEST_FILE);
+        let json = serde_json::to_vec(self).map_err(AnalyzeError::analysis)?;
+        let mut gz = GzEncoder::new(Vec::new(), flate2::Compression::default());
+        gz.write_all(&json)
+            .and_then(|_| gz.finish())
+            .map_err(|e| AnalyzeError::input(&path, format!("cannot compress the digest: {e}")))
+            .and_then(|bytes| {
+                pairdrag_io::write_bytes_atomic(&path, &bytes)
+                    .map_err(|e| AnalyzeError::input(&path, e.to_string()))
+            })
+    }
+
+    /// Reads `folder/digest.json.gz`, refusing one written by another [`DIGEST_VERSION`] or
+    /// under other options than `opts`.
+    pub fn read(folder: &Path, opts: &AnalyzeOptions) -> Result<RunDigest, AnalyzeError> {
+        let path = folder.join(DIGEST_FILE);
+        let bytes = std::fs::read(&path).map_err(|e| AnalyzeError::input(&path, e.to_string()))?;
+        let mut json = Vec::new();
+        GzDecoder::new(bytes.as_slice())
+            .read_to_end(&mut json)
+            .map_err(|e| AnalyzeError::input(&path, format!("not a gzip file: {e}")))?;
+        let mut digest: RunDigest = serde_json::from_slice(&json)
+            .map_err(|e| AnalyzeError::input(&path, format!("not a run digest: {e}")))?;
+        if digest.version != DIGEST_VERSION {
+            return Err(AnalyzeError::input(
+                &path,
+                format!(
+                    "digest version {} but this analysis writes version {DIGEST_VERSION}; \
+                     re-analyse the full run folder to refresh it",
+                    digest.version
+                ),
+            ));
+        }
+        if digest.options != *opts {
+            return Err(AnalyzeError::input(
+                &path,
+                format!(
+                    "digest written under other analysis options ({}) than these ({}); \
+                     re-analyse the full run folder with these options",
+                    options_text(&digest.options),
+                    options_text(opts)
+                ),
+            ));
+        }
+        digest.meta.folder = folder.to_path_buf();
+        Ok(digest)
+    }
+}
+
+/// The options that differ are easiest to see in JSON.
+fn options_text(o: &AnalyzeOptions) -> String {
+    serde_json::to_string(o).unwrap_or_default()
+}
+
+/// Whether `folder` is a reduced run folder: a digest but no bonds.parquet to analyse.
+pub fn is_reduced(folder: &Path) -> bool {
+    folder.join(DIGEST_FILE).is_file() && !folder.join(pairdrag_io::BONDS_FILE).exists()
+}

@@ -12,6 +12,10 @@
 # lacks a finished run (a fresh clone) its reduced folder is put into results/<campaign>/
 # first, so the runner skips it and the analysis merges its digest (ARCHITECTURE.md, "Run
 # digests").
+#   PARK=1 scripts/reproduce-melrose.sh   # after stopping the campaigns: park every unfinished
+#                                         # run (pairdrag park) and keep it in the report folder
+# An unfinished run is kept as run.json, checkpoint.bin and legs/ (the digests of what it has
+# written so far); it is put back the same way and resumes from its checkpoint.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 JOBS=${JOBS:-2}
@@ -25,13 +29,13 @@ saved_of() { # the reduced run folders of campaign $1
     if [ "$1" = melrose2000 ]; then echo "$OUT/runs"; else echo "$OUT/$1/runs"; fi
 }
 
-restore() { # saved reduced runs that results/$1 has not finished go there
+restore() { # saved runs that results/$1 has not finished (or started) go there
     local camp=results/$1 saved
     saved=$(saved_of "$1")
     [ -f "$saved/manifest.json" ] || return 0
     mkdir -p "$camp"
     [ -f "$camp/manifest.json" ] || cp "$saved/manifest.json" "$camp/"
-    local run f n=0
+    local run f n=0 m=0
     while read -r run; do
         [ -f "$camp/$run/DONE" ] && continue
         rm -rf "${camp:?}/$run"
@@ -39,7 +43,17 @@ restore() { # saved reduced runs that results/$1 has not finished go there
         for f in $REDUCED; do cp "$saved/$run/$f" "$camp/$run/"; done
         n=$((n + 1))
     done < <(cd "$saved" && find . -name DONE -printf '%h\n' | sort)
+    while read -r run; do # parked: resumes from its checkpoint
+        [ -f "$saved/$run/DONE" ] && continue
+        [ -f "$camp/$run/DONE" ] || [ -f "$camp/$run/checkpoint.bin" ] && continue
+        rm -rf "${camp:?}/$run"
+        mkdir -p "$camp/$run"
+        cp "$saved/$run/run.json" "$saved/$run/checkpoint.bin" "$camp/$run/"
+        [ -d "$saved/$run/legs" ] && cp -r "$saved/$run/legs" "$camp/$run/"
+        m=$((m + 1))
+    done < <(cd "$saved" && find . -name checkpoint.bin -printf '%h\n' | sort)
     [ "$n" = 0 ] || echo "reproduce-melrose: $n finished runs of $1 restored from $saved" >&2
+    [ "$m" = 0 ] || echo "reproduce-melrose: $m parked runs of $1 restored from $saved" >&2
 }
 
 save() { # the reduced form of every finished, digested run of results/$1
@@ -54,9 +68,34 @@ save() { # the reduced form of every finished, digested run of results/$1
         for f in $REDUCED; do
             cmp -s "$camp/$run/$f" "$saved/$run/$f" || cp "$camp/$run/$f" "$saved/$run/"
         done
+        rm -rf "$saved/$run/checkpoint.bin" "$saved/$run/legs" # its parked state, now done
     done < <(cd "$camp" && find . -name digest.json.gz -printf '%h\n' | sort)
 }
 
+save_parked() { # run.json, checkpoint.bin and legs/ of every unfinished run of results/$1
+    local camp=results/$1 saved run
+    saved=$(saved_of "$1")
+    [ -f "$camp/manifest.json" ] || return 0
+    mkdir -p "$saved"
+    cp "$camp/manifest.json" "$saved/"
+    while read -r run; do
+        [ -f "$camp/$run/DONE" ] && continue
+        rm -rf "${saved:?}/$run"
+        mkdir -p "$saved/$run"
+        cp "$camp/$run/run.json" "$camp/$run/checkpoint.bin" "$saved/$run/"
+        [ -d "$camp/$run/legs" ] && cp -r "$camp/$run/legs" "$saved/$run/"
+    done < <(cd "$camp" && find . -name checkpoint.bin -printf '%h\n' | sort)
+}
+
+if [ -n "${PARK:-}" ]; then
+    for c in melrose2000 $EXTRA; do
+        if [ -f "results/$c/manifest.json" ]; then
+            "$BIN" park "results/$c"
+            save_parked "$c"
+        fi
+    done
+    exit 0
+fi
 for c in melrose2000 $EXTRA; do
     restore "$c"
 done

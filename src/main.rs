@@ -52,6 +52,14 @@ enum Command {
     Slurm(SlurmArgs),
     /// Analyse a run or campaign folder: analysis.json, report.md and figures/*.png.
     Analyze(AnalyzeArgs),
+    /// Digest the checkpointed part of every unfinished run (of a campaign folder, or one
+    /// stopped run folder) into legs/ and remove its segments, so that run.json,
+    /// checkpoint.bin and legs/ carry the run to another machine (ARCHITECTURE.md, "Run
+    /// digests"). Stop the runs first.
+    Park {
+        /// Campaign folder (OUT/<name>) or run folder.
+        dir: PathBuf,
+    },
     /// Calibrate the coat spring (physics.md §3.3) from an analysed calibration campaign:
     /// REPORT.md and calibration.json with the k_c whose γ̇τ_c reaches 1 at the target Pe.
     Calibrate {
@@ -468,6 +476,40 @@ fn report_options(args: &AnalyzeArgs) -> Result<pairdrag_campaign::analyze::Repo
     Ok(opts)
 }
 
+fn park_command(dir: &Path) -> i32 {
+    use pairdrag_campaign::analyze::legs::{park, Parked};
+    use pairdrag_campaign::analyze::AnalyzeOptions;
+    let opts = AnalyzeOptions::default();
+    let parked = if dir.join("manifest.json").exists() {
+        pairdrag_campaign::campaign::park_campaign(dir, &opts)
+    } else if dir.join("run.json").exists() {
+        park(dir, &opts).map(|p| vec![(dir.display().to_string(), p)])
+    } else {
+        eprintln!(
+            "error: {}: neither a campaign folder (manifest.json) nor a run folder (run.json)",
+            dir.display()
+        );
+        return 2;
+    };
+    match parked {
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+        Ok(list) => {
+            let mut legs = 0;
+            for (id, p) in list {
+                if let Parked::Leg { from, to, samples } = p {
+                    println!("{id}: segments {from}..{to} parked ({samples} production samples)");
+                    legs += 1;
+                }
+            }
+            println!("{legs} runs parked");
+            0
+        }
+    }
+}
+
 fn analyze_command(args: AnalyzeArgs) -> i32 {
     use pairdrag_campaign::analyze::{analyze_with, AnalyzeOptions};
     for (name, v) in [
@@ -781,6 +823,7 @@ fn main() {
         Command::Status { dir } => status_command(dir),
         Command::Slurm(args) => slurm_command(args),
         Command::Analyze(args) => analyze_command(args),
+        Command::Park { dir } => park_command(&dir),
         Command::Calibrate {
             dirs,
             out,

@@ -525,3 +525,146 @@ fn status_shows_hours_left_from_the_recorded_rate() {
     );
     assert!(t.contains(", 1 by the dry-run estimate (*)"), "{t}");
 }
+
+/// The run folder of the one run of a `tiny_legs` campaign under `root`.
+const LEG_RUN: &str = "tiny/phi=0.54/pe=1000/n=64/rep=0";
+
+/// The strain of the run's checkpoint (0 without one, or while it is being replaced).
+fn checkpoint_strain(run: &Path) -> f64 {
+    pairdrag_io::read_checkpoint(run)
+        .ok()
+        .flatten()
+        .map_or(0.0, |c| c.snapshot.strain)
+}
+
+/// Runs the campaign in `root` and SIGKILLs it once the run has a checkpoint past `strain`;
+/// false if the run finished first.
+fn kill_past(file: &Path, root: &Path, strain: f64) -> bool {
+    let mut child = bin()
+        .args([
+            "campaign",
+            file.to_str().unwrap(),
+            "--out",
+            root.to_str().unwrap(),
+            "--checkpoint-every",
+            "0.02",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let run = root.join(LEG_RUN);
+    let t0 = Instant::now();
+    while checkpoint_strain(&run) < strain
+        && !run.join("DONE").exists()
+        && t0.elapsed() < Duration::from_secs(60)
+    {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    !run.join("DONE").exists()
+}
+
+/// What of a parked run goes to the next machine: run.json, checkpoint.bin, legs/.
+fn carry(from: &Path, to: &Path) {
+    let (a, b) = (from.join(LEG_RUN), to.join(LEG_RUN));
+    std::fs::create_dir_all(b.join("legs")).unwrap();
+    for f in ["run.json", "checkpoint.bin"] {
+        std::fs::copy(a.join(f), b.join(f)).unwrap();
+    }
+    for e in std::fs::read_dir(a.join("legs")).unwrap() {
+        let e = e.unwrap();
+        std::fs::copy(e.path(), b.join("legs").join(e.file_name())).unwrap();
+    }
+}
+
+fn analysis(dir: &Path, out: &Path) -> serde_json::Value {
+    let o = run(&[
+        "analyze",
+        dir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    serde_json::from_str(&std::fs::read_to_string(out.join("analysis.json")).unwrap()).unwrap()
+}
+
+/// Legs: a run killed twice, each time parked (`pairdrag park`) and carried to a fresh
+/// folder with only run.json, checkpoint.bin and legs/, finishes bit-identical in its
+/// physics, and its analysis (legs joined to the last leg's Parquet files) counts every row,
+/// sample and frame once and gives the uninterrupted run's sample means.
+#[test]
+fn a_run_parked_and_carried_twice_finishes_with_the_same_analysis() {
+    let tmp = tempfile::tempdir().unwrap();
+    let body = TINY
+        .replace("replicas = 2", "replicas = 1")
+        .replace("pe = [300.0, 1000.0]", "pe = [1000.0]");
+    let file = write(tmp.path(), "tiny.toml", &body);
+    let reference = tmp.path().join("ref");
+    let o = campaign(&file, &reference);
+    assert!(o.status.success(), "{}", text(&o));
+    let want = analysis(&reference.join("tiny"), &tmp.path().join("ref-a"));
+
+    // leg 1 in the warm-up or past it, leg 2 later; retried if the run outruns the kill
+    let mut root = tmp.path().join("m0");
+    let mut parked_legs = 0;
+    for (k, strain) in [0.2, 0.35].into_iter().enumerate() {
+        let mut tries = 0;
+        while !kill_past(&file, &root, strain) {
+            assert!(k == 0, "the carried run finished before the kill");
+            tries += 1;
+            assert!(tries < 5, "the run finished before every kill");
+            std::fs::remove_dir_all(&root).unwrap();
+        }
+        let o = run(&["park", root.join("tiny").to_str().unwrap()]);
+        assert!(o.status.success(), "{}", text(&o));
+        assert!(text(&o).contains("1 runs parked"), "{}", text(&o));
+        parked_legs += 1;
+        // parking again finds nothing new
+        let o = run(&["park", root.join("tiny").to_str().unwrap()]);
+        assert!(text(&o).contains("0 runs parked"), "{}", text(&o));
+        let next = tmp.path().join(format!("m{}", k + 1));
+        carry(&root, &next);
+        root = next;
+    }
+    let o = campaign(&file, &root);
+    assert!(o.status.success(), "{}", text(&o));
+    let run_dir = root.join(LEG_RUN);
+    assert_eq!(
+        std::fs::read_dir(run_dir.join("legs")).unwrap().count(),
+        parked_legs
+    );
+    // the simulation went on from the checkpoints: same physics as the uninterrupted run
+    assert_eq!(
+        physics(&run_dir.join("summary.json")),
+        physics(&reference.join(LEG_RUN).join("summary.json"))
+    );
+    // its bonds.parquet holds the last leg only (it resumed, it did not start over)
+    let size = |p: &Path| std::fs::metadata(p.join("bonds.parquet")).unwrap().len();
+    assert!(size(&run_dir) < size(&reference.join(LEG_RUN)));
+
+    let got = analysis(&root.join("tiny"), &tmp.path().join("moved-a"));
+    let (g, w) = (&got["runs"][0], &want["runs"][0]);
+    for k in ["bond_rows", "samples", "frames"] {
+        assert_eq!(g[k], w[k], "{k}");
+    }
+    for c in 0..2 {
+        let bonds = |v: &serde_json::Value| v["results"]["forces"]["classes"][c]["bonds"].clone();
+        assert_eq!(bonds(g), bonds(w), "class {c} bonds");
+    }
+    let mean = |v: &serde_json::Value, k: &str| v["scalars"][k]["mean"].as_f64().unwrap();
+    for k in [
+        "contact_fraction",
+        "contact_coordination",
+        "percolating_fraction",
+        "voronoi.coordination",
+        "string_order",
+        "table1.contact.lub_class.compression.visco",
+    ] {
+        let (a, b) = (mean(g, k), mean(w, k));
+        assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{k}: {a} vs {b}");
+    }
+    // summary.json's values are the whole run's
+    assert_eq!(g["scalars"]["viscosity"], w["scalars"]["viscosity"]);
+}

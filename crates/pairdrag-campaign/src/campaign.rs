@@ -67,6 +67,42 @@ fn locked_elsewhere(campaign_dir: &Path, index: usize) -> bool {
     };
     matches!(f.try_lock(), Err(std::fs::TryLockError::WouldBlock))
 }
+/// `pairdrag park`: every unfinished run of the campaign folder with a checkpoint gets its
+/// closed segments digested into a leg (`analyze::legs::park`), so that run.json,
+/// checkpoint.bin and legs/ carry it to another machine. A run that some process holds (its
+/// lock) is refused by id before anything is parked.
+pub fn park_campaign(
+    campaign_dir: &Path,
+    opts: &crate::analyze::AnalyzeOptions,
+) -> Result<Vec<(String, crate::analyze::legs::Parked)>, crate::analyze::AnalyzeError> {
+    use crate::analyze::AnalyzeError;
+    let path = campaign_dir.join(MANIFEST);
+    let manifest: Manifest =
+        pairdrag_io::read_json(&path).map_err(|e| AnalyzeError::input(&path, e.to_string()))?;
+    if let Some(r) = manifest
+        .runs
+        .iter()
+        .find(|r| locked_elsewhere(campaign_dir, r.index))
+    {
+        return Err(AnalyzeError::input(
+            &campaign_dir.join(&r.folder),
+            format!(
+                "run {} is running; stop the campaign before parking it",
+                r.id
+            ),
+        ));
+    }
+    let mut parked = Vec::new();
+    for r in &manifest.runs {
+        let folder = campaign_dir.join(&r.folder);
+        if folder.is_dir() {
+            let p = crate::analyze::legs::park(&folder, opts).map_err(|e| e.in_run(&folder))?;
+            parked.push((r.id.clone(), p));
+        }
+    }
+    Ok(parked)
+}
+
 /// A run whose progress.json is younger than this counts as running.
 pub const RUNNING_WINDOW: Duration = Duration::from_secs(120);
 

@@ -18,7 +18,7 @@ use pairdrag_core::config::{PeConvention, RunConfig};
 use pairdrag_core::summary::{Estimate, SummaryAccumulator};
 use pairdrag_core::{Observer, ObserverError, Sample, Simulation};
 use pairdrag_io::{
-    is_done, read_checkpoint, remove_segments, segments_complete, standard_metadata,
+    is_done, read_checkpoint, remove_segments, segments_complete_from, standard_metadata,
     write_checkpoint, write_done, write_json_atomic, Checkpoint, SegmentedWriters, WriterOptions,
     CHECKPOINT_FILE,
 };
@@ -299,10 +299,13 @@ fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Existing, RunE
         }
     }
     let ckpt = read_checkpoint(out).map_err(|e| bad(e.to_string()))?;
+    // segments before `digested` were parked into legs (analyze::legs) and are not needed
+    let digested = crate::analyze::legs::digested_segments(out).map_err(|e| bad(e.to_string()))?;
     let ckpt = match ckpt {
         Some(c)
             if c.config_json == config_json
-                && segments_complete(out, c.segments).unwrap_or(false) =>
+                && c.segments >= digested
+                && segments_complete_from(out, digested, c.segments).unwrap_or(false) =>
         {
             Some(Box::new(c))
         }
@@ -408,6 +411,8 @@ pub fn run_point(
         bad(msg)
     };
     if ckpt.is_none() {
+        // starting over: legs of an earlier attempt would double its first rows
+        crate::analyze::legs::remove_legs(out).map_err(|e| cleanup(e.to_string()))?;
         let record = RunRecord {
             config: cfg,
             seed: cfg.system.seed,

@@ -92,5 +92,8 @@ pub use schema::{
     bonds_schema, frames_schema, standard_metadata, stress_schema, BONDS_FILE, DONE_FILE,
     FRAMES_FILE, LATER_COLUMNS, SCHEMA_VERSION, STRESS_FILE, STRESS_ROWS_PER_GROUP, TMP_SUFFIX,
 };
-pub use segments::{remove_segments, segments_complete, SegmentedWriters, PARTS_DIR};
+pub use segments::{
+    merge_segment_range, remove_segments, segments_complete, segments_complete_from,
+    SegmentedWriters, PARTS_DIR,
+};
 pub use writer::{RunWriters, WriterOptions};

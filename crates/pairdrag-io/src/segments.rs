@@ -102,29 +102,61 @@ impl SegmentedWriters {
     pub fn finish(mut self) -> Result<(), IoError> {
         self.close_segment()?;
         let segments = segment_indices(&self.dir)?;
-        let o = &self.options;
-        let tables: [(bool, &str, SchemaRef, usize); 3] = [
-            (
-                o.stress,
-                STRESS_FILE,
-                stress_schema(),
-                STRESS_ROWS_PER_GROUP,
-            ),
-            (o.bonds, BONDS_FILE, bonds_schema(), o.row_group_rows),
-            (o.frames, FRAMES_FILE, frames_schema(), o.row_group_rows),
-        ];
-        for (on, name, schema, rows) in tables {
-            if on {
-                let parts: Vec<PathBuf> = segments
-                    .iter()
-                    .map(|&k| segment_file(&segment_dir(&self.dir, k), name))
-                    .filter(|p| p.exists())
-                    .collect();
-                merge(&parts, &self.dir.join(name), schema, rows, o)?;
-            }
-        }
-        Ok(())
+        merge_tables(&self.dir, &segments, &self.dir, &self.options)
     }
+}
+
+/// Merges the tables of `segments` of the run folder `dir` into `out/stress.parquet`, … (the
+/// tables `options` turns on).
+fn merge_tables(
+    dir: &Path,
+    segments: &[u32],
+    out: &Path,
+    options: &WriterOptions,
+) -> Result<(), IoError> {
+    let o = options;
+    let tables: [(bool, &str, SchemaRef, usize); 3] = [
+        (
+            o.stress,
+            STRESS_FILE,
+            stress_schema(),
+            STRESS_ROWS_PER_GROUP,
+        ),
+        (o.bonds, BONDS_FILE, bonds_schema(), o.row_group_rows),
+        (o.frames, FRAMES_FILE, frames_schema(), o.row_group_rows),
+    ];
+    for (on, name, schema, rows) in tables {
+        if on {
+            let parts: Vec<PathBuf> = segments
+                .iter()
+                .map(|&k| segment_file(&segment_dir(dir, k), name))
+                .filter(|p| p.exists())
+                .collect();
+            merge(&parts, &out.join(name), schema, rows, o)?;
+        }
+    }
+    Ok(())
+}
+
+/// Merges the closed segments `from..to` of the (unfinished) run folder `dir` into the final
+/// tables in `out`, as [`SegmentedWriters::finish`] would for those rows alone: what a run's
+/// analysis reads, for the part of a run written so far (a leg, ARCHITECTURE.md "Run
+/// digests"). Every segment of the range must be there.
+pub fn merge_segment_range(
+    dir: &Path,
+    from: u32,
+    to: u32,
+    out: &Path,
+    options: &WriterOptions,
+) -> Result<(), IoError> {
+    if !segments_complete_from(dir, from, to)? {
+        return Err(IoError::Invalid {
+            path: dir.join(PARTS_DIR),
+            message: format!("segments {from}..{to} are not all there"),
+        });
+    }
+    let segments: Vec<u32> = (from..to).collect();
+    merge_tables(dir, &segments, out, options)
 }
 
 /// Removes the segments of a finished run.
@@ -138,8 +170,14 @@ pub fn remove_segments(dir: &Path) -> Result<(), IoError> {
 
 /// Whether segments `0..count` are all present (what a checkpoint relies on).
 pub fn segments_complete(dir: &Path, count: u32) -> Result<bool, IoError> {
+    segments_complete_from(dir, 0, count)
+}
+
+/// Whether segments `from..count` are all present (a checkpoint of a run whose segments
+/// before `from` were digested and removed relies on these).
+pub fn segments_complete_from(dir: &Path, from: u32, count: u32) -> Result<bool, IoError> {
     let have = segment_indices(dir)?;
-    Ok((0..count).all(|k| have.binary_search(&k).is_ok()))
+    Ok((from..count).all(|k| have.binary_search(&k).is_ok()))
 }
 
 impl Observer for SegmentedWriters {

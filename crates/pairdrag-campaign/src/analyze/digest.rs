@@ -20,8 +20,8 @@ use flate2::read::GzDecoder;
 use flate2::write::GzEncoder;
 use serde::{Deserialize, Serialize};
 
-use super::results::{Estimate, Mergeable};
-use super::run::RunMeta;
+use super::results::{run_scalars, Estimate, Mergeable};
+use super::run::{RunAccumulator, RunMeta};
 use super::{AnalyzeError, AnalyzeOptions};
 
 /// File name of a run's digest inside its run folder.
@@ -48,55 +48,94 @@ pub struct RunDigest {
 }
 
 impl RunDigest {
+    /// The digest of a run's (or a leg's) accumulators; an error without production samples.
+    pub fn of(acc: RunAccumulator, opts: &AnalyzeOptions) -> Result<RunDigest, AnalyzeError> {
+        if acc.samples == 0 {
+            return Err(AnalyzeError::analysis(format!(
+                "no production samples (none at strain ≥ warmup_strain = {})",
+                acc.meta.config.run.warmup_strain
+            ))
+            .in_run(&acc.meta.folder));
+        }
+        let scalars = run_scalars(&acc, opts)?;
+        Ok(RunDigest {
+            version: DIGEST_VERSION,
+            options: opts.clone(),
+            bond_rows: acc.bond_rows,
+            samples: acc.samples,
+            frames: acc.frames,
+            meta: acc.meta.clone(),
+            scalars,
+            mergeable: Mergeable::of(acc),
+        })
+    }
+
     /// Writes `folder/digest.json.gz` (temporary name, then rename).
     pub fn write(&self, folder: &Path) -> Result<(), AnalyzeError> {
-        let path = folder.join(DIGEST_FILE);
-        let json = serde_json::to_vec(self).map_err(AnalyzeError::analysis)?;
-        let mut gz = GzEncoder::new(Vec::new(), flate2::Compression::default());
-        gz.write_all(&json)
-            .and_then(|_| gz.finish())
-            .map_err(|e| AnalyzeError::input(&path, format!("cannot compress the digest: {e}")))
-            .and_then(|bytes| {
-                pairdrag_io::write_bytes_atomic(&path, &bytes)
-                    .map_err(|e| AnalyzeError::input(&path, e.to_string()))
-            })
+        write_gz_json(&folder.join(DIGEST_FILE), self)
     }
 
     /// Reads `folder/digest.json.gz`, refusing one written by another [`DIGEST_VERSION`] or
     /// under other options than `opts`.
     pub fn read(folder: &Path, opts: &AnalyzeOptions) -> Result<RunDigest, AnalyzeError> {
         let path = folder.join(DIGEST_FILE);
-        let bytes = std::fs::read(&path).map_err(|e| AnalyzeError::input(&path, e.to_string()))?;
-        let mut json = Vec::new();
-        GzDecoder::new(bytes.as_slice())
-            .read_to_end(&mut json)
-            .map_err(|e| AnalyzeError::input(&path, format!("not a gzip file: {e}")))?;
-        let mut digest: RunDigest = serde_json::from_slice(&json)
-            .map_err(|e| AnalyzeError::input(&path, format!("not a run digest: {e}")))?;
-        if digest.version != DIGEST_VERSION {
+        let mut digest: RunDigest = read_gz_json(&path)?;
+        digest.check(&path, opts)?;
+        digest.meta.folder = folder.to_path_buf();
+        Ok(digest)
+    }
+
+    /// Refuses a digest of another [`DIGEST_VERSION`] or other options than `opts`.
+    pub fn check(&self, path: &Path, opts: &AnalyzeOptions) -> Result<(), AnalyzeError> {
+        if self.version != DIGEST_VERSION {
             return Err(AnalyzeError::input(
-                &path,
+                path,
                 format!(
                     "digest version {} but this analysis writes version {DIGEST_VERSION}; \
                      re-analyse the full run folder to refresh it",
-                    digest.version
+                    self.version
                 ),
             ));
         }
-        if digest.options != *opts {
+        if self.options != *opts {
             return Err(AnalyzeError::input(
-                &path,
+                path,
                 format!(
                     "digest written under other analysis options ({}) than these ({}); \
                      re-analyse the full run folder with these options",
-                    options_text(&digest.options),
+                    options_text(&self.options),
                     options_text(opts)
                 ),
             ));
         }
-        digest.meta.folder = folder.to_path_buf();
-        Ok(digest)
+        Ok(())
     }
+}
+
+/// Writes `value` as gzipped JSON to `path` (temporary name, then rename).
+pub fn write_gz_json<T: Serialize>(path: &Path, value: &T) -> Result<(), AnalyzeError> {
+    let json = serde_json::to_vec(value).map_err(AnalyzeError::analysis)?;
+    let mut gz = GzEncoder::new(Vec::new(), flate2::Compression::default());
+    let bytes = gz
+        .write_all(&json)
+        .and_then(|_| gz.finish())
+        .map_err(|e| AnalyzeError::input(path, format!("cannot compress: {e}")))?;
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| AnalyzeError::input(dir, e.to_string()))?;
+    }
+    pairdrag_io::write_bytes_atomic(path, &bytes)
+        .map_err(|e| AnalyzeError::input(path, e.to_string()))
+}
+
+/// Reads gzipped JSON from `path`.
+pub fn read_gz_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, AnalyzeError> {
+    let bytes = std::fs::read(path).map_err(|e| AnalyzeError::input(path, e.to_string()))?;
+    let mut json = Vec::new();
+    GzDecoder::new(bytes.as_slice())
+        .read_to_end(&mut json)
+        .map_err(|e| AnalyzeError::input(path, format!("not a gzip file: {e}")))?;
+    serde_json::from_slice(&json)
+        .map_err(|e| AnalyzeError::input(path, format!("not a run digest: {e}")))
 }
 
 /// The options that differ are easiest to see in JSON.

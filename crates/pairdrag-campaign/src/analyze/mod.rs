@@ -9,6 +9,7 @@
 pub mod claims;
 pub mod digest;
 pub mod figures;
+pub mod legs;
 pub mod report;
 pub mod results;
 pub mod run;
@@ -22,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::campaign::Manifest;
 use digest::RunDigest;
-use results::{aggregate, results_of, run_scalars, Estimate, Mergeable, Results};
+use results::{aggregate, results_of, Estimate, Mergeable, Results};
 
 /// Settings of the analysis. Defaults are the choices documented in ARCHITECTURE.md.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -280,9 +281,10 @@ struct PointOutcome {
     failed: Vec<Skipped>,
 }
 
-/// One run's digest: from its Parquet files, or, for a reduced run folder (a digest and no
-/// bonds.parquet), read back ([`digest::RunDigest::read`]). With `write_digest` a digest made
-/// from the Parquet files is also written into the run folder.
+/// One run's digest: from its Parquet files (after the digests of its legs, if it has any:
+/// [`legs`]), or, for a reduced run folder (a digest and no bonds.parquet), read back
+/// ([`digest::RunDigest::read`]). With `write_digest` a digest made from the Parquet files
+/// is also written into the run folder.
 fn digest_of(
     r: &RunRef,
     opts: &AnalyzeOptions,
@@ -291,25 +293,15 @@ fn digest_of(
     if digest::is_reduced(&r.folder) {
         return RunDigest::read(&r.folder, opts);
     }
-    let acc = run::analyze_run(&r.folder, opts)?;
-    if acc.samples == 0 {
-        return Err(AnalyzeError::analysis(format!(
-            "no production samples (none at strain ≥ warmup_strain = {})",
-            acc.meta.config.run.warmup_strain
-        ))
-        .in_run(&r.folder));
+    let legs = legs::read_legs(&r.folder)?;
+    for (k, leg) in legs.iter().enumerate() {
+        if let Some(d) = &leg.digest {
+            d.check(&r.folder.join(legs::LEGS_DIR), opts)
+                .map_err(|e| AnalyzeError::analysis(format!("leg {k}: {e}")).in_run(&r.folder))?;
+        }
     }
-    let scalars = run_scalars(&acc, opts)?;
-    let d = RunDigest {
-        version: digest::DIGEST_VERSION,
-        options: opts.clone(),
-        bond_rows: acc.bond_rows,
-        samples: acc.samples,
-        frames: acc.frames,
-        meta: acc.meta.clone(),
-        scalars,
-        mergeable: Mergeable::of(acc),
-    };
+    let last = RunDigest::of(run::analyze_run(&r.folder, opts)?, opts)?;
+    let d = legs::join(legs, last)?;
     if write_digest {
         d.write(&r.folder)?;
     }

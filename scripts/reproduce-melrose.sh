@@ -29,7 +29,7 @@ saved_of() { # the reduced run folders of campaign $1
     if [ "$1" = melrose2000 ]; then echo "$OUT/runs"; else echo "$OUT/$1/runs"; fi
 }
 
-restore() { # saved runs that results/$1 has not finished (or started) go there
+restore() { # saved runs that results/$1 has no folder for go there (a local one wins)
     local camp=results/$1 saved
     saved=$(saved_of "$1")
     [ -f "$saved/manifest.json" ] || return 0
@@ -37,23 +37,22 @@ restore() { # saved runs that results/$1 has not finished (or started) go there
     [ -f "$camp/manifest.json" ] || cp "$saved/manifest.json" "$camp/"
     local run f n=0 m=0
     while read -r run; do
-        [ -f "$camp/$run/DONE" ] && continue
-        rm -rf "${camp:?}/$run"
+        [ -e "$camp/$run" ] && continue
         mkdir -p "$camp/$run"
-        for f in $REDUCED; do cp "$saved/$run/$f" "$camp/$run/"; done
-        n=$((n + 1))
-    done < <(cd "$saved" && find . -name DONE -printf '%h\n' | sort)
-    while read -r run; do # parked: resumes from its checkpoint
-        [ -f "$saved/$run/DONE" ] && continue
-        [ -f "$camp/$run/DONE" ] || [ -f "$camp/$run/checkpoint.bin" ] && continue
-        rm -rf "${camp:?}/$run"
-        mkdir -p "$camp/$run"
-        cp "$saved/$run/run.json" "$saved/$run/checkpoint.bin" "$camp/$run/"
-        [ -d "$saved/$run/legs" ] && cp -r "$saved/$run/legs" "$camp/$run/"
-        m=$((m + 1))
-    done < <(cd "$saved" && find . -name checkpoint.bin -printf '%h\n' | sort)
-    [ "$n" = 0 ] || echo "reproduce-melrose: $n finished runs of $1 restored from $saved" >&2
-    [ "$m" = 0 ] || echo "reproduce-melrose: $m parked runs of $1 restored from $saved" >&2
+        if [ -f "$saved/$run/DONE" ]; then # finished: a reduced run folder
+            for f in $REDUCED; do cp "$saved/$run/$f" "$camp/$run/"; done
+            n=$((n + 1))
+        else # parked: resumes from its checkpoint
+            cp "$saved/$run/run.json" "$saved/$run/checkpoint.bin" "$camp/$run/"
+            if [ -d "$saved/$run/legs" ]; then
+                mkdir -p "$camp/$run/legs"
+                cp "$saved/$run"/legs/*.json.gz "$camp/$run/legs/"
+            fi
+            m=$((m + 1))
+        fi
+    done < <(cd "$saved" && find . -name run.json -printf '%h\n' | sort)
+    if [ "$n" != 0 ]; then echo "reproduce-melrose: $n finished runs of $1 restored from $saved" >&2; fi
+    if [ "$m" != 0 ]; then echo "reproduce-melrose: $m parked runs of $1 restored from $saved" >&2; fi
 }
 
 save() { # the reduced form of every finished, digested run of results/$1
@@ -79,22 +78,26 @@ save_parked() { # run.json, checkpoint.bin and legs/ of every unfinished run of 
     mkdir -p "$saved"
     cp "$camp/manifest.json" "$saved/"
     while read -r run; do
-        [ -f "$camp/$run/DONE" ] && continue
+        if [ -f "$camp/$run/DONE" ]; then continue; fi
         rm -rf "${saved:?}/$run"
         mkdir -p "$saved/$run"
         cp "$camp/$run/run.json" "$camp/$run/checkpoint.bin" "$saved/$run/"
-        [ -d "$camp/$run/legs" ] && cp -r "$camp/$run/legs" "$saved/$run/"
+        if [ -d "$camp/$run/legs" ]; then
+            mkdir -p "$saved/$run/legs"
+            cp "$camp/$run"/legs/*.json.gz "$saved/$run/legs/"
+        fi
     done < <(cd "$camp" && find . -name checkpoint.bin -printf '%h\n' | sort)
 }
 
-if [ -n "${PARK:-}" ]; then
+if [ -n "${PARK:-}" ]; then # a run that cannot be parked is named; the others are kept
+    status=0
     for c in melrose2000 $EXTRA; do
         if [ -f "results/$c/manifest.json" ]; then
-            "$BIN" park "results/$c"
+            "$BIN" park "results/$c" || status=1
             save_parked "$c"
         fi
     done
-    exit 0
+    exit "$status"
 fi
 for c in melrose2000 $EXTRA; do
     restore "$c"

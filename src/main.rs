@@ -479,11 +479,27 @@ fn report_options(args: &AnalyzeArgs) -> Result<pairdrag_campaign::analyze::Repo
 fn park_command(dir: &Path) -> i32 {
     use pairdrag_campaign::analyze::legs::{park, Parked};
     use pairdrag_campaign::analyze::AnalyzeOptions;
+    use pairdrag_campaign::campaign::{run_state, RunState};
     let opts = AnalyzeOptions::default();
-    let parked = if dir.join("manifest.json").exists() {
-        pairdrag_campaign::campaign::park_campaign(dir, &opts)
+    let outcomes = if dir.join("manifest.json").exists() {
+        match pairdrag_campaign::campaign::park_campaign(dir, &opts) {
+            Ok(o) => o,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return e.exit_code();
+            }
+        }
     } else if dir.join("run.json").exists() {
-        park(dir, &opts).map(|p| vec![(dir.display().to_string(), p)])
+        // no campaign lock to hold: a run folder alone must have stopped writing progress
+        if run_state(dir).0 == RunState::Running {
+            eprintln!(
+                "error: {}: its progress.json is fresh, so it may be running; stop it and try \
+                 again in two minutes",
+                dir.display()
+            );
+            return 2;
+        }
+        vec![(dir.display().to_string(), park(dir, &opts))]
     } else {
         eprintln!(
             "error: {}: neither a campaign folder (manifest.json) nor a run folder (run.json)",
@@ -491,23 +507,22 @@ fn park_command(dir: &Path) -> i32 {
         );
         return 2;
     };
-    match parked {
-        Err(e) => {
-            eprintln!("error: {e}");
-            e.exit_code()
-        }
-        Ok(list) => {
-            let mut legs = 0;
-            for (id, p) in list {
-                if let Parked::Leg { from, to, samples } = p {
-                    println!("{id}: segments {from}..{to} parked ({samples} production samples)");
-                    legs += 1;
-                }
+    let (mut parked, mut code) = (0, 0);
+    for (id, outcome) in outcomes {
+        match outcome {
+            Ok(Parked::Leg { from, to, samples }) => {
+                println!("{id}: segments {from}..{to} parked ({samples} production samples)");
+                parked += 1;
             }
-            println!("{legs} runs parked");
-            0
+            Ok(Parked::Nothing) => {}
+            Err(e) => {
+                eprintln!("error: {id}: {e}");
+                code = code.max(e.exit_code());
+            }
         }
     }
+    println!("parked: {parked} runs");
+    code
 }
 
 fn analyze_command(args: AnalyzeArgs) -> i32 {

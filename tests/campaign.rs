@@ -619,13 +619,23 @@ fn a_run_parked_and_carried_twice_finishes_with_the_same_analysis() {
         }
         let o = run(&["park", root.join("tiny").to_str().unwrap()]);
         assert!(o.status.success(), "{}", text(&o));
-        assert!(text(&o).contains("1 runs parked"), "{}", text(&o));
+        assert!(text(&o).contains("parked: 1 runs"), "{}", text(&o));
         parked_legs += 1;
         // parking again finds nothing new
         let o = run(&["park", root.join("tiny").to_str().unwrap()]);
-        assert!(text(&o).contains("0 runs parked"), "{}", text(&o));
+        assert!(text(&o).contains("parked: 0 runs"), "{}", text(&o));
         let next = tmp.path().join(format!("m{}", k + 1));
         carry(&root, &next);
+        if k == 0 {
+            // legs without their checkpoint are refused by name, never silently restarted
+            let lost = tmp.path().join("lost");
+            carry(&root, &lost);
+            std::fs::remove_file(lost.join(LEG_RUN).join("checkpoint.bin")).unwrap();
+            let o = campaign(&file, &lost);
+            assert!(!o.status.success(), "{}", text(&o));
+            assert!(text(&o).contains("has legs"), "{}", text(&o));
+            assert!(lost.join(LEG_RUN).join("legs").read_dir().unwrap().count() == 1);
+        }
         root = next;
     }
     let o = campaign(&file, &root);

@@ -69,39 +69,53 @@ fn locked_elsewhere(campaign_dir: &Path, index: usize) -> bool {
 }
 /// `pairdrag park`: every unfinished run of the campaign folder with a checkpoint gets its
 /// closed segments digested into a leg (`analyze::legs::park`), so that run.json,
-/// checkpoint.bin and legs/ carry it to another machine. A run that some process holds (its
-/// lock) is refused by id before anything is parked.
+/// checkpoint.bin and legs/ carry it to another machine. Each run is parked holding its run
+/// lock, so no runner can start it meanwhile; a run another process holds is reported, not
+/// parked. One run's failure does not stop the others: every run's outcome is returned.
 pub fn park_campaign(
     campaign_dir: &Path,
     opts: &crate::analyze::AnalyzeOptions,
-) -> Result<Vec<(String, crate::analyze::legs::Parked)>, crate::analyze::AnalyzeError> {
+) -> Result<ParkOutcomes, crate::analyze::AnalyzeError> {
     use crate::analyze::AnalyzeError;
     let path = campaign_dir.join(MANIFEST);
     let manifest: Manifest =
         pairdrag_io::read_json(&path).map_err(|e| AnalyzeError::input(&path, e.to_string()))?;
-    if let Some(r) = manifest
-        .runs
-        .iter()
-        .find(|r| locked_elsewhere(campaign_dir, r.index))
-    {
-        return Err(AnalyzeError::input(
-            &campaign_dir.join(&r.folder),
-            format!(
-                "run {} is running; stop the campaign before parking it",
-                r.id
-            ),
-        ));
-    }
-    let mut parked = Vec::new();
+    let mut outcomes = Vec::new();
     for r in &manifest.runs {
         let folder = campaign_dir.join(&r.folder);
-        if folder.is_dir() {
-            let p = crate::analyze::legs::park(&folder, opts).map_err(|e| e.in_run(&folder))?;
-            parked.push((r.id.clone(), p));
+        if !folder.is_dir() || pairdrag_io::is_done(&folder) {
+            continue;
         }
+        let lock = std::fs::create_dir_all(campaign_dir.join(LOCKS))
+            .and_then(|_| {
+                std::fs::OpenOptions::new()
+                    .create(true)
+                    .truncate(false)
+                    .write(true)
+                    .open(lock_path(campaign_dir, r.index))
+            })
+            .map_err(|e| AnalyzeError::input(&lock_path(campaign_dir, r.index), e.to_string()));
+        let outcome = lock.and_then(|f| match f.try_lock() {
+            Ok(()) => crate::analyze::legs::park(&folder, opts).map_err(|e| e.in_run(&folder)),
+            Err(std::fs::TryLockError::WouldBlock) => Err(AnalyzeError::input(
+                &folder,
+                "is running in another process; stop it before parking".into(),
+            )),
+            Err(std::fs::TryLockError::Error(e)) => Err(AnalyzeError::input(
+                &lock_path(campaign_dir, r.index),
+                e.to_string(),
+            )),
+        });
+        outcomes.push((r.id.clone(), outcome));
     }
-    Ok(parked)
+    Ok(outcomes)
 }
+
+/// Each unfinished run's id and what parking it did.
+pub type ParkOutcomes = Vec<(
+    String,
+    Result<crate::analyze::legs::Parked, crate::analyze::AnalyzeError>,
+)>;
 
 /// A run whose progress.json is younger than this counts as running.
 pub const RUNNING_WINDOW: Duration = Duration::from_secs(120);

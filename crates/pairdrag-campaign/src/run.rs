@@ -301,16 +301,51 @@ fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Existing, RunE
     let ckpt = read_checkpoint(out).map_err(|e| bad(e.to_string()))?;
     // segments before `digested` were parked into legs (analyze::legs) and are not needed
     let digested = crate::analyze::legs::digested_segments(out).map_err(|e| bad(e.to_string()))?;
-    let ckpt = match ckpt {
-        Some(c)
-            if c.config_json == config_json
-                && c.segments >= digested
-                && segments_complete_from(out, digested, c.segments).unwrap_or(false) =>
-        {
-            Some(Box::new(c))
+    let usable = |c: &pairdrag_io::Checkpoint| -> Result<(), String> {
+        if c.config_json != config_json {
+            return Err("its config differs from this one's".into());
         }
-        _ => None,
+        if c.segments < digested {
+            return Err(format!(
+                "it is older than the legs (segment {} < {digested})",
+                c.segments
+            ));
+        }
+        match segments_complete_from(out, digested, c.segments) {
+            Ok(true) => Ok(()),
+            Ok(false) => Err(format!(
+                "segments {digested}..{} are not all there",
+                c.segments
+            )),
+            Err(e) => Err(e.to_string()),
+        }
     };
+    let ckpt = match ckpt {
+        Some(c) => match usable(&c) {
+            Ok(()) => Some(Box::new(c)),
+            // the legs hold rows no restart would bring back: never drop them silently
+            Err(why) if digested > 0 => {
+                return Err(bad(format!(
+                    "{}: has legs (segments 0..{digested} parked) but its checkpoint cannot \
+                     be resumed: {why}; remove legs/ and checkpoint.bin to start it over",
+                    out.display()
+                )))
+            }
+            Err(_) => None,
+        },
+        None if digested > 0 => {
+            return Err(bad(format!(
+                "{}: has legs (segments 0..{digested} parked) but no checkpoint.bin; remove \
+                 legs/ to start it over",
+                out.display()
+            )))
+        }
+        None => None,
+    };
+    if ckpt.is_some() {
+        // segments a leg holds, left by an interrupted park: never merge them twice
+        pairdrag_io::remove_segments_below(out, digested).map_err(|e| bad(e.to_string()))?;
+    }
     Ok(Existing::Incomplete(ckpt))
 }
 
@@ -411,8 +446,6 @@ pub fn run_point(
         bad(msg)
     };
     if ckpt.is_none() {
-        // starting over: legs of an earlier attempt would double its first rows
-        crate::analyze::legs::remove_legs(out).map_err(|e| cleanup(e.to_string()))?;
         let record = RunRecord {
             config: cfg,
             seed: cfg.system.seed,

@@ -93,7 +93,7 @@ pub use schema::{
     FRAMES_FILE, LATER_COLUMNS, SCHEMA_VERSION, STRESS_FILE, STRESS_ROWS_PER_GROUP, TMP_SUFFIX,
 };
 pub use segments::{
-    merge_segment_range, remove_segments, segments_complete, segments_complete_from,
-    SegmentedWriters, PARTS_DIR,
+    merge_segment_range, remove_segments, remove_segments_below, segments_complete,
+    segments_complete_from, SegmentedWriters, PARTS_DIR,
 };
 pub use writer::{RunWriters, WriterOptions};

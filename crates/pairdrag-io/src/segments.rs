@@ -4,7 +4,8 @@
 //! `frames.parquet` when it ends. The merge re-cuts the rows into batches and row groups of a
 //! fixed size counted from the first row, so the final files depend only on the rows, never
 //! on where checkpoints (or crashes) fell: a resumed run's files are bit-identical to those
-//! of an uninterrupted one.
+//! of an uninterrupted one. (A run parked into legs, whose first segments were digested and
+//! removed, ends with the rows of its last leg only: the campaign crate's `analyze::legs`.)
 
 use std::path::{Path, PathBuf};
 
@@ -164,6 +165,18 @@ pub fn remove_segments(dir: &Path) -> Result<(), IoError> {
     let parts = dir.join(PARTS_DIR);
     if parts.exists() {
         std::fs::remove_dir_all(&parts).map_err(|e| IoError::io(&parts, e))?;
+    }
+    Ok(())
+}
+
+/// Removes every segment below `k` (those a run's legs already hold: the rows must not be
+/// merged a second time).
+pub fn remove_segments_below(dir: &Path, k: u32) -> Result<(), IoError> {
+    for i in segment_indices(dir)? {
+        if i < k {
+            let d = segment_dir(dir, i);
+            std::fs::remove_dir_all(&d).map_err(|e| IoError::io(&d, e))?;
+        }
     }
     Ok(())
 }

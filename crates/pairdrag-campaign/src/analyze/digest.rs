@@ -45,6 +45,9 @@ pub struct RunDigest {
     /// The run's scalars (`run_scalars`), before the fits of its histograms are added.
     pub scalars: BTreeMap<String, Estimate>,
     pub mergeable: Mergeable,
+    /// While legs are joined: the samples (or frames) behind each scalar so far.
+    #[serde(skip)]
+    pub weights: BTreeMap<String, f64>,
 }
 
 impl RunDigest {
@@ -67,6 +70,7 @@ impl RunDigest {
             meta: acc.meta.clone(),
             scalars,
             mergeable: Mergeable::of(acc),
+            weights: BTreeMap::new(),
         })
     }
 

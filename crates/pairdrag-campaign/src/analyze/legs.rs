@@ -40,49 +40,84 @@ pub struct Leg {
     pub bond_rows: u64,
     /// `None` for a leg wholly inside the warm-up (no production samples).
     pub digest: Option<RunDigest>,
+    /// Where it was read from.
+    #[serde(skip)]
+    pub path: PathBuf,
 }
 
-fn leg_path(folder: &Path, from: u32, to: u32) -> PathBuf {
-    folder
-        .join(LEGS_DIR)
-        .join(format!("{from:05}-{to:05}.json.gz"))
+fn leg_name(from: u32, to: u32) -> String {
+    format!("{from:05}-{to:05}.json.gz")
 }
 
-/// The run's legs in segment order, checked to follow each other from segment 0.
-pub fn read_legs(folder: &Path) -> Result<Vec<Leg>, AnalyzeError> {
+/// The (from, to, path) of the run's leg files, in segment order, checked to follow each
+/// other from segment 0. From the file names alone, so that resuming a run does not depend
+/// on the digests inside (a [`DIGEST_VERSION`] bump strands the legs' analysis, not the run).
+pub fn leg_files(folder: &Path) -> Result<Vec<(u32, u32, PathBuf)>, AnalyzeError> {
     let dir = folder.join(LEGS_DIR);
     if !dir.exists() {
         return Ok(Vec::new());
     }
-    let mut names: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .map_err(|e| AnalyzeError::input(&dir, e.to_string()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.to_string_lossy().ends_with(".json.gz"))
-        .collect();
-    names.sort();
-    let mut legs: Vec<Leg> = Vec::with_capacity(names.len());
-    for path in names {
-        let leg: Leg = super::digest::read_gz_json(&path)?;
+    let mut legs: Vec<(u32, u32, PathBuf)> = Vec::new();
+    for e in std::fs::read_dir(&dir).map_err(|e| AnalyzeError::input(&dir, e.to_string()))? {
+        let path = e
+            .map_err(|e| AnalyzeError::input(&dir, e.to_string()))?
+            .path();
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+        let range = name.as_deref().and_then(|n| {
+            let (a, b) = n.strip_suffix(".json.gz")?.split_once('-')?;
+            Some((a.parse().ok()?, b.parse().ok()?))
+        });
+        match range {
+            Some((from, to)) => legs.push((from, to, path)),
+            None => {
+                return Err(AnalyzeError::input(
+                    &path,
+                    "not a leg (legs/<from>-<to>.json.gz)".into(),
+                ))
+            }
+        }
+    }
+    legs.sort_by_key(|l| l.0);
+    let mut end = 0;
+    for (from, to, path) in &legs {
+        if *from != end || to <= from {
+            return Err(AnalyzeError::input(
+                path,
+                format!("leg covers segments {from}..{to} but the legs before it end at {end}"),
+            ));
+        }
+        end = *to;
+    }
+    Ok(legs)
+}
+
+/// The run's legs in segment order, each checked to be what its file name says and of this
+/// [`DIGEST_VERSION`].
+pub fn read_legs(folder: &Path) -> Result<Vec<Leg>, AnalyzeError> {
+    let mut legs = Vec::new();
+    for (from, to, path) in leg_files(folder)? {
+        let mut leg: Leg = super::digest::read_gz_json(&path)?;
         if leg.version != DIGEST_VERSION {
             return Err(AnalyzeError::input(
                 &path,
                 format!(
-                    "leg of digest version {} but this analysis writes version \
-                     {DIGEST_VERSION}; the run's earlier rows cannot be re-analysed",
+                    "leg (segments {from}..{to}) of digest version {} but this analysis reads \
+                     version {DIGEST_VERSION}; its rows are gone, so only an analysis of that \
+                     version can use it",
                     leg.version
                 ),
             ));
         }
-        let expected = legs.last().map_or(0, |l| l.to);
-        if leg.from != expected || leg.to <= leg.from {
+        if (leg.from, leg.to) != (from, to) {
             return Err(AnalyzeError::input(
                 &path,
                 format!(
-                    "leg covers segments {}..{} but the legs before it end at {expected}",
+                    "holds segments {}..{}, not those of its name",
                     leg.from, leg.to
                 ),
             ));
         }
+        leg.path = path;
         legs.push(leg);
     }
     Ok(legs)
@@ -90,16 +125,7 @@ pub fn read_legs(folder: &Path) -> Result<Vec<Leg>, AnalyzeError> {
 
 /// Segments `0..digested_segments` of the run are in its legs (0 without legs).
 pub fn digested_segments(folder: &Path) -> Result<u32, AnalyzeError> {
-    Ok(read_legs(folder)?.last().map_or(0, |l| l.to))
-}
-
-/// Removes the legs of a run that starts over (its checkpoint was not usable).
-pub fn remove_legs(folder: &Path) -> std::io::Result<()> {
-    let dir = folder.join(LEGS_DIR);
-    if dir.exists() {
-        std::fs::remove_dir_all(dir)?;
-    }
-    Ok(())
+    Ok(leg_files(folder)?.last().map_or(0, |l| l.1))
 }
 
 /// What [`park`] did with a run.
@@ -111,9 +137,21 @@ pub enum Parked {
     Nothing,
 }
 
+/// A scratch folder outside the run, removed when dropped.
+struct Scratch(PathBuf);
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
 /// Digests the segments of the unfinished run `folder` that its checkpoint vouches for and
-/// that no leg holds yet, writes them as a leg, then removes those segments. The run must
-/// not be running. The leg is written before anything is removed, so a crash loses nothing.
+/// that no leg holds yet, writes them as a leg, then removes those segments. The caller makes
+/// sure no process runs the run meanwhile ([`crate::campaign::park_campaign`] holds its
+/// lock). The leg is written before anything is removed, and segments a leg holds are removed
+/// again on resume, so neither a crash nor a failed removal counts a row twice. Rate control
+/// only: a stress-controlled leg's realised rate would need the stress rows of all legs.
 pub fn park(folder: &Path, opts: &AnalyzeOptions) -> Result<Parked, AnalyzeError> {
     if pairdrag_io::is_done(folder) {
         return Ok(Parked::Nothing);
@@ -124,45 +162,73 @@ pub fn park(folder: &Path, opts: &AnalyzeOptions) -> Result<Parked, AnalyzeError
         return Ok(Parked::Nothing);
     };
     let from = digested_segments(folder)?;
+    // leftovers of an interrupted removal: their rows are in a leg already
+    pairdrag_io::remove_segments_below(folder, from)
+        .map_err(|e| AnalyzeError::input(folder, e.to_string()))?;
     let to = ckpt.segments;
     if to <= from {
         return Ok(Parked::Nothing);
     }
-    // the leg's rows as final Parquet files, in a scratch run folder beside the run
-    let scratch = folder.join(LEGS_DIR).join("scratch");
-    let _ = std::fs::remove_dir_all(&scratch);
-    std::fs::create_dir_all(&scratch).map_err(|e| AnalyzeError::input(&scratch, e.to_string()))?;
     let run_json = folder.join("run.json");
-    std::fs::copy(&run_json, scratch.join("run.json"))
+    let record: serde_json::Value = pairdrag_io::read_json(&run_json)
         .map_err(|e| AnalyzeError::input(&run_json, e.to_string()))?;
-    let meta = super::run::read_meta(folder)?;
-    let options = pairdrag_io::WriterOptions::from_output(&meta.config.output, Vec::new());
-    pairdrag_io::merge_segment_range(folder, from, to, &scratch, &options)
+    let config: pairdrag_core::RunConfig = serde_json::from_value(record["config"].clone())
+        .map_err(|e| AnalyzeError::input(&run_json, format!("config: {e}")))?;
+    if config.flow.stress_controlled() {
+        return Err(AnalyzeError::input(
+            folder,
+            "a stress-controlled run cannot be parked (its realised rate needs the stress rows \
+             of every leg); let it finish on this machine"
+                .into(),
+        ));
+    }
+    // the leg's rows as final Parquet files, in a scratch run folder outside the run
+    let scratch = Scratch(std::env::temp_dir().join(format!(
+        "pairdrag-park-{}-{}",
+        std::process::id(),
+        pairdrag_campaign_unique()
+    )));
+    std::fs::create_dir_all(&scratch.0)
+        .map_err(|e| AnalyzeError::input(&scratch.0, e.to_string()))?;
+    std::fs::copy(&run_json, scratch.0.join("run.json"))
+        .map_err(|e| AnalyzeError::input(&run_json, e.to_string()))?;
+    let options = pairdrag_io::WriterOptions::from_output(&config.output, Vec::new());
+    pairdrag_io::merge_segment_range(folder, from, to, &scratch.0, &options)
         .map_err(|e| AnalyzeError::input(folder, e.to_string()))?;
-    let acc = super::run::analyze_run(&scratch, opts).map_err(|e| e.in_run(folder))?;
+    let named = |e: AnalyzeError| {
+        AnalyzeError::analysis(format!("segments {from}..{to}: {e}")).in_run(folder)
+    };
+    let acc = super::run::analyze_run(&scratch.0, opts).map_err(named)?;
     let bond_rows = acc.bond_rows;
     let samples = acc.samples;
     let digest = if samples == 0 {
         None
     } else {
-        let mut d = RunDigest::of(acc, opts)?;
+        let mut d = RunDigest::of(acc, opts).map_err(named)?;
         d.meta.folder = folder.to_path_buf();
         Some(d)
     };
+    drop(scratch);
     let leg = Leg {
         version: DIGEST_VERSION,
         from,
         to,
         bond_rows,
         digest,
+        path: PathBuf::new(),
     };
-    super::digest::write_gz_json(&leg_path(folder, from, to), &leg)?;
-    let _ = std::fs::remove_dir_all(&scratch);
-    for k in from..to {
-        let d = folder.join(pairdrag_io::PARTS_DIR).join(format!("{k:05}"));
-        std::fs::remove_dir_all(&d).map_err(|e| AnalyzeError::input(&d, e.to_string()))?;
-    }
+    let path = folder.join(LEGS_DIR).join(leg_name(from, to));
+    super::digest::write_gz_json(&path, &leg)?;
+    pairdrag_io::remove_segments_below(folder, to)
+        .map_err(|e| AnalyzeError::input(folder, e.to_string()))?;
     Ok(Parked::Leg { from, to, samples })
+}
+
+/// A number no other park of this process has used.
+fn pairdrag_campaign_unique() -> u64 {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    NEXT.fetch_add(1, Ordering::SeqCst)
 }
 
 /// Joins the legs of a run (in order) and the digest of its final Parquet files.
@@ -184,18 +250,47 @@ pub fn join(legs: Vec<Leg>, last: RunDigest) -> Result<RunDigest, AnalyzeError> 
         }
     };
     joined.bond_rows += warmup_rows;
+    joined.weights.clear();
     Ok(joined)
 }
 
 impl RunDigest {
     /// Appends the next leg of the same run (see the module notes for the rules).
     pub fn append(&mut self, later: RunDigest) -> Result<(), AnalyzeError> {
-        self.scalars = join_scalars(
-            &self.scalars,
-            (self.samples, self.frames),
-            &later.scalars,
-            (later.samples, later.frames),
-        );
+        let (sa, fa) = (self.samples, self.frames);
+        let (sb, fb) = (later.samples, later.frames);
+        let weight = |w: &BTreeMap<String, f64>, k: &str, samples: u64, frames: u64| {
+            w.get(k).copied().unwrap_or(if per_frame(k) {
+                frames as f64
+            } else {
+                samples as f64
+            })
+        };
+        let mut scalars = BTreeMap::new();
+        let mut weights = BTreeMap::new();
+        let keys: std::collections::BTreeSet<&String> =
+            self.scalars.keys().chain(later.scalars.keys()).collect();
+        for k in keys {
+            let a = self.scalars.get(k).filter(|e| !e.mean.is_nan());
+            let b = later.scalars.get(k).filter(|e| !e.mean.is_nan());
+            let wa = a.map_or(0.0, |_| weight(&self.weights, k, sa, fa));
+            let wb = b.map_or(0.0, |_| weight(&later.weights, k, sb, fb));
+            let e = match (a, b) {
+                (Some(a), Some(b)) => join_estimates(a, wa, b, wb),
+                (Some(x), None) | (None, Some(x)) => *x,
+                // NaN in both: keep it
+                (None, None) => self
+                    .scalars
+                    .get(k)
+                    .or(later.scalars.get(k))
+                    .copied()
+                    .unwrap(),
+            };
+            scalars.insert(k.clone(), e);
+            weights.insert(k.clone(), wa + wb);
+        }
+        self.scalars = scalars;
+        self.weights = weights;
         let history = later.mergeable.history.clone();
         let history_start = later.mergeable.history_start;
         self.mergeable.merge(&later.mergeable)?;
@@ -206,8 +301,6 @@ impl RunDigest {
         self.bond_rows += later.bond_rows;
         self.samples += later.samples;
         self.frames += later.frames;
-        // summary.json's whole-run values (and the realised rate) come with the last leg
-        self.meta.pe = later.meta.pe;
         Ok(())
     }
 }
@@ -217,39 +310,20 @@ fn per_frame(key: &str) -> bool {
     key.starts_with("voronoi.") || key == "string_order"
 }
 
-/// Weighted means of two legs' scalars — by production samples, or by frames for the
-/// per-frame ones — with errors as independent blocks; a key one leg lacks (summary.json's,
-/// which only the finished run has) is the other leg's value.
-fn join_scalars(
-    a: &BTreeMap<String, Estimate>,
-    (samples_a, frames_a): (u64, u64),
-    b: &BTreeMap<String, Estimate>,
-    (samples_b, frames_b): (u64, u64),
-) -> BTreeMap<String, Estimate> {
-    let mut out = a.clone();
-    for (k, eb) in b {
-        let (na, nb) = if per_frame(k) {
-            (frames_a as f64, frames_b as f64)
-        } else {
-            (samples_a as f64, samples_b as f64)
-        };
-        let joined = match a.get(k) {
-            None => *eb,
-            Some(ea) if na + nb == 0.0 => *ea,
-            Some(ea) => {
-                let (wa, wb) = (na / (na + nb), nb / (na + nb));
-                Estimate {
-                    mean: wa * ea.mean + wb * eb.mean,
-                    err: match (ea.err, eb.err) {
-                        (Some(x), Some(y)) => Some(((wa * x).powi(2) + (wb * y).powi(2)).sqrt()),
-                        _ => None,
-                    },
-                }
-            }
-        };
-        out.insert(k.clone(), joined);
+/// The weighted mean of two legs' values (weights: their production samples, or frames),
+/// with the error of independent blocks; without both errors, no error.
+fn join_estimates(a: &Estimate, na: f64, b: &Estimate, nb: f64) -> Estimate {
+    if na + nb == 0.0 {
+        return *a;
     }
-    out
+    let (wa, wb) = (na / (na + nb), nb / (na + nb));
+    Estimate {
+        mean: wa * a.mean + wb * b.mean,
+        err: match (a.err, b.err) {
+            (Some(x), Some(y)) => Some(((wa * x).powi(2) + (wb * y).powi(2)).sqrt()),
+            _ => None,
+        },
+    }
 }
 
 #[cfg(test)]
@@ -257,28 +331,38 @@ mod tests {
     use super::*;
 
     #[test]
-    fn scalars_join_as_sample_weighted_means_with_independent_errors() {
+    fn estimates_join_as_weighted_means_with_independent_errors() {
         let e = |mean, err| Estimate { mean, err };
-        let a = BTreeMap::from([
-            ("x".to_string(), e(1.0, Some(0.3))),
-            ("y".to_string(), e(2.0, None)),
-        ]);
-        let b = BTreeMap::from([
-            ("x".to_string(), e(4.0, Some(0.4))),
-            ("y".to_string(), e(5.0, Some(1.0))),
-            ("viscosity".to_string(), e(7.0, Some(0.1))),
-        ]);
         // 100 samples then 300: weights 1/4 and 3/4
-        let j = join_scalars(&a, (100, 10), &b, (300, 30));
-        assert_eq!(j["x"].mean, 0.25 * 1.0 + 0.75 * 4.0);
+        let j = join_estimates(&e(1.0, Some(0.3)), 100.0, &e(4.0, Some(0.4)), 300.0);
+        assert_eq!(j.mean, 0.25 * 1.0 + 0.75 * 4.0);
         let err = ((0.25f64 * 0.3).powi(2) + (0.75f64 * 0.4).powi(2)).sqrt();
-        assert_eq!(j["x"].err, Some(err));
-        assert_eq!(j["y"], e(0.25 * 2.0 + 0.75 * 5.0, None));
-        assert_eq!(j["viscosity"], e(7.0, Some(0.1)));
-        assert_eq!(j.len(), 3);
-        // per-frame scalars weigh by frames: 30 frames then 10 give 3/4 and 1/4
-        let v = |m| BTreeMap::from([("voronoi.coordination".to_string(), e(m, None))]);
-        let j = join_scalars(&v(14.0), (100, 30), &v(10.0), (300, 10));
-        assert_eq!(j["voronoi.coordination"].mean, 0.75 * 14.0 + 0.25 * 10.0);
+        assert_eq!(j.err, Some(err));
+        let j = join_estimates(&e(2.0, None), 100.0, &e(5.0, Some(1.0)), 300.0);
+        assert_eq!(j, e(0.25 * 2.0 + 0.75 * 5.0, None));
+        assert!(per_frame("voronoi.coordination") && per_frame("string_order"));
+        assert!(!per_frame("contact_coordination"));
+    }
+
+    #[test]
+    fn leg_files_follow_each_other_from_segment_zero() {
+        let tmp = tempfile::tempdir().unwrap();
+        let legs = tmp.path().join(LEGS_DIR);
+        std::fs::create_dir_all(&legs).unwrap();
+        assert_eq!(digested_segments(tmp.path()).unwrap(), 0);
+        std::fs::write(legs.join(leg_name(0, 7)), b"").unwrap();
+        std::fs::write(legs.join(leg_name(7, 12)), b"").unwrap();
+        assert_eq!(digested_segments(tmp.path()).unwrap(), 12);
+        // a gap (12..15 missing) is refused, naming the file
+        std::fs::write(legs.join(leg_name(15, 20)), b"").unwrap();
+        let e = digested_segments(tmp.path()).unwrap_err().to_string();
+        assert!(
+            e.contains("00015-00020.json.gz") && e.contains("end at 12"),
+            "{e}"
+        );
+        std::fs::remove_file(legs.join(leg_name(15, 20))).unwrap();
+        std::fs::write(legs.join("notes.txt"), b"").unwrap();
+        let e = digested_segments(tmp.path()).unwrap_err().to_string();
+        assert!(e.contains("not a leg"), "{e}");
     }
 }

@@ -294,10 +294,19 @@ fn digest_of(
         return RunDigest::read(&r.folder, opts);
     }
     let legs = legs::read_legs(&r.folder)?;
-    for (k, leg) in legs.iter().enumerate() {
+    for leg in &legs {
         if let Some(d) = &leg.digest {
-            d.check(&r.folder.join(legs::LEGS_DIR), opts)
-                .map_err(|e| AnalyzeError::analysis(format!("leg {k}: {e}")).in_run(&r.folder))?;
+            if d.options != *opts {
+                return Err(AnalyzeError::input(
+                    &leg.path,
+                    format!(
+                        "leg (segments {}..{}) parked under other analysis options than \
+                         these; its rows are gone, so analyse this run with the options it \
+                         was parked with (pairdrag park uses the defaults)",
+                        leg.from, leg.to
+                    ),
+                ));
+            }
         }
     }
     let last = RunDigest::of(run::analyze_run(&r.folder, opts)?, opts)?;

@@ -590,12 +590,12 @@ fn analysis(dir: &Path, out: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("analysis.json")).unwrap()).unwrap()
 }
 
-/// Legs: a run killed twice, each time parked (`pairdrag park`) and carried to a fresh
+/// Legs: a run killed three times, each time parked (`pairdrag park`) and carried to a fresh
 /// folder with only run.json, checkpoint.bin and legs/, finishes bit-identical in its
 /// physics, and its analysis (legs joined to the last leg's Parquet files) counts every row,
 /// sample and frame once and gives the uninterrupted run's sample means.
 #[test]
-fn a_run_parked_and_carried_twice_finishes_with_the_same_analysis() {
+fn a_run_parked_and_carried_three_times_finishes_with_the_same_analysis() {
     let tmp = tempfile::tempdir().unwrap();
     let body = TINY
         .replace("replicas = 2", "replicas = 1")
@@ -606,10 +606,11 @@ fn a_run_parked_and_carried_twice_finishes_with_the_same_analysis() {
     assert!(o.status.success(), "{}", text(&o));
     let want = analysis(&reference.join("tiny"), &tmp.path().join("ref-a"));
 
-    // leg 1 in the warm-up or past it, leg 2 later; retried if the run outruns the kill
+    // leg 1 (most likely) inside the warm-up (strain < 0.1), legs 2 and 3 past it; retried if
+    // the run outruns the first kill
     let mut root = tmp.path().join("m0");
     let mut parked_legs = 0;
-    for (k, strain) in [0.2, 0.35].into_iter().enumerate() {
+    for (k, strain) in [0.05, 0.2, 0.35].into_iter().enumerate() {
         let mut tries = 0;
         while !kill_past(&file, &root, strain) {
             assert!(k == 0, "the carried run finished before the kill");

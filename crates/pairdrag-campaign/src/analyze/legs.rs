@@ -182,6 +182,37 @@ pub fn park(folder: &Path, opts: &AnalyzeOptions) -> Result<Parked, AnalyzeError
                 .into(),
         ));
     }
+    let (bond_rows, samples, digest) = if ckpt.snapshot.strain < config.run.warmup_strain {
+        // wholly inside the warm-up: nothing to analyse, only rows to count
+        let before: u64 = read_legs(folder)?.iter().map(|l| l.bond_rows).sum();
+        (ckpt.bond_rows.saturating_sub(before), 0, None)
+    } else {
+        digest_segments(folder, from, to, &run_json, &config, opts)?
+    };
+    let leg = Leg {
+        version: DIGEST_VERSION,
+        from,
+        to,
+        bond_rows,
+        digest,
+        path: PathBuf::new(),
+    };
+    let path = folder.join(LEGS_DIR).join(leg_name(from, to));
+    super::digest::write_gz_json(&path, &leg)?;
+    pairdrag_io::remove_segments_below(folder, to)
+        .map_err(|e| AnalyzeError::input(folder, e.to_string()))?;
+    Ok(Parked::Leg { from, to, samples })
+}
+
+/// Segments `from..to` of the run analysed: (bond rows, production samples, digest).
+fn digest_segments(
+    folder: &Path,
+    from: u32,
+    to: u32,
+    run_json: &Path,
+    config: &pairdrag_core::RunConfig,
+    opts: &AnalyzeOptions,
+) -> Result<(u64, u64, Option<RunDigest>), AnalyzeError> {
     // the leg's rows as final Parquet files, in a scratch run folder outside the run
     let scratch = Scratch(std::env::temp_dir().join(format!(
         "pairdrag-park-{}-{}",
@@ -190,8 +221,8 @@ pub fn park(folder: &Path, opts: &AnalyzeOptions) -> Result<Parked, AnalyzeError
     )));
     std::fs::create_dir_all(&scratch.0)
         .map_err(|e| AnalyzeError::input(&scratch.0, e.to_string()))?;
-    std::fs::copy(&run_json, scratch.0.join("run.json"))
-        .map_err(|e| AnalyzeError::input(&run_json, e.to_string()))?;
+    std::fs::copy(run_json, scratch.0.join("run.json"))
+        .map_err(|e| AnalyzeError::input(run_json, e.to_string()))?;
     let options = pairdrag_io::WriterOptions::from_output(&config.output, Vec::new());
     pairdrag_io::merge_segment_range(folder, from, to, &scratch.0, &options)
         .map_err(|e| AnalyzeError::input(folder, e.to_string()))?;
@@ -208,20 +239,7 @@ pub fn park(folder: &Path, opts: &AnalyzeOptions) -> Result<Parked, AnalyzeError
         d.meta.folder = folder.to_path_buf();
         Some(d)
     };
-    drop(scratch);
-    let leg = Leg {
-        version: DIGEST_VERSION,
-        from,
-        to,
-        bond_rows,
-        digest,
-        path: PathBuf::new(),
-    };
-    let path = folder.join(LEGS_DIR).join(leg_name(from, to));
-    super::digest::write_gz_json(&path, &leg)?;
-    pairdrag_io::remove_segments_below(folder, to)
-        .map_err(|e| AnalyzeError::input(folder, e.to_string()))?;
-    Ok(Parked::Leg { from, to, samples })
+    Ok((bond_rows, samples, digest))
 }
 
 /// A number no other park of this process has used.

@@ -678,4 +678,33 @@ fn a_run_parked_and_carried_three_times_finishes_with_the_same_analysis() {
     }
     // summary.json's values are the whole run's
     assert_eq!(g["scalars"]["viscosity"], w["scalars"]["viscosity"]);
+
+    // a run parked at its last checkpoint ends with no rows of its own (here: its Parquet
+    // files removed): its legs carry the analysis, summary.json the whole run's means
+    let bare = tmp.path().join("bare");
+    copy_tree(&root.join("tiny"), &bare.join("tiny"));
+    for f in ["stress.parquet", "bonds.parquet", "frames.parquet"] {
+        std::fs::remove_file(bare.join(LEG_RUN).join(f)).unwrap();
+    }
+    let got = analysis(&bare.join("tiny"), &tmp.path().join("bare-a"));
+    let b = &got["runs"][0];
+    let legs_only = b["samples"].as_u64().unwrap();
+    assert!(
+        legs_only > 0 && legs_only < w["samples"].as_u64().unwrap(),
+        "{legs_only}"
+    );
+    assert_eq!(b["scalars"]["viscosity"], w["scalars"]["viscosity"]);
+}
+
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let target = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_tree(&e.path(), &target);
+        } else {
+            std::fs::copy(e.path(), target).unwrap();
+        }
+    }
 }

@@ -249,26 +249,37 @@ fn pairdrag_campaign_unique() -> u64 {
     NEXT.fetch_add(1, Ordering::SeqCst)
 }
 
-/// Joins the legs of a run (in order) and the digest of its final Parquet files.
-pub fn join(legs: Vec<Leg>, last: RunDigest) -> Result<RunDigest, AnalyzeError> {
+/// Joins the legs of a run (in order) and the digest of its final Parquet files; `None` when
+/// those hold no production sample (the run was parked at its last checkpoint), and then the
+/// run's summary.json scalars (`summary`) are put in, which only the finished run has.
+pub fn join(
+    folder: &Path,
+    legs: Vec<Leg>,
+    last: Option<RunDigest>,
+    summary: BTreeMap<String, Estimate>,
+) -> Result<RunDigest, AnalyzeError> {
     let mut joined: Option<RunDigest> = None;
     let mut warmup_rows = 0;
-    for leg in legs {
+    for leg in legs.into_iter().chain(last.map(|d| Leg {
+        version: DIGEST_VERSION,
+        from: 0,
+        to: 0,
+        bond_rows: 0,
+        digest: Some(d),
+        path: PathBuf::new(),
+    })) {
         match (leg.digest, &mut joined) {
             (None, _) => warmup_rows += leg.bond_rows,
             (Some(d), None) => joined = Some(d),
             (Some(d), Some(j)) => j.append(d)?,
         }
     }
-    let mut joined = match joined {
-        None => last,
-        Some(mut j) => {
-            j.append(last)?;
-            j
-        }
-    };
+    let mut joined = joined.ok_or_else(|| {
+        AnalyzeError::analysis("no production samples in the run or its legs").in_run(folder)
+    })?;
     joined.bond_rows += warmup_rows;
     joined.weights.clear();
+    joined.scalars.extend(summary);
     Ok(joined)
 }
 

@@ -309,8 +309,22 @@ fn digest_of(
             }
         }
     }
-    let last = RunDigest::of(run::analyze_run(&r.folder, opts)?, opts)?;
-    let d = legs::join(legs, last)?;
+    let bonds = r.folder.join(pairdrag_io::BONDS_FILE);
+    // a run parked at its last checkpoint ends with no rows of its own: its legs hold them
+    let nothing_left = !legs.is_empty()
+        && (!bonds.exists()
+            || pairdrag_io::count_rows(&bonds)
+                .map_err(|e| AnalyzeError::input(&bonds, e.to_string()))?
+                == 0);
+    let d = if legs.is_empty() {
+        RunDigest::of(run::analyze_run(&r.folder, opts)?, opts)?
+    } else if nothing_left {
+        let summary = results::summary_scalars(&r.folder);
+        legs::join(&r.folder, legs, None, summary)?
+    } else {
+        let last = RunDigest::of(run::analyze_run(&r.folder, opts)?, opts)?;
+        legs::join(&r.folder, legs, Some(last), BTreeMap::new())?
+    };
     if write_digest {
         d.write(&r.folder)?;
     }

@@ -2,6 +2,7 @@
 //! deformation and stress history, per run and merged over the replicas of a grid point.
 
 use std::collections::BTreeMap;
+use std::path::Path;
 
 use pairdrag_analysis::clusters::GyrationScaling;
 use pairdrag_analysis::fit::{fit_exponential, fit_two_exponentials, ExpFit, Histogram, TwoExpFit};
@@ -501,14 +502,9 @@ fn half(map: &mut BTreeMap<String, Estimate>, prefix: &str, h: &HalfResult) {
     }
 }
 
-/// Scalars of one run: summary.json's means, production-window series with batch-means errors,
-/// Table 1 and the stress split by part.
-pub fn run_scalars(
-    acc: &RunAccumulator,
-    opts: &AnalyzeOptions,
-) -> Result<BTreeMap<String, Estimate>, AnalyzeError> {
+/// summary.json's whole-run means (and `<key>_err` errors) of a run folder; none without one.
+pub fn summary_scalars(folder: &Path) -> BTreeMap<String, Estimate> {
     let mut map = BTreeMap::new();
-    let folder = &acc.meta.folder;
     let summary_path = folder.join("summary.json");
     if let Ok(summary) = pairdrag_io::read_json::<serde_json::Value>(&summary_path) {
         for key in [
@@ -527,6 +523,17 @@ pub fn run_scalars(
             }
         }
     }
+    map
+}
+
+/// Scalars of one run: summary.json's means, production-window series with batch-means errors,
+/// Table 1 and the stress split by part.
+pub fn run_scalars(
+    acc: &RunAccumulator,
+    opts: &AnalyzeOptions,
+) -> Result<BTreeMap<String, Estimate>, AnalyzeError> {
+    let folder = &acc.meta.folder;
+    let mut map = summary_scalars(folder);
     let b = opts.blocks;
     series(&mut map, "contact_fraction", &acc.contact_fraction, b);
     series(

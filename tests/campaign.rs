@@ -566,10 +566,13 @@ fn kill_past(file: &Path, root: &Path, strain: f64) -> bool {
     !run.join("DONE").exists()
 }
 
-/// What of a parked run goes to the next machine: run.json, checkpoint.bin, legs/.
+/// What of a parked run goes to the next machine: run.json, checkpoint.bin, legs/ (and, as
+/// scripts/reproduce-melrose.sh does, the campaign's manifest.json).
 fn carry(from: &Path, to: &Path) {
     let (a, b) = (from.join(LEG_RUN), to.join(LEG_RUN));
     std::fs::create_dir_all(b.join("legs")).unwrap();
+    let manifest = "tiny/manifest.json";
+    std::fs::copy(from.join(manifest), to.join(manifest)).unwrap();
     for f in ["run.json", "checkpoint.bin"] {
         std::fs::copy(a.join(f), b.join(f)).unwrap();
     }
@@ -627,6 +630,11 @@ fn a_run_parked_and_carried_three_times_finishes_with_the_same_analysis() {
         assert!(text(&o).contains("parked: 0 runs"), "{}", text(&o));
         let next = tmp.path().join(format!("m{}", k + 1));
         carry(&root, &next);
+        // status reads a carried run's strain from its checkpoint (it has no progress.json)
+        let ckpt = checkpoint_strain(&next.join(LEG_RUN));
+        let o = run(&["status", next.join("tiny").to_str().unwrap()]);
+        let line = text(&o);
+        assert!(line.contains(&format!("{ckpt:.2}/0.5")), "{ckpt}: {line}");
         if k == 0 {
             // legs without their checkpoint are refused by name, never silently restarted
             let lost = tmp.path().join("lost");

@@ -267,9 +267,15 @@ pub fn run_state(dir: &Path) -> (RunState, f64, Option<String>) {
         return (RunState::Pending, 0.0, None);
     }
     let progress = dir.join(PROGRESS);
+    // a run carried here by its checkpoint (parked) has no progress.json yet
     let strain = pairdrag_io::read_json::<ProgressRecord>(&progress)
         .map(|p| p.strain)
-        .unwrap_or(0.0);
+        .unwrap_or_else(|_| {
+            pairdrag_io::read_checkpoint(dir)
+                .ok()
+                .flatten()
+                .map_or(0.0, |c| c.snapshot.strain)
+        });
     let fresh = std::fs::metadata(&progress)
         .and_then(|m| m.modified())
         .ok()

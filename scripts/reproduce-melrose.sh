@@ -11,7 +11,7 @@
 # campaign, $OUT/<campaign>/runs/ for the others. They are committed, and on a machine that
 # lacks a finished run (a fresh clone) its reduced folder is put into results/<campaign>/
 # first, so the runner skips it and the analysis merges its digest (ARCHITECTURE.md, "Run
-# digests").
+# digests and legs").
 #   PARK=1 scripts/reproduce-melrose.sh   # after stopping the campaigns: park every unfinished
 #                                         # run (pairdrag park) and keep it in the report folder
 # An unfinished run is kept as run.json, checkpoint.bin and legs/ (the digests of what it has

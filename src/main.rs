@@ -55,7 +55,7 @@ enum Command {
     /// Digest the checkpointed part of every unfinished run (of a campaign folder, or one
     /// stopped run folder) into legs/ and remove its segments, so that run.json,
     /// checkpoint.bin and legs/ carry the run to another machine (ARCHITECTURE.md, "Run
-    /// digests"). Stop the runs first.
+    /// digests and legs"). Stop the runs first.
     Park {
         /// Campaign folder (OUT/<name>) or run folder.
         dir: PathBuf,
@@ -112,7 +112,8 @@ struct AnalyzeArgs {
     report_name: String,
     /// Also write each analysed run's digest (digest.json.gz) into its run folder: with
     /// run.json, summary.json and DONE it is a reduced run folder that analyses like the full
-    /// one without the Parquet files (ARCHITECTURE.md, "Run digests").
+    /// one without the Parquet files (ARCHITECTURE.md, "Run digests and
+    /// legs").
     #[arg(long)]
     digests: bool,
 }

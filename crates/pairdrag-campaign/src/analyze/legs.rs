@@ -6,13 +6,13 @@
 //! run.json and checkpoint.bin that is a few MB to carry or commit. On the next machine the run
 //! resumes from the checkpoint (segments `0..from` are not needed: see `run.rs`), and when it
 //! finishes its analysis is the legs' digests followed by the digest of its final Parquet
-//! files, which hold the last leg's rows only (ARCHITECTURE.md, "Run digests").
+//! files, which hold the last leg's rows only (ARCHITECTURE.md, "Run digests and legs").
 //!
 //! Joining legs ([`RunDigest::append`]): histograms, S(q) maps, cluster and deformation
 //! statistics merge exactly as replicas do; the stress history is the last leg's; a scalar is
-//! the mean of the legs' values weighted by their production samples, n_k/n, with the error
-//! √Σ(n_k/n · e_k)² of independent blocks (legs are ≥ tens of strain units, far longer than a
-//! correlation time). For a mean over samples the joined mean equals the whole run's; what
+//! the mean of the legs' values weighted by their production samples (frames for the
+//! per-frame ones), w_k = n_k/n, with the error √Σ(w_k e_k)² of independent blocks (legs are
+//! tens of strain units, far longer than a correlation time). For a mean over samples the joined mean equals the whole run's; what
 //! differs from one uninterrupted analysis is that each leg takes its force-bin width and its
 //! |f_lub| quantile thresholds from its own rows, that batch means are formed within legs, and
 //! that a ratio of means (a stress-controlled run's σ/Pe, the N₁ split) becomes a weighted
@@ -217,7 +217,7 @@ fn digest_segments(
     let scratch = Scratch(std::env::temp_dir().join(format!(
         "pairdrag-park-{}-{}",
         std::process::id(),
-        pairdrag_campaign_unique()
+        next_scratch_number()
     )));
     std::fs::create_dir_all(&scratch.0)
         .map_err(|e| AnalyzeError::input(&scratch.0, e.to_string()))?;
@@ -243,7 +243,7 @@ fn digest_segments(
 }
 
 /// A number no other park of this process has used.
-fn pairdrag_campaign_unique() -> u64 {
+fn next_scratch_number() -> u64 {
     use std::sync::atomic::{AtomicU64, Ordering};
     static NEXT: AtomicU64 = AtomicU64::new(0);
     NEXT.fetch_add(1, Ordering::SeqCst)
@@ -258,25 +258,22 @@ pub fn join(
     last: Option<RunDigest>,
     summary: BTreeMap<String, Estimate>,
 ) -> Result<RunDigest, AnalyzeError> {
-    let mut joined: Option<RunDigest> = None;
     let mut warmup_rows = 0;
-    for leg in legs.into_iter().chain(last.map(|d| Leg {
-        version: DIGEST_VERSION,
-        from: 0,
-        to: 0,
-        bond_rows: 0,
-        digest: Some(d),
-        path: PathBuf::new(),
-    })) {
-        match (leg.digest, &mut joined) {
-            (None, _) => warmup_rows += leg.bond_rows,
-            (Some(d), None) => joined = Some(d),
-            (Some(d), Some(j)) => j.append(d)?,
+    let mut digests = Vec::new();
+    for leg in legs {
+        match leg.digest {
+            Some(d) => digests.push(d),
+            None => warmup_rows += leg.bond_rows,
         }
     }
-    let mut joined = joined.ok_or_else(|| {
+    digests.extend(last);
+    let mut parts = digests.into_iter();
+    let mut joined = parts.next().ok_or_else(|| {
         AnalyzeError::analysis("no production samples in the run or its legs").in_run(folder)
     })?;
+    for d in parts {
+        joined.append(d)?;
+    }
     joined.bond_rows += warmup_rows;
     joined.weights.clear();
     joined.scalars.extend(summary);
@@ -308,12 +305,11 @@ impl RunDigest {
                 (Some(a), Some(b)) => join_estimates(a, wa, b, wb),
                 (Some(x), None) | (None, Some(x)) => *x,
                 // NaN in both: keep it
-                (None, None) => self
+                (None, None) => *self
                     .scalars
                     .get(k)
                     .or(later.scalars.get(k))
-                    .copied()
-                    .unwrap(),
+                    .expect("a key of one of the two maps"),
             };
             scalars.insert(k.clone(), e);
             weights.insert(k.clone(), wa + wb);

@@ -680,12 +680,20 @@ fn a_run_parked_and_carried_three_times_finishes_with_the_same_analysis() {
         "voronoi.coordination",
         "string_order",
         "table1.contact.lub_class.compression.visco",
+        // Table 1 from the legs' per-sample sums: fabric axes and the N₁ split are the whole
+        // run's (they cannot be averaged over legs)
+        "table1.contact.lub_class.extension.fabric_x",
+        "table1.contact.lub_class.extension.fabric_angle_deg",
+        "table1.contact.lub_class.extension_n1_share",
     ] {
         let (a, b) = (mean(g, k), mean(w, k));
         assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{k}: {a} vs {b}");
     }
-    // summary.json's values are the whole run's
+    // summary.json's values are the whole run's; Table 1's batch-means errors too
     assert_eq!(g["scalars"]["viscosity"], w["scalars"]["viscosity"]);
+    let err =
+        |v: &serde_json::Value| v["scalars"]["table1.contact.lub_class.total.visco"]["err"].clone();
+    assert_eq!(err(g), err(w));
 
     // a run parked at its last checkpoint ends with no rows of its own (here: its Parquet
     // files removed): its legs carry the analysis, summary.json the whole run's means

@@ -33,10 +33,12 @@ pub enum PartialError {
     },
     #[error("the mean of the denominator is {0}: no ratio")]
     ZeroDenominator(f64),
+    #[error("cannot append the samples of another subset, split or set of radii")]
+    NotTheSameSubset,
 }
 
 /// Which bonds enter the partial sums (physics.md §7.4).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BondSubset {
     /// Coats in contact, `bond.in_contact` (h < 2δ): the seed's set at Pe = 500, 1000, 3000.
@@ -58,7 +60,7 @@ impl BondSubset {
 }
 
 /// How a subset is split into its compression and extension halves (physics.md §7.4).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Split {
     /// `bond.class`: lubrication force repulsive (pair approaching) = compression. The primary,
@@ -79,7 +81,7 @@ impl Split {
 }
 
 /// One half's sums over one sample (the only per-sample memory kept).
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct HalfSample {
     count: usize,
     sxy: f64,
@@ -98,7 +100,7 @@ impl HalfSample {
     }
 }
 
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct SampleSums {
     /// Every bond of the sample, selected or not (for the fraction of all bonds).
     all_bonds: usize,
@@ -107,7 +109,7 @@ struct SampleSums {
 }
 
 /// Accumulates partial stress and fabric of one bond subset over many samples.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct PartialStress {
     subset: BondSubset,
     split: Split,
@@ -284,6 +286,19 @@ pub struct PartialStressResult {
 }
 
 impl PartialStress {
+    /// Appends the samples of a later stretch of the same run (same subset, split and radii),
+    /// as if they had been added here: the per-sample sums follow these, the fabric sums add.
+    pub fn append(&mut self, later: &PartialStress) -> Result<(), PartialError> {
+        if self.subset != later.subset || self.split != later.split || self.radii != later.radii {
+            return Err(PartialError::NotTheSameSubset);
+        }
+        self.samples.extend_from_slice(&later.samples);
+        for (a, b) in self.fabric.iter_mut().zip(&later.fabric) {
+            a.add_assign(b);
+        }
+        Ok(())
+    }
+
     /// A new accumulator; `ForceAbove` needs a finite threshold ≥ 0.
     pub fn new(subset: BondSubset, split: Split) -> Result<PartialStress, PartialError> {
         if let BondSubset::ForceAbove(f) = subset {
@@ -631,6 +646,51 @@ mod tests {
         assert!(close(s.err.unwrap(), (5.0f64 / 3.0).sqrt() / 2.0));
         assert_eq!(res.extension.sigma_xy_over_pe.err, Some(0.0));
         assert_eq!(res.samples, 8);
+    }
+
+    #[test]
+    fn appending_a_later_stretch_equals_adding_its_samples_here() {
+        // samples 1..3 in one accumulator and 4..8 in another, appended: the whole run's
+        // batch means (mean 2.25, err √(5/3)/2 as above) to the last bit, and its fabric up
+        // to the order of the sum
+        let sample = |k: u32| {
+            let mut b = bond(0.0, [0.8, -0.6, 0.0], 1.0, 0.0, false);
+            b.sxy = f64::from(k);
+            let mut e = bond(0.1, [0.6, 0.8, 0.0], -f64::from(k), 0.0, true);
+            e.sxy = -0.5 * f64::from(k);
+            [b, e]
+        };
+        let new = || PartialStress::new(BondSubset::All, Split::LubricationClass).unwrap();
+        let (mut whole, mut first, mut later) = (new(), new(), new());
+        for k in 1..=8 {
+            whole.add_sample(&sample(k)).unwrap();
+            if k <= 3 { &mut first } else { &mut later }
+                .add_sample(&sample(k))
+                .unwrap();
+        }
+        first.append(&later).unwrap();
+        let (got, want) = (
+            first.finish(1.0, 2.0, 4).unwrap(),
+            whole.finish(1.0, 2.0, 4).unwrap(),
+        );
+        assert_eq!(got.samples, 8);
+        for (g, w) in [
+            (got.compression, want.compression),
+            (got.extension, want.extension),
+            (got.total, want.total),
+        ] {
+            assert_eq!(g.sigma_xy_over_pe, w.sigma_xy_over_pe);
+            assert_eq!((g.n1_over_pe, g.n2_over_pe), (w.n1_over_pe, w.n2_over_pe));
+            let (gf, wf) = (g.fabric.unwrap(), w.fabric.unwrap());
+            for (a, b) in gf.tensor.0.iter().zip(wf.tensor.0) {
+                assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+            }
+        }
+        assert_eq!(got.extension_n1_share, want.extension_n1_share);
+        assert!(close(want.compression.sigma_xy_over_pe.mean, 2.25));
+        // another subset does not append
+        let other = PartialStress::new(BondSubset::Contact, Split::LubricationClass).unwrap();
+        assert_eq!(first.append(&other), Err(PartialError::NotTheSameSubset));
     }
 
     #[test]

@@ -4,7 +4,7 @@ use nalgebra::{Matrix3, SymmetricEigen};
 
 /// A symmetric 3×3 tensor stored as its six independent components, in the order
 /// (xx, yy, zz, xy, xz, yz) used by `stress.parquet`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Sym3(pub [f64; 6]);
 
 impl Sym3 {

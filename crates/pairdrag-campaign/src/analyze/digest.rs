@@ -46,6 +46,11 @@ pub struct RunDigest {
     /// The run's scalars (`run_scalars`), before the fits of its histograms are added.
     pub scalars: BTreeMap<String, Estimate>,
     pub mergeable: Mergeable,
+    /// A leg's (or a legged run's last part's) partial-stress accumulators: the per-sample
+    /// sums of Table 1, so that joined legs give the whole run's Table 1 (fabric axes cannot
+    /// be averaged). Absent from a finished run's digest.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub partial: Option<Vec<pairdrag_analysis::partial::PartialStress>>,
     /// While legs are joined: the samples (or frames) behind each scalar so far.
     #[serde(skip)]
     pub weights: BTreeMap<String, f64>,
@@ -53,7 +58,12 @@ pub struct RunDigest {
 
 impl RunDigest {
     /// The digest of a run's (or a leg's) accumulators; an error without production samples.
-    pub fn of(acc: RunAccumulator, opts: &AnalyzeOptions) -> Result<RunDigest, AnalyzeError> {
+    /// A leg's (`leg`) keeps its partial-stress accumulators for the join.
+    pub fn of(
+        acc: RunAccumulator,
+        opts: &AnalyzeOptions,
+        leg: bool,
+    ) -> Result<RunDigest, AnalyzeError> {
         if acc.samples == 0 {
             return Err(AnalyzeError::analysis(format!(
                 "no production samples (none at strain ≥ warmup_strain = {})",
@@ -62,6 +72,7 @@ impl RunDigest {
             .in_run(&acc.meta.folder));
         }
         let scalars = run_scalars(&acc, opts)?;
+        let partial = leg.then(|| acc.partial.clone());
         Ok(RunDigest {
             version: DIGEST_VERSION,
             options: opts.clone(),
@@ -71,6 +82,7 @@ impl RunDigest {
             meta: acc.meta.clone(),
             scalars,
             mergeable: Mergeable::of(acc),
+            partial,
             weights: BTreeMap::new(),
         })
     }

@@ -14,9 +14,12 @@
 //! per-frame ones), w_k = n_k/n, with the error √Σ(w_k e_k)² of independent blocks (legs are
 //! tens of strain units, far longer than a correlation time). For a mean over samples the joined mean equals the whole run's; what
 //! differs from one uninterrupted analysis is that each leg takes its force-bin width and its
-//! |f_lub| quantile thresholds from its own rows, that batch means are formed within legs, and
-//! that a ratio of means (a stress-controlled run's σ/Pe, the N₁ split) becomes a weighted
-//! mean of the legs' ratios.
+//! |f_lub| quantile thresholds of the force clusters from its own rows (tried: reusing the
+//! first leg's thresholds for the later legs came out further from the uninterrupted run on
+//! a rehearsal, ARCHITECTURE.md), that batch means are formed within legs, and that a ratio of
+//! means becomes a weighted mean of the legs' ratios. Table 1 (partial stress,
+//! fabric axes, the N₁ split) is the exception: legs carry its per-sample sums, so it is the
+//! whole run's, exactly.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -235,7 +238,7 @@ fn digest_segments(
     let digest = if samples == 0 {
         None
     } else {
-        let mut d = RunDigest::of(acc, opts).map_err(named)?;
+        let mut d = RunDigest::of(acc, opts, true).map_err(named)?;
         d.meta.folder = folder.to_path_buf();
         Some(d)
     };
@@ -257,6 +260,7 @@ pub fn join(
     legs: Vec<Leg>,
     last: Option<RunDigest>,
     summary: BTreeMap<String, Estimate>,
+    opts: &AnalyzeOptions,
 ) -> Result<RunDigest, AnalyzeError> {
     let mut warmup_rows = 0;
     let mut digests = Vec::new();
@@ -276,6 +280,10 @@ pub fn join(
     }
     joined.bond_rows += warmup_rows;
     joined.weights.clear();
+    // Table 1 from the joined per-sample sums: the whole run's values, batch means included
+    if let Some(partial) = joined.partial.take() {
+        super::results::partial_scalars(&mut joined.scalars, &partial, &joined.meta, opts.blocks)?;
+    }
     joined.scalars.extend(summary);
     Ok(joined)
 }
@@ -323,6 +331,15 @@ impl RunDigest {
             self.mergeable.history = history;
             self.mergeable.history_start = history_start;
         }
+        self.partial = match (self.partial.take(), later.partial) {
+            (Some(mut a), Some(b)) if a.len() == b.len() => {
+                for (x, y) in a.iter_mut().zip(&b) {
+                    x.append(y).map_err(AnalyzeError::analysis)?;
+                }
+                Some(a)
+            }
+            _ => None,
+        };
         self.bond_rows += later.bond_rows;
         self.samples += later.samples;
         self.frames += later.frames;

@@ -317,13 +317,13 @@ fn digest_of(
                 .map_err(|e| AnalyzeError::input(&bonds, e.to_string()))?
                 == 0);
     let d = if legs.is_empty() {
-        RunDigest::of(run::analyze_run(&r.folder, opts)?, opts)?
+        RunDigest::of(run::analyze_run(&r.folder, opts)?, opts, false)?
     } else if nothing_left {
         let summary = results::summary_scalars(&r.folder);
-        legs::join(&r.folder, legs, None, summary)?
+        legs::join(&r.folder, legs, None, summary, opts)?
     } else {
-        let last = RunDigest::of(run::analyze_run(&r.folder, opts)?, opts)?;
-        legs::join(&r.folder, legs, Some(last), BTreeMap::new())?
+        let last = RunDigest::of(run::analyze_run(&r.folder, opts)?, opts, true)?;
+        legs::join(&r.folder, legs, Some(last), BTreeMap::new(), opts)?
     };
     if write_digest {
         d.write(&r.folder)?;

@@ -7,7 +7,7 @@ use std::path::Path;
 use pairdrag_analysis::clusters::GyrationScaling;
 use pairdrag_analysis::fit::{fit_exponential, fit_two_exponentials, ExpFit, Histogram, TwoExpFit};
 use pairdrag_analysis::partial::{
-    batch_means, ratio_of_means, BondSubset, HalfResult, MeanErr, Split,
+    batch_means, ratio_of_means, BondSubset, HalfResult, MeanErr, PartialStress, Split,
 };
 use pairdrag_analysis::particle_stress::{autocorrelation_strain, StressHistory};
 use pairdrag_analysis::radii::all_equal;
@@ -598,25 +598,38 @@ pub fn run_scalars(
         series(&mut map, &key, &g.wrapping_fraction, b);
     }
 
-    let volume = acc.meta.volume();
-    for p in &acc.partial {
+    partial_scalars(&mut map, &acc.partial, &acc.meta, b)?;
+    stress_part_scalars(&mut map, acc, b)?;
+    Ok(map)
+}
+
+/// Table 1's scalars of the partial-stress accumulators (physics.md §7.4): each subset's
+/// compression / extension / total σxy/Pe, N₁/Pe, N₂/Pe, bond counts and fabric, and the
+/// extension share of N₁.
+pub fn partial_scalars(
+    map: &mut BTreeMap<String, Estimate>,
+    partial: &[PartialStress],
+    meta: &super::run::RunMeta,
+    blocks: usize,
+) -> Result<(), AnalyzeError> {
+    let volume = meta.volume();
+    for p in partial {
         let r = p
-            .finish(volume, acc.meta.pe, b)
-            .map_err(|e| AnalyzeError::analysis(e.to_string()).in_run(folder))?;
+            .finish(volume, meta.pe, blocks)
+            .map_err(|e| AnalyzeError::analysis(e.to_string()).in_run(&meta.folder))?;
         let key = subset_key(&r.subset, &r.split);
-        half(&mut map, &format!("{key}.compression"), &r.compression);
-        half(&mut map, &format!("{key}.extension"), &r.extension);
-        half(&mut map, &format!("{key}.total"), &r.total);
+        half(map, &format!("{key}.compression"), &r.compression);
+        half(map, &format!("{key}.extension"), &r.extension);
+        half(map, &format!("{key}.total"), &r.total);
         if let Some(s) = r.extension_n1_share {
             put(
-                &mut map,
+                map,
                 format!("{key}.extension_n1_share"),
                 Estimate { mean: s, err: None },
             );
         }
     }
-    stress_part_scalars(&mut map, acc, b)?;
-    Ok(map)
+    Ok(())
 }
 
 /// σxy/Pe and N1/Pe of each stress part over the production window (physics.md §7.3), with

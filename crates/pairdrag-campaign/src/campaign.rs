@@ -56,6 +56,16 @@ fn lock_path(campaign_dir: &Path, index: usize) -> PathBuf {
     campaign_dir.join(LOCKS).join(format!("{index}.lock"))
 }
 
+/// Opens (creating it and `_locks/`) the lock file of run `index`; the caller `try_lock`s it.
+fn open_lock(campaign_dir: &Path, index: usize) -> std::io::Result<std::fs::File> {
+    std::fs::create_dir_all(campaign_dir.join(LOCKS))?;
+    std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(lock_path(campaign_dir, index))
+}
+
 fn failure_path(campaign_dir: &Path, index: usize) -> PathBuf {
     campaign_dir.join(FAILURES).join(format!("{index}.json"))
 }
@@ -86,14 +96,7 @@ pub fn park_campaign(
         if !folder.is_dir() || pairdrag_io::is_done(&folder) {
             continue;
         }
-        let lock = std::fs::create_dir_all(campaign_dir.join(LOCKS))
-            .and_then(|_| {
-                std::fs::OpenOptions::new()
-                    .create(true)
-                    .truncate(false)
-                    .write(true)
-                    .open(lock_path(campaign_dir, r.index))
-            })
+        let lock = open_lock(campaign_dir, r.index)
             .map_err(|e| AnalyzeError::input(&lock_path(campaign_dir, r.index), e.to_string()));
         let outcome = lock.and_then(|f| match f.try_lock() {
             Ok(()) => crate::analyze::legs::park(&folder, opts).map_err(|e| e.in_run(&folder)),
@@ -535,15 +538,7 @@ pub fn run_campaign(
                 let run_dir = dir.join(&spec.folder);
                 // one process per run at a time (a local campaign beside a Slurm array, a
                 // resubmission while old tasks live): skip a run another process holds
-                let lock = std::fs::create_dir_all(dir.join(LOCKS))
-                    .and_then(|_| {
-                        std::fs::OpenOptions::new()
-                            .create(true)
-                            .truncate(false)
-                            .write(true)
-                            .open(lock_path(dir, spec.index))
-                    })
-                    .ok();
+                let lock = open_lock(dir, spec.index).ok();
                 if let Some(f) = &lock {
                     if matches!(f.try_lock(), Err(std::fs::TryLockError::WouldBlock)) {
                         report.lock().expect("report lock").skipped += 1;

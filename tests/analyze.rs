@@ -1,6 +1,8 @@
 //! End-to-end test of `pairdrag analyze` on a small real campaign: exit codes, the three kinds
 //! of output, the report's tables, and that the results do not depend on the thread count.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -494,7 +496,7 @@ frames_every = 0.05
 
     // replica 1 reduced, replica 0 read from its Parquet files
     std::fs::remove_dir_all(reduced.join(runs[0])).unwrap();
-    copy_dir(&camp.join(runs[0]), &reduced.join(runs[0]));
+    common::copy_dir(&camp.join(runs[0]), &reduced.join(runs[0]));
     let o = run(&[
         "analyze",
         reduced.to_str().unwrap(),
@@ -531,17 +533,4 @@ frames_every = 0.05
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).contains("not a gzip file"), "{}", text(&o));
     assert!(text(&o).contains("rep=1/digest.json.gz"), "{}", text(&o));
-}
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        let target = to.join(e.file_name());
-        if e.file_type().unwrap().is_dir() {
-            copy_dir(&e.path(), &target);
-        } else {
-            std::fs::copy(e.path(), target).unwrap();
-        }
-    }
 }

@@ -2,6 +2,8 @@
 //! bit-identical files, shards add up to the whole, bad campaign files are refused, a failed
 //! run does not stop the others.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -698,7 +700,7 @@ fn a_run_parked_and_carried_three_times_finishes_with_the_same_analysis() {
     // a run parked at its last checkpoint ends with no rows of its own (here: its Parquet
     // files removed): its legs carry the analysis, summary.json the whole run's means
     let bare = tmp.path().join("bare");
-    copy_tree(&root.join("tiny"), &bare.join("tiny"));
+    common::copy_dir(&root.join("tiny"), &bare.join("tiny"));
     for f in ["stress.parquet", "bonds.parquet", "frames.parquet"] {
         std::fs::remove_file(bare.join(LEG_RUN).join(f)).unwrap();
     }
@@ -710,17 +712,4 @@ fn a_run_parked_and_carried_three_times_finishes_with_the_same_analysis() {
         "{legs_only}"
     );
     assert_eq!(b["scalars"]["viscosity"], w["scalars"]["viscosity"]);
-}
-
-fn copy_tree(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        let target = to.join(e.file_name());
-        if e.file_type().unwrap().is_dir() {
-            copy_tree(&e.path(), &target);
-        } else {
-            std::fs::copy(e.path(), target).unwrap();
-        }
-    }
 }

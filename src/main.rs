@@ -1,5 +1,6 @@
 //! `pairdrag`: command-line front end. Thin: parse, call the library, print, exit codes
-//! (0 success, 1 a failed run, 2 bad input).
+//! (0 success, 1 a failed run, 2 bad input; a campaign stopped by SIGTERM or SIGINT exits
+//! with 128 + the signal's number, 143 or 130, as a shell reports a process killed by it).
 
 use clap::{Parser, Subcommand};
 use indicatif::MultiProgress;
@@ -8,13 +9,15 @@ use pairdrag_campaign::campaign::{
     campaign_status, default_jobs, prepare_folder, run_campaign, scheduled_wall_seconds,
     slurm_script, CampaignOptions, CampaignProgress, RunState, CAMPAIGN_COPY,
 };
+use pairdrag_campaign::run::StopFlag;
 use pairdrag_campaign::spec::{Campaign, RunSpec, Shard};
 use pairdrag_campaign::{load_config, run_point, RunOptions, RunOutcome};
 use pairdrag_core::{Observer, ObserverError, Sample};
 use std::collections::HashMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 #[derive(Parser)]
@@ -357,6 +360,13 @@ fn campaign_command(args: CampaignArgs) -> i32 {
             return e.exit_code();
         }
     };
+    let (stop, signal) = match stop_on_signals() {
+        Ok(flags) => flags,
+        Err(e) => {
+            eprintln!("error: cannot install the SIGTERM/SIGINT handlers: {e}");
+            return 1;
+        }
+    };
     let display = CampaignDisplay::new(&mine);
     let opts = CampaignOptions {
         out_root: out,
@@ -364,6 +374,7 @@ fn campaign_command(args: CampaignArgs) -> i32 {
         threads_per_run,
         shard,
         checkpoint_seconds: checkpoint_every,
+        stop: Some(stop),
     };
     match run_campaign(&campaign, &dir, &opts, &display) {
         Err(e) => {
@@ -384,6 +395,15 @@ fn campaign_command(args: CampaignArgs) -> i32 {
             for (id, msg) in &r.failed {
                 println!("  failed {id}: {msg}");
             }
+            let signal = signal.load(Ordering::SeqCst);
+            if signal != 0 {
+                println!(
+                    "stopped by signal {signal}: {} runs checkpointed and stopped; the same \
+                     command resumes them",
+                    r.stopped
+                );
+                return 128 + signal as i32;
+            }
             if r.failed.is_empty() {
                 0
             } else {
@@ -391,6 +411,23 @@ fn campaign_command(args: CampaignArgs) -> i32 {
             }
         }
     }
+}
+
+/// SIGTERM (a Slurm time limit, `kill`) and SIGINT (Ctrl-C) ask a campaign to stop: every
+/// running run checkpoints at its next sample and returns, and no other run starts. A second
+/// signal ends the process at once, as the first did before. Returns the stop flag and the
+/// number of the signal that set it (0 while none has).
+fn stop_on_signals() -> std::io::Result<(StopFlag, Arc<AtomicUsize>)> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let stop = StopFlag::default();
+    let signal = Arc::new(AtomicUsize::new(0));
+    for sig in [SIGTERM, SIGINT] {
+        // handlers run in registration order: the shutdown sees the flag a first signal set
+        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&stop))?;
+        signal_hook::flag::register(sig, Arc::clone(&stop))?;
+        signal_hook::flag::register_usize(sig, Arc::clone(&signal), sig as usize)?;
+    }
+    Ok((stop, signal))
 }
 
 fn calibrate_command(dirs: &[PathBuf], out: &Path, target_pe: f64, notes: Option<&Path>) -> i32 {
@@ -812,6 +849,8 @@ fn main() {
                 }
                 match result {
                     Ok(RunOutcome::AlreadyDone) => 0,
+                    // `run` sets no stop flag: a signal ends it as before
+                    Ok(RunOutcome::Stopped { .. }) => 1,
                     Ok(RunOutcome::Finished(s)) => {
                         println!(
                             "{}: viscosity (sigma_xy/Pe) = {:.4} ± {:.4}, N1/Pe = {:.4}, N2/Pe = {:.4}, \

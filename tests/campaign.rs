@@ -1,6 +1,6 @@
-//! End-to-end tests of `pairdrag campaign` / `status` / `slurm`: resume after SIGKILL gives
-//! bit-identical files, shards add up to the whole, bad campaign files are refused, a failed
-//! run does not stop the others.
+//! End-to-end tests of `pairdrag campaign` / `status` / `slurm`: resume after SIGKILL or a
+//! SIGTERM stop gives bit-identical files, shards add up to the whole, bad campaign files are
+//! refused, a failed run does not stop the others.
 
 mod common;
 
@@ -232,6 +232,93 @@ fn killed_campaign_resumes_bit_identical_and_shards_add_up() {
         text(&o)
     );
     assert!(!leftover.join("checkpoint.bin").exists() && !leftover.join("_parts").exists());
+}
+
+/// SIGTERM (a Slurm time limit, `kill`) stops a campaign gracefully: the running run
+/// checkpoints at its next sample, no other run starts, the exit code is 128 + 15, and the
+/// same command then finishes the campaign bit-identical to an uninterrupted one.
+#[test]
+fn sigterm_checkpoints_the_running_run_starts_no_other_and_resumes_bit_identical() {
+    // one replica, two runs, one job; no row-group or wall-time checkpoints, so a checkpoint
+    // in the stopped folder can only be the stop's
+    let body = TINY
+        .replace("replicas = 2", "replicas = 1")
+        .replace("strain = 0.5", "strain = 1.5")
+        .replace("row_group_rows = 1024", "row_group_rows = 10000000");
+    let tmp = tempfile::tempdir().unwrap();
+    let file = write(tmp.path(), "tiny.toml", &body);
+    let reference = tmp.path().join("ref");
+    let o = campaign(&file, &reference);
+    assert!(o.status.success(), "{}", text(&o));
+
+    let stopped = tmp.path().join("stopped");
+    let args = [
+        "campaign",
+        file.to_str().unwrap(),
+        "--out",
+        stopped.to_str().unwrap(),
+        "--jobs",
+        "1",
+        "--checkpoint-every",
+        "100000",
+    ];
+    let child = bin()
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // the first run to start is Pe 1000 (largest cost first); stop it once it has stepped
+    let first = stopped.join("tiny/phi=0.54/pe=1000/n=64/rep=0");
+    let t0 = Instant::now();
+    while !first.join("_parts").exists() && t0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(143), "{}", text(&o));
+    assert!(
+        text(&o).contains("stopped by signal 15: 1 runs checkpointed"),
+        "{}",
+        text(&o)
+    );
+    let strain = checkpoint_strain(&first);
+    assert!(
+        strain > 0.0 && strain < 1.5,
+        "the stop's checkpoint is mid-run: {strain}"
+    );
+    assert!(!first.join("summary.json").exists() && !first.join("DONE").exists());
+    assert!(
+        !stopped.join("tiny/phi=0.54/pe=300").exists(),
+        "no run starts after the stop"
+    );
+    let o = run(&["status", stopped.join("tiny").to_str().unwrap()]);
+    assert!(
+        text(&o).contains("0 done, 0 running, 1 interrupted, 0 failed, 1 pending"),
+        "{}",
+        text(&o)
+    );
+
+    let o = run(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let (fa, fb) = (
+        files(&reference.join("tiny"), "parquet"),
+        files(&stopped.join("tiny"), "parquet"),
+    );
+    assert_eq!(fa.len(), 2 * 3, "3 Parquet files per run");
+    assert!(fa == fb, "the resumed campaign's Parquet files differ");
+    for run in ["pe=300", "pe=1000"] {
+        let summary = format!("tiny/phi=0.54/{run}/n=64/rep=0/summary.json");
+        assert_eq!(
+            physics(&reference.join(&summary)),
+            physics(&stopped.join(&summary))
+        );
+    }
 }
 
 #[test]

@@ -131,6 +131,9 @@ pub struct CampaignOptions {
     pub threads_per_run: usize,
     pub shard: Shard,
     pub checkpoint_seconds: f64,
+    /// Stop request ([`crate::run::RunOptions::stop`]): running runs checkpoint at their next
+    /// sample and stop, and no further run starts.
+    pub stop: Option<crate::run::StopFlag>,
 }
 
 /// Default concurrency: J = cores / T runs at once, so J × T ≤ cores.
@@ -507,6 +510,8 @@ impl Observer for RunProgress<'_> {
 pub struct CampaignReport {
     pub done: usize,
     pub skipped: usize,
+    /// Runs stopped on request at a checkpoint (resumable).
+    pub stopped: usize,
     pub failed: Vec<(String, String)>,
 }
 
@@ -533,6 +538,9 @@ pub fn run_campaign(
     std::thread::scope(|scope| {
         for _ in 0..opts.jobs.max(1) {
             scope.spawn(|| loop {
+                if opts.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst)) {
+                    return;
+                }
                 let k = next.fetch_add(1, Ordering::SeqCst);
                 let Some(spec) = todo.get(k) else { return };
                 let run_dir = dir.join(&spec.folder);
@@ -560,6 +568,7 @@ pub fn run_campaign(
                     threads: opts.threads_per_run,
                     resume: true,
                     checkpoint_seconds: opts.checkpoint_seconds,
+                    stop: opts.stop.clone(),
                 };
                 let result = run_point(&spec.config, &run_dir, &run_opts, &mut progress);
                 let _ = std::fs::remove_file(run_dir.join(PROGRESS));
@@ -587,6 +596,11 @@ pub fn run_campaign(
                     Ok(RunOutcome::AlreadyDone) => {
                         r.skipped += 1;
                         shown.finished(spec, RunState::Done, Some("already done"));
+                    }
+                    Ok(RunOutcome::Stopped { strain }) => {
+                        r.stopped += 1;
+                        let why = format!("stopped at strain {strain:.3} (checkpointed)");
+                        shown.finished(spec, RunState::Interrupted, Some(&why));
                     }
                     Err(e) => {
                         let msg = e.to_string();

@@ -13,6 +13,9 @@
 //! snapshot; the final merge re-cuts rows into fixed row groups, so the files come out
 //! bit-identical to an uninterrupted run. Order at the end: merge, summary.json, DONE, then
 //! remove the checkpoint and segments (a kill at any point leaves a resumable folder).
+//! A stop request (`RunOptions::stop`, set by the binary on SIGTERM or SIGINT) makes the run
+//! checkpoint at its next sample and return, leaving the folder as a kill right after that
+//! checkpoint would, so a Slurm time limit or a Ctrl-C loses no simulated strain.
 
 use pairdrag_core::config::{PeConvention, RunConfig};
 use pairdrag_core::summary::{Estimate, SummaryAccumulator};
@@ -91,6 +94,17 @@ pub struct RunOptions {
     pub resume: bool,
     /// Wall seconds between checkpoints (besides the one at every bond row-group boundary).
     pub checkpoint_seconds: f64,
+    /// Set (by the binary's SIGTERM/SIGINT handler) to stop at the next sample: the run writes
+    /// a checkpoint there and returns [`RunOutcome::Stopped`], resumable with nothing lost.
+    pub stop: Option<StopFlag>,
+}
+
+/// A request to stop, shared between a signal handler and the runs it should stop.
+pub type StopFlag = std::sync::Arc<std::sync::atomic::AtomicBool>;
+
+fn stop_requested(stop: &Option<StopFlag>) -> bool {
+    stop.as_ref()
+        .is_some_and(|s| s.load(std::sync::atomic::Ordering::SeqCst))
 }
 
 impl Default for RunOptions {
@@ -99,6 +113,7 @@ impl Default for RunOptions {
             threads: 0,
             resume: false,
             checkpoint_seconds: 300.0,
+            stop: None,
         }
     }
 }
@@ -233,6 +248,9 @@ pub enum RunOutcome {
     Finished(Box<RunSummary>),
     /// The folder already held a finished run (`DONE`); nothing was done.
     AlreadyDone,
+    /// Stopped on request ([`RunOptions::stop`]) at a sample, just after a checkpoint there:
+    /// the folder is an interrupted run that resumes from `strain` with nothing lost.
+    Stopped { strain: f64 },
 }
 
 fn bad(msg: String) -> RunError {
@@ -389,6 +407,8 @@ fn remove_leftovers(out: &Path) {
 /// over if it has none) and ends bit-identical to an uninterrupted run. A checkpoint is
 /// written whenever the bond rows cross a row-group boundary and every
 /// `opts.checkpoint_seconds` of wall time. `progress` sees every sample (`&mut ()` for none).
+/// When `opts.stop` is set the run checkpoints at its next sample and returns
+/// [`RunOutcome::Stopped`] without merging its segments.
 pub fn run_point(
     cfg: &RunConfig,
     out: &Path,
@@ -486,7 +506,8 @@ pub fn run_point(
     let rows_per_group = cfg.output.row_group_rows as u64;
     let end = cfg.run.strain;
     let mut last_checkpoint = Instant::now();
-    let result: Result<(), String> = pool.install(|| loop {
+    // Ok(true): stopped on request at a checkpoint; Ok(false): reached the end strain
+    let result: Result<bool, String> = pool.install(|| loop {
         let mut tee = Tee {
             writers: &mut writers,
             summary: &mut summary,
@@ -496,12 +517,13 @@ pub fn run_point(
         let stepped = sim.advance(end, &mut tee).map_err(|e| e.to_string())?;
         let rows_after = tee.bond_rows;
         let Some(sampled) = stepped else {
-            return Ok(());
+            return Ok(false);
         };
         let crossed = cfg.output.bonds && rows_after / rows_per_group > bond_rows / rows_per_group;
         bond_rows = rows_after;
         let due = last_checkpoint.elapsed().as_secs_f64() >= opts.checkpoint_seconds;
-        if sampled && (crossed || due) {
+        let stop = stop_requested(&opts.stop);
+        if sampled && (crossed || due || stop) {
             let segments = writers.close_segment().map_err(|e| e.to_string())?;
             let c = Checkpoint {
                 config_json: config_json.clone(),
@@ -513,8 +535,19 @@ pub fn run_point(
             };
             write_checkpoint(out, &c).map_err(|e| e.to_string())?;
             last_checkpoint = Instant::now();
+            if stop {
+                return Ok(true);
+            }
         }
     });
+    if let Ok(true) = result {
+        // leave the folder as a kill at this checkpoint would: segments and checkpoint.bin,
+        // no merge, no summary.json (the next segment is opened lazily, so none is open)
+        drop(writers);
+        return Ok(RunOutcome::Stopped {
+            strain: sim.strain(),
+        });
+    }
     // close and merge the files whatever happened, so what was written stays readable
     let closed = writers.finish();
     let wall = wall_before + start.elapsed().as_secs_f64();

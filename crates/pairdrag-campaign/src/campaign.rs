@@ -538,7 +538,7 @@ pub fn run_campaign(
     std::thread::scope(|scope| {
         for _ in 0..opts.jobs.max(1) {
             scope.spawn(|| loop {
-                if opts.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst)) {
+                if crate::run::stop_requested(&opts.stop) {
                     return;
                 }
                 let k = next.fetch_add(1, Ordering::SeqCst);

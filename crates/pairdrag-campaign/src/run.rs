@@ -102,7 +102,8 @@ pub struct RunOptions {
 /// A request to stop, shared between a signal handler and the runs it should stop.
 pub type StopFlag = std::sync::Arc<std::sync::atomic::AtomicBool>;
 
-fn stop_requested(stop: &Option<StopFlag>) -> bool {
+/// Whether a stop has been requested (false without a flag).
+pub(crate) fn stop_requested(stop: &Option<StopFlag>) -> bool {
     stop.as_ref()
         .is_some_and(|s| s.load(std::sync::atomic::Ordering::SeqCst))
 }

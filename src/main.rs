@@ -37,12 +37,16 @@ enum Command {
     Run {
         /// Run config (TOML; see README "Config reference").
         config: PathBuf,
-        /// Output folder (created; must be absent or empty).
+        /// Output folder (created; must be absent or empty unless --resume).
         #[arg(long)]
         out: PathBuf,
         /// Threads for this run (default 0: one per 4000 particles, up to the cores).
         #[arg(long, default_value_t = 0)]
         threads: usize,
+        /// Continue the run already in OUT (same config) from its checkpoint, after a
+        /// SIGTERM / Ctrl-C stop or a crash; a finished run is left as it is.
+        #[arg(long)]
+        resume: bool,
     },
     /// Run (or resume) a campaign: a grid of state points × replicas.
     Campaign(CampaignArgs),
@@ -413,10 +417,78 @@ fn campaign_command(args: CampaignArgs) -> i32 {
     }
 }
 
-/// SIGTERM (a Slurm time limit, `kill`) and SIGINT (Ctrl-C) ask a campaign to stop: every
-/// running run checkpoints at its next sample and returns, and no other run starts. A second
-/// signal ends the process at once, as the first did before. Returns the stop flag and the
-/// number of the signal that set it (0 while none has).
+/// `pairdrag run`: one state point. SIGTERM / SIGINT checkpoint it at its next sample and exit
+/// 128 + the signal's number; `--resume` continues it from there, bit-identical to an
+/// uninterrupted run (as a campaign resumes its runs).
+fn run_command(config: &Path, out: &Path, threads: usize, resume: bool) -> i32 {
+    let cfg = match load_config(config) {
+        Ok(cfg) => cfg,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return e.exit_code();
+        }
+    };
+    let (stop, signal) = match stop_on_signals() {
+        Ok(flags) => flags,
+        Err(e) => {
+            eprintln!("error: cannot install the SIGTERM/SIGINT handlers: {e}");
+            return 1;
+        }
+    };
+    let mut progress = Progress::new(cfg.run.strain);
+    let opts = RunOptions {
+        threads,
+        resume,
+        stop: Some(stop),
+        ..RunOptions::default()
+    };
+    let result = run_point(&cfg, out, &opts, &mut progress);
+    if let Some(b) = &progress.bar {
+        b.finish_and_clear();
+    }
+    match result {
+        Ok(RunOutcome::AlreadyDone) => {
+            println!("{}: already done; nothing to do", out.display());
+            0
+        }
+        Ok(RunOutcome::Stopped { strain }) => {
+            let signal = signal.load(Ordering::SeqCst);
+            println!(
+                "{}: stopped by signal {signal} at strain {strain:.4} and checkpointed; \
+                 `pairdrag run {} --out {} --resume` continues it",
+                out.display(),
+                config.display(),
+                out.display()
+            );
+            128 + signal as i32
+        }
+        Ok(RunOutcome::Finished(s)) => {
+            println!(
+                "{}: viscosity (sigma_xy/Pe) = {:.4} ± {:.4}, N1/Pe = {:.4}, N2/Pe = {:.4}, \
+                 contact coordination = {:.2}, {} steps, {} rejected, {:.1} s",
+                out.display(),
+                s.viscosity,
+                s.viscosity_err,
+                s.n1_over_pe,
+                s.n2_over_pe,
+                s.contact_coordination,
+                s.steps,
+                s.rejected_steps,
+                s.wall_seconds
+            );
+            0
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+    }
+}
+
+/// SIGTERM (a Slurm time limit, `kill`) and SIGINT (Ctrl-C) ask a campaign (or `run`) to
+/// stop: every running run checkpoints at its next sample and returns, and no other run
+/// starts. A second signal ends the process at once. Returns the stop flag and the number of
+/// the signal that set it (0 while none has).
 fn stop_on_signals() -> std::io::Result<(StopFlag, Arc<AtomicUsize>)> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     let stop = StopFlag::default();
@@ -832,48 +904,8 @@ fn main() {
             config,
             out,
             threads,
-        } => match load_config(&config) {
-            Err(e) => {
-                eprintln!("error: {e}");
-                e.exit_code()
-            }
-            Ok(cfg) => {
-                let mut progress = Progress::new(cfg.run.strain);
-                let opts = RunOptions {
-                    threads,
-                    ..RunOptions::default()
-                };
-                let result = run_point(&cfg, &out, &opts, &mut progress);
-                if let Some(b) = &progress.bar {
-                    b.finish_and_clear();
-                }
-                match result {
-                    Ok(RunOutcome::AlreadyDone) => 0,
-                    // `run` sets no stop flag: a signal ends it as before
-                    Ok(RunOutcome::Stopped { .. }) => 1,
-                    Ok(RunOutcome::Finished(s)) => {
-                        println!(
-                            "{}: viscosity (sigma_xy/Pe) = {:.4} ± {:.4}, N1/Pe = {:.4}, N2/Pe = {:.4}, \
-                             contact coordination = {:.2}, {} steps, {} rejected, {:.1} s",
-                            out.display(),
-                            s.viscosity,
-                            s.viscosity_err,
-                            s.n1_over_pe,
-                            s.n2_over_pe,
-                            s.contact_coordination,
-                            s.steps,
-                            s.rejected_steps,
-                            s.wall_seconds
-                        );
-                        0
-                    }
-                    Err(e) => {
-                        eprintln!("error: {e}");
-                        e.exit_code()
-                    }
-                }
-            }
-        },
+            resume,
+        } => run_command(&config, &out, threads, resume),
         Command::Campaign(args) => campaign_command(args),
         Command::Status { dir } => status_command(dir),
         Command::Slurm(args) => slurm_command(args),

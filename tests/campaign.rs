@@ -70,27 +70,6 @@ fn write(dir: &Path, name: &str, body: &str) -> PathBuf {
     p
 }
 
-/// Every file under `root` with the given extension, relative path → bytes.
-fn files(root: &Path, ext: &str) -> Vec<(PathBuf, Vec<u8>)> {
-    let mut out = vec![];
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p.extension().is_some_and(|x| x == ext) {
-                out.push((
-                    p.strip_prefix(root).unwrap().to_path_buf(),
-                    std::fs::read(&p).unwrap(),
-                ));
-            }
-        }
-    }
-    out.sort();
-    out
-}
-
 fn physics(summary: &Path) -> Vec<String> {
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(summary).unwrap()).unwrap();
@@ -109,14 +88,14 @@ fn physics(summary: &Path) -> Vec<String> {
 }
 
 fn assert_same_results(a: &Path, b: &Path) {
-    let (fa, fb) = (files(a, "parquet"), files(b, "parquet"));
+    let (fa, fb) = (common::files(a, "parquet"), common::files(b, "parquet"));
     assert_eq!(fa.len(), 4 * 3, "3 Parquet files per run");
     assert_eq!(fa.len(), fb.len());
     for ((pa, ba), (pb, bb)) in fa.iter().zip(&fb) {
         assert_eq!(pa, pb);
         assert!(ba == bb, "{} differs", pa.display());
     }
-    for (p, _) in files(a, "json")
+    for (p, _) in common::files(a, "json")
         .iter()
         .filter(|(p, _)| p.ends_with("summary.json"))
     {
@@ -307,8 +286,8 @@ fn sigterm_checkpoints_the_running_run_starts_no_other_and_resumes_bit_identical
     let o = run(&args);
     assert!(o.status.success(), "{}", text(&o));
     let (fa, fb) = (
-        files(&reference.join("tiny"), "parquet"),
-        files(&stopped.join("tiny"), "parquet"),
+        common::files(&reference.join("tiny"), "parquet"),
+        common::files(&stopped.join("tiny"), "parquet"),
     );
     assert_eq!(fa.len(), 2 * 3, "3 Parquet files per run");
     assert!(fa == fb, "the resumed campaign's Parquet files differ");
@@ -329,7 +308,7 @@ fn adding_grid_values_extends_a_campaign_in_place() {
     let out = tmp.path().join("out");
     let o = campaign(&file, &out);
     assert!(o.status.success(), "{}", text(&o));
-    let before = files(&out.join("tiny/phi=0.54/pe=300"), "parquet");
+    let before = common::files(&out.join("tiny/phi=0.54/pe=300"), "parquet");
     let bigger = write(
         tmp.path(),
         "tiny2.toml",
@@ -347,7 +326,7 @@ fn adding_grid_values_extends_a_campaign_in_place() {
         "{}",
         text(&o)
     );
-    assert!(before == files(&out.join("tiny/phi=0.54/pe=300"), "parquet"));
+    assert!(before == common::files(&out.join("tiny/phi=0.54/pe=300"), "parquet"));
 }
 
 /// A run folder written before later config keys existed (run.json without them) still
@@ -373,7 +352,7 @@ fn a_run_recorded_before_new_config_keys_is_still_done() {
         assert!(table.remove(key).is_some(), "{key}");
     }
     std::fs::write(&run_json, serde_json::to_vec_pretty(&v).unwrap()).unwrap();
-    let before = files(&out.join("tiny"), "parquet");
+    let before = common::files(&out.join("tiny"), "parquet");
     let o = campaign(&file, &out);
     assert!(o.status.success(), "{}", text(&o));
     assert!(
@@ -381,7 +360,7 @@ fn a_run_recorded_before_new_config_keys_is_still_done() {
         "{}",
         text(&o)
     );
-    assert!(before == files(&out.join("tiny"), "parquet"));
+    assert!(before == common::files(&out.join("tiny"), "parquet"));
     // a real difference is still refused
     v["config"]["model"]["spring_k"] = serde_json::json!(1.0);
     std::fs::write(&run_json, serde_json::to_vec_pretty(&v).unwrap()).unwrap();
@@ -462,7 +441,7 @@ fn a_different_campaign_never_overwrites_results() {
     let out = tmp.path().join("out");
     let o = campaign(&file, &out);
     assert!(o.status.success(), "{}", text(&o));
-    let before = files(&out, "parquet");
+    let before = common::files(&out, "parquet");
     let other = write(tmp.path(), "b.toml", &body.replace("seed = 5", "seed = 6"));
     let o = run(&[
         "campaign",
@@ -472,7 +451,7 @@ fn a_different_campaign_never_overwrites_results() {
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("different campaign"), "{}", text(&o));
-    assert!(before == files(&out, "parquet"));
+    assert!(before == common::files(&out, "parquet"));
 }
 
 #[test]

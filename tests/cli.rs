@@ -1,8 +1,11 @@
 //! End-to-end tests of the `pairdrag` binary: a tiny run writes every file of design.md §5,
 //! and bad input exits with code 2 and a message naming the key or path, leaving nothing.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 fn pairdrag(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_pairdrag"))
@@ -187,10 +190,99 @@ fn refuses_a_non_empty_output_folder() {
     std::fs::write(out.join("keep.txt"), "mine").unwrap();
     let o = run_config(&cfg, &out, &[]);
     assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--resume"), "{}", stderr(&o));
     assert_eq!(
         std::fs::read_to_string(out.join("keep.txt")).unwrap(),
         "mine"
     );
+    // --resume does not take over a folder that is not a run of this config
+    let o = run_config(&cfg, &out, &["--resume"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no run.json"), "{}", stderr(&o));
+}
+
+/// SIGTERM stops `pairdrag run` with a checkpoint at its next sample (exit 128 + 15);
+/// `--resume` finishes it with Parquet files byte-identical to an uninterrupted run, and
+/// resuming the finished folder again does nothing.
+#[test]
+fn sigterm_stops_a_run_and_resume_finishes_it_bit_identical() {
+    // no row-group checkpoints (and the wall-time ones are 300 s apart), so a checkpoint in
+    // the stopped folder can only be the stop's
+    let body =
+        TINY.replace("strain = 0.06", "strain = 1.0") + "[output]\nrow_group_rows = 10000000\n";
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), &body);
+    let reference = tmp.path().join("ref");
+    let o = run_config(&cfg, &reference, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    let stopped = tmp.path().join("stopped");
+    let args = [
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        stopped.to_str().unwrap(),
+    ];
+    let child = Command::new(env!("CARGO_BIN_EXE_pairdrag"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while !stopped.join("_parts").exists() && t0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let o = child.wait_with_output().unwrap();
+    let said = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert_eq!(o.status.code(), Some(143), "{said}{}", stderr(&o));
+    assert!(said.contains("stopped by signal 15 at strain"), "{said}");
+    assert!(said.contains("--resume"), "{said}");
+    let strain = pairdrag_io::read_checkpoint(&stopped)
+        .unwrap()
+        .expect("the stop wrote a checkpoint")
+        .snapshot
+        .strain;
+    assert!(strain > 0.0 && strain < 1.0, "mid-run checkpoint: {strain}");
+    assert!(!stopped.join("summary.json").exists() && !stopped.join("DONE").exists());
+
+    // without --resume the stopped folder is refused and left as it is
+    let o = pairdrag(&args);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stopped.join("checkpoint.bin").exists());
+
+    let mut resume = args.to_vec();
+    resume.push("--resume");
+    let o = pairdrag(&resume);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (fa, fb) = (
+        common::files(&reference, "parquet"),
+        common::files(&stopped, "parquet"),
+    );
+    assert_eq!(fa.len(), 3, "stress, bonds and frames");
+    assert!(fa == fb, "the resumed run's Parquet files differ");
+    let summary = |dir: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+    };
+    let (sa, sb) = (summary(&reference), summary(&stopped));
+    for key in ["viscosity", "n1_over_pe", "contact_coordination", "steps"] {
+        assert_eq!(sa[key], sb[key], "{key}");
+    }
+
+    let o = pairdrag(&resume);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("already done"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(common::files(&stopped, "parquet") == fb);
 }
 
 #[test]

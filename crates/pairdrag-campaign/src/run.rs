@@ -280,7 +280,8 @@ fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Existing, RunE
     }
     if !resume {
         return Err(bad(format!(
-            "{}: output folder is not empty; choose a new folder (nothing was written)",
+            "{}: output folder is not empty; choose a new folder, or pass --resume to continue \
+             the run in it (nothing was written)",
             out.display()
         )));
     }

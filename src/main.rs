@@ -10,6 +10,7 @@ use pairdrag_campaign::campaign::{
     slurm_script, CampaignOptions, CampaignProgress, RunState, CAMPAIGN_COPY,
 };
 use pairdrag_campaign::run::StopFlag;
+use pairdrag_campaign::select::{OnlyTerm, RunSelection};
 use pairdrag_campaign::spec::{Campaign, RunSpec, Shard};
 use pairdrag_campaign::{load_config, run_point, RunOptions, RunOutcome};
 use pairdrag_core::{Observer, ObserverError, Sample};
@@ -141,6 +142,10 @@ struct CampaignArgs {
     /// Only runs with index mod N == K (Slurm array tasks).
     #[arg(long, default_value = "0/1")]
     shard: Shard,
+    /// Only runs whose id has KEY=VALUE (e.g. pe=1000, rep=2); repeat it: the same key
+    /// means or, different keys and.
+    #[arg(long, value_name = "KEY=VALUE")]
+    only: Vec<OnlyTerm>,
     /// Print the expanded runs and the estimated cost; run nothing.
     #[arg(long)]
     dry_run: bool,
@@ -306,6 +311,7 @@ fn campaign_command(args: CampaignArgs) -> i32 {
         jobs,
         threads_per_run,
         shard,
+        only,
         dry_run,
         checkpoint_every,
     } = args;
@@ -313,11 +319,16 @@ fn campaign_command(args: CampaignArgs) -> i32 {
         Ok(c) => c,
         Err(code) => return code,
     };
+    let only = RunSelection::new(only);
+    if let Err(e) = only.check(&campaign) {
+        eprintln!("error: {}: {e}", file.display());
+        return 2;
+    }
     let jobs = jobs.unwrap_or_else(|| default_jobs(threads_per_run));
     let mine: Vec<&RunSpec> = campaign
         .runs()
         .iter()
-        .filter(|s| shard.contains(s.index))
+        .filter(|s| shard.contains(s.index) && only.contains(s))
         .collect();
     if dry_run {
         println!(
@@ -377,6 +388,7 @@ fn campaign_command(args: CampaignArgs) -> i32 {
         jobs,
         threads_per_run,
         shard,
+        only,
         checkpoint_seconds: checkpoint_every,
         stop: Some(stop),
     };

@@ -520,6 +520,41 @@ fn slurm_script_runs_one_shard_per_array_task() {
     assert!(results.join("tiny").join("slurm").is_dir());
 }
 
+/// `--only KEY=VALUE` runs just the runs it selects (the others stay pending, and a later
+/// campaign without it runs them); a term that selects nothing exits 2, naming the values
+/// there are, before anything is written.
+#[test]
+fn only_runs_the_selected_runs_and_refuses_a_term_matching_none() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = write(tmp.path(), "tiny.toml", &tiny_short());
+    let out = tmp.path().join("out");
+    let o = campaign_with(&file, &out, &["--only", "pe=3e2"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(out.join("tiny/phi=0.54/pe=300/n=64/rep=0/DONE").exists());
+    assert!(!out.join("tiny/phi=0.54/pe=1000").exists());
+    let o = run(&["status", out.join("tiny").to_str().unwrap()]);
+    assert!(
+        text(&o).contains("1 done, 0 running, 0 interrupted, 0 failed, 1 pending"),
+        "{}",
+        text(&o)
+    );
+
+    let o = campaign_with(&file, &out, &["--only", "pe=500"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("pe=500"), "{}", text(&o));
+    assert!(
+        text(&o).contains("its values are 300, 1000"),
+        "{}",
+        text(&o)
+    );
+    let o = campaign_with(&file, &out, &["--only", "rep"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+
+    let o = campaign(&file, &out);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(out.join("tiny/phi=0.54/pe=1000/n=64/rep=0/DONE").exists());
+}
+
 /// The number just before `label` in `--dry-run`'s summary line, e.g. "estimated 1.23
 /// core-hours".
 fn number_before(text: &str, label: &str) -> f64 {

@@ -20,6 +20,7 @@
 //!   it over: the runs already there keep their ids, seeds and configs.
 
 use crate::run::{run_point, RunError, RunOptions, RunOutcome};
+use crate::select::RunSelection;
 use crate::spec::{Campaign, RunSpec, Shard};
 use pairdrag_core::{Observer, ObserverError, Sample};
 use serde::{Deserialize, Serialize};
@@ -130,6 +131,8 @@ pub struct CampaignOptions {
     pub jobs: usize,
     pub threads_per_run: usize,
     pub shard: Shard,
+    /// `--only KEY=VALUE` terms ([`crate::select`]); the default selects every run.
+    pub only: RunSelection,
     pub checkpoint_seconds: f64,
     /// Stop request ([`crate::run::RunOptions::stop`]): running runs checkpoint at their next
     /// sample and stop, and no further run starts.
@@ -515,7 +518,8 @@ pub struct CampaignReport {
     pub failed: Vec<(String, String)>,
 }
 
-/// Runs this shard's runs of the campaign in `dir` (from [`prepare_folder`]).
+/// Runs this shard's runs of the campaign in `dir` (from [`prepare_folder`]), those that
+/// `opts.only` selects.
 pub fn run_campaign(
     campaign: &Campaign,
     dir: &Path,
@@ -526,7 +530,7 @@ pub fn run_campaign(
     let mut todo: Vec<&RunSpec> = campaign
         .runs()
         .iter()
-        .filter(|s| opts.shard.contains(s.index))
+        .filter(|s| opts.shard.contains(s.index) && opts.only.contains(s))
         .collect();
     in_run_order(&mut todo);
     let next = AtomicUsize::new(0);

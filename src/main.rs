@@ -330,6 +330,13 @@ fn campaign_command(args: CampaignArgs) -> i32 {
         .iter()
         .filter(|s| shard.contains(s.index) && only.contains(s))
         .collect();
+    if !only.is_all() && mine.is_empty() {
+        eprintln!(
+            "error: {}: --only {only} selects no run of shard {shard}",
+            file.display()
+        );
+        return 2;
+    }
     if dry_run {
         println!(
             "{:>5}  {:<48} {:>6} {:>8} {:>12}",
@@ -351,8 +358,13 @@ fn campaign_command(args: CampaignArgs) -> i32 {
             .map(|s| Campaign::estimated_cost(s))
             .fold(0.0, f64::max);
         let wall = scheduled_wall_seconds(&mine, jobs);
+        let selected = if only.is_all() {
+            String::new()
+        } else {
+            format!(", --only {only}")
+        };
         println!(
-            "{} runs (shard {shard} of {} in all), estimated {:.2} core-hours (measured rates by law, Pe and N, good to about 2x), about {:.2} h wall with {jobs} jobs × {threads_per_run} threads (the longest run {:.2} h)",
+            "{} runs (shard {shard}{selected} of {} in all), estimated {:.2} core-hours (measured rates by law, Pe and N, good to about 2x), about {:.2} h wall with {jobs} jobs × {threads_per_run} threads (the longest run {:.2} h)",
             mine.len(),
             campaign.len(),
             total / 3600.0,
@@ -447,6 +459,12 @@ fn run_command(config: &Path, out: &Path, threads: usize, resume: bool) -> i32 {
             return 1;
         }
     };
+    if resume && !out.join("run.json").exists() {
+        eprintln!(
+            "note: {}: no run to resume there; starting it",
+            out.display()
+        );
+    }
     let mut progress = Progress::new(cfg.run.strain);
     let opts = RunOptions {
         threads,
@@ -508,8 +526,9 @@ fn stop_on_signals() -> std::io::Result<(StopFlag, Arc<AtomicUsize>)> {
     for sig in [SIGTERM, SIGINT] {
         // handlers run in registration order: the shutdown sees the flag a first signal set
         signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&stop))?;
-        signal_hook::flag::register(sig, Arc::clone(&stop))?;
+        // the number before the flag: whoever sees the flag set also sees which signal
         signal_hook::flag::register_usize(sig, Arc::clone(&signal), sig as usize)?;
+        signal_hook::flag::register(sig, Arc::clone(&stop))?;
     }
     Ok((stop, signal))
 }

@@ -539,7 +539,8 @@ fn only_runs_the_selected_runs_and_refuses_a_term_matching_none() {
         text(&o)
     );
 
-    let o = campaign_with(&file, &out, &["--only", "pe=500"]);
+    let fresh = tmp.path().join("fresh");
+    let o = campaign_with(&file, &fresh, &["--only", "pe=500"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("pe=500"), "{}", text(&o));
     assert!(
@@ -547,8 +548,17 @@ fn only_runs_the_selected_runs_and_refuses_a_term_matching_none() {
         "{}",
         text(&o)
     );
-    let o = campaign_with(&file, &out, &["--only", "rep"]);
+    let o = campaign_with(&file, &fresh, &["--only", "rep"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    // each term matches a run, together (with the shard) none
+    let o = campaign_with(&file, &fresh, &["--only", "pe=300", "--shard", "1/2"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("selects no run of shard 1/2"),
+        "{}",
+        text(&o)
+    );
+    assert!(!fresh.exists(), "refused before anything is written");
 
     let o = campaign(&file, &out);
     assert!(o.status.success(), "{}", text(&o));

@@ -257,8 +257,18 @@ fn sigterm_stops_a_run_and_resume_finishes_it_bit_identical() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stopped.join("checkpoint.bin").exists());
 
+    // while another process holds the folder, --resume is refused and touches nothing
     let mut resume = args.to_vec();
     resume.push("--resume");
+    let checkpoint = std::fs::read(stopped.join("checkpoint.bin")).unwrap();
+    let holder = std::fs::File::open(&stopped).unwrap();
+    holder.try_lock().unwrap();
+    let o = pairdrag(&resume);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("another process"), "{}", stderr(&o));
+    assert!(std::fs::read(stopped.join("checkpoint.bin")).unwrap() == checkpoint);
+    drop(holder);
+
     let o = pairdrag(&resume);
     assert!(o.status.success(), "{}", stderr(&o));
     let (fa, fb) = (
@@ -274,6 +284,14 @@ fn sigterm_stops_a_run_and_resume_finishes_it_bit_identical() {
     for key in ["viscosity", "n1_over_pe", "contact_coordination", "steps"] {
         assert_eq!(sa[key], sb[key], "{key}");
     }
+    // it continued from the checkpoint rather than starting over: dt_limits counts the
+    // steps of the last process only (one count per accepted step)
+    let counted = |v: &serde_json::Value| -> u64 {
+        let limits = v["dt_limits"].as_object().unwrap();
+        limits.values().map(|c| c.as_u64().unwrap()).sum()
+    };
+    assert_eq!(counted(&sa), sa["steps"].as_u64().unwrap());
+    assert!(counted(&sb) < sb["steps"].as_u64().unwrap(), "{sb}");
 
     let o = pairdrag(&resume);
     assert!(o.status.success(), "{}", stderr(&o));

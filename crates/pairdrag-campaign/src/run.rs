@@ -90,7 +90,8 @@ pub fn pe_convention_name(c: PeConvention) -> &'static str {
 pub struct RunOptions {
     /// Threads of this run's rayon pool (0 = [`auto_threads`]).
     pub threads: usize,
-    /// Continue a run already in the folder (campaigns) instead of refusing a non-empty one.
+    /// Continue a run already in the folder (campaigns, `run --resume`) instead of refusing a
+    /// non-empty one.
     pub resume: bool,
     /// Wall seconds between checkpoints (besides the one at every bond row-group boundary).
     pub checkpoint_seconds: f64,
@@ -401,12 +402,29 @@ fn remove_leftovers(out: &Path) {
     }
 }
 
+/// An exclusive flock on the run folder, held while a process runs it.
+fn lock_folder(out: &Path) -> Result<std::fs::File, String> {
+    let folder = std::fs::File::open(out)
+        .map_err(|e| format!("{}: cannot open output folder: {e}", out.display()))?;
+    match folder.try_lock() {
+        Ok(()) => Ok(folder),
+        Err(std::fs::TryLockError::WouldBlock) => Err(format!(
+            "{}: another process is running this run folder (nothing was written)",
+            out.display()
+        )),
+        Err(std::fs::TryLockError::Error(e)) => {
+            Err(format!("{}: cannot lock output folder: {e}", out.display()))
+        }
+    }
+}
+
 /// Runs one state point into `out`.
 ///
-/// Without `opts.resume` the folder must be absent or empty. With it (the campaign runner),
-/// a folder holding the same config is continued: `DONE` means nothing to do; a failed run
-/// is reported again, not rerun; an incomplete one continues from `checkpoint.bin` (or starts
-/// over if it has none) and ends bit-identical to an uninterrupted run. A checkpoint is
+/// Without `opts.resume` the folder must be absent or empty. With it (the campaign runner,
+/// `pairdrag run --resume`), a folder holding the same config is continued: `DONE` means
+/// nothing to do; a failed run is reported again, not rerun; an incomplete one continues from
+/// `checkpoint.bin` (or starts over if it has none) and ends bit-identical to an uninterrupted
+/// run. A folder another process is running (flock on the folder) is refused. A checkpoint is
 /// written whenever the bond rows cross a row-group boundary and every
 /// `opts.checkpoint_seconds` of wall time. `progress` sees every sample (`&mut ()` for none).
 /// When `opts.stop` is set the run checkpoints at its next sample and returns
@@ -467,6 +485,10 @@ pub fn run_point(
         }
         bad(msg)
     };
+    // One process per run folder: a second `run --resume` (a Slurm requeue while the first
+    // is still checkpointing) would delete the segments the first is writing. flock on the
+    // folder itself, so no lock file changes what the folder holds; released at exit.
+    let _folder_lock = lock_folder(out).map_err(cleanup)?;
     if ckpt.is_none() {
         let record = RunRecord {
             config: cfg,

@@ -18,7 +18,7 @@ pub struct OnlyTerm {
     pub value: String,
 }
 
-/// A malformed `--only` term, or one that selects nothing in this campaign.
+/// An `--only` term that selects nothing in this campaign.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("--only {term:?}: {message}")]
 pub struct SelectionError {
@@ -26,22 +26,16 @@ pub struct SelectionError {
     pub message: String,
 }
 
+/// Parse errors are the message alone: clap (or the caller) names the flag and the value.
 impl FromStr for OnlyTerm {
-    type Err = SelectionError;
+    type Err = String;
 
-    fn from_str(s: &str) -> Result<OnlyTerm, SelectionError> {
-        let bad = |message: &str| SelectionError {
-            term: s.to_string(),
-            message: message.to_string(),
-        };
-        let (key, value) = s
-            .split_once('=')
-            .ok_or_else(|| bad("expected KEY=VALUE as in the run ids, e.g. pe=1000 or rep=2"))?;
+    fn from_str(s: &str) -> Result<OnlyTerm, String> {
+        let usage = "expected KEY=VALUE as in the run ids, e.g. pe=1000 or rep=2".to_string();
+        let (key, value) = s.split_once('=').ok_or_else(|| usage.clone())?;
         let (key, value) = (key.trim(), value.trim());
         if key.is_empty() || value.is_empty() || value.contains('/') {
-            return Err(bad(
-                "expected KEY=VALUE as in the run ids, e.g. pe=1000 or rep=2",
-            ));
+            return Err(usage);
         }
         Ok(OnlyTerm {
             key: key.to_string(),
@@ -219,6 +213,33 @@ n = [64]
         let e = select(&["pe=200"]).check(&c).unwrap_err();
         assert!(e.message.contains("50, 100, 1000, 10000"), "{}", e.message);
         assert!(select(&["pe=1e4", "rep=2"]).check(&c).is_ok());
+    }
+
+    /// A dotted grid key is named in the ids (and so in `--only`) by its last part, as long
+    /// as no other grid key ends the same way (spec.rs `assign_folder_keys`).
+    #[test]
+    fn a_dotted_grid_key_is_selected_by_its_folder_name() {
+        let c = Campaign::from_toml(
+            "name = \"k\"\nreplicas = 1\nseed = 1\n[grid]\npe = [1000.0]\n\
+             \"model.spring_k\" = [100000.0, 200000.0]\n",
+            "k.toml",
+        )
+        .unwrap();
+        let sel = select(&["spring_k=2e5"]);
+        assert!(sel.check(&c).is_ok());
+        let ids: Vec<&str> = c
+            .runs()
+            .iter()
+            .filter(|s| sel.contains(s))
+            .map(|s| s.id.as_str())
+            .collect();
+        assert_eq!(ids, vec!["phi=0.54/pe=1000/n=200/spring_k=200000/rep=0"]);
+        let e = select(&["model.spring_k=2e5"]).check(&c).unwrap_err();
+        assert!(
+            e.message.contains("phi, pe, n, spring_k, rep"),
+            "{}",
+            e.message
+        );
     }
 
     #[test]

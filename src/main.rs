@@ -389,10 +389,7 @@ fn campaign_command(args: CampaignArgs) -> i32 {
     };
     let (stop, signal) = match stop_on_signals() {
         Ok(flags) => flags,
-        Err(e) => {
-            eprintln!("error: cannot install the SIGTERM/SIGINT handlers: {e}");
-            return 1;
-        }
+        Err(code) => return code,
     };
     let display = CampaignDisplay::new(&mine);
     let opts = CampaignOptions {
@@ -454,10 +451,7 @@ fn run_command(config: &Path, out: &Path, threads: usize, resume: bool) -> i32 {
     };
     let (stop, signal) = match stop_on_signals() {
         Ok(flags) => flags,
-        Err(e) => {
-            eprintln!("error: cannot install the SIGTERM/SIGINT handlers: {e}");
-            return 1;
-        }
+        Err(code) => return code,
     };
     if resume && !out.join("run.json").exists() {
         eprintln!(
@@ -518,8 +512,15 @@ fn run_command(config: &Path, out: &Path, threads: usize, resume: bool) -> i32 {
 /// SIGTERM (a Slurm time limit, `kill`) and SIGINT (Ctrl-C) ask a campaign (or `run`) to
 /// stop: every running run checkpoints at its next sample and returns, and no other run
 /// starts. A second signal ends the process at once. Returns the stop flag and the number of
-/// the signal that set it (0 while none has).
-fn stop_on_signals() -> std::io::Result<(StopFlag, Arc<AtomicUsize>)> {
+/// the signal that set it (0 while none has), or the exit code after printing why not.
+fn stop_on_signals() -> Result<(StopFlag, Arc<AtomicUsize>), i32> {
+    install_stop_handlers().map_err(|e| {
+        eprintln!("error: cannot install the SIGTERM/SIGINT handlers: {e}");
+        1
+    })
+}
+
+fn install_stop_handlers() -> std::io::Result<(StopFlag, Arc<AtomicUsize>)> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     let stop = StopFlag::default();
     let signal = Arc::new(AtomicUsize::new(0));

@@ -249,17 +249,7 @@ fn sigterm_checkpoints_the_running_run_starts_no_other_and_resumes_bit_identical
         .unwrap();
     // the first run to start is Pe 1000 (largest cost first); stop it once it has stepped
     let first = stopped.join("tiny/phi=0.54/pe=1000/n=64/rep=0");
-    let t0 = Instant::now();
-    while !first.join("_parts").exists() && t0.elapsed() < Duration::from_secs(60) {
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    std::thread::sleep(Duration::from_millis(200));
-    let killed = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(killed.success());
-    let o = child.wait_with_output().unwrap();
+    let o = common::sigterm_once_stepping(child, &first);
     assert_eq!(o.status.code(), Some(143), "{}", text(&o));
     assert!(
         text(&o).contains("stopped by signal 15: 1 runs checkpointed"),

@@ -5,7 +5,6 @@ mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
 
 fn pairdrag(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_pairdrag"))
@@ -229,17 +228,7 @@ fn sigterm_stops_a_run_and_resume_finishes_it_bit_identical() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let t0 = Instant::now();
-    while !stopped.join("_parts").exists() && t0.elapsed() < Duration::from_secs(60) {
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    std::thread::sleep(Duration::from_millis(200));
-    let killed = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(killed.success());
-    let o = child.wait_with_output().unwrap();
+    let o = common::sigterm_once_stepping(child, &stopped);
     let said = String::from_utf8_lossy(&o.stdout).into_owned();
     assert_eq!(o.status.code(), Some(143), "{said}{}", stderr(&o));
     assert!(said.contains("stopped by signal 15 at strain"), "{said}");

@@ -1,6 +1,8 @@
 //! Helpers shared by the end-to-end tests.
 
 use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output};
+use std::time::{Duration, Instant};
 
 #[allow(dead_code)] // not every test file uses every helper
 /// Copies the folder `from` with everything under it to `to` (created).
@@ -37,4 +39,21 @@ pub fn files(root: &Path, ext: &str) -> Vec<(PathBuf, Vec<u8>)> {
     }
     out.sort();
     out
+}
+
+#[allow(dead_code)]
+/// Sends SIGTERM to `child` once the run in `run_dir` has written its first segments (it is
+/// stepping; 200 ms later, so it is mid-run), and waits for it.
+pub fn sigterm_once_stepping(child: Child, run_dir: &Path) -> Output {
+    let t0 = Instant::now();
+    while !run_dir.join("_parts").exists() && t0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    child.wait_with_output().unwrap()
 }

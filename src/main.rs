@@ -139,7 +139,8 @@ struct CampaignArgs {
     /// Threads inside each run.
     #[arg(long, default_value_t = 1)]
     threads_per_run: usize,
-    /// Only runs with index mod N == K (Slurm array tasks).
+    /// Only runs with index mod N == K (Slurm array tasks); with --only, the selected
+    /// run at position p (in campaign order) when p mod N == K.
     #[arg(long, default_value = "0/1")]
     shard: Shard,
     /// Only runs whose id has KEY=VALUE (e.g. pe=1000, rep=2); repeat it: the same key
@@ -171,6 +172,9 @@ struct SlurmArgs {
     jobs: usize,
     #[arg(long, default_value_t = 1)]
     threads_per_run: usize,
+    /// Only runs whose id has KEY=VALUE, as for `campaign` (the tasks split the selection).
+    #[arg(long, value_name = "KEY=VALUE")]
+    only: Vec<OnlyTerm>,
 }
 
 /// Campaign display: an overall bar and one line per active run on a terminal, plain log
@@ -325,11 +329,7 @@ fn campaign_command(args: CampaignArgs) -> i32 {
         return 2;
     }
     let jobs = jobs.unwrap_or_else(|| default_jobs(threads_per_run));
-    let mine: Vec<&RunSpec> = campaign
-        .runs()
-        .iter()
-        .filter(|s| shard.contains(s.index) && only.contains(s))
-        .collect();
+    let mine = only.runs_of_shard(&campaign, shard);
     if !only.is_all() && mine.is_empty() {
         eprintln!(
             "error: {}: --only {only} selects no run of shard {shard}",
@@ -824,6 +824,7 @@ fn slurm_command(args: SlurmArgs) -> i32 {
         results,
         jobs,
         threads_per_run,
+        only,
     } = args;
     let campaign = match load_campaign(&file) {
         Ok(c) => c,
@@ -831,6 +832,20 @@ fn slurm_command(args: SlurmArgs) -> i32 {
     };
     if tasks == 0 || jobs == 0 || threads_per_run == 0 {
         eprintln!("error: --tasks, --jobs and --threads-per-run must be at least 1");
+        return 2;
+    }
+    let only = RunSelection::new(only);
+    if let Err(e) = only.check(&campaign) {
+        eprintln!("error: {}: {e}", file.display());
+        return 2;
+    }
+    // a task past the last run would have nothing to do (with --only it would exit 2)
+    let selected = only.runs_of_shard(&campaign, Shard::ALL).len();
+    if tasks > selected {
+        eprintln!(
+            "error: {}: --tasks {tasks} is more than the {selected} runs to share out; use --tasks {selected} or fewer",
+            file.display()
+        );
         return 2;
     }
     let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
@@ -851,6 +866,7 @@ fn slurm_command(args: SlurmArgs) -> i32 {
         tasks,
         jobs,
         threads_per_run,
+        &only,
         &binary,
     );
     match out {

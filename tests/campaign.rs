@@ -510,6 +510,68 @@ fn slurm_script_runs_one_shard_per_array_task() {
     assert!(results.join("tiny").join("slurm").is_dir());
 }
 
+/// `slurm --only`: the tasks split the selected runs between them by position and pass the
+/// terms on. Replica 1 of TINY is runs 1 and 3 (both odd), so by index task 1 of 2 would get
+/// both and task 0 none; by position each task gets one. The script's task 1 is run here
+/// with bash (its binary is this pairdrag). More tasks than selected runs are refused before
+/// anything is written.
+#[test]
+fn slurm_only_splits_the_selected_runs_between_the_tasks() {
+    let tmp = tempfile::tempdir().unwrap();
+    let body = TINY
+        .replace("strain = 0.5", "strain = 0.05")
+        .replace("warmup_strain = 0.1", "warmup_strain = 0.0");
+    let file = write(tmp.path(), "tiny.toml", &body);
+    let results = tmp.path().join("r");
+    let slurm = |tasks: &str| {
+        run(&[
+            "slurm",
+            file.to_str().unwrap(),
+            "--tasks",
+            tasks,
+            "--results",
+            results.to_str().unwrap(),
+            "--only",
+            "rep=1",
+        ])
+    };
+    let o = slurm("3");
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("--tasks 3 is more than the 2 runs"),
+        "{}",
+        text(&o)
+    );
+    assert!(!results.exists(), "refused before anything is written");
+
+    let o = slurm("2");
+    assert!(o.status.success(), "{}", text(&o));
+    let script = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(script.contains("#SBATCH --array=0-1"), "{script}");
+    assert!(script.contains(" --only 'rep=1'\n"), "{script}");
+    assert!(script.contains("2 of its 4 runs"), "{script}");
+    let path = write(tmp.path(), "array.sh", &script);
+    let o = Command::new("bash")
+        .arg(&path)
+        .env("SLURM_ARRAY_TASK_ID", "1")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let tiny = results.join("tiny/phi=0.54");
+    assert!(
+        tiny.join("pe=1000/n=64/rep=1/DONE").exists(),
+        "{}",
+        text(&o)
+    );
+    for other in [
+        "pe=300/n=64/rep=1",
+        "pe=300/n=64/rep=0",
+        "pe=1000/n=64/rep=0",
+    ] {
+        assert!(!tiny.join(other).exists(), "{other} is not task 1's");
+    }
+}
+
 /// `--only KEY=VALUE` runs just the runs it selects (the others stay pending, and a later
 /// campaign without it runs them); a term that selects nothing exits 2, naming the values
 /// there are, before anything is written.

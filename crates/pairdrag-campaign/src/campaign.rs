@@ -4,7 +4,8 @@
 //!   run of the campaign, all shards, with its status) and the run folders
 //!   `phi=…/pe=…/n=…/…/rep=…/`. A folder holding a *different* campaign (by
 //!   [`Campaign::canonical_text`]) is refused before anything runs.
-//! * Order: runs of this shard (`index mod N == K`) by replica first (every grid point's
+//! * Order: runs of this shard (`index mod N == K`; with `--only`, of the selected runs by
+//!   position, [`RunSelection::runs_of_shard`]) by replica first (every grid point's
 //!   replica 0, then every replica 1, …, so a campaign stopped part-way already has the whole
 //!   grid), then by estimated cost, largest first, then by index; `jobs` worker threads take the next run from that list, each run in its
 //!   own rayon pool of `threads_per_run` threads.
@@ -527,11 +528,7 @@ pub fn run_campaign(
     shown: &dyn CampaignProgress,
 ) -> Result<CampaignReport, RunError> {
     write_manifest(dir, campaign)?;
-    let mut todo: Vec<&RunSpec> = campaign
-        .runs()
-        .iter()
-        .filter(|s| opts.shard.contains(s.index) && opts.only.contains(s))
-        .collect();
+    let mut todo = opts.only.runs_of_shard(campaign, opts.shard);
     in_run_order(&mut todo);
     let next = AtomicUsize::new(0);
     let report = Mutex::new(CampaignReport::default());
@@ -625,6 +622,10 @@ pub fn run_campaign(
 }
 
 /// The sbatch script for a campaign as a job array of `tasks` shards.
+///
+/// Task K runs shard K/`tasks` of the runs `only` selects, with the same `--only` terms
+/// (each single-quoted for the shell), so the tasks split the selection between them.
+#[allow(clippy::too_many_arguments)]
 pub fn slurm_script(
     campaign: &Campaign,
     campaign_file: &Path,
@@ -632,15 +633,36 @@ pub fn slurm_script(
     tasks: usize,
     jobs: usize,
     threads_per_run: usize,
+    only: &RunSelection,
     binary: &Path,
 ) -> String {
     let cpus = jobs * threads_per_run;
     let logs = out_root.join(campaign.name()).join("slurm");
+    let selected = only.runs_of_shard(campaign, Shard::ALL).len();
+    let (what, only_flags) = if only.is_all() {
+        (format!("{} runs", campaign.len()), String::new())
+    } else {
+        let quote = |t: String| format!("'{}'", t.replace('\'', "'\\''"));
+        let flags: Vec<String> = only
+            .terms()
+            .iter()
+            .map(|t| format!(" --only {}", quote(t.to_string())))
+            .collect();
+        let flags = flags.concat();
+        (
+            format!(
+                "{selected} of its {} runs, selected by{flags}",
+                campaign.len()
+            ),
+            flags,
+        )
+    };
     format!(
         "#!/bin/bash\n\
-         # Campaign '{name}' ({runs} runs) as a Slurm job array: task K runs shard K/{tasks}\n\
-         # (runs with index mod {tasks} == K). Resubmitting resumes: finished runs are skipped,\n\
-         # interrupted ones continue from their checkpoints. Written by `pairdrag slurm`.\n\
+         # Campaign '{name}' ({what}) as a Slurm job array: task K runs shard K/{tasks}\n\
+         # (the selected runs at positions p with p mod {tasks} == K). Resubmitting resumes:\n\
+         # finished runs are skipped, interrupted ones continue from their checkpoints.\n\
+         # Written by `pairdrag slurm`.\n\
          #SBATCH --job-name=pairdrag-{name}\n\
          #SBATCH --array=0-{last}\n\
          #SBATCH --ntasks=1\n\
@@ -649,9 +671,8 @@ pub fn slurm_script(
          set -euo pipefail\n\
          mkdir -p {logs}\n\
          exec {bin} campaign {file} --out {out} --shard \"${{SLURM_ARRAY_TASK_ID}}/{tasks}\" \\\n    \
-         --jobs {jobs} --threads-per-run {threads_per_run}\n",
+         --jobs {jobs} --threads-per-run {threads_per_run}{only_flags}\n",
         name = campaign.name(),
-        runs = campaign.len(),
         last = tasks.saturating_sub(1),
         logs = logs.display(),
         bin = binary.display(),

@@ -5,8 +5,13 @@
 //! key. The same key repeated means "or", different keys "and": `--only pe=50 --only pe=100
 //! --only rep=2` is replica 2 of Pe 50 and of Pe 100. Values compare as numbers when both
 //! sides parse as numbers (`pe=1e4` selects `pe=10000`), else as text.
+//!
+//! With `--shard K/N` the shards split the selected runs ([`RunSelection::runs_of_shard`]):
+//! the selected run at position p (expansion order) is in shard p mod N. Without terms p is
+//! the run's index, so `--shard` alone keeps meaning index mod N == K; with terms the
+//! selection is spread evenly, so a Slurm array over part of a campaign has no idle task.
 
-use crate::spec::{Campaign, RunSpec};
+use crate::spec::{Campaign, RunSpec, Shard};
 use std::collections::BTreeSet;
 use std::fmt;
 use std::str::FromStr;
@@ -80,6 +85,24 @@ impl RunSelection {
     /// Every run (no terms).
     pub fn is_all(&self) -> bool {
         self.terms.is_empty()
+    }
+
+    /// The terms, in the order given (for passing on, e.g. into a Slurm script).
+    pub fn terms(&self) -> &[OnlyTerm] {
+        &self.terms
+    }
+
+    /// The selected runs of `shard`: those this selection keeps, in expansion order, the one
+    /// at position p taken when p mod N == K (the module doc says why by position).
+    pub fn runs_of_shard<'c>(&self, campaign: &'c Campaign, shard: Shard) -> Vec<&'c RunSpec> {
+        campaign
+            .runs()
+            .iter()
+            .filter(|s| self.contains(s))
+            .enumerate()
+            .filter(|(position, _)| shard.contains(*position))
+            .map(|(_, s)| s)
+            .collect()
     }
 
     /// For every key named, the run's id holds one of the values given for it.
@@ -240,6 +263,43 @@ n = [64]
             "{}",
             e.message
         );
+    }
+
+    /// Shards split the selection by position, so three shards of `rep=0` (indices 0, 3, 6,
+    /// 9: all ≡ 0 mod 3) get two runs, one and one, not four, none and none; without terms a
+    /// shard is still index mod N.
+    #[test]
+    fn shards_split_the_selected_runs_evenly() {
+        let c = campaign();
+        let ids = |sel: &RunSelection, k: usize, n: usize| -> Vec<String> {
+            sel.runs_of_shard(&c, Shard { k, n })
+                .iter()
+                .map(|s| s.id.clone())
+                .collect()
+        };
+        let rep0 = select(&["rep=0"]);
+        assert_eq!(
+            ids(&rep0, 0, 3),
+            vec![
+                "phi=0.54/pe=50/n=64/rep=0".to_string(),
+                "phi=0.54/pe=10000/n=64/rep=0".to_string()
+            ]
+        );
+        assert_eq!(
+            ids(&rep0, 1, 3),
+            vec!["phi=0.54/pe=100/n=64/rep=0".to_string()]
+        );
+        assert_eq!(
+            ids(&rep0, 2, 3),
+            vec!["phi=0.54/pe=1000/n=64/rep=0".to_string()]
+        );
+        let all = select(&[]);
+        let indices: Vec<usize> = all
+            .runs_of_shard(&c, Shard { k: 1, n: 5 })
+            .iter()
+            .map(|s| s.index)
+            .collect();
+        assert_eq!(indices, vec![1, 6, 11]);
     }
 
     #[test]

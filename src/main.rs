@@ -841,6 +841,10 @@ fn slurm_command(args: SlurmArgs) -> i32 {
     }
     // a task past the last run would have nothing to do (with --only it would exit 2)
     let selected = only.runs_of_shard(&campaign, Shard::ALL).len();
+    if selected == 0 {
+        eprintln!("error: {}: --only {only} selects no run", file.display());
+        return 2;
+    }
     if tasks > selected {
         eprintln!(
             "error: {}: --tasks {tasks} is more than the {selected} runs to share out; use --tasks {selected} or fewer",

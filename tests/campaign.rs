@@ -506,8 +506,17 @@ fn slurm_script_runs_one_shard_per_array_task() {
     assert!(s.contains("#SBATCH --array=0-2"), "{s}");
     assert!(s.contains("--shard \"${SLURM_ARRAY_TASK_ID}/3\""), "{s}");
     assert!(s.contains(&format!("--out {}", results.display())), "{s}");
+    assert!(!s.contains("--only"), "no selection, no --only: {s}");
     // Slurm opens the log file before the script runs: its folder must exist already
     assert!(results.join("tiny").join("slurm").is_dir());
+    // TINY has 4 runs: a fifth task would have none
+    let o = run(&["slurm", file.to_str().unwrap(), "--tasks", "5"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("--tasks 5 is more than the 4 runs"),
+        "{}",
+        text(&o)
+    );
 }
 
 /// `slurm --only`: the tasks split the selected runs between them by position and pass the
@@ -569,6 +578,17 @@ fn slurm_only_splits_the_selected_runs_between_the_tasks() {
         "pe=1000/n=64/rep=0",
     ] {
         assert!(!tiny.join(other).exists(), "{other} is not task 1's");
+    }
+    // task 0 takes the other selected run: together the tasks cover the selection once
+    let o = Command::new("bash")
+        .arg(&path)
+        .env("SLURM_ARRAY_TASK_ID", "0")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(tiny.join("pe=300/n=64/rep=1/DONE").exists(), "{}", text(&o));
+    for other in ["pe=300/n=64/rep=0", "pe=1000/n=64/rep=0"] {
+        assert!(!tiny.join(other).exists(), "{other} is not selected");
     }
 }
 

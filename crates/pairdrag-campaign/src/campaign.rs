@@ -639,8 +639,12 @@ pub fn slurm_script(
     let cpus = jobs * threads_per_run;
     let logs = out_root.join(campaign.name()).join("slurm");
     let selected = only.runs_of_shard(campaign, Shard::ALL).len();
-    let (what, only_flags) = if only.is_all() {
-        (format!("{} runs", campaign.len()), String::new())
+    let (what, rule, only_flags) = if only.is_all() {
+        (
+            format!("{} runs", campaign.len()),
+            "runs with index",
+            String::new(),
+        )
     } else {
         let quote = |t: String| format!("'{}'", t.replace('\'', "'\\''"));
         let flags: Vec<String> = only
@@ -654,13 +658,14 @@ pub fn slurm_script(
                 "{selected} of its {} runs, selected by{flags}",
                 campaign.len()
             ),
+            "selected runs at positions",
             flags,
         )
     };
     format!(
         "#!/bin/bash\n\
          # Campaign '{name}' ({what}) as a Slurm job array: task K runs shard K/{tasks}\n\
-         # (the selected runs at positions p with p mod {tasks} == K). Resubmitting resumes:\n\
+         # (the {rule} p with p mod {tasks} == K). Resubmitting resumes:\n\
          # finished runs are skipped, interrupted ones continue from their checkpoints.\n\
          # Written by `pairdrag slurm`.\n\
          #SBATCH --job-name=pairdrag-{name}\n\

@@ -43,7 +43,8 @@
 //! grid key sorted by its canonical dotted path (byte order). The runs are the Cartesian product
 //! in that order with the **last axis varying fastest** (an odometer), and for every grid point
 //! the replicas `rep = 0..replicas` innermost. [`RunSpec::index`] is the position in this list;
-//! `--shard K/N` selects the runs with `index % N == K` ([`Shard`]).
+//! `--shard K/N` alone selects the runs with `index % N == K` ([`Shard`]); with `--only` it
+//! splits the selected runs by position ([`crate::select::RunSelection::runs_of_shard`]).
 //!
 //! # Run folders and ids
 //!
@@ -865,7 +866,9 @@ pub fn format_f64(x: f64) -> String {
     format!("{x}")
 }
 
-/// A subset of the runs: those with `index % n == k` (`--shard K/N`, 0 ≤ K < N).
+/// A subset of the runs: those with `index % n == k` (`--shard K/N`, 0 ≤ K < N); of a
+/// `--only` selection, those at position p with `p % n == k`
+/// ([`crate::select::RunSelection::runs_of_shard`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Shard {
     pub k: usize,

@@ -308,6 +308,21 @@ fn load_campaign(file: &Path) -> Result<Campaign, i32> {
     })
 }
 
+/// The `--only` selection of `file`'s campaign, or exit 2 after naming a term that selects
+/// nothing (`RunSelection::check`).
+fn checked_selection(
+    terms: Vec<OnlyTerm>,
+    campaign: &Campaign,
+    file: &Path,
+) -> Result<RunSelection, i32> {
+    let only = RunSelection::new(terms);
+    only.check(campaign).map_err(|e| {
+        eprintln!("error: {}: {e}", file.display());
+        2
+    })?;
+    Ok(only)
+}
+
 fn campaign_command(args: CampaignArgs) -> i32 {
     let CampaignArgs {
         file,
@@ -323,11 +338,10 @@ fn campaign_command(args: CampaignArgs) -> i32 {
         Ok(c) => c,
         Err(code) => return code,
     };
-    let only = RunSelection::new(only);
-    if let Err(e) = only.check(&campaign) {
-        eprintln!("error: {}: {e}", file.display());
-        return 2;
-    }
+    let only = match checked_selection(only, &campaign, &file) {
+        Ok(o) => o,
+        Err(code) => return code,
+    };
     let jobs = jobs.unwrap_or_else(|| default_jobs(threads_per_run));
     let mine = only.runs_of_shard(&campaign, shard);
     if !only.is_all() && mine.is_empty() {
@@ -834,17 +848,13 @@ fn slurm_command(args: SlurmArgs) -> i32 {
         eprintln!("error: --tasks, --jobs and --threads-per-run must be at least 1");
         return 2;
     }
-    let only = RunSelection::new(only);
-    if let Err(e) = only.check(&campaign) {
-        eprintln!("error: {}: {e}", file.display());
-        return 2;
-    }
-    // a task past the last run would have nothing to do (with --only it would exit 2)
+    let only = match checked_selection(only, &campaign, &file) {
+        Ok(o) => o,
+        Err(code) => return code,
+    };
+    // a task past the last run would have nothing to do (with --only it would exit 2); the
+    // grid is a full product, so terms that each match (checked) select at least one run
     let selected = only.runs_of_shard(&campaign, Shard::ALL).len();
-    if selected == 0 {
-        eprintln!("error: {}: --only {only} selects no run", file.display());
-        return 2;
-    }
     if tasks > selected {
         eprintln!(
             "error: {}: --tasks {tasks} is more than the {selected} runs to share out; use --tasks {selected} or fewer",

@@ -40,11 +40,16 @@ frames_every = 0.1
 row_group_rows = 1024
 "#;
 
-/// TINY cut down to one replica and a very short strain (for tests about folders, not physics).
-fn tiny_short() -> String {
-    TINY.replace("replicas = 2", "replicas = 1")
-        .replace("strain = 0.5", "strain = 0.05")
+/// TINY with a very short strain and no warm-up, both replicas (tests about folders, not
+/// physics).
+fn tiny_brief() -> String {
+    TINY.replace("strain = 0.5", "strain = 0.05")
         .replace("warmup_strain = 0.1", "warmup_strain = 0.0")
+}
+
+/// [`tiny_brief`] cut down to one replica.
+fn tiny_short() -> String {
+    tiny_brief().replace("replicas = 2", "replicas = 1")
 }
 
 /// `pairdrag campaign FILE --out OUT`.
@@ -521,16 +526,13 @@ fn slurm_script_runs_one_shard_per_array_task() {
 
 /// `slurm --only`: the tasks split the selected runs between them by position and pass the
 /// terms on. Replica 1 of TINY is runs 1 and 3 (both odd), so by index task 1 of 2 would get
-/// both and task 0 none; by position each task gets one. The script's task 1 is run here
-/// with bash (its binary is this pairdrag). More tasks than selected runs are refused before
-/// anything is written.
+/// both and task 0 none; by position each task gets one. The script's tasks 1 and 0 are run
+/// here with bash (its binary is this pairdrag). More tasks than selected runs are refused
+/// before anything is written.
 #[test]
 fn slurm_only_splits_the_selected_runs_between_the_tasks() {
     let tmp = tempfile::tempdir().unwrap();
-    let body = TINY
-        .replace("strain = 0.5", "strain = 0.05")
-        .replace("warmup_strain = 0.1", "warmup_strain = 0.0");
-    let file = write(tmp.path(), "tiny.toml", &body);
+    let file = write(tmp.path(), "tiny.toml", &tiny_brief());
     let results = tmp.path().join("r");
     let slurm = |tasks: &str| {
         run(&[

@@ -12,7 +12,10 @@
 # 4. checks that both produced the same Parquet files byte for byte (2 runs x 3 files) and
 #    that `pairdrag status` reports 2 done;
 # 5. resubmits the same script and checks that both tasks skip their (DONE) run and that no
-#    Parquet file changes.
+#    Parquet file changes;
+# 6. runs `pairdrag slurm --only rep=1 --tasks 2` on a 4-run variant and checks that each task
+#    ran exactly one selected run, that replica 0 wrote nothing, and that the files equal a local
+#    `campaign --only rep=1` byte for byte.
 # The cluster is shut down and STATE removed on exit, pass or fail. Safe to run repeatedly.
 # Environment: CTLD_PORT (6817), SLURMD_PORT (6818), JOB_TIMEOUT seconds (3600),
 # KEEP_STATE=1 to keep STATE for inspection (the daemons are still stopped).
@@ -253,6 +256,46 @@ done <<<"$local_files"
 status=$("$BIN" status "$SLURMOUT/slurmtest") || { echo "$status" >&2; die "pairdrag status exited non-zero"; }
 echo "$status"
 grep -q '^slurmtest: 2 runs: 2 done' <<<"$status" || die "pairdrag status does not report 2 done"
+
+# --- 6. part of a campaign: --only rep=1 on a 4-run campaign, split between 2 tasks ------
+# Each task must run exactly one selected run (the tasks split the selection by position);
+# replica 0 is never started; the files equal a local `campaign --only rep=1`.
+CFILE2=$WORK/slurmonly.toml
+sed -e 's/^name = "slurmtest"/name = "slurmonly"/' -e 's/^replicas = 1/replicas = 2/' \
+    "$CFILE" >"$CFILE2"
+log "local run: pairdrag campaign --only rep=1 (2 of 4 runs)"
+"$BIN" campaign "$CFILE2" --out "$LOCAL" --jobs 1 --only rep=1
+JOB2=$WORK/only.sbatch
+"$BIN" slurm "$CFILE2" --tasks 2 --only rep=1 --out "$JOB2" --results "$SLURMOUT"
+grep -q "\-\-only 'rep=1'" "$JOB2" || die "$JOB2 does not pass --only 'rep=1' to its tasks"
+logdir2=$(sed -n 's|^#SBATCH --output=\(.*\)/[^/]*$|\1|p' "$JOB2")
+[[ -n $logdir2 ]] || die "no '#SBATCH --output=DIR/FILE' line in $JOB2"
+mkdir -p "$logdir2"
+log "sbatch --wait $JOB2"
+if ! timeout "$JOB_TIMEOUT" sbatch --wait "$JOB2"; then
+    scontrol show job >&2 || true
+    die "sbatch --wait $JOB2 failed (see the logs above)"
+fi
+for k in 0 1; do
+    grep -q '1 runs finished, 0 already done, 0 failed' "$logdir2/task-$k.out" ||
+        die "task $k of the --only job did not run exactly one run"
+done
+only_local=$(list_parquet "$LOCAL/slurmonly")
+only_slurm=$(list_parquet "$SLURMOUT/slurmonly")
+if [[ $only_local != "$only_slurm" ]]; then
+    diff <(echo "$only_local") <(echo "$only_slurm") >&2 || true
+    die "local and Slurm --only folders hold different sets of parquet files"
+fi
+[[ $(grep -c . <<<"$only_slurm") -eq 6 ]] || die "expected 6 parquet files (2 runs x 3) under --only"
+grep -q 'rep=0' <<<"$only_slurm" && die "a replica-0 run wrote files under --only rep=1"
+while IFS= read -r f; do
+    cmp "$LOCAL/slurmonly/$f" "$SLURMOUT/slurmonly/$f" || die "$f differs between local and Slurm --only runs"
+done <<<"$only_local"
+status2=$("$BIN" status "$SLURMOUT/slurmonly") || { echo "$status2" >&2; die "pairdrag status exited non-zero"; }
+echo "$status2"
+grep -q '^slurmonly: 4 runs: 2 done, 0 running, 0 interrupted, 0 failed, 2 pending' <<<"$status2" ||
+    die "pairdrag status does not report 2 done and 2 pending under --only"
+log "--only rep=1: one run per task, 6 parquet files identical (local vs Slurm)"
 
 log "total $((SECONDS - T0)) s"
 echo "slurm local-cluster test: PASS"

@@ -205,46 +205,59 @@ EOF
 log "local run: pairdrag campaign --jobs 1"
 "$BIN" campaign "$CFILE" --out "$LOCAL" --jobs 1
 
-JOB=$WORK/job.sbatch
-"$BIN" slurm "$CFILE" --tasks 2 --out "$JOB" --results "$SLURMOUT"
 # Slurm opens the #SBATCH --output file before the script runs, so its folder must exist at
 # submission (the script's own `mkdir -p` comes too late: the tasks die with signal 53,
-# "Could not open stdout file"). Create it, as a user must (README).
-logdir=$(sed -n 's|^#SBATCH --output=\(.*\)/[^/]*$|\1|p' "$JOB")
-[[ -n $logdir ]] || die "no '#SBATCH --output=DIR/FILE' line in $JOB"
-if [[ ! -d $logdir ]]; then
-    log "note: creating the --output folder $logdir before sbatch (pairdrag slurm does not)"
-    mkdir -p "$logdir"
-fi
-log "sbatch --wait $JOB"
-cd "$WORK"
-if ! timeout "$JOB_TIMEOUT" sbatch --wait "$JOB"; then
-    scontrol show job >&2 || true
-    die "sbatch --wait $JOB failed (see the logs above)"
-fi
+# "Could not open stdout file"). Prints the folder of job script $1 and creates it, as a
+# user must (README).
+task_log_dir() {
+    local dir
+    dir=$(sed -n 's|^#SBATCH --output=\(.*\)/[^/]*$|\1|p' "$1")
+    [[ -n $dir ]] || die "no '#SBATCH --output=DIR/FILE' line in $1"
+    if [[ ! -d $dir ]]; then
+        log "note: creating the --output folder $dir before sbatch (pairdrag slurm does not)"
+        mkdir -p "$dir"
+    fi
+    echo "$dir"
+}
+submit_and_wait() { # sbatch --wait job script $1, from $WORK
+    log "sbatch --wait $1"
+    if ! (cd "$WORK" && timeout "$JOB_TIMEOUT" sbatch --wait "$1"); then
+        scontrol show job >&2 || true
+        die "sbatch --wait $1 failed (see the logs above)"
+    fi
+}
+list_parquet() { (cd "$1" && find . -name '*.parquet' -type f | LC_ALL=C sort); }
+# The local and Slurm folders of campaign $1 hold the same $2 Parquet files, byte for byte.
+same_parquet() {
+    local local_files slurm_files n f
+    [[ -d $LOCAL/$1 ]] || die "no $LOCAL/$1"
+    [[ -d $SLURMOUT/$1 ]] || die "no $SLURMOUT/$1"
+    local_files=$(list_parquet "$LOCAL/$1")
+    slurm_files=$(list_parquet "$SLURMOUT/$1")
+    if [[ $local_files != "$slurm_files" ]]; then
+        diff <(echo "$local_files") <(echo "$slurm_files") >&2 || true
+        die "local and Slurm folders of $1 hold different sets of parquet files"
+    fi
+    n=$(grep -c . <<<"$local_files" || true)
+    [[ $n -eq $2 ]] || die "expected $2 parquet files in $1, found $n"
+    while IFS= read -r f; do
+        cmp "$LOCAL/$1/$f" "$SLURMOUT/$1/$f" || die "$1/$f differs between local and Slurm runs"
+    done <<<"$local_files"
+    log "$2 parquet files of $1 identical (local vs Slurm)"
+}
+
+JOB=$WORK/job.sbatch
+"$BIN" slurm "$CFILE" --tasks 2 --out "$JOB" --results "$SLURMOUT"
+logdir=$(task_log_dir "$JOB")
+submit_and_wait "$JOB"
 
 # --- 4. compare ---------------------------------------------------------------------------
-list_parquet() { (cd "$1" && find . -name '*.parquet' -type f | LC_ALL=C sort); }
-[[ -d $LOCAL/slurmtest ]] || die "no $LOCAL/slurmtest"
-[[ -d $SLURMOUT/slurmtest ]] || die "no $SLURMOUT/slurmtest"
+same_parquet slurmtest 6
 local_files=$(list_parquet "$LOCAL/slurmtest")
-slurm_files=$(list_parquet "$SLURMOUT/slurmtest")
-n_local=$(grep -c . <<<"$local_files" || true)
-if [[ $local_files != "$slurm_files" ]]; then
-    diff <(echo "$local_files") <(echo "$slurm_files") >&2 || true
-    die "local and Slurm campaign folders hold different sets of parquet files"
-fi
-[[ $n_local -eq 6 ]] || die "expected 6 parquet files (2 runs x 3), found $n_local"
-while IFS= read -r f; do
-    cmp "$LOCAL/slurmtest/$f" "$SLURMOUT/slurmtest/$f" || die "$f differs between local and Slurm runs"
-done <<<"$local_files"
-log "6 parquet files identical (local vs Slurm)"
 
 # --- 5. resume: resubmitting the same script skips the DONE runs, rewrites nothing ---------
 log "resubmitting $JOB (every run is DONE: nothing to do)"
-if ! timeout "$JOB_TIMEOUT" sbatch --wait "$JOB"; then
-    die "second sbatch --wait $JOB failed"
-fi
+submit_and_wait "$JOB"
 for k in 0 1; do
     grep -q '0 runs finished, 1 already done, 0 failed' "$logdir/task-$k.out" ||
         die "task $k of the resubmitted job did not report its run as already done"
@@ -263,39 +276,28 @@ grep -q '^slurmtest: 2 runs: 2 done' <<<"$status" || die "pairdrag status does n
 CFILE2=$WORK/slurmonly.toml
 sed -e 's/^name = "slurmtest"/name = "slurmonly"/' -e 's/^replicas = 1/replicas = 2/' \
     "$CFILE" >"$CFILE2"
+grep -q '^replicas = 2' "$CFILE2" && grep -q '^name = "slurmonly"' "$CFILE2" ||
+    die "could not derive the 4-run campaign $CFILE2 from $CFILE"
 log "local run: pairdrag campaign --only rep=1 (2 of 4 runs)"
 "$BIN" campaign "$CFILE2" --out "$LOCAL" --jobs 1 --only rep=1
 JOB2=$WORK/only.sbatch
 "$BIN" slurm "$CFILE2" --tasks 2 --only rep=1 --out "$JOB2" --results "$SLURMOUT"
 grep -q "\-\-only 'rep=1'" "$JOB2" || die "$JOB2 does not pass --only 'rep=1' to its tasks"
-logdir2=$(sed -n 's|^#SBATCH --output=\(.*\)/[^/]*$|\1|p' "$JOB2")
-[[ -n $logdir2 ]] || die "no '#SBATCH --output=DIR/FILE' line in $JOB2"
-mkdir -p "$logdir2"
-log "sbatch --wait $JOB2"
-if ! timeout "$JOB_TIMEOUT" sbatch --wait "$JOB2"; then
-    scontrol show job >&2 || true
-    die "sbatch --wait $JOB2 failed (see the logs above)"
-fi
+logdir2=$(task_log_dir "$JOB2")
+submit_and_wait "$JOB2"
 for k in 0 1; do
     grep -q '1 runs finished, 0 already done, 0 failed' "$logdir2/task-$k.out" ||
         die "task $k of the --only job did not run exactly one run"
 done
-only_local=$(list_parquet "$LOCAL/slurmonly")
-only_slurm=$(list_parquet "$SLURMOUT/slurmonly")
-if [[ $only_local != "$only_slurm" ]]; then
-    diff <(echo "$only_local") <(echo "$only_slurm") >&2 || true
-    die "local and Slurm --only folders hold different sets of parquet files"
+same_parquet slurmonly 6
+if list_parquet "$SLURMOUT/slurmonly" | grep -q 'rep=0'; then
+    die "a replica-0 run wrote files under --only rep=1"
 fi
-[[ $(grep -c . <<<"$only_slurm") -eq 6 ]] || die "expected 6 parquet files (2 runs x 3) under --only"
-grep -q 'rep=0' <<<"$only_slurm" && die "a replica-0 run wrote files under --only rep=1"
-while IFS= read -r f; do
-    cmp "$LOCAL/slurmonly/$f" "$SLURMOUT/slurmonly/$f" || die "$f differs between local and Slurm --only runs"
-done <<<"$only_local"
 status2=$("$BIN" status "$SLURMOUT/slurmonly") || { echo "$status2" >&2; die "pairdrag status exited non-zero"; }
 echo "$status2"
 grep -q '^slurmonly: 4 runs: 2 done, 0 running, 0 interrupted, 0 failed, 2 pending' <<<"$status2" ||
     die "pairdrag status does not report 2 done and 2 pending under --only"
-log "--only rep=1: one run per task, 6 parquet files identical (local vs Slurm)"
+log "--only rep=1: one selected run per task, replica 0 untouched"
 
 log "total $((SECONDS - T0)) s"
 echo "slurm local-cluster test: PASS"

@@ -15,6 +15,7 @@ use pairdrag_campaign::spec::{Campaign, RunSpec, Shard};
 use pairdrag_campaign::{load_config, run_point, RunOptions, RunOutcome};
 use pairdrag_core::{Observer, ObserverError, Sample};
 use std::collections::HashMap;
+use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -352,12 +353,15 @@ fn campaign_command(args: CampaignArgs) -> i32 {
         return 2;
     }
     if dry_run {
-        println!(
+        let mut table = String::new();
+        let _ = writeln!(
+            table,
             "{:>5}  {:<48} {:>6} {:>8} {:>12}",
             "index", "run", "N", "strain", "core-hours"
         );
         for s in &mine {
-            println!(
+            let _ = writeln!(
+                table,
                 "{:>5}  {:<48} {:>6} {:>8} {:>12.3}",
                 s.index,
                 s.id,
@@ -377,7 +381,8 @@ fn campaign_command(args: CampaignArgs) -> i32 {
         } else {
             format!(", --only {only}")
         };
-        println!(
+        let _ = writeln!(
+            table,
             "{} runs (shard {shard}{selected} of {} in all), estimated {:.2} core-hours (measured rates by law, Pe and N, good to about 2x), about {:.2} h wall with {jobs} jobs × {threads_per_run} threads (the longest run {:.2} h)",
             mine.len(),
             campaign.len(),
@@ -385,7 +390,7 @@ fn campaign_command(args: CampaignArgs) -> i32 {
             wall / 3600.0,
             longest / 3600.0
         );
-        return 0;
+        return print_stdout(&table);
     }
     let text = match std::fs::read_to_string(&file) {
         Ok(t) => t,
@@ -746,6 +751,22 @@ fn analyze_command(args: AnalyzeArgs) -> i32 {
     }
 }
 
+/// Writes `text` to stdout; 0, or 1 with the error printed. A reader that has gone
+/// (`pairdrag status DIR | head`) is not an error: the rest is dropped, where `println!` would
+/// panic on the closed pipe.
+fn print_stdout(text: &str) -> i32 {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => 0,
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => 0,
+        Err(e) => {
+            eprintln!("error: cannot write to stdout: {e}");
+            1
+        }
+    }
+}
+
 fn status_command(dir: PathBuf) -> i32 {
     match campaign_status(&dir) {
         Err(e) => {
@@ -763,7 +784,9 @@ fn status_command(dir: PathBuf) -> i32 {
                         .collect()
                 })
                 .unwrap_or_default();
-            println!(
+            let mut table = String::new();
+            let _ = writeln!(
+                table,
                 "{:<12} {:>14} {:>9} {:>8}  run",
                 "status", "strain", "s/strain", "h left"
             );
@@ -793,7 +816,8 @@ fn status_command(dir: PathBuf) -> i32 {
                     .seconds_per_strain
                     .filter(|_| open)
                     .map_or_else(String::new, |r| format!("{r:.1}"));
-                println!(
+                let _ = writeln!(
+                    table,
                     "{:<12} {:>6.2}/{:<7} {rate:>9} {hours:>8}  {}{}",
                     e.status.as_str(),
                     e.strain,
@@ -810,14 +834,16 @@ fn status_command(dir: PathBuf) -> i32 {
                 .iter()
                 .map(|k| format!("{} {k}", counts.get(k).copied().unwrap_or(0)))
                 .collect();
-            println!(
+            let _ = writeln!(
+                table,
                 "{}: {} runs: {}",
                 m.campaign,
                 m.runs.len(),
                 summary.join(", ")
             );
             if measured.0 + estimated.0 > 0 {
-                println!(
+                let _ = writeln!(
+                    table,
                     "about {:.1} core-hours left: {} runs at their recent rate (s/strain, the \
                      last ~10 min of the process that ran them), {} by the dry-run estimate (*)",
                     measured.1 + estimated.1,
@@ -825,7 +851,7 @@ fn status_command(dir: PathBuf) -> i32 {
                     estimated.0
                 );
             }
-            i32::from(counts.contains_key("failed"))
+            print_stdout(&table).max(i32::from(counts.contains_key("failed")))
         }
     }
 }
@@ -884,10 +910,7 @@ fn slurm_command(args: SlurmArgs) -> i32 {
         &binary,
     );
     match out {
-        None => {
-            print!("{script}");
-            0
-        }
+        None => print_stdout(&script),
         Some(path) => match std::fs::write(&path, script) {
             Ok(()) => {
                 eprintln!(

@@ -713,6 +713,35 @@ fn status_shows_hours_left_from_the_recorded_rate() {
     assert!(t.contains(", 1 by the dry-run estimate (*)"), "{t}");
 }
 
+/// `status`, `campaign --dry-run` and `slurm` write to a pipe whose reader has gone
+/// (`pairdrag status DIR | head`) without a panic and with their usual exit code.
+#[test]
+fn listings_to_a_closed_pipe_exit_quietly() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = write(tmp.path(), "tiny.toml", &tiny_short());
+    let out = tmp.path().join("out");
+    assert!(campaign(&file, &out).status.success());
+    let camp = out.join("tiny");
+    let (f, o) = (file.to_str().unwrap(), out.to_str().unwrap());
+    for args in [
+        vec!["status", camp.to_str().unwrap()],
+        vec!["campaign", f, "--out", o, "--dry-run"],
+        vec!["slurm", f, "--tasks", "2"],
+    ] {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader); // every write to the pipe now fails with EPIPE
+        let done = bin()
+            .args(&args)
+            .stdout(writer)
+            .stderr(Stdio::piped())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&done.stderr);
+        assert_eq!(done.status.code(), Some(0), "{args:?}: {err}");
+        assert!(err.is_empty(), "{args:?}: {err}");
+    }
+}
+
 /// The run folder of the one run of a `tiny_legs` campaign under `root`.
 const LEG_RUN: &str = "tiny/phi=0.54/pe=1000/n=64/rep=0";
 

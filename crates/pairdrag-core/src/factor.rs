@@ -99,19 +99,67 @@ fn lower_triangle(op: &Resistance) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
     (col_ptr, rows, values)
 }
 
+/// Whether `order` holds each of 0..n exactly once.
+fn is_permutation(order: &[usize], n: usize) -> bool {
+    let mut seen = vec![false; n];
+    order.len() == n
+        && order
+            .iter()
+            .all(|&k| k < n && !std::mem::replace(&mut seen[k], true))
+}
+
 impl ResistanceFactor {
     /// Factors R of `op` (squeeze only, with background drag).
+    /// The elimination order is faer's AMD.
     pub fn new(op: &Resistance) -> Result<ResistanceFactor, FactorError> {
+        Self::ordered(op, None)
+    }
+
+    /// Factors R of `op` eliminating the particles in the order `order` (a permutation of
+    /// 0..N, the three components of a particle together), for comparing orderings
+    /// (`cargo bench -p pairdrag-core --bench ordering`); the simulation uses [`Self::new`].
+    pub fn with_particle_order(
+        op: &Resistance,
+        order: &[usize],
+    ) -> Result<ResistanceFactor, FactorError> {
+        Self::ordered(op, Some(order))
+    }
+
+    fn ordered(op: &Resistance, order: Option<&[usize]>) -> Result<ResistanceFactor, FactorError> {
         if op.pairs.rotations || !op.has_drag() {
             return Err(FactorError::Unsupported);
         }
         let dim = op.pairs.unknowns() * 3;
         let (col_ptr, rows, values) = lower_triangle(op);
         let pattern = SymbolicSparseColMatRef::new_checked(dim, dim, &col_ptr, None, &rows);
+        // new position → old unknown, and its inverse (for a valid order only)
+        let forward: Vec<usize> = order
+            .filter(|o| is_permutation(o, dim / 3))
+            .unwrap_or(&[])
+            .iter()
+            .flat_map(|&k| [3 * k, 3 * k + 1, 3 * k + 2])
+            .collect();
+        let mut inverse = vec![0; forward.len()];
+        for (new, &old) in forward.iter().enumerate() {
+            inverse[old] = new;
+        }
+        let ordering = match order {
+            None => SymmetricOrdering::Amd,
+            Some(o) if is_permutation(o, dim / 3) => {
+                SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(&forward, &inverse, dim))
+            }
+            Some(o) => {
+                return Err(FactorError::Failed(format!(
+                    "the particle order ({} entries) is not a permutation of 0..{}",
+                    o.len(),
+                    dim / 3
+                )))
+            }
+        };
         let symbolic = factorize_symbolic_cholesky(
             pattern,
             Side::Lower,
-            SymmetricOrdering::Amd,
+            ordering,
             CholeskySymbolicParams::default(),
         )
         .map_err(|e| FactorError::Failed(format!("{e:?}")))?;

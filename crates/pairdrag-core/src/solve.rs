@@ -683,6 +683,37 @@ mod tests {
         assert!(distance(&b, &x) < 1e-9, "{:e}", distance(&b, &x));
     }
 
+    /// Another elimination order factors the same R: the two direct solves agree to round-off,
+    /// and an order that is not a permutation of the particles is refused.
+    #[test]
+    fn a_factor_in_any_particle_order_inverts_the_same_resistance() {
+        let (ps, drag, _) = brownian_system(500, false, 0.5);
+        let op = Resistance {
+            pairs: &ps,
+            drag: &drag,
+        };
+        let reversed: Vec<usize> = (0..500).rev().collect();
+        let mut amd = ResistanceFactor::new(&op).unwrap();
+        let mut other = ResistanceFactor::with_particle_order(&op, &reversed).unwrap();
+        let x: Vec<V3> = (0..500).map(|k| [(k as f64).sin(), 1.0, 0.5]).collect();
+        let mut b = vec![[0.0; 3]; 500];
+        op.apply(&x, &mut b);
+        let mut y = b.clone();
+        amd.solve_in_place(&mut b);
+        other.solve_in_place(&mut y);
+        assert!(distance(&b, &x) < 1e-9, "{:e}", distance(&b, &x));
+        assert!(distance(&y, &x) < 1e-9, "{:e}", distance(&y, &x));
+        // the reversed random order fills in more than AMD
+        assert!(other.factor_values() > amd.factor_values());
+        for bad in [vec![0; 500], (0..499).collect(), (1..501).collect()] {
+            let err = ResistanceFactor::with_particle_order(&op, &bad).unwrap_err();
+            assert!(
+                matches!(&err, crate::factor::FactorError::Failed(m) if m.contains("not a permutation")),
+                "{err:?}"
+            );
+        }
+    }
+
     /// The factor of a nearby configuration preconditions R to the same solution as block
     /// Jacobi, in a few iterations instead of hundreds.
     #[test]

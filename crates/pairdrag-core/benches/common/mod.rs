@@ -6,7 +6,14 @@ use pairdrag_core::neighbours::build_verlet_list;
 use pairdrag_core::resistance::PairSet;
 use pairdrag_core::LeesEdwardsBox;
 
+#[allow(dead_code)] // not every bench needs the pairs alone
 pub fn packing_pairs(n: usize) -> PairSet {
+    packing(n).1
+}
+
+/// [`packing_pairs`] with the positions.
+#[allow(dead_code)] // not every bench needs the positions
+pub fn packing(n: usize) -> (Vec<[f64; 3]>, PairSet) {
     let l = pairdrag_core::units::cubic_box_length(n, 0.54);
     let pos = pairdrag_core::init::random_packing(&vec![0.5; n], [l; 3], 0.005, 1).unwrap();
     let b = LeesEdwardsBox::new([l; 3]);
@@ -14,5 +21,5 @@ pub fn packing_pairs(n: usize) -> PairSet {
     let list = build_verlet_list(&b, &pos, 1.35);
     let mut ps = PairSet::default();
     ps.update(&list, &b, &pos, &vec![0.5; n], &law);
-    ps
+    (pos, ps)
 }

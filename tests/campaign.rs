@@ -293,6 +293,22 @@ fn sigterm_checkpoints_the_running_run_starts_no_other_and_resumes_bit_identical
             physics(&stopped.join(&summary))
         );
     }
+    // the resumed run's Δt-limit counts cover both processes (the checkpoint carries the
+    // first one's): each accepted step counted once, as in the run that never stopped
+    let summary = |root: &Path| -> serde_json::Value {
+        let f = root.join("tiny/phi=0.54/pe=1000/n=64/rep=0/summary.json");
+        serde_json::from_str(&std::fs::read_to_string(f).unwrap()).unwrap()
+    };
+    let (a, b) = (summary(&reference), summary(&stopped));
+    assert_eq!(a["dt_limits"], b["dt_limits"]);
+    let limits = b["dt_limits"].as_object().unwrap();
+    let counted: u64 = ["gap", "spring", "brownian", "strain", "boundary", "halved"]
+        .iter()
+        .map(|k| limits[*k].as_u64().unwrap())
+        .sum();
+    assert_eq!(counted, b["steps"].as_u64().unwrap(), "{b}");
+    assert_eq!(b["time_split_from_strain"], 0.0);
+    assert!(b["time_split"]["solve"].as_f64().unwrap() > 0.0);
 }
 
 #[test]

@@ -258,6 +258,20 @@ fn sigterm_stops_a_run_and_resume_finishes_it_bit_identical() {
     assert!(std::fs::read(stopped.join("checkpoint.bin")).unwrap() == checkpoint);
     drop(holder);
 
+    // mark the checkpoint's measurement block (which never affects results) with 1000 s of
+    // output time: only a run that continues from it can report them
+    let mut marked = pairdrag_io::read_checkpoint(&stopped).unwrap().unwrap();
+    let limits = marked.dt_limits;
+    let counted_so_far = limits.gap
+        + limits.spring
+        + limits.brownian
+        + limits.strain
+        + limits.boundary
+        + limits.halved;
+    assert_eq!(counted_so_far, marked.snapshot.stats.steps, "{limits:?}");
+    marked.stage_times.output += 1000.0;
+    pairdrag_io::write_checkpoint(&stopped, &marked).unwrap();
+
     let o = pairdrag(&resume);
     assert!(o.status.success(), "{}", stderr(&o));
     let (fa, fb) = (
@@ -273,14 +287,22 @@ fn sigterm_stops_a_run_and_resume_finishes_it_bit_identical() {
     for key in ["viscosity", "n1_over_pe", "contact_coordination", "steps"] {
         assert_eq!(sa[key], sb[key], "{key}");
     }
-    // it continued from the checkpoint rather than starting over: dt_limits counts the
-    // steps of the last process only (one count per accepted step)
+    // it continued from the checkpoint rather than starting over (the marked 1000 s), and
+    // its dt_limits count both processes' steps, once each, as the uninterrupted run's do
+    assert!(
+        sb["time_split"]["output"].as_f64().unwrap() >= 1000.0,
+        "{sb}"
+    );
+    assert!(
+        sa["time_split"]["output"].as_f64().unwrap() < 1000.0,
+        "{sa}"
+    );
     let counted = |v: &serde_json::Value| -> u64 {
         let limits = v["dt_limits"].as_object().unwrap();
         limits.values().map(|c| c.as_u64().unwrap()).sum()
     };
     assert_eq!(counted(&sa), sa["steps"].as_u64().unwrap());
-    assert!(counted(&sb) < sb["steps"].as_u64().unwrap(), "{sb}");
+    assert_eq!(sa["dt_limits"], sb["dt_limits"], "{sb}");
 
     let o = pairdrag(&resume);
     assert!(o.status.success(), "{}", stderr(&o));

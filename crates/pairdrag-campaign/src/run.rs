@@ -189,12 +189,16 @@ pub struct RunSummary {
     pub steps_per_strain: f64,
     pub wall_seconds: f64,
     pub wall_seconds_per_strain: f64,
-    /// Wall seconds by part of the step loop (`pairdrag_core::StageTimes`), since this process
-    /// started or resumed the run.
+    /// Wall seconds by part of the step loop (`pairdrag_core::StageTimes`), over every
+    /// process that ran the run from strain `time_split_from_strain` (the time an interrupted
+    /// process spent after its last checkpoint is not in it, as in `wall_seconds`).
     pub time_split: pairdrag_core::StageTimes,
     /// Which physics.md §6.4 limit set the accepted steps' Δt (counts, same span as
     /// `time_split`).
     pub dt_limits: pairdrag_core::DtLimitCounts,
+    /// Where `time_split` and `dt_limits` start: 0, or the strain of a checkpoint written
+    /// before they were kept in it (`PDCKPT04` or older) that the run resumed from.
+    pub time_split_from_strain: f64,
     /// Peak resident memory of the process in MB (Linux `VmHWM`; shared by the runs of one
     /// campaign process), when known.
     pub peak_rss_mb: Option<f64>,
@@ -526,6 +530,11 @@ pub fn run_point(
     };
     summary.stress_controlled = cfg.flow.stress_controlled();
     let wall_before = ckpt.as_ref().map_or(0.0, |c| c.wall_seconds);
+    let measured_before = ckpt.as_ref().map_or(Measured::default(), |c| Measured {
+        stage_times: c.stage_times,
+        dt_limits: c.dt_limits,
+        from_strain: c.measured_from_strain,
+    });
     let mut bond_rows = ckpt.as_ref().map_or(0, |c| c.bond_rows);
     let rows_per_group = cfg.output.row_group_rows as u64;
     let end = cfg.run.strain;
@@ -556,6 +565,9 @@ pub fn run_point(
                 wall_seconds: wall_before + start.elapsed().as_secs_f64(),
                 snapshot: sim.snapshot(),
                 summary_series: summary.to_series(),
+                stage_times: measured_before.stage_times + sim.stage_times(),
+                dt_limits: measured_before.dt_limits + sim.dt_limit_counts(),
+                measured_from_strain: measured_before.from_strain,
             };
             write_checkpoint(out, &c).map_err(|e| e.to_string())?;
             last_checkpoint = Instant::now();
@@ -580,7 +592,15 @@ pub fn run_point(
         (Ok(_), Err(e)) => Some(e.to_string()),
         _ => None,
     };
-    let s = summarise(cfg, &sim, &summary, wall, threads, error.clone());
+    let s = summarise(
+        cfg,
+        &sim,
+        &summary,
+        wall,
+        measured_before,
+        threads,
+        error.clone(),
+    );
     let failed = |message: String| RunError::Failed {
         dir: out.to_path_buf(),
         message,
@@ -598,11 +618,23 @@ pub fn run_point(
     Ok(RunOutcome::Finished(Box::new(s)))
 }
 
+/// What the earlier processes of a resumed run measured (from its checkpoint), and the
+/// strain those totals start at.
+#[derive(Clone, Copy, Debug, Default)]
+struct Measured {
+    stage_times: pairdrag_core::StageTimes,
+    dt_limits: pairdrag_core::DtLimitCounts,
+    from_strain: f64,
+}
+
+/// `wall` and `before` cover the earlier processes of a resumed run as well as this one's
+/// `sim`.
 fn summarise(
     cfg: &RunConfig,
     sim: &Simulation,
     summary: &SummaryAccumulator,
     wall: f64,
+    before: Measured,
     threads: usize,
     error: Option<String>,
 ) -> RunSummary {
@@ -644,8 +676,9 @@ fn summarise(
         steps_per_strain: stats.steps as f64 / strain.max(f64::MIN_POSITIVE),
         wall_seconds: wall,
         wall_seconds_per_strain: wall / strain.max(f64::MIN_POSITIVE),
-        time_split: sim.stage_times(),
-        dt_limits: sim.dt_limit_counts(),
+        time_split: before.stage_times + sim.stage_times(),
+        dt_limits: before.dt_limits + sim.dt_limit_counts(),
+        time_split_from_strain: before.from_strain,
         peak_rss_mb: peak_rss_mb(),
         threads,
         preconditioner: if pairdrag_core::sim::uses_factor(cfg, sim.n_particles()) {

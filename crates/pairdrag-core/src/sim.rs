@@ -112,6 +112,24 @@ pub struct StageTimes {
     pub output: f64,
 }
 
+/// Stage by stage: the totals of two spans of a run (a resumed run's earlier processes and
+/// this one).
+impl std::ops::Add for StageTimes {
+    type Output = StageTimes;
+    fn add(self, o: StageTimes) -> StageTimes {
+        StageTimes {
+            neighbours: self.neighbours + o.neighbours,
+            pairs: self.pairs + o.pairs,
+            brownian: self.brownian + o.brownian,
+            time_step: self.time_step + o.time_step,
+            solve: self.solve + o.solve,
+            integrate: self.integrate + o.integrate,
+            stress: self.stress + o.stress,
+            output: self.output + o.output,
+        }
+    }
+}
+
 /// Adds the time since `*t` to `slot` and restarts `*t`.
 #[inline]
 fn lap(t: &mut std::time::Instant, slot: &mut f64) {
@@ -196,6 +214,22 @@ pub struct DtLimitCounts {
     pub halved: u64,
     /// Stress control: steps whose solved rate fell below flow.min_rate and ran at it.
     pub rate_floor: u64,
+}
+
+/// Limit by limit, as for [`StageTimes`].
+impl std::ops::Add for DtLimitCounts {
+    type Output = DtLimitCounts;
+    fn add(self, o: DtLimitCounts) -> DtLimitCounts {
+        DtLimitCounts {
+            gap: self.gap + o.gap,
+            spring: self.spring + o.spring,
+            brownian: self.brownian + o.brownian,
+            strain: self.strain + o.strain,
+            boundary: self.boundary + o.boundary,
+            halved: self.halved + o.halved,
+            rate_floor: self.rate_floor + o.rate_floor,
+        }
+    }
 }
 
 pub struct Simulation {

@@ -1,26 +1,32 @@
 //! `checkpoint.bin`: the state that lets a run continue bit-identically (design.md §5).
 //!
-//! Layout, all little-endian: magic `PDCKPT04` (`PDCKPT03` files, whose factor block counts
-//! CG iterations per step, `PDCKPT02` files, without the factor block, and `PDCKPT01`
-//! files, also without radii, still load); the resolved run config as JSON (u64 length +
+//! Layout, all little-endian: magic `PDCKPT05` (`PDCKPT04` files, without the measurement
+//! block, `PDCKPT03` files, whose factor block also counts CG iterations per step,
+//! `PDCKPT02` files, without the factor block, and `PDCKPT01` files, also without radii,
+//! still load); the resolved run config as JSON (u64 length +
 //! bytes), to refuse a checkpoint of a different config; the number of complete output
 //! segments (u32), of bond rows written (u64) and the wall seconds so far (f64); the simulation [`Snapshot`] (box lengths,
 //! N, positions, radii, solver warm start, strain, time, step, run counters, sampling schedule); the
 //! summary accumulator's series (count, then length + values each); the stale-factor
 //! preconditioner's state (positions it was built at, its strain, steps since and the sum of
-//! their CG iterations per solve, refresh due as 0/1); finally an FNV-1a 64
+//! their CG iterations per solve, refresh due as 0/1); the measurement block, which never
+//! affects results: the run's time split so far (8 f64, [`StageTimes`] in field order), its
+//! Δt-limit counts (7 u64, [`DtLimitCounts`] in field order) and the strain they count from
+//! (f64); finally an FNV-1a 64
 //! checksum of everything before it, so a truncated or damaged file is detected. Floats are
 //! stored as their bit patterns: restoring is exact.
 
 use std::path::Path;
 
-use pairdrag_core::{FactorState, RunStats, Snapshot};
+use pairdrag_core::{DtLimitCounts, FactorState, RunStats, Snapshot, StageTimes};
 
 use crate::error::IoError;
 use crate::json::write_bytes_atomic;
 
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
-const MAGIC: &[u8; 8] = b"PDCKPT04";
+const MAGIC: &[u8; 8] = b"PDCKPT05";
+/// The layout before the measurement block.
+const MAGIC_V4: &[u8; 8] = b"PDCKPT04";
 /// The factor block's iteration count as a u64 sum of iterations per step (commit 6f1ffef).
 const MAGIC_V3: &[u8; 8] = b"PDCKPT03";
 /// The layout before the factor block.
@@ -38,6 +44,12 @@ pub struct Checkpoint {
     pub wall_seconds: f64,
     pub snapshot: Snapshot,
     pub summary_series: Vec<Vec<f64>>,
+    /// Wall seconds by stage and Δt-limit counts of the run so far (summary.json's
+    /// `time_split` and `dt_limits`), counted from strain `measured_from_strain`: 0, or the
+    /// strain of a `PDCKPT04` or older checkpoint the run was resumed from, which held none.
+    pub stage_times: StageTimes,
+    pub dt_limits: DtLimitCounts,
+    pub measured_from_strain: f64,
 }
 
 fn fnv1a64(bytes: &[u8]) -> u64 {
@@ -132,6 +144,32 @@ pub fn encode_checkpoint(c: &Checkpoint) -> Vec<u8> {
     e.u64(f.steps);
     e.f64(f.iterations_per_solve);
     e.u64(f.due as u64);
+    let t = &c.stage_times;
+    for v in [
+        t.neighbours,
+        t.pairs,
+        t.brownian,
+        t.time_step,
+        t.solve,
+        t.integrate,
+        t.stress,
+        t.output,
+    ] {
+        e.f64(v);
+    }
+    let l = &c.dt_limits;
+    for v in [
+        l.gap,
+        l.spring,
+        l.brownian,
+        l.strain,
+        l.boundary,
+        l.halved,
+        l.rate_floor,
+    ] {
+        e.u64(v);
+    }
+    e.f64(c.measured_from_strain);
     let sum = fnv1a64(&e.0);
     e.u64(sum);
     e.0
@@ -142,7 +180,8 @@ pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
     let v1 = body.starts_with(MAGIC_V1);
     let v2 = body.starts_with(MAGIC_V2);
     let v3 = body.starts_with(MAGIC_V3);
-    if !(body.starts_with(MAGIC) || v1 || v2 || v3)
+    let v4 = body.starts_with(MAGIC_V4);
+    if !(body.starts_with(MAGIC) || v1 || v2 || v3 || v4)
         || u64::from_le_bytes(tail.try_into().ok()?) != fnv1a64(body)
     {
         return None;
@@ -200,6 +239,31 @@ pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
             },
         };
     }
+    let (stage_times, dt_limits, measured_from_strain) = if v1 || v2 || v3 || v4 {
+        // no totals: they start here
+        (StageTimes::default(), DtLimitCounts::default(), strain)
+    } else {
+        let stage_times = StageTimes {
+            neighbours: d.f64()?,
+            pairs: d.f64()?,
+            brownian: d.f64()?,
+            time_step: d.f64()?,
+            solve: d.f64()?,
+            integrate: d.f64()?,
+            stress: d.f64()?,
+            output: d.f64()?,
+        };
+        let dt_limits = DtLimitCounts {
+            gap: d.u64()?,
+            spring: d.u64()?,
+            brownian: d.u64()?,
+            strain: d.u64()?,
+            boundary: d.u64()?,
+            halved: d.u64()?,
+            rate_floor: d.u64()?,
+        };
+        (stage_times, dt_limits, d.f64()?)
+    };
     (d.at == body.len()).then_some(Checkpoint {
         config_json,
         segments,
@@ -207,6 +271,9 @@ pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
         wall_seconds,
         snapshot,
         summary_series,
+        stage_times,
+        dt_limits,
+        measured_from_strain,
     })
 }
 
@@ -266,19 +333,69 @@ mod tests {
                 },
             },
             summary_series: vec![vec![1.5, 2.5], vec![], vec![f64::NAN]],
+            stage_times: StageTimes {
+                neighbours: 0.5,
+                pairs: 1.25,
+                brownian: 0.125,
+                time_step: 0.0625,
+                solve: 10.0 / 3.0,
+                integrate: 0.25,
+                stress: 0.03125,
+                output: 2.0,
+            },
+            dt_limits: DtLimitCounts {
+                gap: 900,
+                spring: 50,
+                brownian: 3,
+                strain: 1,
+                boundary: 37,
+                halved: 2,
+                rate_floor: 0,
+            },
+            measured_from_strain: 0.125,
         }
+    }
+
+    /// The measurement block's bytes: 8 f64, 7 u64 and an f64.
+    const MEASURED_BYTES: usize = 8 * 8 + 7 * 8 + 8;
+
+    /// Replaces the magic of `bytes` and its checksum.
+    fn reseal(bytes: &mut [u8], magic: &[u8; 8]) {
+        bytes[..8].copy_from_slice(magic);
+        let body = bytes.len() - 8;
+        let sum = fnv1a64(&bytes[..body]);
+        bytes[body..].copy_from_slice(&sum.to_le_bytes());
+    }
+
+    /// The bytes of `c` without the measurement block, as `PDCKPT04` wrote them.
+    fn version_4_bytes(c: &Checkpoint) -> Vec<u8> {
+        let mut bytes = encode_checkpoint(c);
+        let body = bytes.len() - 8;
+        bytes.drain(body - MEASURED_BYTES..body);
+        reseal(&mut bytes, MAGIC_V4);
+        bytes
+    }
+
+    /// A `PDCKPT04` file (written before the measurement block) loads with no totals, counted
+    /// from its own strain.
+    #[test]
+    fn version_4_checkpoints_load_with_measurements_from_their_strain() {
+        let c = sample();
+        let back = decode_checkpoint(&version_4_bytes(&c)).expect("a version-4 file loads");
+        assert_eq!(back.snapshot, c.snapshot);
+        assert_eq!(back.summary_series[0], vec![1.5, 2.5]);
+        assert_eq!(back.stage_times, StageTimes::default());
+        assert_eq!(back.dt_limits, DtLimitCounts::default());
+        assert_eq!(back.measured_from_strain, 0.37);
     }
 
     /// The bytes of `c` without the factor block, as `PDCKPT02` wrote them.
     fn version_2_bytes(c: &Checkpoint) -> Vec<u8> {
-        let mut bytes = encode_checkpoint(c);
+        let mut bytes = version_4_bytes(c);
         let block = 8 + 24 * c.snapshot.factor.positions.len() + 4 * 8;
         let body = bytes.len() - 8;
         bytes.drain(body - block..body);
-        bytes[..8].copy_from_slice(MAGIC_V2);
-        let body = bytes.len() - 8;
-        let sum = fnv1a64(&bytes[..body]);
-        bytes[body..].copy_from_slice(&sum.to_le_bytes());
+        reseal(&mut bytes, MAGIC_V2);
         bytes
     }
 
@@ -287,15 +404,12 @@ mod tests {
     #[test]
     fn version_3_checkpoints_load_with_iterations_per_solve() {
         let c = sample();
-        let mut bytes = encode_checkpoint(&c);
+        let mut bytes = version_4_bytes(&c);
         // the f64 after the factor's positions, strain and steps, before `due` and the sum
         let at = bytes.len() - 8 - 8 - 8;
         assert_eq!(bytes[at..at + 8], 37.5f64.to_bits().to_le_bytes());
         bytes[at..at + 8].copy_from_slice(&75u64.to_le_bytes());
-        bytes[..8].copy_from_slice(MAGIC_V3);
-        let body = bytes.len() - 8;
-        let sum = fnv1a64(&bytes[..body]);
-        bytes[body..].copy_from_slice(&sum.to_le_bytes());
+        reseal(&mut bytes, MAGIC_V3);
         let back = decode_checkpoint(&bytes).expect("a version-3 file loads");
         assert_eq!(back.snapshot, c.snapshot);
     }
@@ -324,10 +438,7 @@ mod tests {
         let at = 8 + 8 + c.config_json.len() + 8 + 8 + 8 + 3 * 8 + 8 + 2 * 3 * 8;
         assert_eq!(bytes[at..at + 8], 0u64.to_le_bytes());
         bytes.drain(at..at + 8);
-        bytes[..8].copy_from_slice(MAGIC_V1);
-        let body = bytes.len() - 8;
-        let sum = fnv1a64(&bytes[..body]);
-        bytes[body..].copy_from_slice(&sum.to_le_bytes());
+        reseal(&mut bytes, MAGIC_V1);
         let back = decode_checkpoint(&bytes).expect("a version-1 file loads");
         c.snapshot.factor = FactorState::default();
         assert_eq!(back.snapshot, c.snapshot);
@@ -344,6 +455,9 @@ mod tests {
         assert!(back.summary_series[2][0].is_nan());
         assert_eq!(back.snapshot.positions[1][1].to_bits(), (-0.0f64).to_bits());
         assert_eq!(back.snapshot.radii, vec![0.5, 0.7]);
+        assert_eq!(back.stage_times, c.stage_times);
+        assert_eq!(back.dt_limits, c.dt_limits);
+        assert_eq!(back.measured_from_strain, 0.125);
     }
 
     #[test]

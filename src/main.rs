@@ -22,6 +22,15 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+/// `println!` that treats a closed stdout (`pairdrag … | head`, or a `tee` killed by the same
+/// Ctrl-C) as the end of output instead of panicking: the messages are informational, the
+/// exit code stays the command's.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        let _ = print_stdout(&format!("{}\n", format_args!($($arg)*)));
+    }};
+}
+
 #[derive(Parser)]
 #[command(
     name = "pairdrag",
@@ -429,7 +438,7 @@ fn campaign_command(args: CampaignArgs) -> i32 {
             if let Some(o) = &display.overall {
                 o.finish_and_clear();
             }
-            println!(
+            say!(
                 "{}: {} runs finished, {} already done, {} failed",
                 dir.display(),
                 r.done,
@@ -437,11 +446,11 @@ fn campaign_command(args: CampaignArgs) -> i32 {
                 r.failed.len()
             );
             for (id, msg) in &r.failed {
-                println!("  failed {id}: {msg}");
+                say!("  failed {id}: {msg}");
             }
             let signal = signal.load(Ordering::SeqCst);
             if signal != 0 {
-                println!(
+                say!(
                     "stopped by signal {signal}: {} runs checkpointed and stopped; the same \
                      command resumes them",
                     r.stopped
@@ -491,12 +500,12 @@ fn run_command(config: &Path, out: &Path, threads: usize, resume: bool) -> i32 {
     }
     match result {
         Ok(RunOutcome::AlreadyDone) => {
-            println!("{}: already done; nothing to do", out.display());
+            say!("{}: already done; nothing to do", out.display());
             0
         }
         Ok(RunOutcome::Stopped { strain }) => {
             let signal = signal.load(Ordering::SeqCst);
-            println!(
+            say!(
                 "{}: stopped by signal {signal} at strain {strain:.4} and checkpointed; \
                  `pairdrag run {} --out {} --resume` continues it",
                 out.display(),
@@ -506,7 +515,7 @@ fn run_command(config: &Path, out: &Path, threads: usize, resume: bool) -> i32 {
             128 + signal as i32
         }
         Ok(RunOutcome::Finished(s)) => {
-            println!(
+            say!(
                 "{}: viscosity (sigma_xy/Pe) = {:.4} ± {:.4}, N1/Pe = {:.4}, N2/Pe = {:.4}, \
                  contact coordination = {:.2}, {} steps, {} rejected, {:.1} s",
                 out.display(),
@@ -575,7 +584,7 @@ fn calibrate_command(dirs: &[PathBuf], out: &Path, target_pe: f64, notes: Option
             let report = out.join("REPORT.md");
             let ch = &c.chosen;
             match (ch.spring_k, ch.permeability_floor, ch.spring_p) {
-                (Some(k), Some(f), Some(p)) => println!(
+                (Some(k), Some(f), Some(p)) => say!(
                     "spring_k = {k} kT/d^2, permeability_floor = {f}, spring_p = {p} ({}); \
                      back near 1 at Pe = {}: {} -> {}",
                     ch.how,
@@ -584,7 +593,7 @@ fn calibrate_command(dirs: &[PathBuf], out: &Path, target_pe: f64, notes: Option
                         .map_or("not measured", |b| if b { "yes" } else { "no" }),
                     report.display()
                 ),
-                _ => println!("no calibrated setting: {} -> {}", ch.how, report.display()),
+                _ => say!("no calibrated setting: {} -> {}", ch.how, report.display()),
             }
             0
         }
@@ -672,7 +681,7 @@ fn park_command(dir: &Path) -> i32 {
     for (id, outcome) in outcomes {
         match outcome {
             Ok(Parked::Leg { from, to, samples }) => {
-                println!("{id}: segments {from}..{to} parked ({samples} production samples)");
+                say!("{id}: segments {from}..{to} parked ({samples} production samples)");
                 parked += 1;
             }
             Ok(Parked::Nothing) => {}
@@ -682,7 +691,7 @@ fn park_command(dir: &Path) -> i32 {
             }
         }
     }
-    println!("parked: {parked} runs");
+    say!("parked: {parked} runs");
     code
 }
 
@@ -726,7 +735,7 @@ fn analyze_command(args: AnalyzeArgs) -> i32 {
         }
         Ok(a) => {
             let out = args.out.as_deref().unwrap_or(&args.dir);
-            println!(
+            say!(
                 "{}: {} runs, {} grid points, {} bond rows in {:.1} s ({:.2e} rows/s) -> {}",
                 args.dir.display(),
                 a.runs.len(),
@@ -737,7 +746,7 @@ fn analyze_command(args: AnalyzeArgs) -> i32 {
                 out.join(&args.report_name).display()
             );
             for s in &a.skipped {
-                println!("skipped {}: {}", s.id, s.reason);
+                say!("skipped {}: {}", s.id, s.reason);
             }
             for f in &a.failed {
                 eprintln!("error: {}: {}", f.id, f.reason);

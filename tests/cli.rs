@@ -203,6 +203,28 @@ fn refuses_a_non_empty_output_folder() {
 /// SIGTERM stops `pairdrag run` with a checkpoint at its next sample (exit 128 + 15);
 /// `--resume` finishes it with Parquet files byte-identical to an uninterrupted run, and
 /// resuming the finished folder again does nothing.
+/// With stdout gone (`pairdrag run … | tee log`, the tee killed by the same Ctrl-C) a stopped
+/// run still checkpoints and exits 128 + 15, where its "stopped by signal" message panicked.
+#[test]
+fn a_run_stopped_with_its_stdout_reader_gone_exits_by_the_signal() {
+    let body = TINY.replace("strain = 0.06", "strain = 1.0");
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), &body);
+    let out = tmp.path().join("run");
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let child = Command::new(env!("CARGO_BIN_EXE_pairdrag"))
+        .args(["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .stdout(writer)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let o = common::sigterm_once_stepping(child, &out);
+    assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+    assert!(out.join("checkpoint.bin").exists());
+}
+
 #[test]
 fn sigterm_stops_a_run_and_resume_finishes_it_bit_identical() {
     // no row-group checkpoints (and the wall-time ones are 300 s apart), so a checkpoint in
@@ -261,14 +283,12 @@ fn sigterm_stops_a_run_and_resume_finishes_it_bit_identical() {
     // mark the checkpoint's measurement block (which never affects results) with 1000 s of
     // output time: only a run that continues from it can report them
     let mut marked = pairdrag_io::read_checkpoint(&stopped).unwrap().unwrap();
-    let limits = marked.dt_limits;
-    let counted_so_far = limits.gap
-        + limits.spring
-        + limits.brownian
-        + limits.strain
-        + limits.boundary
-        + limits.halved;
-    assert_eq!(counted_so_far, marked.snapshot.stats.steps, "{limits:?}");
+    assert_eq!(
+        marked.dt_limits.accepted_steps(),
+        marked.snapshot.stats.steps,
+        "{:?}",
+        marked.dt_limits
+    );
     marked.stage_times.output += 1000.0;
     pairdrag_io::write_checkpoint(&stopped, &marked).unwrap();
 

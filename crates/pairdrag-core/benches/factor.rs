@@ -10,17 +10,6 @@ mod common;
 
 use pairdrag_core::factor::ResistanceFactor;
 use pairdrag_core::resistance::{BackgroundDrag, Resistance};
-use std::time::Instant;
-
-fn best_of(reps: usize, mut f: impl FnMut()) -> f64 {
-    (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            f();
-            t.elapsed().as_secs_f64()
-        })
-        .fold(f64::INFINITY, f64::min)
-}
 
 fn main() {
     for n in [500usize, 1000, 2000] {
@@ -30,12 +19,12 @@ fn main() {
             pairs: &ps,
             drag: &drag,
         };
-        let build = best_of(5, || {
+        let build = common::best_of(5, || {
             ResistanceFactor::new(&op).unwrap();
         });
         let mut factor = ResistanceFactor::new(&op).unwrap();
         let mut v: Vec<[f64; 3]> = (0..n).map(|k| [(k as f64).sin(), 1.0, 0.5]).collect();
-        let apply = best_of(20, || factor.solve_in_place(&mut v));
+        let apply = common::best_of(20, || factor.solve_in_place(&mut v));
         println!(
             "N = {n:5}: {} pairs, L {} values ({:.1} MB), build {:7.2} ms, apply {:6.3} ms, build/apply {:5.1}",
             ps.pairs.len(),

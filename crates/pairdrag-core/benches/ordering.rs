@@ -9,17 +9,6 @@ mod common;
 
 use pairdrag_core::factor::ResistanceFactor;
 use pairdrag_core::resistance::{BackgroundDrag, Resistance};
-use std::time::Instant;
-
-fn best_of(reps: usize, mut f: impl FnMut()) -> f64 {
-    (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            f();
-            t.elapsed().as_secs_f64()
-        })
-        .fold(f64::INFINITY, f64::min)
-}
 
 /// Appends `nodes` to `order` in nested-dissection order: split at the median of the
 /// coordinate with the largest spread, take as separator the smaller of the two halves'
@@ -97,11 +86,11 @@ fn main() {
                 None => ResistanceFactor::new(&op).unwrap(),
                 Some(o) => ResistanceFactor::with_particle_order(&op, o).unwrap(),
             };
-            let build = best_of(3, || {
+            let build = common::best_of(3, || {
                 build_one();
             });
             let mut factor = build_one();
-            let apply = best_of(10, || factor.solve_in_place(&mut v));
+            let apply = common::best_of(10, || factor.solve_in_place(&mut v));
             println!(
                 "N = {n:5} {name:<14}: L {:9} values ({:5.1} MB), build {:7.2} ms, apply {:6.3} ms",
                 factor.factor_values(),

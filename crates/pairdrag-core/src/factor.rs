@@ -33,6 +33,8 @@ pub enum FactorError {
     Unsupported,
     #[error("the Cholesky factorisation of R failed: {0}")]
     Failed(String),
+    #[error("the particle order ({0} entries) is not a permutation of 0..{1}")]
+    NotAPermutation(usize, usize),
 }
 
 /// L Lᵀ = R₀ (see the module doc) and the scratch its solves need.
@@ -132,28 +134,26 @@ impl ResistanceFactor {
         let dim = op.pairs.unknowns() * 3;
         let (col_ptr, rows, values) = lower_triangle(op);
         let pattern = SymbolicSparseColMatRef::new_checked(dim, dim, &col_ptr, None, &rows);
-        // new position → old unknown, and its inverse (for a valid order only)
-        let forward: Vec<usize> = order
-            .filter(|o| is_permutation(o, dim / 3))
-            .unwrap_or(&[])
-            .iter()
-            .flat_map(|&k| [3 * k, 3 * k + 1, 3 * k + 2])
-            .collect();
-        let mut inverse = vec![0; forward.len()];
-        for (new, &old) in forward.iter().enumerate() {
-            inverse[old] = new;
-        }
-        let ordering = match order {
-            None => SymmetricOrdering::Amd,
+        // the scalar permutation: new position → old unknown, and its inverse
+        let permutation = match order {
+            None => None,
             Some(o) if is_permutation(o, dim / 3) => {
-                SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(&forward, &inverse, dim))
+                let forward: Vec<usize> = o
+                    .iter()
+                    .flat_map(|&k| [3 * k, 3 * k + 1, 3 * k + 2])
+                    .collect();
+                let mut inverse = vec![0; dim];
+                for (new, &old) in forward.iter().enumerate() {
+                    inverse[old] = new;
+                }
+                Some((forward, inverse))
             }
-            Some(o) => {
-                return Err(FactorError::Failed(format!(
-                    "the particle order ({} entries) is not a permutation of 0..{}",
-                    o.len(),
-                    dim / 3
-                )))
+            Some(o) => return Err(FactorError::NotAPermutation(o.len(), dim / 3)),
+        };
+        let ordering = match &permutation {
+            None => SymmetricOrdering::Amd,
+            Some((forward, inverse)) => {
+                SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(forward, inverse, dim))
             }
         };
         let symbolic = factorize_symbolic_cholesky(

@@ -216,6 +216,14 @@ pub struct DtLimitCounts {
     pub rate_floor: u64,
 }
 
+impl DtLimitCounts {
+    /// The accepted steps counted: each is in exactly one of `gap` … `halved` (`rate_floor`
+    /// counts on top of them).
+    pub fn accepted_steps(&self) -> u64 {
+        self.gap + self.spring + self.brownian + self.strain + self.boundary + self.halved
+    }
+}
+
 /// Limit by limit, as for [`StageTimes`].
 impl std::ops::Add for DtLimitCounts {
     type Output = DtLimitCounts;
@@ -1374,6 +1382,47 @@ fn closest_gap(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Two spans of a run add field by field; the accepted steps leave out `rate_floor`.
+    #[test]
+    fn measurements_of_two_spans_add_up() {
+        let limits = DtLimitCounts {
+            gap: 1,
+            spring: 2,
+            brownian: 3,
+            strain: 4,
+            boundary: 5,
+            halved: 6,
+            rate_floor: 7,
+        };
+        assert_eq!(limits.accepted_steps(), 21);
+        let twice = limits + limits;
+        assert_eq!((twice.gap, twice.halved, twice.rate_floor), (2, 12, 14));
+        assert_eq!(twice.accepted_steps(), 42);
+        let times = StageTimes {
+            neighbours: 0.5,
+            pairs: 1.0,
+            brownian: 1.5,
+            time_step: 2.0,
+            solve: 2.5,
+            integrate: 3.0,
+            stress: 3.5,
+            output: 4.0,
+        };
+        let sum = times + StageTimes::default() + times;
+        assert_eq!((sum.neighbours, sum.solve, sum.output), (1.0, 5.0, 8.0));
+        assert_eq!(
+            sum,
+            StageTimes {
+                pairs: 2.0,
+                brownian: 3.0,
+                time_step: 4.0,
+                integrate: 6.0,
+                stress: 7.0,
+                ..sum
+            }
+        );
+    }
 
     /// At a fixed configuration the solved rate gives the target deterministic σxy (spring +
     /// lubrication at stage 0) to solver tolerance, and a plain rate-controlled solve at that

@@ -692,9 +692,10 @@ mod tests {
             pairs: &ps,
             drag: &drag,
         };
-        let reversed: Vec<usize> = (0..500).rev().collect();
+        // k ↦ 7k + 3 mod 500: a permutation that is not its own inverse
+        let shuffled: Vec<usize> = (0..500).map(|k| (7 * k + 3) % 500).collect();
         let mut amd = ResistanceFactor::new(&op).unwrap();
-        let mut other = ResistanceFactor::with_particle_order(&op, &reversed).unwrap();
+        let mut other = ResistanceFactor::with_particle_order(&op, &shuffled).unwrap();
         let x: Vec<V3> = (0..500).map(|k| [(k as f64).sin(), 1.0, 0.5]).collect();
         let mut b = vec![[0.0; 3]; 500];
         op.apply(&x, &mut b);
@@ -703,15 +704,58 @@ mod tests {
         other.solve_in_place(&mut y);
         assert!(distance(&b, &x) < 1e-9, "{:e}", distance(&b, &x));
         assert!(distance(&y, &x) < 1e-9, "{:e}", distance(&y, &x));
-        // the reversed random order fills in more than AMD
-        assert!(other.factor_values() > amd.factor_values());
         for bad in [vec![0; 500], (0..499).collect(), (1..501).collect()] {
             let err = ResistanceFactor::with_particle_order(&op, &bad).unwrap_err();
-            assert!(
-                matches!(&err, crate::factor::FactorError::Failed(m) if m.contains("not a permutation")),
-                "{err:?}"
+            assert_eq!(
+                err,
+                crate::factor::FactorError::NotAPermutation(bad.len(), 500)
             );
         }
+    }
+
+    /// `order` is the elimination order (position → particle): on a star, a hub particle 0
+    /// with six leaves on an octahedron (gaps 0.02 d; the leaves 0.44 d apart, beyond the
+    /// cutoff), eliminating the hub last leaves L as sparse as R, eliminating it first fills
+    /// in every pair of leaves. Read as its inverse, the hub-last order [1, …, 6, 0] would put
+    /// the hub second and fill in almost as much.
+    #[test]
+    fn the_particle_order_is_the_elimination_order() {
+        let law = crate::laws::PairLaw::from_model(&crate::config::ModelConfig::default());
+        let c = 5.0;
+        let mut pos = vec![[c; 3]];
+        for axis in 0..3 {
+            for sign in [-1.0, 1.0] {
+                let mut p = [c; 3];
+                p[axis] += sign * 1.02;
+                pos.push(p);
+            }
+        }
+        let radii = vec![0.5; 7];
+        let b = crate::LeesEdwardsBox::new([10.0; 3]);
+        let list = crate::neighbours::build_verlet_list(&b, &pos, 1.35);
+        let mut ps = PairSet::default();
+        ps.update(&list, &b, &pos, &radii, &law);
+        assert_eq!(ps.pairs.len(), 6, "hub-leaf pairs only");
+        let drag = BackgroundDrag::new(&radii, 0.01, false);
+        let op = Resistance {
+            pairs: &ps,
+            drag: &drag,
+        };
+        let values = |order: &[usize]| {
+            ResistanceFactor::with_particle_order(&op, order)
+                .unwrap()
+                .factor_values()
+        };
+        let (hub_first, hub_last) = (
+            values(&[0, 1, 2, 3, 4, 5, 6]),
+            values(&[1, 2, 3, 4, 5, 6, 0]),
+        );
+        let hub_second = values(&[6, 0, 1, 2, 3, 4, 5]);
+        // lower triangle of L in 3×3 blocks (6 values on the diagonal, 9 off it): hub last,
+        // 6 leaves × (6 + 9) + 6; hub second, leaf 6 (15), the hub with five leaves left
+        // (6 + 45), then a clique of five (5 × 6 + 10 × 9); hub first, 6 + 54, then a clique
+        // of six (6 × 6 + 15 × 9)
+        assert_eq!((hub_last, hub_second, hub_first), (96, 186, 231));
     }
 
     /// The factor of a nearby configuration preconditions R to the same solution as block

@@ -1,9 +1,8 @@
 //! `checkpoint.bin`: the state that lets a run continue bit-identically (design.md §5).
 //!
-//! Layout, all little-endian: magic `PDCKPT05` (`PDCKPT04` files, without the measurement
-//! block, `PDCKPT03` files, whose factor block also counts CG iterations per step,
-//! `PDCKPT02` files, without the factor block, and `PDCKPT01` files, also without radii,
-//! still load); the resolved run config as JSON (u64 length +
+//! Layout, all little-endian: magic `PDCKPT05` (older files still load: `PDCKPT04` has no
+//! measurement block, `PDCKPT03` neither and its factor block counts CG iterations per step,
+//! `PDCKPT02` has no factor block either, and `PDCKPT01` not even radii); the resolved run config as JSON (u64 length +
 //! bytes), to refuse a checkpoint of a different config; the number of complete output
 //! segments (u32), of bond rows written (u64) and the wall seconds so far (f64); the simulation [`Snapshot`] (box lengths,
 //! N, positions, radii, solver warm start, strain, time, step, run counters, sampling schedule); the
@@ -144,29 +143,32 @@ pub fn encode_checkpoint(c: &Checkpoint) -> Vec<u8> {
     e.u64(f.steps);
     e.f64(f.iterations_per_solve);
     e.u64(f.due as u64);
-    let t = &c.stage_times;
+    // destructured, so that a new field cannot be left out of the file unnoticed
+    let StageTimes {
+        neighbours,
+        pairs,
+        brownian,
+        time_step,
+        solve,
+        integrate,
+        stress,
+        output,
+    } = c.stage_times;
     for v in [
-        t.neighbours,
-        t.pairs,
-        t.brownian,
-        t.time_step,
-        t.solve,
-        t.integrate,
-        t.stress,
-        t.output,
+        neighbours, pairs, brownian, time_step, solve, integrate, stress, output,
     ] {
         e.f64(v);
     }
-    let l = &c.dt_limits;
-    for v in [
-        l.gap,
-        l.spring,
-        l.brownian,
-        l.strain,
-        l.boundary,
-        l.halved,
-        l.rate_floor,
-    ] {
+    let DtLimitCounts {
+        gap,
+        spring,
+        brownian,
+        strain,
+        boundary,
+        halved,
+        rate_floor,
+    } = c.dt_limits;
+    for v in [gap, spring, brownian, strain, boundary, halved, rate_floor] {
         e.u64(v);
     }
     e.f64(c.measured_from_strain);

@@ -48,8 +48,8 @@ fn bond(index: u64, k: usize) -> Bond {
         n: [0.6, -0.8 * (kk / 10.0), 0.1 * s],
         f_lub,
         f_spring,
-        in_contact: k % 3 == 0,
-        class: if (k + index as usize) % 2 == 0 {
+        in_contact: k.is_multiple_of(3),
+        class: if (k + index as usize).is_multiple_of(2) {
             BondClass::Compression
         } else {
             BondClass::Extension
@@ -98,7 +98,7 @@ fn sample<'a>(index: u64, bonds: &'a [Bond], frame: Option<&'a Frame>) -> Sample
 }
 
 fn has_frame(index: u64) -> bool {
-    index % 2 == 0
+    index.is_multiple_of(2)
 }
 
 /// Feeds samples `0..n` (bonds every sample, frames on even samples) to `obs`.

@@ -23,3 +23,15 @@ pub fn packing(n: usize) -> (Vec<[f64; 3]>, PairSet) {
     ps.update(&list, &b, &pos, &vec![0.5; n], &law);
     (pos, ps)
 }
+
+/// The shortest of `reps` timings of `f`, in seconds.
+#[allow(dead_code)] // not every bench times this way
+pub fn best_of(reps: usize, mut f: impl FnMut()) -> f64 {
+    (0..reps)
+        .map(|_| {
+            let t = std::time::Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}

@@ -661,6 +661,8 @@ mod tests {
         assert!(e_deflated <= e_plain, "{e_deflated} > {e_plain}");
     }
 
+    /// A factor inverts the R it was built from, in AMD's order or any other (k ↦ 7k + 3
+    /// mod 500, not its own inverse), and an order that is not a permutation is refused.
     #[test]
     fn the_factor_inverts_the_resistance_it_was_built_from() {
         let (ps, drag, _) = brownian_system(500, false, 0.5);
@@ -668,42 +670,25 @@ mod tests {
             pairs: &ps,
             drag: &drag,
         };
-        let mut factor = ResistanceFactor::new(&op).unwrap();
-        assert_eq!(factor.particles(), 500);
+        let shuffled: Vec<usize> = (0..500).map(|k| (7 * k + 3) % 500).collect();
         let x: Vec<V3> = (0..500)
             .map(|k| {
                 let t = k as f64;
                 [(0.37 * t).sin(), (1.3 * t).cos(), (0.11 * t * t).sin()]
             })
             .collect();
-        let mut b = vec![[0.0; 3]; 500];
-        op.apply(&x, &mut b);
-        factor.solve_in_place(&mut b);
-        // a direct solve: round-off times the condition number (measured 2.7e-12)
-        assert!(distance(&b, &x) < 1e-9, "{:e}", distance(&b, &x));
-    }
-
-    /// Another elimination order factors the same R: the two direct solves agree to round-off,
-    /// and an order that is not a permutation of the particles is refused.
-    #[test]
-    fn a_factor_in_any_particle_order_inverts_the_same_resistance() {
-        let (ps, drag, _) = brownian_system(500, false, 0.5);
-        let op = Resistance {
-            pairs: &ps,
-            drag: &drag,
-        };
-        // k ↦ 7k + 3 mod 500: a permutation that is not its own inverse
-        let shuffled: Vec<usize> = (0..500).map(|k| (7 * k + 3) % 500).collect();
-        let mut amd = ResistanceFactor::new(&op).unwrap();
-        let mut other = ResistanceFactor::with_particle_order(&op, &shuffled).unwrap();
-        let x: Vec<V3> = (0..500).map(|k| [(k as f64).sin(), 1.0, 0.5]).collect();
-        let mut b = vec![[0.0; 3]; 500];
-        op.apply(&x, &mut b);
-        let mut y = b.clone();
-        amd.solve_in_place(&mut b);
-        other.solve_in_place(&mut y);
-        assert!(distance(&b, &x) < 1e-9, "{:e}", distance(&b, &x));
-        assert!(distance(&y, &x) < 1e-9, "{:e}", distance(&y, &x));
+        for order in [None, Some(&shuffled)] {
+            let mut factor = match order {
+                None => ResistanceFactor::new(&op).unwrap(),
+                Some(o) => ResistanceFactor::with_particle_order(&op, o).unwrap(),
+            };
+            assert_eq!(factor.particles(), 500);
+            let mut b = vec![[0.0; 3]; 500];
+            op.apply(&x, &mut b);
+            factor.solve_in_place(&mut b);
+            // a direct solve: round-off times the condition number (measured 2.7e-12)
+            assert!(distance(&b, &x) < 1e-9, "{order:?}: {:e}", distance(&b, &x));
+        }
         for bad in [vec![0; 500], (0..499).collect(), (1..501).collect()] {
             let err = ResistanceFactor::with_particle_order(&op, &bad).unwrap_err();
             assert_eq!(

@@ -6,8 +6,9 @@ use clap::{Parser, Subcommand};
 use indicatif::MultiProgress;
 use indicatif::{ProgressBar, ProgressStyle};
 use pairdrag_campaign::campaign::{
-    campaign_status, default_jobs, prepare_folder, run_campaign, scheduled_wall_seconds,
-    slurm_script, CampaignOptions, CampaignProgress, RunState, CAMPAIGN_COPY,
+    campaign_status, config_for_folder, default_jobs, prepare_folder, run_campaign,
+    scheduled_wall_seconds, slurm_script, CampaignOptions, CampaignProgress, RunState,
+    CAMPAIGN_COPY,
 };
 use pairdrag_campaign::run::StopFlag;
 use pairdrag_campaign::select::{OnlyTerm, RunSelection};
@@ -784,12 +785,17 @@ fn status_command(dir: PathBuf) -> i32 {
         }
         Ok(m) => {
             // the dry-run estimates of runs with no measured rate yet (from the folder's copy
-            // of the campaign file; without it those runs get no estimate)
+            // of the campaign file, with the solver choice a started run keeps; without the
+            // copy those runs get no estimate)
             let estimates: HashMap<usize, f64> = Campaign::load(&dir.join(CAMPAIGN_COPY))
                 .map(|c| {
                     c.runs()
                         .iter()
-                        .map(|s| (s.index, Campaign::estimated_cost(s)))
+                        .map(|s| {
+                            let mut s = s.clone();
+                            s.config = config_for_folder(&s.config, &dir.join(&s.folder));
+                            (s.index, Campaign::estimated_cost(&s))
+                        })
                         .collect()
                 })
                 .unwrap_or_default();

@@ -311,6 +311,91 @@ fn sigterm_checkpoints_the_running_run_starts_no_other_and_resumes_bit_identical
     assert!(b["time_split"]["solve"].as_f64().unwrap() > 0.0);
 }
 
+/// A campaign file that changes only the solver choice (`run.preconditioner`) takes over
+/// its folder: the run stopped mid-way finishes on the preconditioner it began with (files
+/// bit-identical to a run that never stopped on it), the run not yet started takes the new
+/// one, and any other change of `[base]` is still refused.
+#[test]
+fn a_solver_only_change_applies_to_runs_not_yet_started() {
+    let body = TINY
+        .replace("replicas = 2", "replicas = 1")
+        .replace("strain = 0.5", "strain = 1.5")
+        .replace("row_group_rows = 1024", "row_group_rows = 10000000")
+        .replace(
+            "frames_every = 0.1",
+            "frames_every = 0.1\npreconditioner = \"block_jacobi\"",
+        );
+    let tmp = tempfile::tempdir().unwrap();
+    let file = write(tmp.path(), "tiny.toml", &body);
+    let reference = tmp.path().join("ref");
+    let o = campaign_with(&file, &reference, &["--only", "pe=1000"]);
+    assert!(o.status.success(), "{}", text(&o));
+
+    let out = tmp.path().join("out");
+    let args = |f: &Path| {
+        [
+            "campaign".to_string(),
+            f.display().to_string(),
+            "--out".into(),
+            out.display().to_string(),
+            "--jobs".into(),
+            "1".into(),
+            "--checkpoint-every".into(),
+            "100000".into(),
+        ]
+    };
+    let child = bin()
+        .args(args(&file))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Pe 1000 starts first (largest cost); Pe 300 is not started when the stop comes
+    let started = out.join("tiny/phi=0.54/pe=1000/n=64/rep=0");
+    let o = common::sigterm_once_stepping(child, &started);
+    assert_eq!(o.status.code(), Some(143), "{}", text(&o));
+    assert!(!out.join("tiny/phi=0.54/pe=300").exists());
+
+    let factor_body = body.replace("\"block_jacobi\"", "\"factor\"");
+    let changed = write(tmp.path(), "tiny-factor.toml", &factor_body);
+    let o = run(&args(&changed).each_ref().map(|a| a.as_str()));
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("2 runs finished, 0 already done"),
+        "{}",
+        text(&o)
+    );
+    let json = |p: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let not_started = out.join("tiny/phi=0.54/pe=300/n=64/rep=0");
+    for (dir, choice) in [(&started, "block_jacobi"), (&not_started, "factor")] {
+        assert_eq!(json(&dir.join("summary.json"))["preconditioner"], choice);
+        assert_eq!(
+            json(&dir.join("run.json"))["config"]["run"]["preconditioner"],
+            choice
+        );
+    }
+    let run_files = |root: &Path| common::files(&root.join("tiny/phi=0.54/pe=1000"), "parquet");
+    assert!(
+        run_files(&reference) == run_files(&out),
+        "the stopped run did not finish on its own preconditioner"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("tiny/campaign.toml")).unwrap(),
+        factor_body
+    );
+    // a change of what is simulated is still another campaign
+    let other = write(
+        tmp.path(),
+        "tiny-tol.toml",
+        &factor_body.replace("warmup_strain = 0.1", "warmup_strain = 0.2"),
+    );
+    let o = run(&args(&other).each_ref().map(|a| a.as_str()));
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("different campaign"), "{}", text(&o));
+}
+
 #[test]
 fn adding_grid_values_extends_a_campaign_in_place() {
     let tmp = tempfile::tempdir().unwrap();

@@ -17,8 +17,11 @@
 //!   failure records (`_failures/<index>.json`, for runs that failed before writing their
 //!   own summary), so several processes (Slurm array tasks) can share one campaign folder;
 //!   `manifest.json` is rewritten from that scan with a unique temporary name and a rename.
-//! * A campaign file that only adds grid values or replicas to the one in the folder takes
-//!   it over: the runs already there keep their ids, seeds and configs.
+//! * A campaign file that only adds grid values or replicas to the one in the folder, or
+//!   changes only a solver choice ([`SOLVER_KEYS`]: how a run is solved, not what is
+//!   simulated), takes it over: the runs already there keep their ids, seeds and configs
+//!   (a started run keeps the solver choice its run.json records, [`config_for_folder`]);
+//!   runs not yet started take the new file's.
 
 use crate::run::{run_point, RunError, RunOptions, RunOutcome};
 use crate::select::RunSelection;
@@ -399,7 +402,8 @@ pub fn prepare_folder(
             .as_ref()
             .is_some_and(|f| f.canonical_text() == campaign.canonical_text());
         if !same && theirs.as_ref().is_some_and(|f| extends(&campaign.file, f)) {
-            // more grid values or replicas: existing runs keep their ids, seeds and configs
+            // more grid values or replicas, or another solver choice: existing runs keep
+            // their ids, seeds and configs
             write_copy(&dir, source_text)?;
             return Ok(dir);
         }
@@ -430,9 +434,29 @@ fn write_copy(dir: &Path, source_text: &str) -> Result<(), RunError> {
         .map_err(|e| RunError::BadInput(format!("{}: cannot write: {e}", copy.display())))
 }
 
-/// Whether `new` only adds to `old`: same name, seed and base, the same grid keys with every
-/// old value still present, and at least as many replicas. Such a file may take over the
-/// folder; the runs already there keep their ids, seeds and configs.
+/// `[base]` keys (table, key) that choose how a run's equations are solved, not what they
+/// are: the preconditioner changes the numbers only within the CG tolerance. A campaign file
+/// that changes only these still [`extends`] its folder; each started run keeps its own.
+pub const SOLVER_KEYS: &[(&str, &str)] = &[("run", "preconditioner")];
+
+/// The base table without the [`SOLVER_KEYS`] (and without tables they leave empty).
+fn without_solver_keys(base: &toml::Table) -> toml::Table {
+    let mut base = base.clone();
+    for (table, key) in SOLVER_KEYS {
+        if let Some(toml::Value::Table(t)) = base.get_mut(*table) {
+            t.remove(*key);
+            if t.is_empty() {
+                base.remove(*table);
+            }
+        }
+    }
+    base
+}
+
+/// Whether `new` only adds to `old` or changes a solver choice: same name, seed and base
+/// (up to the [`SOLVER_KEYS`]), the same grid keys with every old value still present, and
+/// at least as many replicas. Such a file may take over the folder; the runs already there
+/// keep their ids, seeds and configs.
 fn extends(new: &crate::spec::CampaignFile, old: &crate::spec::CampaignFile) -> bool {
     let json = |v: &toml::Value| serde_json::to_string(v).unwrap_or_default();
     let grid_ok = new.grid.len() == old.grid.len()
@@ -448,9 +472,29 @@ fn extends(new: &crate::spec::CampaignFile, old: &crate::spec::CampaignFile) -> 
     new.name == old.name
         && new.seed == old.seed
         && new.replicas >= old.replicas
-        && json(&toml::Value::Table(new.base.clone()))
-            == json(&toml::Value::Table(old.base.clone()))
+        && json(&toml::Value::Table(without_solver_keys(&new.base)))
+            == json(&toml::Value::Table(without_solver_keys(&old.base)))
         && grid_ok
+}
+
+/// The config a run folder continues with: `config` (from the campaign file) with the
+/// solver choice ([`SOLVER_KEYS`]) the folder's run.json records, so a run started before
+/// the campaign file changed its preconditioner finishes on the one it began with (its
+/// checkpoint and files are of that config). A folder without a readable run.json (a run
+/// not yet started) takes `config` as it is; any other difference is left for the run's
+/// own resume check to refuse.
+pub fn config_for_folder(
+    config: &pairdrag_core::config::RunConfig,
+    run_dir: &Path,
+) -> pairdrag_core::config::RunConfig {
+    let mut config = config.clone();
+    let recorded = pairdrag_io::read_json::<serde_json::Value>(&run_dir.join("run.json"))
+        .ok()
+        .and_then(|r| serde_json::from_value(r["config"]["run"]["preconditioner"].clone()).ok());
+    if let Some(choice) = recorded {
+        config.run.preconditioner = choice;
+    }
+    config
 }
 
 /// What a campaign driver shows while it runs.
@@ -571,7 +615,8 @@ pub fn run_campaign(
                     checkpoint_seconds: opts.checkpoint_seconds,
                     stop: opts.stop.clone(),
                 };
-                let result = run_point(&spec.config, &run_dir, &run_opts, &mut progress);
+                let config = config_for_folder(&spec.config, &run_dir);
+                let result = run_point(&config, &run_dir, &run_opts, &mut progress);
                 let _ = std::fs::remove_file(run_dir.join(PROGRESS));
                 let failure = failure_path(dir, spec.index);
                 match &result {
@@ -759,6 +804,50 @@ mod order_tests {
         // one worker: the total; as many workers as runs: the longest run
         assert!((scheduled_wall_seconds(&runs, 1) - c.total_estimated_cost()).abs() < 1e-6);
         assert!((scheduled_wall_seconds(&runs, 6) - dear).abs() < 1e-6);
+    }
+}
+
+#[cfg(test)]
+mod solver_change_tests {
+    use super::*;
+    use crate::spec::CampaignFile;
+    use pairdrag_core::config::{PreconditionerChoice, RunConfig};
+
+    fn file(base_run: &str) -> CampaignFile {
+        let text = format!(
+            "name = \"e\"\nreplicas = 1\nseed = 1\n[grid]\npe = [100.0]\n[base.run]\n\
+             warmup_strain = 0.5\n{base_run}"
+        );
+        CampaignFile::from_toml(&text, "e.toml").unwrap()
+    }
+
+    /// Of `[base]`, only the preconditioner may change (or come and go: absent is "auto").
+    #[test]
+    fn only_the_solver_choice_may_change_in_base() {
+        let old = file("preconditioner = \"factor\"\n");
+        assert!(extends(&file("preconditioner = \"auto\"\n"), &old));
+        assert!(extends(&file(""), &old));
+        assert!(extends(&old, &file("")));
+        let tolerance = file("preconditioner = \"factor\"\ncg_tolerance = 1e-7\n");
+        assert!(!extends(&tolerance, &old));
+        assert!(!extends(&file("strain = 2.0\n"), &file("")));
+    }
+
+    /// A folder's run.json decides the preconditioner; an empty folder leaves the config.
+    #[test]
+    fn a_started_run_keeps_the_preconditioner_its_run_json_records() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut config = RunConfig::default();
+        config.run.preconditioner = PreconditionerChoice::BlockJacobi;
+        assert_eq!(config_for_folder(&config, dir.path()), config);
+        let mut recorded = config.clone();
+        recorded.run.preconditioner = PreconditionerChoice::Factor;
+        recorded.run.strain = 99.0; // not adopted: the run's own resume check refuses it
+        let record = serde_json::json!({ "config": recorded });
+        std::fs::write(dir.path().join("run.json"), record.to_string()).unwrap();
+        let mut expected = config.clone();
+        expected.run.preconditioner = PreconditionerChoice::Factor;
+        assert_eq!(config_for_folder(&config, dir.path()), expected);
     }
 }
 

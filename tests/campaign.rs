@@ -388,7 +388,7 @@ fn a_solver_only_change_applies_to_runs_not_yet_started() {
     // a change of what is simulated is still another campaign
     let other = write(
         tmp.path(),
-        "tiny-tol.toml",
+        "tiny-warmup.toml",
         &factor_body.replace("warmup_strain = 0.1", "warmup_strain = 0.2"),
     );
     let o = run(&args(&other).each_ref().map(|a| a.as_str()));

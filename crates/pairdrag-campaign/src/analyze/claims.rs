@@ -719,22 +719,34 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
         "11a",
         "results independent of N above 500",
         "N-independent above 500",
-        "size-convergence campaign: σxy/Pe and Z_c at N = 2000 within 3 combined σ of N = 500 at every Pe (3σ: several comparisons, few replicas)",
+        "size-convergence campaign: σxy/Pe and Z_c at N = 2000 within 3 combined σ of N = 500 at every Pe where both have finished (3σ: several comparisons, few replicas)",
         named("size-convergence").and_then(|a| {
             let pts = points(a);
             let mut pes: Vec<f64> = pts.iter().map(|p| p.pe).collect();
             pes.sort_by(f64::total_cmp);
             pes.dedup();
             let mut parts = Vec::new();
+            let mut unfinished = Vec::new();
             let mut ok = true;
             for pe in pes {
                 let find = |n| pts.iter().find(|p| p.pe == pe && p.n == n);
-                let (small, big) = (find(500)?, find(2000)?);
+                // a Pe whose N = 500 or 2000 runs have not finished (only the cheap small
+                // boxes have) is listed, not judged
+                let (Some(small), Some(big)) = (find(500), find(2000)) else {
+                    unfinished.push(num(pe));
+                    continue;
+                };
                 for key in ["viscosity", "contact_coordination"] {
                     let (s, l) = (small.get(key)?, big.get(key)?);
                     ok &= (s.mean - l.mean).abs() <= 3.0 * combined(s, l);
                     parts.push(format!("Pe {} {key}: {} vs {}", num(pe), s.text(), l.text()));
                 }
+            }
+            if !unfinished.is_empty() && !parts.is_empty() {
+                parts.push(format!(
+                    "Pe {}: N = 500 or 2000 not finished",
+                    unfinished.join(", ")
+                ));
             }
             (!parts.is_empty()).then(|| (parts.join("; "), ok))
         }),
@@ -955,6 +967,31 @@ mod tests {
         assert_eq!(
             by_id(&evaluate(&main, &[size]), "11a").verdict,
             Verdict::Disagree
+        );
+        // a Pe with only its small boxes finished is listed, not judged; with no Pe
+        // having both sizes the claim is not measured
+        let small_only = point(
+            3000.0,
+            50,
+            &[
+                ("viscosity", 80.0, 1.0),
+                ("contact_coordination", 6.0, 0.01),
+            ],
+        );
+        let size = json!({"campaign": "size-convergence", "points": [
+            point(1000.0, 500, &[("viscosity", 12.0, 0.5), ("contact_coordination", 5.9, 0.02)]),
+            point(1000.0, 2000, &[("viscosity", 13.0, 0.5), ("contact_coordination", 5.93, 0.02)]),
+            small_only.clone(),
+        ]});
+        let c = evaluate(&main, &[size]);
+        assert_eq!(by_id(&c, "11a").verdict, Verdict::Agree);
+        assert!(by_id(&c, "11a")
+            .ours
+            .ends_with("Pe 3000: N = 500 or 2000 not finished"));
+        let size = json!({"campaign": "size-convergence", "points": [small_only]});
+        assert_eq!(
+            by_id(&evaluate(&main, &[size]), "11a").verdict,
+            Verdict::NotMeasured
         );
     }
 

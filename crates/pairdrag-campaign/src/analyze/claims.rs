@@ -730,8 +730,8 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
             let mut ok = true;
             for pe in pes {
                 let find = |n| pts.iter().find(|p| p.pe == pe && p.n == n);
-                // a Pe whose N = 500 or 2000 runs have not finished (only the cheap small
-                // boxes have) is listed, not judged
+                // a Pe whose N = 500 or 2000 runs have not finished (say only its cheap
+                // small boxes have) is listed, not judged
                 let (Some(small), Some(big)) = (find(500), find(2000)) else {
                     unfinished.push(num(pe));
                     continue;

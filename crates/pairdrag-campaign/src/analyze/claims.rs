@@ -742,13 +742,16 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
                     parts.push(format!("Pe {} {key}: {} vs {}", num(pe), s.text(), l.text()));
                 }
             }
-            if !unfinished.is_empty() && !parts.is_empty() {
+            if parts.is_empty() {
+                return None; // no Pe has both sizes yet
+            }
+            if !unfinished.is_empty() {
                 parts.push(format!(
                     "Pe {}: N = 500 or 2000 not finished",
                     unfinished.join(", ")
                 ));
             }
-            (!parts.is_empty()).then(|| (parts.join("; "), ok))
+            Some((parts.join("; "), ok))
         }),
     );
     b.push(

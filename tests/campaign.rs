@@ -764,15 +764,15 @@ fn dry_run_prices_runs_by_pe_and_bounds_the_wall_time_by_the_longest_run() {
     let o = campaign_with(&file, &out, &["--jobs", "2", "--dry-run"]);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
-    // 500 particles × 60 strain units × (0.027 / 1.07 + 3.5 / 3.8) core-s, in hours: the
+    // 500 particles × 60 strain units × (0.038 / 1.07 + 2.9 / 3.8) core-s, in hours: the
     // block-Jacobi table over the stale factor's speed-up (N = 500 uses it)
     let total = number_before(&t, "core-hours (measured");
-    let expected = 500.0 * 60.0 * (0.027 / 1.07 + 3.5 / 3.8) / 3600.0;
+    let expected = 500.0 * 60.0 * (0.038 / 1.07 + 2.9 / 3.8) / 3600.0;
     assert!((total - expected).abs() < 0.006, "{t}");
-    // the Pe 10⁴ run alone (7.68 h) is longer than half the total (3.9 h)
+    // the Pe 10⁴ run alone (6.36 h) is longer than half the total (3.33 h)
     let wall = number_before(&t, "h wall");
     assert!(
-        (wall - 500.0 * 60.0 * 3.5 / 3.8 / 3600.0).abs() < 0.006,
+        (wall - 500.0 * 60.0 * 2.9 / 3.8 / 3600.0).abs() < 0.006,
         "{t}"
     );
     assert!(!out.exists(), "a dry run writes nothing");

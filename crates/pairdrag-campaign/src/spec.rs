@@ -76,26 +76,35 @@ use std::str::FromStr;
 use toml::{Table, Value};
 
 /// Measured cost of one particle through one strain unit, in core-seconds, for the default
-/// model (coated, Brownian, squeeze only) at N = 500 and φ = 0.54, by Pe: campaign runs with
-/// 2 jobs on this project's 2-core machine, block-Jacobi solver with the deflation (runs that
-/// use the stale factor divide it by [`factor_speedup`]; ARCHITECTURE.md, "Cost
-/// estimates", gives the runs and how the Pe 3000 and 10⁴ values were projected). The cost
-/// falls to Pe 200, then rises ~80× from Pe 1000 to 10⁴: the coats compress to gaps of
-/// ~10⁻⁶ d and the gap, spring and Brownian limits of physics.md §6.4 shorten Δt. Trust it to
-/// about a factor 2.
+/// model (coated, Brownian, squeeze only) at N = 500 and φ = 0.54, by Pe, on this project's
+/// 2-core machine with 2 jobs, block-Jacobi solver with the deflation (runs that use the stale
+/// factor divide it by [`factor_speedup`]). Refitted in session 19 on the finished
+/// melrose2000 runs (60 strain units, all on the factor): the median over replicas of
+/// `wall_seconds` / (500 × 60), times [`factor_speedup`](Pe, 500). Pe 50: 2431 s → 0.068;
+/// Pe 100: 1061 s → 0.038; Pe 200: 601 s → 0.023; Pe 500: 591 s → 0.024; Pe 1000: 837 s →
+/// 0.037, kept at 0.045 (the 20-strain runs give 389 s → 0.051); Pe 3000: 5089 s → 0.51,
+/// kept at 0.50; Pe 10⁴: the mean of the two finished replicas, 23 009 s → 2.9
+/// (ARCHITECTURE.md, "Cost estimates"). The cost falls to Pe 200–500, then rises ~65× from
+/// Pe 1000 to 10⁴: the coats compress to gaps of ~10⁻⁶ d and the gap, spring and Brownian
+/// limits of physics.md §6.4 shorten Δt. Trust it to about a factor 2.
 pub const COST_BY_PE: [(f64, f64); 7] = [
-    (50.0, 0.040),
-    (100.0, 0.027),
-    (200.0, 0.013),
-    (500.0, 0.025),
+    (50.0, 0.068),
+    (100.0, 0.038),
+    (200.0, 0.023),
+    (500.0, 0.024),
     (1000.0, 0.045),
     (3000.0, 0.50),
-    (10000.0, 3.5),
+    (10000.0, 2.9),
 ];
 
 /// The cost per particle grows as N^COST_SIZE_EXPONENT about N = 500 (more CG iterations and
 /// more steps per strain unit in a bigger box): 2.44× per particle from N = 500 to 2000,
 /// `scripts/bench-run.sh` coated case at Pe 1000 (results/reports/performance/REPORT.md).
+/// The finished size-convergence runs (20 strain units, N = 500 and 2000, on the factor) give,
+/// as ln R / ln 4 − [`FACTOR_SPEEDUP_SIZE_EXPONENT`] with R their mean per-particle
+/// `wall_seconds` at N = 2000 over N = 500, 0.59 at Pe 100 (8694 s against 522 s), 0.55 at
+/// Pe 1000 (6124 against 389) and 0.87 at Pe 3000 (25 158, replica 0 alone, against 1030):
+/// within 4^0.23 = 1.4× of 0.64 at N = 2000, so one exponent is kept.
 pub const COST_SIZE_EXPONENT: f64 = 0.64;
 
 /// Under stress control each step solves the parts of U apart: 36.0 against 14.6 s per strain
@@ -1486,7 +1495,7 @@ mod tests {
             (scaled - cost * 2.0 * SHEAR_MODES_COST_FACTOR).abs() < 1e-9,
             "{scaled}"
         );
-        // 4× the particles: 4 × 4^0.64 = 9.71×; Pe 10⁴ costs 3.5 / 0.045 = 77.8× Pe 1000
+        // 4× the particles: 4 × 4^0.64 = 9.71×; Pe 10⁴ costs 2.9 / 0.045 = 64.4× Pe 1000
         let c = campaign(
             "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [2000]\npe = [1000.0, 10000.0]\n\
              [base]\nrun.strain = 2.0\n",
@@ -1497,7 +1506,7 @@ mod tests {
             "{costs:?}"
         );
         assert!(
-            (costs[1] / costs[0] - 3.5 / 0.045).abs() < 1e-9,
+            (costs[1] / costs[0] - 2.9 / 0.045).abs() < 1e-9,
             "{costs:?}"
         );
         // hard spheres: 500 × 2 × 0.16 at k/Pe = 10⁵ whatever the Pe; k = 10⁷ fixed at
@@ -1545,10 +1554,10 @@ mod tests {
             assert!((core_seconds_per_particle_strain(pe) / cost - 1.0).abs() < 1e-12);
         }
         let mid = core_seconds_per_particle_strain((3000.0f64 * 10000.0).sqrt());
-        assert!((mid - (0.50f64 * 3.5).sqrt()).abs() < 1e-12, "{mid}");
-        assert_eq!(core_seconds_per_particle_strain(1.0), 0.040);
-        assert_eq!(core_seconds_per_particle_strain(3e4), 3.5);
-        assert_eq!(core_seconds_per_particle_strain(f64::NAN), 0.040);
+        assert!((mid - (0.50f64 * 2.9).sqrt()).abs() < 1e-12, "{mid}");
+        assert_eq!(core_seconds_per_particle_strain(1.0), 0.068);
+        assert_eq!(core_seconds_per_particle_strain(3e4), 2.9);
+        assert_eq!(core_seconds_per_particle_strain(f64::NAN), 0.068);
         // the factor's speed-up between its points: Pe 2000 from 1.31 (1000) and 3.0 (3000)
         let t = 2f64.ln() / 3f64.ln();
         let mid = log_log_interpolate(&FACTOR_SPEEDUP_BY_PE, 2000.0);

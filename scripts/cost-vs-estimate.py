@@ -5,12 +5,12 @@ ARCHITECTURE.md "Cost estimates"), to check or refit the cost model.
     python3 scripts/cost-vs-estimate.py [CAMPAIGN ...] [--out results] [--bin target/release/pairdrag]
 
 CAMPAIGN is a name under campaigns/ (default: melrose2000 size-convergence hard-sphere-control).
-For every run of `pairdrag campaign campaigns/CAMPAIGN.toml --dry-run` whose
-OUT/CAMPAIGN/<run id>/summary.json says done, it prints the estimate, the summary's
-`wall_seconds` (summed over the run's legs), their ratio measured/estimate, steps per strain
-unit and the preconditioner; then the median ratio and how many runs lie within 2× of their
-estimate. Runs not finished are counted, not listed. The dry run prints core-hours to 0.001 h
-(3.6 s), so runs of under a minute compare only coarsely. Standard library only.
+For every run of `pairdrag campaign campaigns/CAMPAIGN.toml --dry-run` whose OUT/CAMPAIGN/<run
+id>/summary.json says done, it prints the estimate, the summary's `wall_seconds` (summed over
+the run's legs), their ratio measured/estimate, steps per strain unit and the preconditioner;
+then the median ratio and how many runs lie within 2× of their estimate. Runs not finished, and
+runs the dry run prices at 0.000 h, are counted, not listed. The dry run prints core-hours to
+0.001 h (3.6 s), so runs of under a minute compare only coarsely. Standard library only.
 """
 import json
 import os
@@ -54,16 +54,21 @@ def main(argv):
                 pending += 1
                 continue
             estimate = core_hours * 3600.0
+            if estimate == 0.0:  # printed as 0.000 h: too short to compare
+                pending += 1
+                continue
             ratio = s["wall_seconds"] / estimate
             ratios.append(ratio)
             print(f"{name:20} {run_id:34} {estimate:10.0f} {s['wall_seconds']:9.0f} "
                   f"{ratio:6.2f} {s['steps_per_strain']:12.0f}  {s['preconditioner']}")
     if ratios:
         within = sum(0.5 <= r <= 2.0 for r in ratios)
-        print(f"{len(ratios)} finished runs: median measured/estimate {statistics.median(ratios):.2f}, "
-              f"range {min(ratios):.2f}-{max(ratios):.2f}, {within} within 2x; {pending} not finished")
+        median = statistics.median(ratios)
+        print(f"{len(ratios)} finished runs: median measured/estimate {median:.2f}, "
+              f"range {min(ratios):.2f}-{max(ratios):.2f}, {within} within 2x; "
+              f"{pending} not finished or priced at 0.000 h")
     else:
-        print(f"no finished runs; {pending} not finished")
+        print(f"no finished runs; {pending} not finished or priced at 0.000 h")
 
 
 if __name__ == "__main__":

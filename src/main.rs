@@ -123,7 +123,8 @@ struct AnalyzeArgs {
     /// (size-convergence, dt-check, hard-sphere-control, shear-modes); repeatable.
     #[arg(long = "with", value_name = "DIR")]
     with: Vec<PathBuf>,
-    /// With --claims: TOML `claim-id = "reason"` lines, the reasons shown for disagreements.
+    /// With --claims: TOML `claim-id = "reason"` lines, the reasons shown for disagreements,
+    /// and `campaign = "reading"` lines, printed under that campaign's side table.
     #[arg(long)]
     notes: Option<PathBuf>,
     /// File name of the report in the output folder.

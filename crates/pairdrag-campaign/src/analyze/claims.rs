@@ -806,8 +806,10 @@ pub fn evaluate(main: &Value, extra: &[Value]) -> Vec<Claim> {
 }
 
 /// Side tables of the other campaigns: each extra campaign's points beside the main
-/// campaign's point at the same Pe (σxy/Pe, N₁/Pe, Z_c), one table per campaign.
-pub fn render_campaigns(main: &Value, extra: &[Value]) -> String {
+/// campaign's point at the same Pe (σxy/Pe, N₁/Pe, Z_c), one table per campaign, each
+/// followed by the notes file's reading of it (keyed by the campaign's name, e.g.
+/// `"shear-modes" = "…"`), where there is one.
+pub fn render_campaigns(main: &Value, extra: &[Value], notes: &Notes) -> String {
     let mut s = String::new();
     let main_pts = points(main);
     let keys = [
@@ -857,11 +859,15 @@ pub fn render_campaigns(main: &Value, extra: &[Value]) -> String {
             );
         }
         let _ = writeln!(s);
+        if let Some(note) = notes.get(name) {
+            let _ = writeln!(s, "{note}\n");
+        }
     }
     s
 }
 
-/// Reasons for disagreements, by claim id (`--notes FILE`: a TOML table `id = "text"`).
+/// Reasons for disagreements, by claim id, and readings of the side campaigns, by campaign
+/// name (`--notes FILE`: a TOML table `id = "text"`).
 pub type Notes = BTreeMap<String, String>;
 
 /// The claims table, with a count line.
@@ -1274,5 +1280,46 @@ mod tests {
             ..c[0].clone()
         }];
         assert!(render(&c, &notes).contains("| 1a | \\|N₁\\| grows |"));
+    }
+
+    #[test]
+    fn side_tables_put_each_campaign_beside_the_main_point_at_its_pe_with_its_note() {
+        let main = json!({"campaign": "melrose2000", "points": [
+            point(100.0, 500, &[("viscosity", 1.63, 0.013), ("contact_coordination", 2.67, 0.016)]),
+            point(1000.0, 500, &[("viscosity", 57.6, 1.65)])]});
+        let modes = json!({"campaign": "shear-modes", "points": [
+            point(100.0, 500, &[("viscosity", 4.81, 0.273)]),
+            point(200.0, 500, &[("viscosity", 12.7, 0.173)])]});
+        let empty = json!({"campaign": "dt-check", "points": []});
+        let notes: Notes = [("shear-modes".to_string(), "Thicker at low Pe.".to_string())].into();
+        let text = render_campaigns(&main, &[modes, empty], &notes);
+        assert!(text.contains("### Campaign `shear-modes` beside the main campaign"));
+        // Pe 100 has a main point, Pe 200 none; N₁/Pe is missing on both sides
+        let rows: Vec<&str> = text
+            .lines()
+            .filter(|l| l.starts_with("| 1") || l.starts_with("| 2"))
+            .collect();
+        assert_eq!(rows.len(), 2, "{text}");
+        assert!(rows[0].starts_with("| 100 | 500 |"), "{}", rows[0]);
+        assert!(
+            rows[0].contains("| 4.81 ± 0.273 | – | – | 1.63 ± 0.013 | – | 2.67 ± 0.016 |"),
+            "{}",
+            rows[0]
+        );
+        assert!(
+            rows[1].ends_with("| 12.7 ± 0.173 | – | – | – | – | – |"),
+            "{}",
+            rows[1]
+        );
+        assert!(text.contains("\nThicker at low Pe.\n"));
+        // a campaign with no points gets no table, and a campaign with no note no text
+        assert!(!text.contains("dt-check"));
+        let bare = render_campaigns(
+            &main,
+            &[json!({"campaign": "shear-modes", "points": [
+            point(100.0, 500, &[("viscosity", 4.81, 0.273)])]})],
+            &Notes::new(),
+        );
+        assert!(!bare.contains("Thicker"));
     }
 }

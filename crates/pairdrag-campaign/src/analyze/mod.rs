@@ -529,7 +529,7 @@ pub fn analyze_with(
         let section = format!(
             "{}\n{}",
             claims::render(&evaluated, notes),
-            claims::render_campaigns(&main, extra)
+            claims::render_campaigns(&main, extra, notes)
         );
         let at = text.find("\n## ").map_or(text.len(), |i| i + 1);
         text.insert_str(at, &format!("{section}\n"));

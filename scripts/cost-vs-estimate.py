@@ -4,7 +4,8 @@ ARCHITECTURE.md "Cost estimates"), to check or refit the cost model.
 
     python3 scripts/cost-vs-estimate.py [CAMPAIGN ...] [--out results] [--bin target/release/pairdrag]
 
-CAMPAIGN is a name under campaigns/ (default: melrose2000 size-convergence hard-sphere-control).
+CAMPAIGN is a name under campaigns/ (default: melrose2000 size-convergence hard-sphere-control
+shear-modes).
 For every run of `pairdrag campaign campaigns/CAMPAIGN.toml --dry-run` whose OUT/CAMPAIGN/<run
 id>/summary.json says done, it prints the estimate, the summary's `wall_seconds` (summed over
 the run's legs), their ratio measured/estimate, steps per strain unit and the preconditioner;
@@ -19,7 +20,7 @@ import statistics
 import subprocess
 import sys
 
-DEFAULT = ["melrose2000", "size-convergence", "hard-sphere-control"]
+DEFAULT = ["melrose2000", "size-convergence", "hard-sphere-control", "shear-modes"]
 ROW = re.compile(r"\s*\d+\s+(\S+)\s+(\d+)\s+(\S+)\s+(\S+)\s*$")
 
 

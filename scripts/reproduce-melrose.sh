@@ -19,9 +19,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 JOBS=${JOBS:-2}
-cargo build --release --quiet
-BIN=target/release/pairdrag
-OUT=results/reports/melrose2000
+# BIN, RESULTS and OUT may be set to run another binary on copies (scripts/compare-outputs.py)
+if [ -z "${BIN:-}" ]; then
+    cargo build --release --quiet
+    BIN=target/release/pairdrag
+fi
+RESULTS=${RESULTS:-results}
+OUT=${OUT:-results/reports/melrose2000}
 EXTRA="size-convergence dt-check hard-sphere-control shear-modes"
 REDUCED="run.json summary.json DONE digest.json.gz"
 
@@ -30,7 +34,7 @@ saved_of() { # the reduced run folders of campaign $1
 }
 
 restore() { # saved runs that results/$1 has no folder for go there (a local one wins)
-    local camp=results/$1 saved
+    local camp=$RESULTS/$1 saved
     saved=$(saved_of "$1")
     [ -f "$saved/manifest.json" ] || return 0
     mkdir -p "$camp"
@@ -56,7 +60,7 @@ restore() { # saved runs that results/$1 has no folder for go there (a local one
 }
 
 save() { # the reduced form of every finished, digested run of results/$1
-    local camp=results/$1 saved run f
+    local camp=$RESULTS/$1 saved run f
     saved=$(saved_of "$1")
     [ -f "$camp/manifest.json" ] || return 0
     mkdir -p "$saved"
@@ -72,7 +76,7 @@ save() { # the reduced form of every finished, digested run of results/$1
 }
 
 save_parked() { # run.json, checkpoint.bin and legs/ of every unfinished run of results/$1
-    local camp=results/$1 saved run
+    local camp=$RESULTS/$1 saved run
     saved=$(saved_of "$1")
     [ -f "$camp/manifest.json" ] || return 0
     mkdir -p "$saved"
@@ -92,8 +96,8 @@ save_parked() { # run.json, checkpoint.bin and legs/ of every unfinished run of 
 if [ -n "${PARK:-}" ]; then # a run that cannot be parked is named; the others are kept
     status=0
     for c in melrose2000 $EXTRA; do
-        if [ -f "results/$c/manifest.json" ]; then
-            "$BIN" park "results/$c" || status=1
+        if [ -f "$RESULTS/$c/manifest.json" ]; then
+            "$BIN" park "$RESULTS/$c" || status=1
             save_parked "$c"
         fi
     done
@@ -104,7 +108,7 @@ for c in melrose2000 $EXTRA; do
 done
 if [ -z "${REPORT_ONLY:-}" ]; then
     for c in melrose2000 $EXTRA; do
-        "$BIN" campaign "campaigns/$c.toml" --out results --jobs "$JOBS"
+        "$BIN" campaign "campaigns/$c.toml" --out "$RESULTS" --jobs "$JOBS"
     done
 fi
 # Analyses of the other campaigns (their analysis.json is what the claims read). A campaign
@@ -113,12 +117,12 @@ fi
 # with none of these is left out.
 WITH=()
 for c in $EXTRA; do
-    if [ -d "results/$c" ]; then
-        "$BIN" analyze "results/$c" --out "$OUT/$c" --digests ||
-            echo "reproduce-melrose: the analysis of results/$c failed; keeping $OUT/$c/analysis.json if there is one" >&2
+    if [ -d "$RESULTS/$c" ]; then
+        "$BIN" analyze "$RESULTS/$c" --out "$OUT/$c" --digests ||
+            echo "reproduce-melrose: the analysis of $RESULTS/$c failed; keeping $OUT/$c/analysis.json if there is one" >&2
         save "$c"
     elif [ -f "$OUT/$c/analysis.json" ]; then
-        echo "reproduce-melrose: no results/$c here; using the committed $OUT/$c/analysis.json" >&2
+        echo "reproduce-melrose: no $RESULTS/$c here; using the committed $OUT/$c/analysis.json" >&2
     fi
     if [ -f "$OUT/$c/analysis.json" ]; then
         WITH+=(--with "$OUT/$c")
@@ -126,7 +130,7 @@ for c in $EXTRA; do
 done
 # The main campaign: its failed runs are listed in the report (exit 1), the others saved.
 status=0
-"$BIN" analyze results/melrose2000 --out "$OUT" --report-name REPORT.md --claims --digests \
+"$BIN" analyze "$RESULTS/melrose2000" --out "$OUT" --report-name REPORT.md --claims --digests \
     --notes "$OUT/notes.toml" "${WITH[@]}" || status=$?
 save melrose2000
 exit "$status"

@@ -1,0 +1,193 @@
+#!/usr/bin/env python3
+"""Byte-level comparison of what two pairdrag binaries write, for changes that must not move a
+number (a restructuring, a dependency bump).
+
+    scripts/compare-outputs.py capture BIN DIR   # run BIN on the fixed inputs into DIR
+    scripts/compare-outputs.py diff DIR_A DIR_B  # exit 0 when the two captures agree
+
+`capture` runs, with one thread per run:
+  * quick/      the README's main job: campaigns/quick.toml, then `analyze`;
+  * short/      the first grid point of every campaign file (one replica) for 0.2 strain
+                units, and campaigns/single-point.toml for 0.2 strain units with `run`;
+  * report/     the reproduction report regenerated from the committed reduced run folders
+                (REPORT_ONLY=1 scripts/reproduce-melrose.sh on a copy of
+                results/reports/melrose2000).
+
+`diff` compares every file of the two folders byte for byte, except what records when and
+with what a file was made: in JSON (also gzipped) the keys in VOLATILE_KEYS are dropped, in
+Parquet the footer's key-value metadata is compared after the same filter on its JSON values
+and the data are compared as decoded tables. A finished run has no checkpoint or segments
+left; should one be there, it is skipped. Everything else (Markdown, PNG, CSV, DONE) must be
+identical.
+Needs pyarrow.
+"""
+import gzip
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+SHORT_STRAIN = 0.2
+SHORT_WARMUP = 0.05
+
+# Keys that record the program, the machine's clock or how long something took.
+VOLATILE_KEYS = {
+    "version",
+    "program_version",
+    "git_commit",
+    "started",
+    "start_time",
+    "finished",
+    "wall_seconds",
+    "rows_per_second",
+    "time_split",
+    "stage_seconds",
+    "seconds",
+    "from_digest",
+}
+
+
+def toml_value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    raise TypeError(v)
+
+
+def toml_text(doc, prefix=""):
+    """A minimal TOML writer: scalars first, then each sub-table under its dotted header."""
+    lines, tables = [], []
+    for k, v in doc.items():
+        key = k if k.replace("_", "").isalnum() else json.dumps(k)
+        if isinstance(v, dict):
+            tables.append((f"{prefix}{key}", v))
+        else:
+            lines.append(f"{key} = {toml_value(v)}")
+    for name, sub in tables:
+        lines.append(f"\n[{name}]")
+        lines.append(toml_text(sub, name + "."))
+    return "\n".join(lines)
+
+
+def run(cmd, **kw):
+    print("+", " ".join(str(c) for c in cmd), file=sys.stderr)
+    subprocess.run([str(c) for c in cmd], check=True, cwd=ROOT, **kw)
+
+
+def first_point(campaign):
+    """The campaign cut to the first grid point, one replica and a short strain."""
+    c = dict(campaign)
+    c["grid"] = {k: v[:1] for k, v in campaign["grid"].items()}
+    c["replicas"] = 1
+    base = c.setdefault("base", {})
+    r = base.setdefault("run", {})
+    r["strain"] = SHORT_STRAIN
+    r["warmup_strain"] = SHORT_WARMUP
+    return c
+
+
+def capture(binary, out):
+    binary = Path(binary).resolve()
+    out = Path(out).resolve()
+    if out.exists():
+        sys.exit(f"{out} exists; capture into a new folder")
+    (out / "quick").mkdir(parents=True)
+    run([binary, "campaign", "campaigns/quick.toml", "--out", out / "quick", "--jobs", 1])
+    run([binary, "analyze", out / "quick" / "quick"])
+
+    short = out / "short"
+    short.mkdir()
+    for f in sorted((ROOT / "campaigns").glob("*.toml")):
+        doc = tomllib.loads(f.read_text())
+        if "grid" not in doc:  # a run config, not a campaign
+            doc.setdefault("run", {})
+            doc["run"]["strain"] = SHORT_STRAIN
+            doc["run"]["warmup_strain"] = SHORT_WARMUP
+            cfg = short / f"{f.stem}.run.toml"
+            cfg.write_text(toml_text(doc) + "\n")
+            run([binary, "run", cfg, "--out", short / f.stem, "--threads", 1])
+            continue
+        cfg = short / f"{f.stem}.toml"
+        cfg.write_text(toml_text(first_point(doc)) + "\n")
+        run([binary, "campaign", cfg, "--out", short, "--jobs", 1])
+
+    report = out / "report"
+    report.mkdir()
+    shutil.copytree(ROOT / "results/reports/melrose2000", report / "melrose2000")
+    env = dict(os.environ, BIN=str(binary), RESULTS=str(report / "results"),
+               OUT=str(report / "melrose2000"), REPORT_ONLY="1", JOBS="1")
+    run(["scripts/reproduce-melrose.sh"], env=env)
+
+
+def strip(v):
+    if isinstance(v, dict):
+        return {k: strip(x) for k, x in v.items() if k not in VOLATILE_KEYS}
+    if isinstance(v, list):
+        return [strip(x) for x in v]
+    return v
+
+
+def json_of(text):
+    try:
+        return strip(json.loads(text))
+    except json.JSONDecodeError:
+        return text
+
+
+def same_parquet(a, b):
+    import pyarrow.parquet as pq
+
+    ma, mb = pq.read_metadata(a).metadata or {}, pq.read_metadata(b).metadata or {}
+    if {k: json_of(v) for k, v in ma.items()} != {k: json_of(v) for k, v in mb.items()}:
+        return "key-value metadata differ"
+    if not pq.read_table(a).equals(pq.read_table(b)):
+        return "data differ"
+    return None
+
+
+def compare(a, b):
+    name = a.name
+    if name.endswith(".parquet"):
+        return same_parquet(a, b)
+    if name.endswith(".json") or name.endswith(".json.gz"):
+        ra, rb = a.read_bytes(), b.read_bytes()
+        if name.endswith(".gz"):
+            ra, rb = gzip.decompress(ra), gzip.decompress(rb)
+        return None if json_of(ra) == json_of(rb) else "JSON differs"
+    if name == "checkpoint.bin" or name.endswith(".seg"):
+        return None  # only in unfinished runs; a finished capture has none
+    return None if a.read_bytes() == b.read_bytes() else "bytes differ"
+
+
+def diff(da, db):
+    da, db = Path(da), Path(db)
+    fa = {p.relative_to(da) for p in da.rglob("*") if p.is_file()}
+    fb = {p.relative_to(db) for p in db.rglob("*") if p.is_file()}
+    bad = [f"only in {da}: {p}" for p in sorted(fa - fb)]
+    bad += [f"only in {db}: {p}" for p in sorted(fb - fa)]
+    for p in sorted(fa & fb):
+        why = compare(da / p, db / p)
+        if why:
+            bad.append(f"{p}: {why}")
+    for line in bad:
+        print(line)
+    print(f"{len(fa & fb)} files compared, {len(bad)} differences")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 4 and sys.argv[1] == "capture":
+        capture(sys.argv[2], sys.argv[3])
+    elif len(sys.argv) == 4 and sys.argv[1] == "diff":
+        sys.exit(diff(sys.argv[2], sys.argv[3]))
+    else:
+        sys.exit(__doc__)

@@ -16,7 +16,7 @@
 #   coated-stress  the coated model under stress control at σxy = 12000 kT/d³ (≈ Pe 1000)
 #   coated-bonds   the coated model with bonds.parquet written every sample (0.01 strain):
 #             what the bond writer costs the run (the "output %" column)
-#   anchor    LF_DEM's reference case (../shared/anchors.md) in our hard-sphere law set:
+#   anchor    an LF_DEM-style reference case in our hard-sphere law set:
 #             regularised Reynolds 1/(h + 5e-4 d), range 0.25 d, short stiff repulsion
 #             (range 0.01 d, k = 1e8 kT/d^2: the default 1e6 lets pairs collapse at Pe = 1000
 #             without Brownian forces), no Brownian forces

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The coat calibration of physics.md §3.3 in one command (results/reports/calibration/REPORT.md):
+# The coat calibration of docs/model.md §3.3 in one command (results/reports/calibration/REPORT.md):
 #   scripts/calibrate.sh            # ~45 min on 2 cores from scratch; resumes if interrupted
 # Round 1 (campaigns/calibration.toml): k_c over the Pe grid at the old default floor; round 2
 # (campaigns/calibration-floor.toml): k_c × permeability floor κ₀; round 3

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Compare the run scalars of two analyses of the same run (e.g. a legged run against the same
-seed run uninterrupted, ARCHITECTURE.md "Run digests and legs").
+seed run uninterrupted, results/reports/melrose2000/HISTORY.md, "Legs").
 
     python3 scripts/compare-runs.py A/analysis.json B/analysis.json [RUN_ID] [--rel 1e-12]
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The paper reproduction of issue 6 in one command: every campaign, then the side-by-side
-# report results/reports/melrose2000/REPORT.md (claims of physics.md §9.2, figures).
+# The paper reproduction in one command: every campaign, then the side-by-side
+# report results/reports/melrose2000/REPORT.md (claims of docs/model.md §9.2, figures).
 #   scripts/reproduce-melrose.sh          # ~65 core-hours in all (dry-run estimates); resumes
 #   REPORT_ONLY=1 scripts/reproduce-melrose.sh   # only re-analyse what has finished
 # Campaigns run in this order (the paper's grid first); each resumes from its checkpoints, so
@@ -10,8 +10,8 @@
 # DONE and the run's digest.json.gz, about a MB; no Parquet files): $OUT/runs/ for the main
 # campaign, $OUT/<campaign>/runs/ for the others. They are committed, and on a machine that
 # lacks a finished run (a fresh clone) its reduced folder is put into results/<campaign>/
-# first, so the runner skips it and the analysis merges its digest (ARCHITECTURE.md, "Run
-# digests and legs").
+# first, so the runner skips it and the analysis merges its digest (docs/outputs.md, "Digests
+# and legs").
 #   PARK=1 scripts/reproduce-melrose.sh   # after stopping the campaigns: park every unfinished
 #                                         # run (pairdrag park) and keep it in the report folder
 # An unfinished run is kept as run.json, checkpoint.bin and legs/ (the digests of what it has

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Why the PCG needs ~10^3 iterations, and which preconditioners could help (issue 7).
+"""Why the PCG needs ~10^3 iterations, and which preconditioners could help.
 
 Reads states written by `cargo run --release --example dump_resistance -- RUN_DIR OUT.txt`
 and prints, for each: the low spectrum of the block-Jacobi-scaled R, and the PCG iterations to

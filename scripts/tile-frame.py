@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Tile one frame of a finished run NX x 1 x NZ times along the flow (x) and vorticity (z) axes
 into a `system.init` CSV, for solver measurements on thickened states of sizes whose own runs
-do not exist yet (results/reports/performance/REPORT.md, session 8).
+do not exist yet (results/reports/performance/REPORT.md, entry of 2026-12-15, commit ae259df).
 
     python3 scripts/tile-frame.py RUN_DIR SAMPLE NX NZ OUT_DIR     # needs: pip install pyarrow
 

@@ -8,12 +8,12 @@
 #    is left alone) and slurmctld + slurmd from a config in STATE (node = `hostname -s`,
 #    CPUs = 2, every address 127.0.0.1);
 # 3. builds the release binary, runs a tiny campaign locally (`campaign --jobs 1`), runs the
-#    same campaign as a 2-task job array (`pairdrag slurm ... --tasks 2`, `sbatch --wait`);
+#    same campaign as a 2-element job array (`pairdrag slurm ... --tasks 2`, `sbatch --wait`);
 # 4. checks that both produced the same Parquet files byte for byte (2 runs x 3 files) and
 #    that `pairdrag status` reports 2 done;
-# 5. resubmits the same script and checks that both tasks skip their (DONE) run and that no
+# 5. resubmits the same script and checks that both array elements skip their (DONE) run and that no
 #    Parquet file changes;
-# 6. runs `pairdrag slurm --only rep=1 --tasks 2` on a 4-run variant and checks that each task
+# 6. runs `pairdrag slurm --only rep=1 --tasks 2` on a 4-run variant and checks that each array element
 #    ran exactly one selected run, that replica 0 wrote nothing, and that the files equal a local
 #    `campaign --only rep=1` byte for byte.
 # The cluster is shut down and STATE removed on exit, pass or fail. Safe to run repeatedly.
@@ -270,8 +270,8 @@ status=$("$BIN" status "$SLURMOUT/slurmtest") || { echo "$status" >&2; die "pair
 echo "$status"
 grep -q '^slurmtest: 2 runs: 2 done' <<<"$status" || die "pairdrag status does not report 2 done"
 
-# --- 6. part of a campaign: --only rep=1 on a 4-run campaign, split between 2 tasks ------
-# Each task must run exactly one selected run (the tasks split the selection by position);
+# --- 6. part of a campaign: --only rep=1 on a 4-run campaign, split between 2 array elements ------
+# Each array element must run exactly one selected run (they split the selection by position);
 # replica 0 is never started; the files equal a local `campaign --only rep=1`.
 CFILE2=$WORK/slurmonly.toml
 sed -e 's/^name = "slurmtest"/name = "slurmonly"/' -e 's/^replicas = 1/replicas = 2/' \

@@ -10,8 +10,8 @@ number (a restructuring, a dependency bump).
   * short/      the first grid point of every campaign file (one replica) for 0.2 strain
                 units, and campaigns/single-point.toml for 0.2 strain units with `run`;
   * report/     the reproduction report regenerated from the committed reduced run folders
-                (REPORT_ONLY=1 scripts/reproduce-melrose.sh on a copy of
-                results/reports/melrose2000).
+                (REPORT_ONLY=1 scripts/reproduce-melrose.sh on a copy of the inputs in
+                results/reports/melrose2000, or in $REPORT_SOURCE).
 
 `diff` compares every file of the two folders byte for byte, except what records when and
 with what a file was made: in JSON (also gzipped) the keys in VOLATILE_KEYS are dropped, in
@@ -44,6 +44,7 @@ VOLATILE_KEYS = {
     "finished",
     "wall_seconds",
     "rows_per_second",
+    "bond_rows_per_second",
     "time_split",
     "stage_seconds",
     "seconds",
@@ -122,7 +123,11 @@ def capture(binary, out):
 
     report = out / "report"
     report.mkdir()
-    shutil.copytree(ROOT / "results/reports/melrose2000", report / "melrose2000")
+    # the inputs of the report (reduced runs, the other campaigns' analyses, notes.toml); the
+    # Markdown there is written anew. REPORT_SOURCE: take them from another checkout, so two
+    # captures read the same inputs.
+    source = Path(os.environ.get("REPORT_SOURCE", ROOT / "results/reports/melrose2000"))
+    shutil.copytree(source, report / "melrose2000", ignore=shutil.ignore_patterns("*.md"))
     env = dict(os.environ, BIN=str(binary), RESULTS=str(report / "results"),
                OUT=str(report / "melrose2000"), REPORT_ONLY="1", JOBS="1")
     run(["scripts/reproduce-melrose.sh"], env=env)

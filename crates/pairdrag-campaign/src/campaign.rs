@@ -27,6 +27,9 @@ use crate::run::{run_point, RunError, RunOptions, RunOutcome};
 use crate::select::RunSelection;
 use crate::spec::{Campaign, RunSpec, Shard};
 use pairdrag_core::{Observer, ObserverError, Sample};
+pub use pairdrag_io::campaign_folder::{
+    lock_path, locked_elsewhere, open_lock, Manifest, ManifestEntry, RunState, LOCKS, MANIFEST,
+};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -34,10 +37,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant, SystemTime};
 
 pub const CAMPAIGN_COPY: &str = "campaign.toml";
-pub const MANIFEST: &str = "manifest.json";
 pub const PROGRESS: &str = "progress.json";
-/// `_locks/<index>.lock`: held (flock) by the process running that run.
-pub const LOCKS: &str = "_locks";
 /// `_failures/<index>.json`: why a run failed before it could write its own summary.json.
 pub const FAILURES: &str = "_failures";
 
@@ -57,73 +57,9 @@ fn unique_tmp(path: &Path) -> PathBuf {
     path.with_file_name(name)
 }
 
-fn lock_path(campaign_dir: &Path, index: usize) -> PathBuf {
-    campaign_dir.join(LOCKS).join(format!("{index}.lock"))
-}
-
-/// Opens (creating it and `_locks/`) the lock file of run `index`; the caller `try_lock`s it.
-fn open_lock(campaign_dir: &Path, index: usize) -> std::io::Result<std::fs::File> {
-    std::fs::create_dir_all(campaign_dir.join(LOCKS))?;
-    std::fs::OpenOptions::new()
-        .create(true)
-        .truncate(false)
-        .write(true)
-        .open(lock_path(campaign_dir, index))
-}
-
 fn failure_path(campaign_dir: &Path, index: usize) -> PathBuf {
     campaign_dir.join(FAILURES).join(format!("{index}.json"))
 }
-
-/// Whether another process holds the run's lock right now.
-fn locked_elsewhere(campaign_dir: &Path, index: usize) -> bool {
-    let Ok(f) = std::fs::File::open(lock_path(campaign_dir, index)) else {
-        return false;
-    };
-    matches!(f.try_lock(), Err(std::fs::TryLockError::WouldBlock))
-}
-/// `pairdrag park`: every unfinished run of the campaign folder with a checkpoint gets its
-/// closed segments digested into a leg (`analyze::legs::park`), so that run.json,
-/// checkpoint.bin and legs/ carry it to another machine. Each run is parked holding its run
-/// lock, so no runner can start it meanwhile; a run another process holds is reported, not
-/// parked. One run's failure does not stop the others: every run's outcome is returned.
-pub fn park_campaign(
-    campaign_dir: &Path,
-    opts: &crate::analyze::AnalyzeOptions,
-) -> Result<ParkOutcomes, crate::analyze::AnalyzeError> {
-    use crate::analyze::AnalyzeError;
-    let path = campaign_dir.join(MANIFEST);
-    let manifest: Manifest =
-        pairdrag_io::read_json(&path).map_err(|e| AnalyzeError::input(&path, e.to_string()))?;
-    let mut outcomes = Vec::new();
-    for r in &manifest.runs {
-        let folder = campaign_dir.join(&r.folder);
-        if !folder.is_dir() || pairdrag_io::is_done(&folder) {
-            continue;
-        }
-        let lock = open_lock(campaign_dir, r.index)
-            .map_err(|e| AnalyzeError::input(&lock_path(campaign_dir, r.index), e.to_string()));
-        let outcome = lock.and_then(|f| match f.try_lock() {
-            Ok(()) => crate::analyze::legs::park(&folder, opts).map_err(|e| e.in_run(&folder)),
-            Err(std::fs::TryLockError::WouldBlock) => Err(AnalyzeError::input(
-                &folder,
-                "is running in another process; stop it before parking".into(),
-            )),
-            Err(std::fs::TryLockError::Error(e)) => Err(AnalyzeError::input(
-                &lock_path(campaign_dir, r.index),
-                e.to_string(),
-            )),
-        });
-        outcomes.push((r.id.clone(), outcome));
-    }
-    Ok(outcomes)
-}
-
-/// Each unfinished run's id and what parking it did.
-pub type ParkOutcomes = Vec<(
-    String,
-    Result<crate::analyze::legs::Parked, crate::analyze::AnalyzeError>,
-)>;
 
 /// A run whose progress.json is younger than this counts as running.
 pub const RUNNING_WINDOW: Duration = Duration::from_secs(120);
@@ -147,54 +83,6 @@ pub struct CampaignOptions {
 pub fn default_jobs(threads_per_run: usize) -> usize {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     (cores / threads_per_run.max(1)).max(1)
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RunState {
-    Pending,
-    Running,
-    /// Started, not running now, not finished: resumable.
-    Interrupted,
-    Done,
-    Failed,
-}
-
-impl RunState {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            RunState::Pending => "pending",
-            RunState::Running => "running",
-            RunState::Interrupted => "interrupted",
-            RunState::Done => "done",
-            RunState::Failed => "failed",
-        }
-    }
-}
-
-/// One line of manifest.json.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct ManifestEntry {
-    pub index: usize,
-    pub id: String,
-    pub folder: PathBuf,
-    pub grid_point: Vec<(String, String)>,
-    pub replica: u32,
-    pub seed: u64,
-    pub strain_target: f64,
-    pub status: RunState,
-    pub strain: f64,
-    pub error: Option<String>,
-    /// Wall seconds per strain unit over the last few minutes of the process running it (or
-    /// that last ran it), from progress.json; absent for runs not started or already ended.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub seconds_per_strain: Option<f64>,
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Manifest {
-    pub campaign: String,
-    pub runs: Vec<ManifestEntry>,
 }
 
 #[derive(Serialize, Deserialize)]

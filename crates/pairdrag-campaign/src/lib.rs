@@ -1,14 +1,16 @@
 //! # pairdrag-campaign
 //!
-//! Runs state points. [`run::run_point`] takes one run config to a finished run folder
-//! (run.json, the Parquet files, summary.json, DONE); the campaign scheduler (grids, replicas,
-//! shards, `--only` selections, resume) builds on it.
+//! The runner. [`run::run_point`] takes one run config to a finished run folder (run.json, the
+//! Parquet files, summary.json, DONE); [`spec`] reads campaign files and expands their grids,
+//! [`select`] picks runs by `--only` terms, and [`campaign`] schedules the runs of a campaign
+//! (replicas, shards, resume, status, Slurm scripts). It never reads what a run measured: that
+//! is the report crate's.
 
-pub mod analyze;
-pub mod calibrate;
 pub mod campaign;
+pub mod progress;
 pub mod run;
 pub mod select;
 pub mod spec;
+pub mod status;
 
 pub use run::{load_config, run_point, RunError, RunOptions, RunOutcome, RunSummary};

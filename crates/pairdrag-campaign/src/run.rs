@@ -324,8 +324,8 @@ fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Existing, RunE
         }
     }
     let ckpt = read_checkpoint(out).map_err(|e| bad(e.to_string()))?;
-    // segments before `digested` were parked into legs (analyze::legs) and are not needed
-    let digested = crate::analyze::legs::digested_segments(out).map_err(|e| bad(e.to_string()))?;
+    // segments before `digested` were parked into legs (`pairdrag park`) and are not needed
+    let digested = pairdrag_io::legs::digested_segments(out).map_err(|e| bad(e.to_string()))?;
     let usable = |c: &pairdrag_io::Checkpoint| -> Result<(), String> {
         if c.config_json != config_json {
             return Err("its config differs from this one's".into());

@@ -869,11 +869,7 @@ pub fn run_seed(campaign_seed: u64, id: &str) -> u64 {
     hash_words(&[campaign_seed, fnv1a64(id.as_bytes())])
 }
 
-/// Canonical formatting of a float in folder names: Rust's shortest round-trip `{}`
-/// (`1000.0` → `1000`, `0.54` → `0.54`).
-pub fn format_f64(x: f64) -> String {
-    format!("{x}")
-}
+pub use pairdrag_io::format_f64;
 
 /// A subset of the runs: those with `index % n == k` (`--shard K/N`, 0 ≤ K < N); of a
 /// `--only` selection, those at position p with `p % n == k`

@@ -85,6 +85,12 @@ pub fn is_done(dir: &Path) -> bool {
     dir.join(DONE_FILE).is_file()
 }
 
+/// Canonical formatting of a float in folder names: Rust's shortest round-trip `{}`
+/// (`1000.0` → `1000`, `0.54` → `0.54`).
+pub fn format_f64(x: f64) -> String {
+    format!("{x}")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

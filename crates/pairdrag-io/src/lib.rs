@@ -65,9 +65,11 @@
 //! is complete (Parquet footer written, fsynced), so a reader never sees a truncated file. A
 //! `.tmp` left behind marks a run that crashed or whose writer failed. `DONE` is written last.
 
+pub mod campaign_folder;
 mod checkpoint;
 mod error;
 mod json;
+pub mod legs;
 mod reader;
 mod schema;
 mod segments;
@@ -81,7 +83,9 @@ pub use checkpoint::{
     CHECKPOINT_FILE,
 };
 pub use error::IoError;
-pub use json::{is_done, read_json, tmp_path, write_bytes_atomic, write_done, write_json_atomic};
+pub use json::{
+    format_f64, is_done, read_json, tmp_path, write_bytes_atomic, write_done, write_json_atomic,
+};
 pub use pairdrag_core::config::Compression;
 pub use reader::{
     count_row_groups, count_rows, for_each_f64_columns, read_bond_samples, read_frames,

@@ -22,7 +22,7 @@ use pairdrag_core::{Bond, BondClass, LeesEdwardsBox, RunConfig};
 use pairdrag_io::{SampleBonds, SampleFrame};
 use serde::Deserialize;
 
-use super::{AnalyzeError, AnalyzeOptions};
+use crate::{AnalyzeError, AnalyzeOptions};
 
 /// What run.json (and, for the realised rate and the radii, stress.parquet and the first frame)
 /// tells the analysis.

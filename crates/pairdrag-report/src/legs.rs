@@ -26,12 +26,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::digest::{RunDigest, DIGEST_VERSION};
-use super::results::Estimate;
-use super::{AnalyzeError, AnalyzeOptions};
-
-/// Folder of a run's leg digests.
-pub const LEGS_DIR: &str = "legs";
+use crate::digest::{RunDigest, DIGEST_VERSION};
+use crate::results::Estimate;
+use crate::{AnalyzeError, AnalyzeOptions};
+use pairdrag_io::campaign_folder::{lock_path, open_lock, Manifest, MANIFEST};
+use pairdrag_io::legs::{digested_segments, leg_files, leg_name, LEGS_DIR};
 
 /// The digest of segments `from..to` of a run.
 #[derive(Serialize, Deserialize)]
@@ -48,58 +47,12 @@ pub struct Leg {
     pub path: PathBuf,
 }
 
-fn leg_name(from: u32, to: u32) -> String {
-    format!("{from:05}-{to:05}.json.gz")
-}
-
-/// The (from, to, path) of the run's leg files, in segment order, checked to follow each
-/// other from segment 0. From the file names alone, so that resuming a run does not depend
-/// on the digests inside (a [`DIGEST_VERSION`] bump strands the legs' analysis, not the run).
-pub fn leg_files(folder: &Path) -> Result<Vec<(u32, u32, PathBuf)>, AnalyzeError> {
-    let dir = folder.join(LEGS_DIR);
-    if !dir.exists() {
-        return Ok(Vec::new());
-    }
-    let mut legs: Vec<(u32, u32, PathBuf)> = Vec::new();
-    for e in std::fs::read_dir(&dir).map_err(|e| AnalyzeError::input(&dir, e.to_string()))? {
-        let path = e
-            .map_err(|e| AnalyzeError::input(&dir, e.to_string()))?
-            .path();
-        let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
-        let range = name.as_deref().and_then(|n| {
-            let (a, b) = n.strip_suffix(".json.gz")?.split_once('-')?;
-            Some((a.parse().ok()?, b.parse().ok()?))
-        });
-        match range {
-            Some((from, to)) => legs.push((from, to, path)),
-            None => {
-                return Err(AnalyzeError::input(
-                    &path,
-                    "not a leg (legs/<from>-<to>.json.gz)".into(),
-                ))
-            }
-        }
-    }
-    legs.sort_by_key(|l| l.0);
-    let mut end = 0;
-    for (from, to, path) in &legs {
-        if *from != end || to <= from {
-            return Err(AnalyzeError::input(
-                path,
-                format!("leg covers segments {from}..{to} but the legs before it end at {end}"),
-            ));
-        }
-        end = *to;
-    }
-    Ok(legs)
-}
-
 /// The run's legs in segment order, each checked to be what its file name says and of this
 /// [`DIGEST_VERSION`].
 pub fn read_legs(folder: &Path) -> Result<Vec<Leg>, AnalyzeError> {
     let mut legs = Vec::new();
     for (from, to, path) in leg_files(folder)? {
-        let mut leg: Leg = super::digest::read_gz_json(&path)?;
+        let mut leg: Leg = crate::digest::read_gz_json(&path)?;
         if leg.version != DIGEST_VERSION {
             return Err(AnalyzeError::input(
                 &path,
@@ -126,11 +79,6 @@ pub fn read_legs(folder: &Path) -> Result<Vec<Leg>, AnalyzeError> {
     Ok(legs)
 }
 
-/// Segments `0..digested_segments` of the run are in its legs (0 without legs).
-pub fn digested_segments(folder: &Path) -> Result<u32, AnalyzeError> {
-    Ok(leg_files(folder)?.last().map_or(0, |l| l.1))
-}
-
 /// What [`park`] did with a run.
 #[derive(Debug, PartialEq)]
 pub enum Parked {
@@ -151,7 +99,7 @@ impl Drop for Scratch {
 
 /// Digests the segments of the unfinished run `folder` that its checkpoint vouches for and
 /// that no leg holds yet, writes them as a leg, then removes those segments. The caller makes
-/// sure no process runs the run meanwhile ([`crate::campaign::park_campaign`] holds its
+/// sure no process runs the run meanwhile ([`park_campaign`] holds its
 /// lock). The leg is written before anything is removed, and segments a leg holds are removed
 /// again on resume, so neither a crash nor a failed removal counts a row twice. Rate control
 /// only: a stress-controlled leg's realised rate would need the stress rows of all legs.
@@ -201,7 +149,7 @@ pub fn park(folder: &Path, opts: &AnalyzeOptions) -> Result<Parked, AnalyzeError
         path: PathBuf::new(),
     };
     let path = folder.join(LEGS_DIR).join(leg_name(from, to));
-    super::digest::write_gz_json(&path, &leg)?;
+    crate::digest::write_gz_json(&path, &leg)?;
     pairdrag_io::remove_segments_below(folder, to)
         .map_err(|e| AnalyzeError::input(folder, e.to_string()))?;
     Ok(Parked::Leg { from, to, samples })
@@ -232,7 +180,7 @@ fn digest_segments(
     let named = |e: AnalyzeError| {
         AnalyzeError::analysis(format!("segments {from}..{to}: {e}")).in_run(folder)
     };
-    let acc = super::run::analyze_run(&scratch.0, opts).map_err(named)?;
+    let acc = crate::run::analyze_run(&scratch.0, opts).map_err(named)?;
     let bond_rows = acc.bond_rows;
     let samples = acc.samples;
     let digest = if samples == 0 {
@@ -282,7 +230,7 @@ pub fn join(
     joined.weights.clear();
     // Table 1 from the joined per-sample sums: the whole run's values, batch means included
     if let Some(partial) = joined.partial.take() {
-        super::results::partial_scalars(&mut joined.scalars, &partial, &joined.meta, opts.blocks)?;
+        crate::results::partial_scalars(&mut joined.scalars, &partial, &joined.meta, opts.blocks)?;
     }
     joined.scalars.extend(summary);
     Ok(joined)
@@ -368,6 +316,45 @@ fn join_estimates(a: &Estimate, na: f64, b: &Estimate, nb: f64) -> Estimate {
     }
 }
 
+/// `pairdrag park`: every unfinished run of the campaign folder with a checkpoint gets its
+/// closed segments digested into a leg ([`park`]), so that run.json,
+/// checkpoint.bin and legs/ carry it to another machine. Each run is parked holding its run
+/// lock, so no runner can start it meanwhile; a run another process holds is reported, not
+/// parked. One run's failure does not stop the others: every run's outcome is returned.
+pub fn park_campaign(
+    campaign_dir: &Path,
+    opts: &AnalyzeOptions,
+) -> Result<ParkOutcomes, AnalyzeError> {
+    let path = campaign_dir.join(MANIFEST);
+    let manifest: Manifest =
+        pairdrag_io::read_json(&path).map_err(|e| AnalyzeError::input(&path, e.to_string()))?;
+    let mut outcomes = Vec::new();
+    for r in &manifest.runs {
+        let folder = campaign_dir.join(&r.folder);
+        if !folder.is_dir() || pairdrag_io::is_done(&folder) {
+            continue;
+        }
+        let lock = open_lock(campaign_dir, r.index)
+            .map_err(|e| AnalyzeError::input(&lock_path(campaign_dir, r.index), e.to_string()));
+        let outcome = lock.and_then(|f| match f.try_lock() {
+            Ok(()) => park(&folder, opts).map_err(|e| e.in_run(&folder)),
+            Err(std::fs::TryLockError::WouldBlock) => Err(AnalyzeError::input(
+                &folder,
+                "is running in another process; stop it before parking".into(),
+            )),
+            Err(std::fs::TryLockError::Error(e)) => Err(AnalyzeError::input(
+                &lock_path(campaign_dir, r.index),
+                e.to_string(),
+            )),
+        });
+        outcomes.push((r.id.clone(), outcome));
+    }
+    Ok(outcomes)
+}
+
+/// Each unfinished run's id and what parking it did.
+pub type ParkOutcomes = Vec<(String, Result<Parked, AnalyzeError>)>;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -384,27 +371,5 @@ mod tests {
         assert_eq!(j, e(0.25 * 2.0 + 0.75 * 5.0, None));
         assert!(per_frame("voronoi.coordination") && per_frame("string_order"));
         assert!(!per_frame("contact_coordination"));
-    }
-
-    #[test]
-    fn leg_files_follow_each_other_from_segment_zero() {
-        let tmp = tempfile::tempdir().unwrap();
-        let legs = tmp.path().join(LEGS_DIR);
-        std::fs::create_dir_all(&legs).unwrap();
-        assert_eq!(digested_segments(tmp.path()).unwrap(), 0);
-        std::fs::write(legs.join(leg_name(0, 7)), b"").unwrap();
-        std::fs::write(legs.join(leg_name(7, 12)), b"").unwrap();
-        assert_eq!(digested_segments(tmp.path()).unwrap(), 12);
-        // a gap (12..15 missing) is refused, naming the file
-        std::fs::write(legs.join(leg_name(15, 20)), b"").unwrap();
-        let e = digested_segments(tmp.path()).unwrap_err().to_string();
-        assert!(
-            e.contains("00015-00020.json.gz") && e.contains("end at 12"),
-            "{e}"
-        );
-        std::fs::remove_file(legs.join(leg_name(15, 20))).unwrap();
-        std::fs::write(legs.join("notes.txt"), b"").unwrap();
-        let e = digested_segments(tmp.path()).unwrap_err().to_string();
-        assert!(e.contains("not a leg"), "{e}");
     }
 }

@@ -15,8 +15,8 @@ use pairdrag_analysis::structure::{SqMap, SqPoint};
 use pairdrag_core::units::RELATIVE_VISCOSITY_FACTOR;
 use serde::{Deserialize, Serialize};
 
-use super::run::{ForceHistograms, Graph, GraphAcc, RunAccumulator};
-use super::{AnalyzeError, AnalyzeOptions};
+use crate::run::{ForceHistograms, Graph, GraphAcc, RunAccumulator};
+use crate::{AnalyzeError, AnalyzeOptions};
 
 /// A mean with its standard error (`None` when it cannot be estimated).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -609,7 +609,7 @@ pub fn run_scalars(
 pub fn partial_scalars(
     map: &mut BTreeMap<String, Estimate>,
     partial: &[PartialStress],
-    meta: &super::run::RunMeta,
+    meta: &crate::run::RunMeta,
     blocks: usize,
 ) -> Result<(), AnalyzeError> {
     let volume = meta.volume();
@@ -633,7 +633,7 @@ pub fn partial_scalars(
 }
 
 /// σxy/Pe and N1/Pe of each stress part over the production window (physics.md §7.3), with
-/// Pe = the run's [`super::run::RunMeta::pe`]. For a stress-controlled run these, and the
+/// Pe = the run's [`crate::run::RunMeta::pe`]. For a stress-controlled run these, and the
 /// flow-curve scalars, are time averages over the production window: `viscosity` =
 /// ⟨σxy⟩_t/⟨γ̇⟩_t, `relative_viscosity` = 1 + (3π/4)·that, `n1_over_pe`, `n2_over_pe`,
 /// `brownian_viscosity` likewise, and `shear_rate` = Δγ/Δt (batch-means errors; the delta

@@ -33,8 +33,8 @@ use pairdrag_core::laws::PairLaw;
 use serde::Serialize;
 use serde_json::Value;
 
-use crate::analyze::run::read_meta;
-use crate::analyze::AnalyzeError;
+use crate::run::read_meta;
+use crate::AnalyzeError;
 
 /// The allowed stiffness range of step 3 (kT/d²).
 pub const SPRING_K_RANGE: (f64, f64) = (3.0e4, 3.0e5);
@@ -343,7 +343,7 @@ fn read_points(
     dir: &Path,
     skipped: &mut Vec<String>,
 ) -> Result<(Vec<CalibrationPoint>, Vec<ModelConfig>), AnalyzeError> {
-    let path = dir.join(crate::analyze::ANALYSIS_FILE);
+    let path = dir.join(crate::ANALYSIS_FILE);
     let text = std::fs::read_to_string(&path).map_err(|e| {
         AnalyzeError::input(
             &path,
@@ -805,7 +805,7 @@ pub const FIGURE_FILE: &str = "calibration.png";
 
 /// γ̇τ_c and h* against Pe, one curve per (κ₀, p, k_c).
 fn figure(c: &Calibration, path: &Path) -> Result<(), AnalyzeError> {
-    use crate::analyze::figures::{curves_figure, Panel};
+    use crate::figures::{curves_figure, Panel};
     let mut gtc = Vec::new();
     let mut gap = Vec::new();
     for f in &c.settings {

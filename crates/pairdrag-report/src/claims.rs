@@ -17,7 +17,7 @@ use std::fmt::Write;
 use serde::Serialize;
 use serde_json::Value;
 
-use super::report::{table1_subset, PAPER_TABLE1};
+use crate::report::{table1_subset, PAPER_TABLE1};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum Verdict {

@@ -2,9 +2,10 @@
 
 use std::fmt::Write;
 
-use super::figures::Figure;
-use super::results::Estimate;
-use super::{Analysis, PointEntry};
+use crate::figures::Figure;
+use crate::labels::{num, pe_label};
+use crate::results::Estimate;
+use crate::{Analysis, PointEntry};
 
 /// The paper's Table 1 (physics.md §9.2 item 6): (Pe, class, N1/Pe, visco, x, y).
 pub const PAPER_TABLE1: [(f64, &str, f64, f64, f64, f64); 8] = [
@@ -25,31 +26,6 @@ pub fn table1_subset(pe: f64) -> &'static str {
         "high_force"
     } else {
         "contact"
-    }
-}
-
-/// The Pe cell of a grid point: the imposed Pe under rate control; under stress control the
-/// mean realised Pe and the imposed stress, e.g. `1234 (σxy = 10)`.
-pub fn pe_label(p: &PointEntry) -> String {
-    match p.shear_stress {
-        None => crate::spec::format_f64(p.pe),
-        Some(s) => format!("{} (σxy = {})", num(p.pe), crate::spec::format_f64(s)),
-    }
-}
-
-fn num(x: f64) -> String {
-    if x == 0.0 {
-        return "0".into();
-    }
-    let a = x.abs();
-    if !(1e-3..1e5).contains(&a) {
-        format!("{x:.3e}")
-    } else if a >= 100.0 {
-        format!("{x:.1}")
-    } else if a >= 1.0 {
-        format!("{x:.3}")
-    } else {
-        format!("{x:.4}")
     }
 }
 
@@ -81,7 +57,7 @@ fn sorted_points(a: &Analysis) -> Vec<&PointEntry> {
 pub fn render(a: &Analysis, figures: &[Figure]) -> String {
     let mut s = String::new();
     let points = sorted_points(a);
-    let f = crate::spec::format_f64;
+    let f = pairdrag_io::format_f64;
     let _ = writeln!(
         s,
         "# pairdrag analysis{}\n",

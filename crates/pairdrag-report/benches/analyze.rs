@@ -10,7 +10,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use pairdrag_campaign::analyze::{analyze, AnalyzeOptions};
+use pairdrag_report::{analyze, AnalyzeOptions};
 
 fn run_folders(dir: &Path) -> Vec<PathBuf> {
     let mut out = Vec::new();

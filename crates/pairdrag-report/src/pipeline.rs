@@ -1,133 +1,20 @@
-//! `pairdrag analyze DIR`: the paper's measurements from a run folder or a campaign folder
-//! (physics.md §7.4, §8), written as `analysis.json`, `report.md` and PNG figures.
-//!
-//! Runs are streamed one sample at a time ([`run::analyze_run`]); the replicas of a grid point
-//! are merged (histograms, S(q) maps, cluster statistics) and their scalars averaged with the
-//! standard error of the replica mean. Grid points are processed in parallel, each holding one
-//! run's accumulators at a time, so memory does not grow with the campaign.
-
-pub mod claims;
-pub mod digest;
-pub mod figures;
-pub mod legs;
-pub mod report;
-pub mod results;
-pub mod run;
+//! The analysis of a folder: discover its runs, analyse each grid point's replicas (in
+//! parallel), merge them, then write analysis.json, the figures, report.md and (with claims)
+//! claims.json.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
-use crate::campaign::Manifest;
-use digest::RunDigest;
-use results::{aggregate, results_of, Estimate, Mergeable, Results};
-
-/// Settings of the analysis. Defaults are the choices documented in ARCHITECTURE.md.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct AnalyzeOptions {
-    /// |f_lub| threshold (kT/d) of Table 1's high-force subset (the paper's Pe = 100 rows):
-    /// 2×10³ kT/d as in the paper (physics.md §7.4).
-    pub high_force: f64,
-    /// The followed force clusters of the deformation tensor are bonds with |f_lub| above this
-    /// quantile of the run's |f_lub| distribution. Quantiles, not absolute forces, because
-    /// forces grow ~50-fold from Pe = 100 to 1000 and one absolute threshold selects everyone
-    /// or no one.
-    pub high_force_quantile: f64,
-    /// High-force particles (partial S(q), local-φ histogram): this fraction of the particles
-    /// of each frame, those with the largest maximum bond |f_lub|.
-    pub high_force_particle_fraction: f64,
-    /// Gap threshold (d) of the gap cluster graph h < h_thr (physics.md §8.4).
-    pub gap_threshold: f64,
-    /// Thresholds of the force-cluster graphs (physics.md §8.4), as quantiles of |f_lub|.
-    pub cluster_quantiles: Vec<f64>,
-    /// Strain window at the end of each run for the per-particle stress history (Fig. 3).
-    pub history_window: f64,
-    /// Particles followed in the stress history (the most compressed at the window start).
-    pub tracked_particles: usize,
-    /// Longest frame interval (strain) over which cluster deformation is measured.
-    pub deformation_window_max: f64,
-    /// Largest |q| of the S(q) map, 1/d.
-    pub q_max: f64,
-    /// Largest |q| searched by the string order parameter, 1/d.
-    pub q_ring: f64,
-    /// The single-exponential tail fit starts at this quantile of |f|.
-    pub tail_quantile: f64,
-    /// Voronoi faces at or below this area (d²) do not make neighbours (physics.md §8.1).
-    pub min_face_area: f64,
-    /// Blocks for batch-means errors of per-sample series.
-    pub blocks: usize,
-}
-
-impl Default for AnalyzeOptions {
-    fn default() -> Self {
-        let two_pi = 2.0 * std::f64::consts::PI;
-        AnalyzeOptions {
-            high_force: 2.0e3,
-            high_force_quantile: 0.95,
-            high_force_particle_fraction: 0.05,
-            gap_threshold: 0.05,
-            cluster_quantiles: vec![0.9, 0.95, 0.99],
-            history_window: 2.0,
-            tracked_particles: 3,
-            deformation_window_max: 0.05,
-            q_max: 1.5 * two_pi,
-            q_ring: 1.25 * two_pi,
-            tail_quantile: 0.9,
-            min_face_area: 1e-6,
-            blocks: 10,
-        }
-    }
-}
-
-#[derive(Debug, thiserror::Error)]
-pub enum AnalyzeError {
-    /// The folder or one of its files is missing or unreadable (exit code 2).
-    #[error("{path}: {message}")]
-    Input { path: PathBuf, message: String },
-    /// A measurement failed (exit code 1).
-    #[error("{}{message}", run.as_ref().map(|r| format!("run {}: ", r.display())).unwrap_or_default())]
-    Analysis {
-        run: Option<PathBuf>,
-        message: String,
-    },
-}
-
-impl AnalyzeError {
-    pub fn input(path: &Path, message: String) -> Self {
-        AnalyzeError::Input {
-            path: path.to_path_buf(),
-            message,
-        }
-    }
-
-    pub fn analysis(e: impl std::fmt::Display) -> Self {
-        AnalyzeError::Analysis {
-            run: None,
-            message: e.to_string(),
-        }
-    }
-
-    /// Names the run an error happened in.
-    pub fn in_run(self, folder: &Path) -> Self {
-        match self {
-            AnalyzeError::Analysis { run: None, message } => AnalyzeError::Analysis {
-                run: Some(folder.to_path_buf()),
-                message,
-            },
-            other => other,
-        }
-    }
-
-    pub fn exit_code(&self) -> i32 {
-        match self {
-            AnalyzeError::Input { .. } => 2,
-            AnalyzeError::Analysis { .. } => 1,
-        }
-    }
-}
+use crate::analysis::{
+    Analysis, PointEntry, RunEntry, Skipped, ANALYSIS_FILE, CLAIMS_FILE, FIGURES_DIR, REPORT_FILE,
+};
+use crate::digest::RunDigest;
+use crate::results::{aggregate, results_of, Mergeable};
+use crate::{claims, digest, figures, legs, report, results, run, AnalyzeError, AnalyzeOptions};
+use pairdrag_io::campaign_folder::Manifest;
 
 /// One run to analyse.
 #[derive(Clone, Debug)]
@@ -137,75 +24,6 @@ struct RunRef {
     grid_point: Vec<(String, String)>,
     replica: u32,
 }
-
-/// Scalars and counts of one run.
-#[derive(Clone, Debug, Serialize)]
-pub struct RunEntry {
-    pub id: String,
-    pub folder: PathBuf,
-    pub replica: u32,
-    pub bond_rows: u64,
-    pub samples: u64,
-    pub frames: u64,
-    pub scalars: BTreeMap<String, Estimate>,
-    /// This run alone: fits, histograms, S(q) map, clusters, deformation, stress history.
-    pub results: Results,
-    /// Merged from the run's digest, not read from its Parquet files (absent when false).
-    #[serde(skip_serializing_if = "std::ops::Not::not")]
-    pub from_digest: bool,
-}
-
-/// A grid point: its replicas merged.
-#[derive(Clone, Debug, Serialize)]
-pub struct PointEntry {
-    pub grid_point: Vec<(String, String)>,
-    pub phi: f64,
-    /// The imposed Pe; for a stress-controlled point the mean over its replicas of each run's
-    /// mean realised rate ⟨γ̇τ_a⟩ (production window).
-    pub pe: f64,
-    /// The imposed shear stress σxy (kT/d³) of a stress-controlled point (absent under rate
-    /// control).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub shear_stress: Option<f64>,
-    /// The runs carry the tangential lubrication modes (absent when false).
-    #[serde(skip_serializing_if = "std::ops::Not::not")]
-    pub shear_modes: bool,
-    pub n: usize,
-    pub replicas: usize,
-    pub runs: Vec<String>,
-    pub results: Results,
-}
-
-#[derive(Clone, Debug, Serialize)]
-pub struct Skipped {
-    pub id: String,
-    pub reason: String,
-}
-
-/// `analysis.json`.
-#[derive(Clone, Debug, Serialize)]
-pub struct Analysis {
-    pub source: PathBuf,
-    pub campaign: Option<String>,
-    pub options: AnalyzeOptions,
-    /// Bond rows of every analysed run (for a run merged from its digest, as counted when the
-    /// digest was written).
-    pub bond_rows: u64,
-    pub wall_seconds: f64,
-    /// Rows read from Parquet files in this analysis per wall second (digests left out).
-    pub bond_rows_per_second: f64,
-    pub points: Vec<PointEntry>,
-    pub runs: Vec<RunEntry>,
-    /// Unfinished runs (no DONE).
-    pub skipped: Vec<Skipped>,
-    /// Runs whose analysis failed (the others are still analysed; the command exits 1).
-    pub failed: Vec<Skipped>,
-}
-
-pub const ANALYSIS_FILE: &str = "analysis.json";
-pub const REPORT_FILE: &str = "report.md";
-pub const CLAIMS_FILE: &str = "claims.json";
-pub const FIGURES_DIR: &str = "figures";
 
 /// The runs of a campaign folder (from manifest.json) or of a single run folder (run.json).
 fn discover(dir: &Path) -> Result<(Option<String>, Vec<RunRef>), AnalyzeError> {
@@ -231,11 +49,11 @@ fn discover(dir: &Path) -> Result<(Option<String>, Vec<RunRef>), AnalyzeError> {
     if dir.join("run.json").exists() {
         let meta = run::read_meta(dir)?;
         let flow = match meta.shear_stress {
-            None => ("flow.pe".into(), crate::spec::format_f64(meta.pe)),
-            Some(s) => ("flow.shear_stress".into(), crate::spec::format_f64(s)),
+            None => ("flow.pe".into(), pairdrag_io::format_f64(meta.pe)),
+            Some(s) => ("flow.shear_stress".into(), pairdrag_io::format_f64(s)),
         };
         let grid_point = vec![
-            ("system.phi".into(), crate::spec::format_f64(meta.phi)),
+            ("system.phi".into(), pairdrag_io::format_f64(meta.phi)),
             flow,
             ("system.n".into(), meta.n.to_string()),
         ];

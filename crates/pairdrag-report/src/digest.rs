@@ -21,9 +21,9 @@ use flate2::read::GzDecoder;
 use flate2::write::GzEncoder;
 use serde::{Deserialize, Serialize};
 
-use super::results::{run_scalars, Estimate, Mergeable};
-use super::run::{RunAccumulator, RunMeta};
-use super::{AnalyzeError, AnalyzeOptions};
+use crate::results::{run_scalars, Estimate, Mergeable};
+use crate::run::{RunAccumulator, RunMeta};
+use crate::{AnalyzeError, AnalyzeOptions};
 
 /// File name of a run's digest inside its run folder.
 pub const DIGEST_FILE: &str = "digest.json.gz";

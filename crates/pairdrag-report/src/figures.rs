@@ -9,9 +9,9 @@ use plotters::coord::CoordTranslate;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
 
-use super::{Analysis, AnalyzeError, PointEntry};
+use crate::{Analysis, AnalyzeError, PointEntry};
 
-const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 const FAMILY: &str = "sans-serif";
 
 /// One written figure: its file name inside `figures/` and a caption for the report.
@@ -66,7 +66,7 @@ fn tick(v: &f64) -> String {
 /// File-name tag of a grid point, e.g. `phi0.54_pe1000_n200`, or `phi0.54_stress10_n200`
 /// under stress control (the imposed σxy, not the realised Pe).
 pub fn point_tag(p: &PointEntry) -> String {
-    let f = crate::spec::format_f64;
+    let f = pairdrag_io::format_f64;
     match p.shear_stress {
         None => format!("phi{}_pe{}_n{}", f(p.phi), f(p.pe), p.n),
         Some(s) => format!("phi{}_stress{}_n{}", f(p.phi), f(s), p.n),
@@ -172,7 +172,7 @@ fn flow_curve(a: &Analysis, dir: &Path) -> Result<Figure, AnalyzeError> {
     let panels = root.split_evenly((1, 3));
     let mut curves: Vec<(String, Vec<&PointEntry>)> = Vec::new();
     for p in &a.points {
-        let label = format!("φ = {}, N = {}", crate::spec::format_f64(p.phi), p.n);
+        let label = format!("φ = {}, N = {}", pairdrag_io::format_f64(p.phi), p.n);
         match curves.iter_mut().find(|c| c.0 == label) {
             Some(c) => c.1.push(p),
             None => curves.push((label, vec![p])),
@@ -276,7 +276,7 @@ fn forces(p: &PointEntry, k: usize, path: &Path) -> Result<Figure, AnalyzeError>
     );
     let mut chart = ChartBuilder::on(&root)
         .caption(
-            format!("P(|f|), Pe = {}, N = {}", super::report::pe_label(p), p.n),
+            format!("P(|f|), Pe = {}, N = {}", crate::labels::pe_label(p), p.n),
             (FAMILY, 22),
         )
         .margin(12)
@@ -333,7 +333,7 @@ fn forces(p: &PointEntry, k: usize, path: &Path) -> Result<Figure, AnalyzeError>
         file: file_name(path),
         caption: format!(
             "Force distributions (Fig. 2 analogue), Pe = {}, N = {}: points are data (circles all bonds, triangles coats in contact), lines the two-exponential fits.",
-            super::report::pe_label(p),
+            crate::labels::pe_label(p),
             p.n
         ),
         point: Some(k),
@@ -363,7 +363,7 @@ fn stress_history(p: &PointEntry, k: usize, path: &Path) -> Result<Option<Figure
         .caption(
             format!(
                 "Per-particle stress eigenvalues, Pe = {}, N = {}",
-                super::report::pe_label(p),
+                crate::labels::pe_label(p),
                 p.n
             ),
             (FAMILY, 22),
@@ -396,7 +396,7 @@ fn stress_history(p: &PointEntry, k: usize, path: &Path) -> Result<Option<Figure
         file: file_name(path),
         caption: format!(
             "Stress history (Fig. 3 analogue), Pe = {}, N = {}: the most compressed particles at the window start.",
-            super::report::pe_label(p),
+            crate::labels::pe_label(p),
             p.n
         ),
         point: Some(k),
@@ -436,7 +436,7 @@ fn sq_map(p: &PointEntry, k: usize, path: &Path) -> Result<Option<Figure>, Analy
         .caption(
             format!(
                 "S(q_x, q_y), Pe = {}, N = {} (log colour)",
-                super::report::pe_label(p),
+                crate::labels::pe_label(p),
                 p.n
             ),
             (FAMILY, 20),
@@ -475,7 +475,7 @@ fn sq_map(p: &PointEntry, k: usize, path: &Path) -> Result<Option<Figure>, Analy
         file: file_name(path),
         caption: format!(
             "S(q) in the flow–gradient plane, Pe = {}, N = {} (white circle: |q| d = 2π).",
-            super::report::pe_label(p),
+            crate::labels::pe_label(p),
             p.n
         ),
         point: Some(k),
@@ -509,7 +509,7 @@ fn local_phi(p: &PointEntry, k: usize, path: &Path) -> Result<Option<Figure>, An
         .caption(
             format!(
                 "Local volume fraction, Pe = {}, N = {}",
-                super::report::pe_label(p),
+                crate::labels::pe_label(p),
                 p.n
             ),
             (FAMILY, 22),
@@ -546,7 +546,7 @@ fn local_phi(p: &PointEntry, k: usize, path: &Path) -> Result<Option<Figure>, An
         file: file_name(path),
         caption: format!(
             "Local volume fraction from the Voronoi cells, Pe = {}, N = {}.",
-            super::report::pe_label(p),
+            crate::labels::pe_label(p),
             p.n
         ),
         point: Some(k),

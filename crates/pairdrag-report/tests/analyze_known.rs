@@ -18,14 +18,14 @@ use std::collections::HashMap;
 use std::f64::consts::{FRAC_1_SQRT_2, PI, SQRT_2};
 use std::path::{Path, PathBuf};
 
-use pairdrag_campaign::analyze::run::PHI_BIN;
-use pairdrag_campaign::analyze::{analyze, Analysis, AnalyzeError, AnalyzeOptions};
-use pairdrag_campaign::campaign::{Manifest, ManifestEntry, RunState};
 use pairdrag_core::rng::SplitMix64;
 use pairdrag_core::{
     Bond, BondClass, Frame, LeesEdwardsBox, RunConfig, Sample, StressParts, StressTensor,
 };
+use pairdrag_io::campaign_folder::{Manifest, ManifestEntry, RunState};
 use pairdrag_io::{Compression, RunWriters, WriterOptions};
+use pairdrag_report::run::PHI_BIN;
+use pairdrag_report::{analyze, Analysis, AnalyzeError, AnalyzeOptions};
 
 /// Conventional cells per side.
 const CELLS: i64 = 3;
@@ -1489,10 +1489,7 @@ fn stress_controlled_run_uses_the_mean_realised_rate() {
     assert_eq!(
         p.grid_point,
         [
-            (
-                "system.phi".to_string(),
-                pairdrag_campaign::spec::format_f64(phi_fcc())
-            ),
+            ("system.phi".to_string(), pairdrag_io::format_f64(phi_fcc())),
             ("flow.shear_stress".to_string(), "50".to_string()),
             ("system.n".to_string(), N.to_string()),
         ]

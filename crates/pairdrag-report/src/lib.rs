@@ -1,0 +1,34 @@
+//! # pairdrag-report
+//!
+//! Results of many runs. `pairdrag analyze DIR`: the paper's measurements from a run folder or a campaign folder
+//! (physics.md §7.4, §8), written as `analysis.json`, `report.md` and PNG figures.
+//!
+//! Runs are streamed one sample at a time ([`run::analyze_run`]); the replicas of a grid point
+//! are merged (histograms, S(q) maps, cluster statistics) and their scalars averaged with the
+//! standard error of the replica mean. Grid points are processed in parallel, each holding one
+//! run's accumulators at a time, so memory does not grow with the campaign.
+//!
+//! The crate reads run folders (Parquet files, or the digests of reduced and parked runs) and
+//! never drives a run: [`pipeline`] orchestrates, [`run`] accumulates one run, [`results`]
+//! holds the merged measurements, [`digest`] and [`legs`] store them for runs whose Parquet
+//! files are gone, [`figures`] and [`report`] render, [`claims`] sets the paper's claims beside
+//! ours, and [`calibrate`] fits the coat spring from analysed calibration campaigns.
+
+pub mod analysis;
+pub mod calibrate;
+pub mod claims;
+pub mod digest;
+pub mod error;
+pub mod figures;
+pub mod labels;
+pub mod legs;
+pub mod options;
+pub mod pipeline;
+pub mod report;
+pub mod results;
+pub mod run;
+
+pub use analysis::{Analysis, PointEntry, RunEntry, ANALYSIS_FILE, CLAIMS_FILE, FIGURES_DIR};
+pub use error::AnalyzeError;
+pub use options::AnalyzeOptions;
+pub use pipeline::{analyze, analyze_with, ReportOptions};

@@ -13,8 +13,10 @@ number (a restructuring, a dependency bump).
                 (REPORT_ONLY=1 scripts/reproduce-melrose.sh on a copy of the inputs in
                 results/reports/melrose2000, or in $REPORT_SOURCE).
 
-`diff` compares every file of the two folders byte for byte, except what records when and
-with what a file was made: in JSON (also gzipped) the keys in VOLATILE_KEYS are dropped, in
+`diff` compares every file of the two folders byte for byte, except what records when, where
+and with what a file was made: the capture folder's own path is masked everywhere, and so is
+the analysis's wall time in report.md; in JSON (also gzipped) the keys in VOLATILE_KEYS are
+dropped, in
 Parquet the footer's key-value metadata is compared after the same filter on its JSON values
 and the data are compared as decoded tables. A finished run has no checkpoint or segments
 left; should one be there, it is skipped. Everything else (Markdown, PNG, CSV, DONE) must be
@@ -24,6 +26,7 @@ Needs pyarrow.
 import gzip
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -49,6 +52,9 @@ VOLATILE_KEYS = {
     "stage_seconds",
     "seconds",
     "from_digest",
+    "peak_rss_mb",
+    "wall_seconds_per_strain",
+    "start_unix_seconds",
 }
 
 
@@ -159,18 +165,29 @@ def same_parquet(a, b):
     return None
 
 
-def compare(a, b):
+# The analysis's own wall time in report.md ("analysed in 7.6 s (1.92e5 rows/s)").
+TIMING = re.compile(rb"analysed in [0-9.]+ s \([0-9.e+-]+ rows/s\)")
+
+
+def text_of(path, root):
+    """The file's bytes with the capture folder's path and the analysis's timing masked."""
+    raw = path.read_bytes()
+    if path.name.endswith(".gz"):
+        raw = gzip.decompress(raw)
+    raw = raw.replace(str(root).encode(), b"<capture>")
+    return TIMING.sub(b"analysed in <time>", raw)
+
+
+def compare(a, b, ra, rb):
     name = a.name
     if name.endswith(".parquet"):
         return same_parquet(a, b)
-    if name.endswith(".json") or name.endswith(".json.gz"):
-        ra, rb = a.read_bytes(), b.read_bytes()
-        if name.endswith(".gz"):
-            ra, rb = gzip.decompress(ra), gzip.decompress(rb)
-        return None if json_of(ra) == json_of(rb) else "JSON differs"
     if name == "checkpoint.bin" or name.endswith(".seg"):
         return None  # only in unfinished runs; a finished capture has none
-    return None if a.read_bytes() == b.read_bytes() else "bytes differ"
+    ta, tb = text_of(a, ra), text_of(b, rb)
+    if name.endswith(".json") or name.endswith(".json.gz"):
+        return None if json_of(ta) == json_of(tb) else "JSON differs"
+    return None if ta == tb else "bytes differ"
 
 
 def diff(da, db):
@@ -180,7 +197,7 @@ def diff(da, db):
     bad = [f"only in {da}: {p}" for p in sorted(fa - fb)]
     bad += [f"only in {db}: {p}" for p in sorted(fb - fa)]
     for p in sorted(fa & fb):
-        why = compare(da / p, db / p)
+        why = compare(da / p, db / p, da.resolve(), db.resolve())
         if why:
             bad.append(f"{p}: {why}")
     for line in bad:

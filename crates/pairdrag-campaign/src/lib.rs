@@ -7,6 +7,7 @@
 //! is the report crate's.
 
 pub mod campaign;
+pub mod cost;
 pub mod progress;
 pub mod run;
 pub mod select;

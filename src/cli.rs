@@ -151,7 +151,7 @@ pub struct SlurmArgs {
     /// Results root used by the tasks.
     #[arg(long, default_value = "results")]
     pub results: PathBuf,
-    /// Runs at once inside each task.
+    /// Runs at once inside each array element.
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
     #[arg(long, default_value_t = 1)]

@@ -327,7 +327,7 @@ fn analyze_refuses_what_is_not_a_run_or_campaign() {
     assert!(text(&o).contains("--high-force"), "{}", text(&o));
 }
 
-/// Issue 5 end to end: a bidisperse 1:1.4 suspension with shear modes, rate-controlled and
+/// The model extensions end to end: a bidisperse 1:1.4 suspension with shear modes, rate-controlled and
 /// stress-controlled, through `campaign` and `analyze`. The radical tessellation of the
 /// unequal spheres tiles the box, so Σv_i/ΣV_i is the box φ; the stress-controlled point is
 /// labelled by its stress and carries its realised mean rate as Pe.

@@ -615,7 +615,7 @@ fn slurm_script_runs_one_shard_per_array_task() {
     assert!(!s.contains("--only"), "no selection, no --only: {s}");
     // Slurm opens the log file before the script runs: its folder must exist already
     assert!(results.join("tiny").join("slurm").is_dir());
-    // TINY has 4 runs: a fifth task would have none
+    // TINY has 4 runs: a fifth array element would have none
     let o = run(&["slurm", file.to_str().unwrap(), "--tasks", "5"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(
@@ -626,8 +626,8 @@ fn slurm_script_runs_one_shard_per_array_task() {
 }
 
 /// `slurm --only`: the tasks split the selected runs between them by position and pass the
-/// terms on. Replica 1 of TINY is runs 1 and 3 (both odd), so by index task 1 of 2 would get
-/// both and task 0 none; by position each task gets one. The script's tasks 1 and 0 are run
+/// terms on. Replica 1 of TINY is runs 1 and 3 (both odd), so by index element 1 of 2 would get
+/// both and element 0 none; by position each element gets one. The script's elements 1 and 0 are run
 /// here with bash (its binary is this pairdrag). More tasks than selected runs are refused
 /// before anything is written.
 #[test]
@@ -680,9 +680,9 @@ fn slurm_only_splits_the_selected_runs_between_the_tasks() {
         "pe=300/n=64/rep=0",
         "pe=1000/n=64/rep=0",
     ] {
-        assert!(!tiny.join(other).exists(), "{other} is not task 1's");
+        assert!(!tiny.join(other).exists(), "{other} is not element 1's");
     }
-    // task 0 takes the other selected run: together the tasks cover the selection once
+    // element 0 takes the other selected run: together the elements cover the selection once
     let o = Command::new("bash")
         .arg(&path)
         .env("SLURM_ARRAY_TASK_ID", "0")

@@ -1,4 +1,4 @@
-//! End-to-end tests of the `pairdrag` binary: a tiny run writes every file of design.md §5,
+//! End-to-end tests of the `pairdrag` binary: a tiny run writes every file of docs/outputs.md,
 //! and bad input exits with code 2 and a message naming the key or path, leaving nothing.
 
 mod common;

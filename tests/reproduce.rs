@@ -1,5 +1,5 @@
-//! Regression check of the paper reproduction (issue 6), ignored by default (about 20 minutes
-//! on 2 cores, release build; 18 min measured in session 8):
+//! Regression check of the paper reproduction, ignored by default (about 20 minutes on 2
+//! cores, release build; 18 min measured on 2026-12-15):
 //!
 //! ```text
 //! cargo test --release --test reproduce -- --ignored --nocapture
@@ -14,9 +14,9 @@
 //!
 //! Each side's standard error is the larger of two estimates of the error of its replica mean
 //! (see [`standard_error`]): the replicas' spread, which three runs can make far too small
-//! (session 7: three Pe 1000 replicas agreed to ±0.30 while each run's own batch-means error
-//! was 1–2), and the runs' mean batch-means error over √n, which short windows make too small
-//! (session 5). Decided, and written into ARCHITECTURE.md, before the check's next run.
+//! (on 2026-12-15 three Pe 1000 replicas agreed to ±0.30 while each run's own batch-means error
+//! was 1–2), and the runs' mean batch-means error over √n, which short windows make too small.
+//! Decided before the check's next run.
 
 use std::path::Path;
 use std::process::Command;

@@ -67,7 +67,7 @@ STARTED=0
 dump_logs() {
     local f
     for f in "$STATE"/slurmctld.log "$STATE"/slurmd.log "$MUNGE_DIR"/munged.log \
-             "$STATE"/slurmout/slurmtest/slurm/task-*.out; do
+             "$STATE"/slurmout/slurmtest/slurm/shard-*.out; do
         [[ -f $f ]] || continue
         echo "----- last lines of $f" >&2
         tail -n 25 "$f" >&2 || true
@@ -259,8 +259,8 @@ local_files=$(list_parquet "$LOCAL/slurmtest")
 log "resubmitting $JOB (every run is DONE: nothing to do)"
 submit_and_wait "$JOB"
 for k in 0 1; do
-    grep -q '0 runs finished, 1 already done, 0 failed' "$logdir/task-$k.out" ||
-        die "task $k of the resubmitted job did not report its run as already done"
+    grep -q '0 runs finished, 1 already done, 0 failed' "$logdir/shard-$k.out" ||
+        die "array element $k of the resubmitted job did not report its run as already done"
 done
 while IFS= read -r f; do
     cmp "$LOCAL/slurmtest/$f" "$SLURMOUT/slurmtest/$f" || die "$f changed on resubmission"
@@ -286,8 +286,8 @@ grep -q "\-\-only 'rep=1'" "$JOB2" || die "$JOB2 does not pass --only 'rep=1' to
 logdir2=$(task_log_dir "$JOB2")
 submit_and_wait "$JOB2"
 for k in 0 1; do
-    grep -q '1 runs finished, 0 already done, 0 failed' "$logdir2/task-$k.out" ||
-        die "task $k of the --only job did not run exactly one run"
+    grep -q '1 runs finished, 0 already done, 0 failed' "$logdir2/shard-$k.out" ||
+        die "array element $k of the --only job did not run exactly one run"
 done
 same_parquet slurmonly 6
 if list_parquet "$SLURMOUT/slurmonly" | grep -q 'rep=0'; then
@@ -297,7 +297,7 @@ status2=$("$BIN" status "$SLURMOUT/slurmonly") || { echo "$status2" >&2; die "pa
 echo "$status2"
 grep -q '^slurmonly: 4 runs: 2 done, 0 running, 0 interrupted, 0 failed, 2 pending' <<<"$status2" ||
     die "pairdrag status does not report 2 done and 2 pending under --only"
-log "--only rep=1: one selected run per task, replica 0 untouched"
+log "--only rep=1: one selected run per array element, replica 0 untouched"
 
 log "total $((SECONDS - T0)) s"
 echo "slurm local-cluster test: PASS"

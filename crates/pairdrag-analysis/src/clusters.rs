@@ -1,5 +1,5 @@
 //! Clusters of a threshold graph, their gyration tensors and the scaling of the gyration
-//! eigenvalues with cluster size (physics.md §8.4).
+//! eigenvalues with cluster size (docs/model.md §8.4).
 
 use pairdrag_core::LeesEdwardsBox;
 
@@ -12,16 +12,16 @@ pub struct Cluster {
     /// Particle indices, ascending.
     pub members: Vec<u32>,
     /// Unwrapped position of each member (same order) relative to the first member, accumulated
-    /// from the edge vectors along a BFS spanning tree (physics.md §8.4). For a percolating
+    /// from the edge vectors along a BFS spanning tree (docs/model.md §8.4). For a percolating
     /// cluster this is one of many inconsistent unwrappings.
     pub unwrapped: Vec<[f64; 3]>,
     /// The cluster wraps the periodic box: some loop of its edges closes with a nonzero lattice
-    /// shift (physics.md §8.3). Its unwrapping, gyration tensor and deformation are then
+    /// shift (docs/model.md §8.3). Its unwrapping, gyration tensor and deformation are then
     /// meaningless, so callers leave it out of those.
     pub wraps: bool,
 }
 
-/// Connected components with at least `min_size` particles of the graph `edges` (physics.md
+/// Connected components with at least `min_size` particles of the graph `edges` (docs/model.md
 /// §8.4). The caller selects the edges (|f_b| > f_thr, or h < h_thr); M = members.len().
 /// Each component is unwrapped by accumulating edge vectors along a BFS spanning tree from its
 /// lowest index (neighbours in edge order), so the result is deterministic. Sorted by size
@@ -80,7 +80,7 @@ pub fn clusters(
     Ok(out)
 }
 
-/// Gyration tensor G = (1/M) Σ_k δr_k δr_kᵀ with δr_k = r_k − r_cm (physics.md §8.4); its
+/// Gyration tensor G = (1/M) Σ_k δr_k δr_kᵀ with δr_k = r_k − r_cm (docs/model.md §8.4); its
 /// eigenvalues λ₁ ≥ λ₂ ≥ λ₃ (`Sym3::eigenvalues`) are squared principal lengths and
 /// tr G = R_g². The centre of mass is subtracted first (two passes) to avoid cancellation.
 pub fn gyration_tensor(points: &[[f64; 3]]) -> Result<Sym3, NetworkError> {
@@ -144,7 +144,7 @@ struct BinSums {
     lambda_sum: [f64; 3],
 }
 
-/// Bins clusters by size and averages their gyration eigenvalues (physics.md §8.4).
+/// Bins clusters by size and averages their gyration eigenvalues (docs/model.md §8.4).
 ///
 /// Bins are logarithmic with ratio 2^(1/2): bin k holds the sizes with 2^k ≤ M² < 2^(k+1)
 /// (integer arithmetic, so the bin edges are exact). Accumulate per sample, `merge` in a fixed

@@ -1,4 +1,4 @@
-//! The thickening criterion γ̇τ_c > 1 and the coat-spring calibration of physics.md §3.3.
+//! The thickening criterion γ̇τ_c > 1 and the coat-spring calibration of docs/model.md §3.3.
 //!
 //! * Per sample, the typical compression of the coats is the **median gap h\* of the contact
 //!   bonds** (coats touching, h < 2δ). The spring force F_c(h) is monotone in h, so h\* is also

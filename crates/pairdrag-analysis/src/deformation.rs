@@ -1,4 +1,4 @@
-//! Effective deformation tensor of a cluster over a short strain window (physics.md §8.5).
+//! Effective deformation tensor of a cluster over a short strain window (docs/model.md §8.5).
 
 use pairdrag_core::vec3::sub;
 use pairdrag_core::LeesEdwardsBox;
@@ -40,19 +40,19 @@ pub struct Deformation {
     /// W_xy = ½(A_xy − A_yx), the xy component of the antisymmetric part W = (A − Aᵀ)/2.
     /// Sign: a small counter-clockwise rotation by θ about +z has A_xy = −θ, A_yx = +θ, so the
     /// rotation angle about +z is −W_xy. Affine shear gives W_xy = +Δγ/2, i.e. a rotation by
-    /// −Δγ/2 about z, the solvent rotation Ω∞ = −(γ̇/2) e_z of physics.md §0.
+    /// −Δγ/2 about z, the solvent rotation Ω∞ = −(γ̇/2) e_z of docs/model.md §0.
     pub rotation_xy: f64,
     /// max_i |eig_i E| / (Δγ/2): 1 for affine motion, 0 for a rigid cluster.
     pub affine_ratio: f64,
 }
 
-/// The fit needs M ≥ 4 particles (physics.md §8.5).
+/// The fit needs M ≥ 4 particles (docs/model.md §8.5).
 const MIN_MEMBERS: usize = 4;
 /// Eigenvalues of Σ δr δrᵀ below this fraction of the largest are treated as zero in the
 /// pseudo-inverse (planar or linear clusters).
 const PINV_CUTOFF: f64 = 1e-10;
 
-/// Least-squares affine fit of a cluster's displacements (physics.md §8.5):
+/// Least-squares affine fit of a cluster's displacements (docs/model.md §8.5):
 ///
 /// A = [Σ_k (Δr_k − Δr_cm) δr_kᵀ] [Σ_k δr_k δr_kᵀ]⁺,  δr_k = r_k − r_cm at t₀,
 ///
@@ -155,7 +155,7 @@ fn mean(points: &[[f64; 3]]) -> [f64; 3] {
 }
 
 /// Displacements over a short window of the cluster members, from wrapped (Eulerian) frames,
-/// consistent with the cluster's unwrapped `reference` geometry at t₀ (physics.md §8.5).
+/// consistent with the cluster's unwrapped `reference` geometry at t₀ (docs/model.md §8.5).
 ///
 /// A wrapped position at time t is the continuous trajectory minus a lattice vector of the
 /// lattice at t: an image above (y + Ly) moves with the affine flow, so its x shift grows with

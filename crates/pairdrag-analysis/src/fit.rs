@@ -1,4 +1,4 @@
-//! Force distributions and their maximum-likelihood exponential fits (physics.md §8.2).
+//! Force distributions and their maximum-likelihood exponential fits (docs/model.md §8.2).
 //!
 //! Bond-force files are large, so forces are streamed into fixed-width [`Histogram`]s and the
 //! histograms are fitted by **binned** maximum likelihood: a multinomial likelihood with the exact
@@ -163,7 +163,7 @@ pub struct ExpFit {
     pub aic: f64,
 }
 
-/// Two-exponential fit of the force density on [f_min, ∞) (physics.md §8.2):
+/// Two-exponential fit of the force density on [f_min, ∞) (docs/model.md §8.2):
 /// p(f) = w/f₁ e^(−(f−f_min)/f₁) + (1−w)/f₂ e^(−(f−f_min)/f₂), f₂ ≥ f₁,
 /// equivalently P(f) = A₁ e^(−f/f₁) + A₂ e^(−f/f₂) with A₁ = (w/f₁) e^(f_min/f₁) and
 /// A₂ = ((1−w)/f₂) e^(f_min/f₂) (these overflow to ∞ for f_min/f₁ ≳ 700; the w, f form is
@@ -238,7 +238,7 @@ fn ln_first_bin(lambda: f64) -> f64 {
     (-(-lambda).exp_m1()).ln()
 }
 
-/// Single exponential on f ≥ f_cut (the tail fit of physics.md §8.2), by binned MLE.
+/// Single exponential on f ≥ f_cut (the tail fit of docs/model.md §8.2), by binned MLE.
 ///
 /// f_cut is rounded to the nearest bin edge. With mean bin index m̄ = Σ n_j j / N above the cut,
 /// the geometric MLE is e^(−λ) = m̄/(1 + m̄), so λ = ln(1 + 1/m̄) and s = h/λ. The Fisher

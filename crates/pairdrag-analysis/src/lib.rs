@@ -1,6 +1,6 @@
 //! # pairdrag-analysis
 //!
-//! Pure functions over pairdrag samples (bonds, frames): the measurements of physics.md §7.4
+//! Pure functions over pairdrag samples (bonds, frames): the measurements of docs/model.md §7.4
 //! and §8, and the thickening criterion γ̇τ_c of §3.3. No file I/O here: `pairdrag-campaign::analyze` reads the Parquet files and feeds these.
 
 pub mod clusters;

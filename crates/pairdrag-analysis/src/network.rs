@@ -1,4 +1,4 @@
-//! Contact network: contact fraction, contact coordination and percolation (physics.md §8.3).
+//! Contact network: contact fraction, contact coordination and percolation (docs/model.md §8.3).
 //!
 //! Graph algorithms here work on image-resolved [`Edge`]s (bond vectors), so a cluster can be
 //! unwrapped by accumulating vectors along a spanning tree without looking at positions.
@@ -33,7 +33,7 @@ pub enum NetworkError {
 }
 
 /// An image-resolved edge of a particle graph: `vector` = r_j − r_i as the minimum-image
-/// separation at the sample time, i.e. the bond vector from i to j (physics.md §0).
+/// separation at the sample time, i.e. the bond vector from i to j (docs/model.md §0).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Edge {
     pub i: u32,
@@ -68,7 +68,7 @@ impl Edge {
     }
 }
 
-/// Contact-network counts of one sample (physics.md §8.3).
+/// Contact-network counts of one sample (docs/model.md §8.3).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct ContactStats {
     pub bonds: u64,
@@ -79,7 +79,7 @@ pub struct ContactStats {
     pub contact_coordination: f64,
 }
 
-/// Contact statistics (physics.md §8.3): a bond is a contact when its coats touch, h < 2δ
+/// Contact statistics (docs/model.md §8.3): a bond is a contact when its coats touch, h < 2δ
 /// (the `in_contact` flag set by the simulation). Contact fraction = N_contact / N_bonds
 /// (defined as 0 for an empty bond list); mean contact coordination Z_c = 2 N_contact / N,
 /// each contact counting for both of its particles.
@@ -113,7 +113,7 @@ pub fn contact_stats(bonds: &[Bond], n_particles: usize) -> Result<ContactStats,
     })
 }
 
-/// Percolation of a graph in the periodic (sheared) box (physics.md §8.3).
+/// Percolation of a graph in the periodic (sheared) box (docs/model.md §8.3).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Percolation {
     /// Some cluster wraps the periodic box (a loop with a nonzero lattice shift).
@@ -128,7 +128,7 @@ pub struct Percolation {
 }
 
 /// Percolation of the graph `edges` over `n_particles` particles in the box `bx` at the sample
-/// time (physics.md §8.3).
+/// time (docs/model.md §8.3).
 ///
 /// A breadth-first search (from the lowest unvisited index, neighbours in edge order) gives every
 /// particle an unwrapped position u relative to its component's root, accumulated along the
@@ -200,7 +200,7 @@ fn is_independent(basis: &[[i64; 3]], m: [i64; 3]) -> bool {
 const LATTICE_TOL: f64 = 1e-6;
 
 /// Integer coordinates (m₁, m₂, m₃) of a lattice vector Δ = m₁a₁ + m₂a₂ + m₃a₃ of the sheared
-/// image lattice a₁ = (Lx,0,0), a₂ = (offset, Ly, 0), a₃ = (0,0,Lz) (physics.md §6.5, §8.1):
+/// image lattice a₁ = (Lx,0,0), a₂ = (offset, Ly, 0), a₃ = (0,0,Lz) (docs/model.md §6.5, §8.1):
 /// m₂ = round(Δy/Ly), m₁ = round((Δx − m₂·offset)/Lx), m₃ = round(Δz/Lz). Errors when the
 /// residual exceeds 10⁻⁶ of a box length, i.e. Δ is not a lattice vector of this box.
 pub(crate) fn lattice_shift(bx: &LeesEdwardsBox, d: V3) -> Result<[i64; 3], NetworkError> {

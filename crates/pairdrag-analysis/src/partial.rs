@@ -1,4 +1,4 @@
-//! Partial stress and fabric over bond subsets: the seed's Table 1 (physics.md §7.4, §9.2 item 6).
+//! Partial stress and fabric over bond subsets: the seed's Table 1 (docs/model.md §7.4, §9.2 item 6).
 //!
 //! A subset S of the sampled bonds (the contact network, or the bonds with a large lubrication
 //! force) is split into "compression" and "extension" bonds. For each half the partial stress
@@ -37,7 +37,7 @@ pub enum PartialError {
     NotTheSameSubset,
 }
 
-/// Which bonds enter the partial sums (physics.md §7.4).
+/// Which bonds enter the partial sums (docs/model.md §7.4).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BondSubset {
@@ -59,7 +59,7 @@ impl BondSubset {
     }
 }
 
-/// How a subset is split into its compression and extension halves (physics.md §7.4).
+/// How a subset is split into its compression and extension halves (docs/model.md §7.4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Split {
@@ -67,7 +67,7 @@ pub enum Split {
     /// [ASSUMED] rule.
     LubricationClass,
     /// Net normal force f_total = f_lub + f_spring > 0 (repulsive) = compression, ≤ 0 =
-    /// extension: the alternative physics.md asks to report too.
+    /// extension: the alternative docs/model.md asks to report too.
     NetForceSign,
 }
 
@@ -224,7 +224,7 @@ pub fn ratio_of_means(x: &[f64], y: &[f64], blocks: usize) -> Result<MeanErr, Pa
     })
 }
 
-/// Principal axis of a fabric tensor (physics.md §7.4).
+/// Principal axis of a fabric tensor (docs/model.md §7.4).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct FabricAxis {
     /// F = Σ n nᵀ / (number of bonds), so its trace is 1.
@@ -330,7 +330,7 @@ impl PartialStress {
 
     /// Adds one sample's bonds. Each selected bond adds to its half: one to the count, its
     /// stored V·σ contributions `sxy` = −r f n_x n_y and `n1` = −r f (n_x² − n_y²) (f = f_total,
-    /// physics.md §7.1), −r f (n_y² − n_z²) with the centre distance r = a_i + a_j + gap
+    /// docs/model.md §7.1), −r f (n_y² − n_z²) with the centre distance r = a_i + a_j + gap
     /// ([`Self::with_radii`]; 1 + gap by default) to the N₂ sum, and n nᵀ to the fabric. A bond
     /// with a non-finite field, or without radii, is an error and the sample is not added.
     pub fn add_sample(&mut self, bonds: &[Bond]) -> Result<(), PartialError> {

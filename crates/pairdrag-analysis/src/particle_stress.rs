@@ -1,5 +1,5 @@
 //! Per-particle stress, its extreme eigenvalues and their history: the seed's Fig. 3
-//! (physics.md §8.6, §9.2 item 8).
+//! (docs/model.md §8.6, §9.2 item 8).
 
 use pairdrag_core::observe::Bond;
 
@@ -31,7 +31,7 @@ pub enum ParticleStressError {
     Radii(#[from] RadiiError),
 }
 
-/// Per-particle stresses S_i in kT (physics.md §8.6):
+/// Per-particle stresses S_i in kT (docs/model.md §8.6):
 ///
 ///   S_i = −Σ_{j∈bonds(i)} (r_i − r_j) ⊗ f_ij, symmetrised.
 ///
@@ -75,7 +75,7 @@ pub fn particle_stresses(
     Ok(s)
 }
 
-/// Local stresses S_i / V_i in kT/d³, with V_i the particle's (Voronoi) volume (physics.md §8.6).
+/// Local stresses S_i / V_i in kT/d³, with V_i the particle's (Voronoi) volume (docs/model.md §8.6).
 pub fn local_stresses(
     stresses: &[Sym3],
     volumes: &[f64],
@@ -123,7 +123,7 @@ pub struct StressExtremes {
 }
 
 /// The most compressive smallest eigenvalue and the most tensile largest eigenvalue over all
-/// particles, with the particles that hold them (physics.md §8.6).
+/// particles, with the particles that hold them (docs/model.md §8.6).
 pub fn extremes(stresses: &[Sym3]) -> Result<StressExtremes, ParticleStressError> {
     if stresses.is_empty() {
         return Err(ParticleStressError::Empty);
@@ -171,7 +171,7 @@ pub struct StressSample {
     pub extremes: StressExtremes,
 }
 
-/// History of per-particle stress eigenvalues for the Fig. 3 analogue (physics.md §8.6): the
+/// History of per-particle stress eigenvalues for the Fig. 3 analogue (docs/model.md §8.6): the
 /// same particles followed every Δγ ≈ 10⁻³, plus the system extremes.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StressHistory {

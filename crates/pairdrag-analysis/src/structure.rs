@@ -1,5 +1,5 @@
 //! Static structure factor on the Lees–Edwards lattice and a string order parameter
-//! (physics.md §8.7).
+//! (docs/model.md §8.7).
 //!
 //! At offset Δx the periodic images form the lattice a₁ = (Lx,0,0), a₂ = (Δx,Ly,0),
 //! a₃ = (0,0,Lz). exp(−i q·r) is the same for a point and all its images exactly when q·a_i ∈ 2πℤ,
@@ -102,7 +102,7 @@ fn plane_wavevectors(
 }
 
 /// Wavevectors in the flow–gradient plane (n₃ = 0, so q_z = 0) with 0 < |q| ≤ q_max:
-/// q_x = 2πn₁/Lx, q_y = 2π(n₂ − n₁Δx/Lx)/Ly (physics.md §8.7). Both q and −q are listed;
+/// q_x = 2πn₁/Lx, q_y = 2π(n₂ − n₁Δx/Lx)/Ly (docs/model.md §8.7). Both q and −q are listed;
 /// order: n₁ ascending, then n₂ ascending.
 pub fn flow_gradient_wavevectors(
     bx: &LeesEdwardsBox,
@@ -122,7 +122,7 @@ pub fn gradient_vorticity_wavevectors(
 }
 
 /// S(q) = (1/M) |Σ_k exp(−i q·r_k)|² = (1/M)[(Σ cos q·r_k)² + (Σ sin q·r_k)²] over the M points
-/// given (all particles, or a subset P for the partial S_P of physics.md §8.7), one value per
+/// given (all particles, or a subset P for the partial S_P of docs/model.md §8.7), one value per
 /// wavevector in order. For lattice-compatible q the points need not be wrapped (any image gives
 /// the same phase factor). Direct summation, parallel over q; each sum runs in point order, so
 /// the result does not depend on the thread count.
@@ -361,7 +361,7 @@ impl SqMap {
     }
 }
 
-/// String order parameter of the ordered flowing-string phase (physics.md §8.7; below Pe ≈ 200):
+/// String order parameter of the ordered flowing-string phase (docs/model.md §8.7; below Pe ≈ 200):
 /// ψ = max S(q)/N over the gradient–vorticity wavevectors (q_x = 0) with 0 < |q| ≤ q_ring.
 ///
 /// With q_x = 0, S(q) only sees the positions projected along the flow direction onto the (y, z)
@@ -457,7 +457,7 @@ mod tests {
         let a = [[5.0, 0.0, 0.0], [1.37, 6.0, 0.0], [0.0, 0.0, 4.0]];
         for wv in &fg {
             let [n1, n2, _] = wv.n.map(|c| c as f64);
-            // physics.md §8.7
+            // docs/model.md §8.7
             assert!((wv.q[0] - TAU * n1 / 5.0).abs() < 1e-14);
             assert!((wv.q[1] - TAU * (n2 / 6.0 - n1 * 1.37 / 30.0)).abs() < 1e-14);
             assert_eq!(wv.q[2], 0.0);

@@ -71,7 +71,7 @@ impl Sym3 {
     }
 
     /// Eigenvector of the largest eigenvalue, with the sign chosen so that y > 0 (x > 0 when
-    /// y = 0), the convention of the paper's Table 1 (physics.md §7.4).
+    /// y = 0), the convention of the paper's Table 1 (docs/model.md §7.4).
     pub fn principal_axis(&self) -> [f64; 3] {
         let (_, vectors) = self.eigen();
         let v = vectors[0];

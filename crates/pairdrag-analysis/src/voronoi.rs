@@ -1,5 +1,5 @@
 //! Voronoi and radical (power) tessellation of the Lees–Edwards sheared periodic box
-//! (physics.md §8.1, pitfall 7 of §10).
+//! (docs/model.md §8.1, pitfall 7 of §10).
 //!
 //! **Geometry.** At time t the Lees–Edwards images of particle j sit at
 //! r_j + n₁a₁ + n₂a₂ + n₃a₃ with a₁ = (L_x,0,0), a₂ = (Δ_x, L_y, 0), a₃ = (0,0,L_z), so the
@@ -38,7 +38,7 @@
 //! **Measures.** Volume: Σ over faces of the fan tetrahedra from r_i,
 //! V_i = Σ_f Σ_k (1/6) p₀·(p_k × p_{k+1}) (signed, outward-oriented faces, points relative to
 //! r_i). Face area: ½ |Σ_k (p_k − p₀) × (p_{k+1} − p₀)|. Faces with area ≤ `min_face_area`
-//! (physics.md: 10⁻⁶ d²) are not reported as neighbours, but their volume counts.
+//! (docs/model.md: 10⁻⁶ d²) are not reported as neighbours, but their volume counts.
 //! Check: Σ V_i = V.
 
 use pairdrag_core::lees_edwards::LeesEdwardsBox;
@@ -124,7 +124,7 @@ pub enum VoronoiError {
 
 /// Voronoi (`radii = None`) or radical tessellation (`Some(r)`, weights w_i = r_i², planes
 /// |x − r_i|² − r_i² = |x − r_j|² − r_j²) of the Lees–Edwards periodic point set; see the module
-/// doc (physics.md §8.1) for the algorithm. Positions may be unwrapped. Power cells of strongly
+/// doc (docs/model.md §8.1) for the algorithm. Positions may be unwrapped. Power cells of strongly
 /// overlapping spheres may be empty (volume 0, no faces). Faces with area ≤ `min_face_area`
 /// are dropped from the face lists (their volume still counts).
 /// Deterministic whatever the rayon thread count (cells are independent, collected in order).

@@ -556,7 +556,7 @@ pub fn run_campaign(
 
 /// The sbatch script for a campaign as a job array of `tasks` shards.
 ///
-/// Task K runs shard K/`tasks` of the runs `only` selects, with the same `--only` terms
+/// Array element K runs shard K/`tasks` of the runs `only` selects, with the same `--only` terms
 /// (each single-quoted for the shell), so the tasks split the selection between them.
 #[allow(clippy::too_many_arguments)]
 pub fn slurm_script(
@@ -597,7 +597,7 @@ pub fn slurm_script(
     };
     format!(
         "#!/bin/bash\n\
-         # Campaign '{name}' ({what}) as a Slurm job array: task K runs shard K/{tasks}\n\
+         # Campaign '{name}' ({what}) as a Slurm job array: element K runs shard K/{tasks}\n\
          # (the {rule} p with p mod {tasks} == K). Resubmitting resumes:\n\
          # finished runs are skipped, interrupted ones continue from their checkpoints.\n\
          # Written by `pairdrag slurm`.\n\
@@ -605,7 +605,7 @@ pub fn slurm_script(
          #SBATCH --array=0-{last}\n\
          #SBATCH --ntasks=1\n\
          #SBATCH --cpus-per-task={cpus}\n\
-         #SBATCH --output={logs}/task-%a.out\n\
+         #SBATCH --output={logs}/shard-%a.out\n\
          set -euo pipefail\n\
          mkdir -p {logs}\n\
          exec {bin} campaign {file} --out {out} --shard \"${{SLURM_ARRAY_TASK_ID}}/{tasks}\" \\\n    \

@@ -9,7 +9,7 @@
 //! With `--shard K/N` the shards split the selected runs ([`RunSelection::runs_of_shard`]):
 //! the selected run at position p (expansion order) is in shard p mod N. Without terms p is
 //! the run's index, so `--shard` alone keeps meaning index mod N == K; with terms the
-//! selection is spread evenly, so a Slurm array over part of a campaign has no idle task.
+//! selection is spread evenly, so a Slurm array over part of a campaign has no idle array element.
 
 use crate::spec::{Campaign, RunSpec, Shard};
 use std::collections::BTreeSet;

@@ -1,4 +1,4 @@
-//! Campaign files (design.md §4) and their expansion into runs (design.md §5).
+//! Campaign files (docs/config.md) and their expansion into runs (docs/outputs.md).
 //!
 //! A campaign file is TOML with exactly these top-level keys (anything else is rejected):
 //!
@@ -14,7 +14,7 @@
 //! # shear_stress = [500.0]  # alias of "flow.shear_stress" (stress control, instead of pe)
 //! "model.spring_k" = [1e5, 1e6]   # any scalar run-config field, as a quoted dotted path
 //!
-//! [base]                  # optional: a run config (design.md §4); missing keys = defaults
+//! [base]                  # optional: a run config (docs/config.md); missing keys = defaults
 //! run.strain = 3.0
 //! ```
 //!
@@ -122,7 +122,7 @@ impl CampaignError {
         }
     }
 
-    /// Always 2 (bad input, design.md §3).
+    /// Always 2 (bad input, docs/cli.md).
     pub fn exit_code(&self) -> i32 {
         2
     }

@@ -1,5 +1,5 @@
-//! The stale-factor preconditioner's two costs (ARCHITECTURE.md "Solver: the stale Cholesky
-//! factor"): building L Lᵀ = R (symbolic + numeric, faer supernodal, AMD) and applying it
+//! The stale-factor preconditioner's two costs (ARCHITECTURE.md "Stale Cholesky factor
+//! as preconditioner"): building L Lᵀ = R (symbolic + numeric, faer supernodal, AMD) and applying it
 //! (two triangular solves), on the resistance of a fresh random packing at φ = 0.54 (coated
 //! law, background drag 0.01·6πηa), 1 thread, best of several. Also the stored values of L.
 //!   cargo bench -p pairdrag-core --bench factor

@@ -3,7 +3,8 @@
 //! at φ = 0.54 (as the `factor` bench), 1 thread, best of several: stored values of L, the
 //! build (symbolic + numeric) and one application (two triangular solves).
 //!   cargo bench -p pairdrag-core --bench ordering
-//! performance REPORT.md "Session 15" has the numbers and why AMD stays.
+//! results/reports/performance/REPORT.md (2026-12-19, commit 3389c7a) has the numbers and why
+//! AMD stays.
 
 mod common;
 

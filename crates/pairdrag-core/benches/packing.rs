@@ -1,4 +1,4 @@
-//! Time to build the initial random packing (FIRE on a soft overlap energy, physics.md §9.1),
+//! Time to build the initial random packing (FIRE on a soft overlap energy, docs/model.md §9.1),
 //! for equal spheres and for the 1:1.4 (diameter) half-and-half bidisperse mixture.
 //!
 //!     cargo bench -p pairdrag-core --bench packing

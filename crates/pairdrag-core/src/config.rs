@@ -1,5 +1,5 @@
-//! The run configuration (design.md §4): TOML sections `[system]`, `[flow]`, `[model]`, `[run]`,
-//! `[output]`. Unknown keys are rejected; every field has a default equal to physics.md's
+//! The run configuration (docs/config.md): TOML sections `[system]`, `[flow]`, `[model]`, `[run]`,
+//! `[output]`. Unknown keys are rejected; every field has a default equal to docs/model.md's
 //! default, documented on the field. [`RunConfig::validate`] checks ranges and names the key.
 //! All lengths are in particle diameters d, times in τ_a = 6πηa³/kT, forces in kT/d.
 
@@ -80,7 +80,7 @@ impl Default for SystemConfig {
     }
 }
 
-/// Which a³/d³ and prefactor the user's Pe refers to (physics.md §1.2).
+/// Which a³/d³ and prefactor the user's Pe refers to (docs/model.md §1.2).
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum PeConvention {
@@ -166,16 +166,16 @@ impl FlowConfig {
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum LawKind {
-    /// Coat-modified squeeze lubrication + coat spring (physics.md §2.2, §3.2).
+    /// Coat-modified squeeze lubrication + coat spring (docs/model.md §2.2, §3.2).
     Coated,
-    /// Regularised Reynolds + short stiff spring (physics.md §2.5, the control run).
+    /// Regularised Reynolds + short stiff spring (docs/model.md §2.5, the control run).
     HardSphere,
 }
 
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum CoatLubricationKind {
-    /// Reynolds–Darcy thin-gap integral (physics.md §2.2), tabulated at start-up.
+    /// Reynolds–Darcy thin-gap integral (docs/model.md §2.2), tabulated at start-up.
     Darcy,
     /// α_R(h)[1 + A((2δ − h)/h)^q], A = multiplicative_a (δ/d_p)².
     Multiplicative,
@@ -184,7 +184,7 @@ pub enum CoatLubricationKind {
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum SpringKind {
-    /// F = k 2δ[(2δ/h)^p − 1]/p (p → 0: k 2δ ln(2δ/h)); physics.md §3.2.
+    /// F = k 2δ[(2δ/h)^p − 1]/p (p → 0: k 2δ ln(2δ/h)); docs/model.md §3.2.
     Power,
     /// F = k (2δ − h): Hookean with a hard core (overlap → step rejection).
     Hookean,
@@ -209,7 +209,7 @@ pub struct ModelConfig {
     /// Compression exponent m of κ(H) = d_p²[(H/2δ)^m + κ₀] (default 2) [ASSUMED].
     pub permeability_m: f64,
     /// Permeability floor κ₀ (default 1e-3) [ASSUMED; checked by the calibration of
-    /// physics.md §3.3 step 4 and kept: 1e-2 and 0.1 leave γ̇τ_c at Pe 10⁴ unchanged].
+    /// docs/model.md §3.3 step 4 and kept: 1e-2 and 0.1 leave γ̇τ_c at Pe 10⁴ unchanged].
     pub permeability_floor: f64,
     /// Prefactor c of A = c (δ/d_p)² for the multiplicative form (default 0.01) [ASSUMED].
     pub multiplicative_a: f64,
@@ -217,24 +217,24 @@ pub struct ModelConfig {
     pub multiplicative_q: f64,
     /// Coat spring law (default "power") [ASSUMED].
     pub spring_law: SpringKind,
-    /// Spring constant k_c (default 6.6e4 kT/d², calibrated by physics.md §3.3 so that γ̇τ_c
-    /// first reaches 1 at Pe 200: results/reports/calibration/REPORT.md; physics.md's starting
+    /// Spring constant k_c (default 6.6e4 kT/d², calibrated by docs/model.md §3.3 so that γ̇τ_c
+    /// first reaches 1 at Pe 200: results/reports/calibration/REPORT.md; docs/model.md's starting
     /// value was 1e5) [ASSUMED, calibrated].
     pub spring_k: f64,
-    /// Spring exponent p (default 1) [ASSUMED; checked by the calibration of physics.md §3.3
+    /// Spring exponent p (default 1) [ASSUMED; checked by the calibration of docs/model.md §3.3
     /// step 4 and kept: p = 3 and 5 move the onset above Pe 200 at every allowed k_c].
     pub spring_p: f64,
     /// Pair drag acts for gaps h < cutoff (default 0.25 d = LF_DEM's 0.5 a) [ASSUMED].
     pub cutoff: f64,
     /// Shift α by α(h_c) so that it vanishes continuously at the cutoff (default true; false
-    /// leaves a jump in R there, physics.md §2.4) [ASSUMED].
+    /// leaves a jump in R there, docs/model.md §2.4) [ASSUMED].
     pub cutoff_shift: bool,
     /// One-body drag relative to the affine flow, as a fraction of Stokes drag 6πηa
     /// (default 0.01; 0 switches it off and uses the zero-mode projection) [ASSUMED].
     pub background_drag: f64,
     /// Pairwise Brownian forces on/off (default true).
     pub brownian: bool,
-    /// Tangential (shear) lubrication modes, physics.md §2.3 (default false): sliding with
+    /// Tangential (shear) lubrication modes, docs/model.md §2.3 (default false): sliding with
     /// the frame-invariant lever arms, and pumping; angular velocities become unknowns (6N
     /// system). Needs background_drag > 0 (it removes the rotational zero modes).
     pub shear_modes: bool,
@@ -251,11 +251,11 @@ pub struct ModelConfig {
     /// Hard-sphere law: stiffness of the short spring F = k (range − h) (default 1e6 kT/d²).
     pub hs_spring_k: f64,
     /// Hard-sphere law, rate control: when given, the spring stiffness is
-    /// k = hs_spring_k_per_pe · Pe (Pe = γ̇τ_a, physics.md §1.2) instead of `hs_spring_k`, so
+    /// k = hs_spring_k_per_pe · Pe (Pe = γ̇τ_a, docs/model.md §1.2) instead of `hs_spring_k`, so
     /// the largest spring force k · range grows with the shear forces and the compression
     /// (range − h)/range of a loaded contact does not depend on Pe: the hard-sphere limit at
-    /// every Pe. A fixed k is overrun at high Pe (k = 10⁷ fails at Pe 10⁴, ARCHITECTURE.md
-    /// "Hard-sphere law"). Unset by default.
+    /// every Pe. A fixed k is overrun at high Pe (k = 10⁷ fails at Pe 10⁴, docs/model.md
+    /// §3.2). Unset by default.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hs_spring_k_per_pe: Option<f64>,
 }
@@ -293,7 +293,7 @@ impl Default for ModelConfig {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct RunControl {
-    /// Total strain γ̇t to simulate (default 5: a short run; production runs per physics.md
+    /// Total strain γ̇t to simulate (default 5: a short run; production runs per docs/model.md
     /// §9.1 set 60 with warmup 10, as `campaigns/melrose2000.toml` does).
     pub strain: f64,
     /// Strain before the production window of summary.json (default 1).
@@ -302,7 +302,7 @@ pub struct RunControl {
     pub sample_every: f64,
     /// Strain between position frames (default 0.5; 0 = no frames).
     pub frames_every: f64,
-    /// Largest strain per step Δγ_max (default 1e-3) (physics.md §6.4).
+    /// Largest strain per step Δγ_max (default 1e-3) (docs/model.md §6.4).
     pub dt_max_strain: f64,
     /// Δt ≤ this × min h/|ḣ| (default 0.1).
     pub dt_gap_fraction: f64,
@@ -311,16 +311,16 @@ pub struct RunControl {
     /// Brownian runs: Δt ≤ this × min α h²/kT (default 0.005).
     pub dt_brownian_fraction: f64,
     /// Multiplies all four limits above at once (default 1): 0.5 and 2 are the Δt-halved and
-    /// Δt-doubled runs of the Δt-independence check (physics.md §9.2 item 11,
+    /// Δt-doubled runs of the Δt-independence check (docs/model.md §9.2 item 11,
     /// `campaigns/dt-check.toml`).
     pub dt_scale: f64,
     /// Hard floor of the time step in τ_a (default 1e-12): below it the run fails.
     pub dt_min: f64,
     /// Halvings of one step before the run fails (default 30).
     pub max_rejections: u32,
-    /// CG stops at ‖r‖ ≤ tol ‖b‖ (default 1e-6; physics.md §6.3 names 1e-8: 1e-6 needs 41 %
-    /// fewer iterations and leaves the production averages unchanged, see ARCHITECTURE.md
-    /// "Solver tolerance" and `tests/physics.rs`).
+    /// CG stops at ‖r‖ ≤ tol ‖b‖ (default 1e-6; docs/model.md §6.3 names 1e-8: 1e-6 needs 41 %
+    /// fewer iterations and leaves the production averages unchanged, see docs/model.md
+    /// §6.3 and `tests/physics.rs`).
     pub cg_tolerance: f64,
     /// CG iteration limit per solve (default 20000).
     pub cg_max_iterations: u32,
@@ -328,7 +328,7 @@ pub struct RunControl {
     /// with the uniform translations deflated), "factor" (a sparse Cholesky factor of R at
     /// an earlier step, refreshed when its solves slow down; squeeze mode with background
     /// drag only) or "auto" (the factor where it applies and N ≤ 500, else block Jacobi).
-    /// See ARCHITECTURE.md "Solver: the stale Cholesky factor". Written out only when not
+    /// See ARCHITECTURE.md "Stale Cholesky factor as preconditioner". Written out only when not
     /// "auto", so run folders from before this key still resume from their checkpoints.
     #[serde(skip_serializing_if = "PreconditionerChoice::is_auto")]
     pub preconditioner: PreconditionerChoice,
@@ -371,8 +371,8 @@ pub enum PreconditionerChoice {
 /// "auto" uses the factor up to this many particles. Measured from fresh packings at Pe 1000
 /// (`scripts/bench-run.sh`, 1 thread): N = 500 10.1 → 7.7 s per strain unit, but N = 1000
 /// 30.4 → 36.9 and N = 2000 79.1 → 127.5, because the factor's fill, and so the cost of
-/// building and applying it, grows faster than N (ARCHITECTURE.md "Solver: the stale
-/// Cholesky factor").
+/// building and applying it, grows faster than N (ARCHITECTURE.md "Stale Cholesky
+/// factor as preconditioner").
 pub const FACTOR_AUTO_MAX_PARTICLES: usize = 500;
 
 impl PreconditionerChoice {
@@ -615,7 +615,7 @@ impl RunConfig {
                 key,
                 format!(
                     "the spring range {contact_range} d must be below model.cutoff = {} d, so every \
-                     spring pair also carries drag (physics.md §2.4)",
+                     spring pair also carries drag (docs/model.md §2.4)",
                     m.cutoff
                 ),
             ));

@@ -1,6 +1,6 @@
 //! A sparse Cholesky factor R₀ = L Lᵀ of the squeeze resistance at one configuration, used as
 //! the CG preconditioner of the resistances of the steps that follow ("stale factor",
-//! `run.preconditioner = "factor"`, ARCHITECTURE.md "Solver: the stale Cholesky factor").
+//! `run.preconditioner = "factor"`, ARCHITECTURE.md "Stale Cholesky factor as preconditioner").
 //!
 //! R = ζ I + Σ_pairs α_p (n nᵀ) ⊗ (e_i − e_j)(e_i − e_j)ᵀ changes little from one step to the
 //! next (Δt keeps every gap change below 0.1 h), so M = R₀ is close to R: M⁻¹R = I + E with E
@@ -8,7 +8,7 @@
 //! modes of the near-isostatic contact network are in R₀ exactly). On a melrose2000 state at
 //! Pe 3000, N = 500, a factor 10⁻⁴ strain old takes 4 iterations to 10⁻⁶, 10⁻³ old 10,
 //! against ~710 for block Jacobi (`scripts/solver-study.py STATE --stale-factor LATER…`,
-//! performance REPORT.md "Session 7"). The three uniform
+//! results/reports/performance/REPORT.md, 2026-12-15, commit 219e70a). The three uniform
 //! translations need no deflation: R W = ζ W = R₀ W for every R, so M⁻¹R W = W.
 //!
 //! faer's supernodal LLᵀ with its AMD ordering, always sequential (`Par::Seq`): the factor,

@@ -1,4 +1,4 @@
-//! Initial states (physics.md §9.1): a generated random packing of spheres with given radii
+//! Initial states (docs/model.md §9.1): a generated random packing of spheres with given radii
 //! (equal or not), or centres — and optionally radii — read from a CSV file.
 //!
 //! Lengths are in d, the diameter of the small spheres; radii a_k are in d too (a = 0.5 for a
@@ -106,7 +106,7 @@ const FIRE_F_ALPHA: f64 = 0.99;
 /// left, the minimiser has found a jammed minimum and cannot remove them.
 const JAMMED_FORCE: f64 = 1e-13;
 
-/// Particles per rayon task in the force and neighbour loops.
+/// Particles per rayon work item in the force and neighbour loops.
 const PAR_MIN_LEN: usize = 128;
 
 /// Why an initial state could not be made or read.
@@ -820,7 +820,7 @@ mod tests {
         assert!(brute_min_distance(&pos, [3.0, 6.0, 6.0]) >= 1.0);
     }
 
-    /// The 1:1.4 mixture of the task: species_radii puts the 150 large spheres (a = 0.7) first.
+    /// The 1:1.4 mixture of the bidisperse runs: species_radii puts the 150 large spheres (a = 0.7) first.
     fn bidisperse_300() -> Vec<f64> {
         let radii = species_radii(300, 1.4, 0.5);
         assert_eq!(radii.iter().filter(|&&a| a == 0.7).count(), 150);

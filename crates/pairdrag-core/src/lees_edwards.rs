@@ -1,4 +1,4 @@
-//! Lees–Edwards sheared periodic box (physics.md §6.5). Flow x, gradient y, vorticity z.
+//! Lees–Edwards sheared periodic box (docs/model.md §6.5). Flow x, gradient y, vorticity z.
 //! The image lattice is a₁ = (Lx,0,0), a₂ = (Δx, Ly, 0), a₃ = (0,0,Lz), with the offset
 //! Δx(t) = (γ̇ Ly t) mod Lx.
 

@@ -3,9 +3,9 @@
 //! One simulation of the Melrose pair-drag model of coated colloids under Lees–Edwards shear:
 //! overdamped R·U = F_C + F_E + F_B with squeeze-mode pair lubrication, coat springs and
 //! pairwise Brownian forces, integrated with the Ball–Melrose mid-point scheme.
-//! See `ARCHITECTURE.md` for where each section of physics.md lives.
+//! See `ARCHITECTURE.md` for where each section of docs/model.md lives.
 //!
-//! Units (design.md §6): lengths in d, energies in kT, forces in kT/d, time in τ_a = 6πηa³/kT,
+//! Units (docs/model.md §1): lengths in d, energies in kT, forces in kT/d, time in τ_a = 6πηa³/kT,
 //! stress in kT/d³. Vectors are plain `[f64; 3]`.
 
 pub mod config;

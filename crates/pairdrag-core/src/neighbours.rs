@@ -1,5 +1,5 @@
 //! Verlet neighbour list with a skin, built through a cell list in the sheared frame
-//! (physics.md §6.5). The list holds index pairs only; separations are recomputed with the
+//! (docs/model.md §6.5). The list holds index pairs only; separations are recomputed with the
 //! current Lees–Edwards offset at every stage, so the list stays valid while the offset moves
 //! as long as the rebuild rule below holds.
 //!

@@ -1,4 +1,4 @@
-//! The per-sample observer interface (design.md §2): the simulation pushes a [`Sample`] to an
+//! The per-sample observer interface (ARCHITECTURE.md): the simulation pushes a [`Sample`] to an
 //! [`Observer`] at every sample boundary. Writers, online accumulators and progress reporters are
 //! observers; the solver knows nothing of files.
 
@@ -63,7 +63,7 @@ impl StressTensor {
     }
 }
 
-/// The particle stress split by origin (physics.md §7.3), each in kT/d³.
+/// The particle stress split by origin (docs/model.md §7.3), each in kT/d³.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StressParts {
     /// Lubrication of pairs whose coats touch (h < 2δ), deterministic velocities.
@@ -72,7 +72,7 @@ pub struct StressParts {
     pub outer_lubrication: StressTensor,
     /// Conservative coat (or hard-sphere) springs.
     pub spring: StressTensor,
-    /// Mid-point Brownian stress (physics.md §7.2) plus the kinetic term −n kT I.
+    /// Mid-point Brownian stress (docs/model.md §7.2) plus the kinetic term −n kT I.
     pub brownian: StressTensor,
 }
 
@@ -86,7 +86,7 @@ impl StressParts {
 }
 
 /// Compression: the pair approaches, (v_j − v_i)·n < 0, so lubrication pushes it apart.
-/// Extension: the pair separates and lubrication pulls it together (physics.md §7.4).
+/// Extension: the pair separates and lubrication pulls it together (docs/model.md §7.4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BondClass {
     Compression,
@@ -103,7 +103,7 @@ impl BondClass {
 }
 
 /// One pair inside the drag cutoff at the start of a sampled step, with forces from the
-/// deterministic velocities (physics.md §8.2). Normal forces are positive when they push the
+/// deterministic velocities (docs/model.md §8.2). Normal forces are positive when they push the
 /// pair apart.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bond {
@@ -160,14 +160,14 @@ pub struct Sample<'a> {
     /// The shear rate γ̇ τ_a of the sampled step (= Pe in the primary convention; the
     /// realised rate under stress control).
     pub pe: f64,
-    /// Trapezoid average over the two stages of the sampled step (physics.md §7.1).
+    /// Trapezoid average over the two stages of the sampled step (docs/model.md §7.1).
     pub stress: StressParts,
     /// Mean CG iterations per solve since the previous sample.
     pub solver_iterations: f64,
     /// Rejected steps so far (cumulative).
     pub rejected_steps: u64,
     /// Power per volume dissipated by the background drag, ζ Σ|u_i|²/V (deterministic
-    /// velocities at the step start), in kT/(d³τ_a); compare with σxy·γ̇ (physics.md §4).
+    /// velocities at the step start), in kT/(d³τ_a); compare with σxy·γ̇ (docs/model.md §4).
     pub background_drag_power: f64,
     pub bonds: &'a [Bond],
     /// Present every `frames_every` strain units.
@@ -175,7 +175,7 @@ pub struct Sample<'a> {
 }
 
 impl Sample<'_> {
-    /// σxy/Pe: the paper's "viscosity" (design.md §6).
+    /// σxy/Pe: the paper's "viscosity" (docs/model.md §1).
     pub fn viscosity(&self) -> f64 {
         self.stress.total().xy / self.pe
     }

@@ -1,5 +1,5 @@
 //! Pairs inside the drag cutoff at one configuration, the resistance operator R built from
-//! them, and the pair forcing vectors (physics.md §2, §5.1, §6.2).
+//! them, and the pair forcing vectors (docs/model.md §2, §5.1, §6.2).
 //!
 //! Unknowns: non-affine velocities u_k = v_k − γ̇ y_k e_x (N vectors), followed, with shear
 //! modes, by w_k = ω_k − Ω∞ (another N vectors: a 2N-vector slice of `[f64; 3]`). For pair
@@ -27,7 +27,7 @@ use crate::rng::normal_for;
 use crate::vec3::{add, cross, dot, norm, scale, sub, V3};
 use rayon::prelude::*;
 
-/// Particles per parallel task in per-particle loops: small systems stay on one thread.
+/// Particles per parallel work item in per-particle loops: small systems stay on one thread.
 pub const PARTICLE_CHUNK: usize = 256;
 
 /// One pair inside the cutoff.
@@ -128,7 +128,7 @@ struct ShearEdge {
     l_other: f64,
 }
 
-/// One-body drag relative to the affine flow (physics.md §4): ζ_k = f·6πηa_k on u_k and,
+/// One-body drag relative to the affine flow (docs/model.md §4): ζ_k = f·6πηa_k on u_k and,
 /// with rotations, ζ_r,k = f·8πηa_k³ on w_k (f = model.background_drag).
 #[derive(Clone, Debug, Default)]
 pub struct BackgroundDrag {
@@ -429,7 +429,7 @@ impl PairSet {
         self.forcing(rate, true, out);
     }
 
-    /// Brownian forcing times √Δt (so F_B = out/√Δt), kT = 1, physics.md §5.1:
+    /// Brownian forcing times √Δt (so F_B = out/√Δt), kT = 1, docs/model.md §5.1:
     /// squeeze √(2α_n) ξ₀ n keyed by (seed, step, i, j); with shear modes sliding
     /// √(2α_t) ξ_m (t_m on i, −t_m on j, torques l_i n × t_m and l_j n × t_m) and pumping
     /// √(2α_p) ξ_m (torques t_m on i, −t_m on j), with (t_1, t_2) = [`tangent_basis`] and ξ_m

@@ -1,6 +1,6 @@
 //! Counter-based random numbers: every deviate is a pure function of a key such as
 //! (seed, step, i, j, mode), so the noise does not depend on thread count or scheduling and a
-//! restart needs only the step counter (physics.md §6.7). The key is mixed with the SplitMix64
+//! restart needs only the step counter (docs/model.md §6.7). The key is mixed with the SplitMix64
 //! finaliser (Steele, Lea & Flood 2014), whose output passes BigCrush when fed a counter.
 
 /// SplitMix64 finaliser: a bijective avalanche mix of a 64-bit word.

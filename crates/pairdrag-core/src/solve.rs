@@ -1,4 +1,4 @@
-//! Preconditioned conjugate gradients for R u = b (physics.md §6.3): block-Jacobi
+//! Preconditioned conjugate gradients for R u = b (docs/model.md §6.3): block-Jacobi
 //! preconditioner (inverse 3×3 diagonal blocks), or a sparse Cholesky factor of R at an
 //! earlier configuration ([`Preconditioner::Factor`], `crate::factor`), warm start from the
 //! caller's u, stop at ‖r‖ ≤ tol·‖b‖. Without background drag R has zero modes; then the right-hand side and
@@ -260,7 +260,7 @@ fn first_direction(
     pdot(&ws.r, &ws.z, &mut ws.partials) - rz_shift
 }
 
-/// Chunks of [`PARTICLE_CHUNK`] particles per parallel task in the CG passes: a CG iteration
+/// Chunks of [`PARTICLE_CHUNK`] particles per parallel work item in the CG passes: a CG iteration
 /// is only a few microseconds of work at N ≈ 500, so splitting it finer costs more in
 /// synchronisation than it gains on 2 cores. The partition into chunks, and so every partial
 /// sum, does not depend on this.

@@ -1,4 +1,4 @@
-//! Pair-virial stress (physics.md §7): σ = (1/V) Σ_pairs r n ⊗ f_ij with f_ij the force on i
+//! Pair-virial stress (docs/model.md §7): σ = (1/V) Σ_pairs r n ⊗ f_ij with f_ij the force on i
 //! due to j, tension positive. For a normal force f (positive = pushes the pair apart),
 //! f_ij = −f n, so a pair contributes −(r f / V) n n. A repulsive spring therefore gives a
 //! negative (compressive) σ along its axis; lubrication gives positive σxy in both the

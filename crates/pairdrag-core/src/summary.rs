@@ -1,5 +1,5 @@
 //! Online accumulator of the production-window means reported in summary.json
-//! (design.md §5). Samples with strain ≥ warmup_strain are kept as scalar series; the standard
+//! (docs/outputs.md). Samples with strain ≥ warmup_strain are kept as scalar series; the standard
 //! error of each mean is from batch means: the series is cut into B = 10 contiguous blocks
 //! (fewer when there are fewer than 20 samples: every block holds at least two; below four
 //! samples the error is NaN), SE = sd(block means)/√B, which accounts for the
@@ -136,7 +136,7 @@ pub struct SummaryNumbers {
     pub bonds_per_particle: Estimate,
     /// Mean shear rate γ̇τ_a (the imposed Pe under rate control).
     pub shear_rate: Estimate,
-    /// Mean background-drag power over mean shear power σxy·γ̇ (physics.md §4 diagnostic).
+    /// Mean background-drag power over mean shear power σxy·γ̇ (docs/model.md §4 diagnostic).
     pub background_drag_power_fraction: f64,
     pub samples: usize,
 }

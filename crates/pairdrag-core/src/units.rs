@@ -1,4 +1,4 @@
-//! Reduced units (physics.md §1.1): d = 1, kT = 1, τ_a = 6πηa³/kT = 1 with a = 1/2.
+//! Reduced units (docs/model.md §1.1): d = 1, kT = 1, τ_a = 6πηa³/kT = 1 with a = 1/2.
 
 use std::f64::consts::PI;
 
@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 pub const ETA: f64 = 4.0 / (3.0 * PI);
 /// Stokes drag of one sphere 6πηa = 4 in kT τ_a/d².
 pub const STOKES_DRAG: f64 = 6.0 * PI * ETA * 0.5;
-/// η_r − 1 = (3π/4) σ̃xy/Pe (physics.md §1.3).
+/// η_r − 1 = (3π/4) σ̃xy/Pe (docs/model.md §1.3).
 pub const RELATIVE_VISCOSITY_FACTOR: f64 = 3.0 * PI / 4.0;
 /// σ/Pe in kT/a³ is this many times smaller than in kT/d³ (a³ = d³/8).
 pub const STRESS_D3_TO_A3: f64 = 1.0 / 8.0;
@@ -27,7 +27,7 @@ mod tests {
     fn reduced_constants() {
         assert!((ETA - 0.424_413_181_578_387_6).abs() < 1e-15);
         assert!((STOKES_DRAG - 4.0).abs() < 1e-14);
-        // physics.md §9.1 box sizes
+        // docs/model.md §9.1 box sizes
         assert!((cubic_box_length(200, 0.54) - 5.79).abs() < 0.01);
         assert!((cubic_box_length(500, 0.54) - 7.86).abs() < 0.01);
         assert!((cubic_box_length(2000, 0.54) - 12.48).abs() < 0.01);

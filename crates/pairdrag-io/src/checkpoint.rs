@@ -1,4 +1,4 @@
-//! `checkpoint.bin`: the state that lets a run continue bit-identically (design.md §5).
+//! `checkpoint.bin`: the state that lets a run continue bit-identically (docs/outputs.md).
 //!
 //! Layout, all little-endian: magic `PDCKPT05` (older files still load: `PDCKPT04` has no
 //! measurement block, `PDCKPT03` neither and its factor block counts CG iterations per step,

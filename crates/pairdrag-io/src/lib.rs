@@ -1,14 +1,14 @@
 //! # pairdrag-io
 //!
 //! Parquet tables, JSON records and the `DONE` marker of a pairdrag run folder
-//! (design.md §5). [`RunWriters`] is an [`pairdrag_core::Observer`] that streams samples into
+//! (docs/outputs.md). [`RunWriters`] is an [`pairdrag_core::Observer`] that streams samples into
 //! the three tables below; [`write_json_atomic`] and [`write_done`] write the JSON records and
 //! the completion marker; [`read_stress`], [`count_rows`] and [`read_metadata`] read files back.
 //!
 //! ## Units
 //!
 //! Lengths in d, forces in kT/d, time in τ_a = 6πηa³/kT (a = d/2), stress in kT/d³
-//! (design.md §6). `viscosity` = σxy/Pe, N₁ = σxx − σyy, N₂ = σyy − σzz.
+//! (docs/model.md §1). `viscosity` = σxy/Pe, N₁ = σxx − σyy, N₂ = σyy − σzz.
 //!
 //! ## `stress.parquet`: one row per sample
 //!

@@ -1,5 +1,5 @@
 //! Arrow schemas of the three Parquet tables, file names and the key-value metadata
-//! (design.md §5, §6). The column lists here are the contract; see the crate docs.
+//! (docs/outputs.md, §6). The column lists here are the contract; see the crate docs.
 
 use std::sync::Arc;
 
@@ -100,7 +100,7 @@ pub fn frames_schema() -> SchemaRef {
 }
 
 /// The key-value metadata every Parquet file of a run carries: schema version, units
-/// (design.md §6), the Pe convention and the resolved run config as JSON.
+/// (docs/model.md §1), the Pe convention and the resolved run config as JSON.
 pub fn standard_metadata(config_json: &str, pe_convention: &str) -> Vec<(String, String)> {
     [
         ("pairdrag.schema_version", SCHEMA_VERSION),

@@ -141,8 +141,8 @@ fn merge_tables(
 
 /// Merges the closed segments `from..to` of the (unfinished) run folder `dir` into the final
 /// tables in `out`, as [`SegmentedWriters::finish`] would for those rows alone: what a run's
-/// analysis reads, for the part of a run written so far (a leg, ARCHITECTURE.md "Run
-/// digests and legs"). Every segment of the range must be there.
+/// analysis reads, for the part of a run written so far (a leg, docs/outputs.md
+/// "Digests and legs"). Every segment of the range must be there.
 pub fn merge_segment_range(
     dir: &Path,
     from: u32,

@@ -6,7 +6,7 @@
 //! Why: a run's bonds.parquet is hundreds of MB and is not committed; a digest is about half a
 //! MB gzipped (516 KB for a 60-strain N = 500 run at Pe 1000). A folder holding `run.json`, `summary.json`, `DONE` and the digest (a *reduced*
 //! run folder) analyses exactly like the full one: the report is rebuilt bit for bit from
-//! digests on a machine that never had the bond files (ARCHITECTURE.md, "Run digests and
+//! digests on a machine that never had the bond files (docs/outputs.md, "Digests and
 //! legs").
 //!
 //! A digest is valid only for the analysis that wrote it: it records [`DIGEST_VERSION`] and

@@ -6,7 +6,7 @@
 //! run.json and checkpoint.bin that is a few MB to carry or commit. On the next machine the run
 //! resumes from the checkpoint (segments `0..from` are not needed: see `run.rs`), and when it
 //! finishes its analysis is the legs' digests followed by the digest of its final Parquet
-//! files, which hold the last leg's rows only (ARCHITECTURE.md, "Run digests and legs").
+//! files, which hold the last leg's rows only (docs/outputs.md "Digests and legs").
 //!
 //! Joining legs ([`RunDigest::append`]): histograms, S(q) maps, cluster and deformation
 //! statistics merge exactly as replicas do; the stress history is the last leg's; a scalar is
@@ -16,7 +16,7 @@
 //! differs from one uninterrupted analysis is that each leg takes its force-bin width and its
 //! |f_lub| quantile thresholds of the force clusters from its own rows (tried: reusing the
 //! first leg's thresholds for the later legs came out further from the uninterrupted run on
-//! a rehearsal, ARCHITECTURE.md), that batch means are formed within legs, and that a ratio of
+//! a rehearsal, results/reports/melrose2000/HISTORY.md), that batch means are formed within legs, and that a ratio of
 //! means becomes a weighted mean of the legs' ratios. Table 1 (partial stress,
 //! fabric axes, the N₁ split) is the exception: legs carry its per-sample sums, so it is the
 //! whole run's, exactly.

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AnalyzeOptions {
     /// |f_lub| threshold (kT/d) of Table 1's high-force subset (the paper's Pe = 100 rows):
-    /// 2×10³ kT/d as in the paper (physics.md §7.4).
+    /// 2×10³ kT/d as in the paper (docs/model.md §7.4).
     pub high_force: f64,
     /// The followed force clusters of the deformation tensor are bonds with |f_lub| above this
     /// quantile of the run's |f_lub| distribution. Quantiles, not absolute forces, because
@@ -16,9 +16,9 @@ pub struct AnalyzeOptions {
     /// High-force particles (partial S(q), local-φ histogram): this fraction of the particles
     /// of each frame, those with the largest maximum bond |f_lub|.
     pub high_force_particle_fraction: f64,
-    /// Gap threshold (d) of the gap cluster graph h < h_thr (physics.md §8.4).
+    /// Gap threshold (d) of the gap cluster graph h < h_thr (docs/model.md §8.4).
     pub gap_threshold: f64,
-    /// Thresholds of the force-cluster graphs (physics.md §8.4), as quantiles of |f_lub|.
+    /// Thresholds of the force-cluster graphs (docs/model.md §8.4), as quantiles of |f_lub|.
     pub cluster_quantiles: Vec<f64>,
     /// Strain window at the end of each run for the per-particle stress history (Fig. 3).
     pub history_window: f64,
@@ -32,7 +32,7 @@ pub struct AnalyzeOptions {
     pub q_ring: f64,
     /// The single-exponential tail fit starts at this quantile of |f|.
     pub tail_quantile: f64,
-    /// Voronoi faces at or below this area (d²) do not make neighbours (physics.md §8.1).
+    /// Voronoi faces at or below this area (d²) do not make neighbours (docs/model.md §8.1).
     pub min_face_area: f64,
     /// Blocks for batch-means errors of per-sample series.
     pub blocks: usize,

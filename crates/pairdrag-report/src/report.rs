@@ -7,7 +7,7 @@ use crate::labels::{num, pe_label};
 use crate::results::Estimate;
 use crate::{Analysis, PointEntry};
 
-/// The paper's Table 1 (physics.md §9.2 item 6): (Pe, class, N1/Pe, visco, x, y).
+/// The paper's Table 1 (docs/model.md §9.2 item 6): (Pe, class, N1/Pe, visco, x, y).
 pub const PAPER_TABLE1: [(f64, &str, f64, f64, f64, f64); 8] = [
     (100.0, "compression", 0.7, 0.4, -0.43, 0.90),
     (100.0, "extension", -0.2, 0.06, 0.27, 0.95),
@@ -19,7 +19,7 @@ pub const PAPER_TABLE1: [(f64, &str, f64, f64, f64, f64); 8] = [
     (3000.0, "extension", -22.0, 37.0, 0.67, 0.74),
 ];
 
-/// Table 1's subset rule (physics.md §7.4): bonds with |f_lub| above the threshold in the
+/// Table 1's subset rule (docs/model.md §7.4): bonds with |f_lub| above the threshold in the
 /// ordered regime (Pe < 300 here), the contact network above it.
 pub fn table1_subset(pe: f64) -> &'static str {
     if pe < 300.0 {

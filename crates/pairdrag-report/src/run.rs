@@ -206,7 +206,7 @@ pub fn class_index(c: BondClass) -> usize {
     }
 }
 
-/// Bin width of the local volume fraction φ_i = (4/3)π a_i³/V_i histograms (physics.md §8.8).
+/// Bin width of the local volume fraction φ_i = (4/3)π a_i³/V_i histograms (docs/model.md §8.8).
 pub const PHI_BIN: f64 = 0.0025;
 
 /// Everything accumulated over a run's production window.
@@ -232,7 +232,7 @@ pub struct RunAccumulator {
     pub percolation_dimension: Vec<f64>,
     pub largest_contact_cluster: Vec<f64>,
     /// Per sample: the median gap h* of the contact bonds and the criterion Pe·τ_c(h*) with
-    /// τ_c = α_c/k of the run's law for equal spheres (physics.md §3.3; samples without contact
+    /// τ_c = α_c/k of the run's law for equal spheres (docs/model.md §3.3; samples without contact
     /// bonds are skipped).
     pub contact_gap_median: Vec<f64>,
     pub gamma_tau_c: Vec<f64>,
@@ -264,7 +264,7 @@ pub struct RunAccumulator {
     pending: Option<PendingClusters>,
 }
 
-/// Contact clusters fixed at one frame, followed to the next frame (physics.md §8.5).
+/// Contact clusters fixed at one frame, followed to the next frame (docs/model.md §8.5).
 struct PendingClusters {
     strain: f64,
     bx: LeesEdwardsBox,
@@ -272,7 +272,7 @@ struct PendingClusters {
     clusters: [Vec<Cluster>; 2],
 }
 
-/// Which bonds are the edges of a cluster graph (physics.md §8.4).
+/// Which bonds are the edges of a cluster graph (docs/model.md §8.4).
 #[derive(Clone, Debug, serde::Serialize, Deserialize)]
 pub enum Graph {
     /// Coats in contact, h < 2δ.
@@ -571,7 +571,7 @@ impl RunAccumulator {
                 .map_err(|e| at("partial stress", e.to_string()))?;
         }
 
-        // Cluster graphs: gyration of the clusters that do not wrap the box (physics.md §8.4).
+        // Cluster graphs: gyration of the clusters that do not wrap the box (docs/model.md §8.4).
         // The contact clusters and those of the `high_force_quantile` graph are also followed
         // for the deformation tensor on frames.
         let mut contact_clusters = Vec::new();
@@ -645,7 +645,7 @@ impl RunAccumulator {
         }
         self.frames += 1;
 
-        // Voronoi neighbours and cell volumes (physics.md §8.1, §8.8): the radical (power)
+        // Voronoi neighbours and cell volumes (docs/model.md §8.1, §8.8): the radical (power)
         // tessellation when the radii differ, the Voronoi one (the same cells) when they are
         // equal.
         let radii = &self.meta.radii;
@@ -702,7 +702,7 @@ impl RunAccumulator {
             }
         }
 
-        // S(q) in the flow–gradient plane, all and high-force particles (physics.md §8.7).
+        // S(q) in the flow–gradient plane, all and high-force particles (docs/model.md §8.7).
         let qs = flow_gradient_wavevectors(bx, self.opts.q_max)
             .map_err(|e| at("S(q)", e.to_string()))?;
         let sq =
@@ -728,7 +728,7 @@ impl RunAccumulator {
                 .map_err(|e| at("string order", e.to_string()))?,
         );
 
-        // Effective deformation of the clusters fixed at the previous frame (physics.md §8.5).
+        // Effective deformation of the clusters fixed at the previous frame (docs/model.md §8.5).
         if let Some(p) = self.pending.take() {
             let window = s.strain - p.strain;
             if window > 0.0 && window <= self.opts.deformation_window_max {

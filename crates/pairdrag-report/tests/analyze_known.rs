@@ -444,7 +444,7 @@ fn fcc_crystal_with_equal_forces() {
     assert_eq!(scalar(&a, "viscosity"), (2.5, Some(0.125)));
     assert_eq!(mean(&a, "relative_viscosity"), 1.0 + 0.75 * PI * 2.5);
 
-    // --- contact network (physics.md §8.3) ---
+    // --- contact network (docs/model.md §8.3) ---
     // every bond is a contact: fraction 1; Z_c = 2·6N/N = 12 in every sample, so the batch-means
     // error over 5 blocks of 2 is exactly 0
     assert_eq!(scalar(&a, "contact_fraction"), (1.0, Some(0.0)));
@@ -454,7 +454,7 @@ fn fcc_crystal_with_equal_forces() {
     assert_eq!(scalar(&a, "percolation_dimension"), (3.0, Some(0.0)));
     assert_eq!(mean(&a, "largest_contact_cluster_fraction"), 1.0);
 
-    // --- Voronoi (physics.md §8.1, §8.8) ---
+    // --- Voronoi (docs/model.md §8.1, §8.8) ---
     // FCC cells are rhombic dodecahedra: 12 faces, one per nearest neighbour; the second
     // neighbours (at a, along the axes) only touch the 4-valent vertices, zero area
     assert_eq!(scalar(&a, "voronoi.coordination"), (12.0, Some(0.0)));
@@ -488,7 +488,7 @@ fn fcc_crystal_with_equal_forces() {
     assert_eq!(lp.high_force_particles, 6 * PRODUCTION as u64);
     assert_close(lp.high_force_mean.unwrap(), phi, 1e-12, "high-force φ");
 
-    // --- Table 1 (physics.md §7.4), subset = contacts (Pe ≥ 300) ---
+    // --- Table 1 (docs/model.md §7.4), subset = contacts (Pe ≥ 300) ---
     // Per bond sxy = −r f n_x n_y, n1 = −r f (n_x² − n_y²), f = f_lub + S_k, r = 1.01:
     //   A (N bonds, f =  F + S): sxy = +r(F+S)/2, n1 = 0
     //   B (N bonds, f = −F + S): sxy = +r(F−S)/2, n1 = 0
@@ -633,7 +633,7 @@ fn fcc_crystal_with_equal_forces() {
     assert!(mean(&a, "stress_parts.spring.n1_over_pe").abs() < 1e-12);
     assert_eq!(mean(&a, "stress_parts.brownian.visco"), 0.0);
 
-    // --- force distribution (physics.md §8.2) ---
+    // --- force distribution (docs/model.md §8.2) ---
     // All |f_lub| = 2005 fall in bin 200 (width Pe/100 = 10). The two-exponential fit needs 4
     // non-empty bins: it fails with `Degenerate`, reported in two_exponentials_error. The tail
     // starts at the 0.9 quantile 10·(200 + 0.9) = 2009, rounded to the bin edge 2010, above
@@ -682,7 +682,7 @@ fn fcc_crystal_with_equal_forces() {
         }
     }
 
-    // --- S(q) in the flow–gradient plane (physics.md §8.7) ---
+    // --- S(q) in the flow–gradient plane (docs/model.md §8.7) ---
     // The FCC reciprocal lattice is (2π/a)(h, k, l) with h, k, l all even or all odd; in the
     // q_z = 0 plane (l = 0) h and k must be even, so the first reflections are (±2, 0, 0) and
     // (0, ±2, 0), |q| = 4π/a = 8.797, inside the map's q_max = 3π = 9.42 but outside the
@@ -726,7 +726,7 @@ fn fcc_crystal_with_equal_forces() {
     // the 6 high-force particles per frame give a partial map
     assert!(st.high_force_peak.is_some() && !st.high_force_map.is_empty());
 
-    // --- string order ψ (physics.md §8.7) ---
+    // --- string order ψ (docs/model.md §8.7) ---
     // ψ uses q = (0, q_y, q_z), which see the projection along x: the FCC sites project onto a
     // square lattice of spacing a/2 in (y, z), whose first reflections are at 2π/(a/2) = 4π/a
     // = 8.797 (the (0, 2, 0)-type FCC reflections; (0, 1, 1) has mixed parity and is absent).
@@ -767,7 +767,7 @@ fn fcc_crystal_with_equal_forces() {
             "{name} not in report.md"
         );
     }
-    // the Table 1 rows: ours beside the paper's Pe = 1000 values (physics.md §9.2)
+    // the Table 1 rows: ours beside the paper's Pe = 1000 values (docs/model.md §9.2)
     let row = |class: &str| {
         report
             .lines()
@@ -1305,7 +1305,7 @@ fn bidisperse_cscl_crystal() {
     assert!(a.failed.is_empty(), "{:?}", a.failed);
     let p = &a.points[0];
 
-    // --- radical cells: exact volumes (physics.md §8.1, §8.8) ---
+    // --- radical cells: exact volumes (docs/model.md §8.1, §8.8) ---
     let (v_l, v_s) = cs_volumes();
     let (v_sphere_l, v_sphere_s) = (
         4.0 / 3.0 * PI * CS_A_LARGE.powi(3),

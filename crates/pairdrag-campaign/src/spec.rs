@@ -66,7 +66,7 @@
 //! changes the seeds (or ids) of the runs that already existed; every replica gets its own
 //! seed because `rep=<r>` is part of the id.
 
-use pairdrag_core::config::{ConfigError, LawKind, RunConfig};
+use pairdrag_core::config::{ConfigError, RunConfig};
 use pairdrag_core::rng::hash_words;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeSet, HashMap};

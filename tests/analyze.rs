@@ -2,24 +2,9 @@
 //! of output, the report's tables, and that the results do not depend on the thread count.
 
 mod common;
+use common::{json, run, text, without_timing};
 
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pairdrag"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
 
 const SMALL: &str = r#"
 name = "small"
@@ -34,19 +19,6 @@ warmup_strain = 0.1
 sample_every = 0.01
 frames_every = 0.05
 "#;
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
-}
-
-/// analysis.json without the timing fields.
-fn without_timing(mut v: serde_json::Value) -> serde_json::Value {
-    let o = v.as_object_mut().unwrap();
-    o.remove("wall_seconds");
-    o.remove("bond_rows_per_second");
-    o.remove("source");
-    v
-}
 
 #[test]
 fn analyze_a_campaign_end_to_end() {
@@ -201,7 +173,7 @@ fn analyze_a_campaign_end_to_end() {
         v.extend_from_slice(extra);
         v.into_iter().map(String::from).collect::<Vec<_>>()
     };
-    let o = Command::new(env!("CARGO_BIN_EXE_pairdrag"))
+    let o = common::pairdrag()
         .args(args(&[
             "--claims",
             "--notes",
@@ -245,10 +217,7 @@ fn analyze_a_campaign_end_to_end() {
         vec!["--claims", "--notes", "/nonexistent/notes.toml"],
         vec!["--with", size.to_str().unwrap()],
     ] {
-        let o = Command::new(env!("CARGO_BIN_EXE_pairdrag"))
-            .args(args(&bad))
-            .output()
-            .unwrap();
+        let o = common::pairdrag().args(args(&bad)).output().unwrap();
         assert_eq!(o.status.code(), Some(2), "{bad:?}: {}", text(&o));
     }
 

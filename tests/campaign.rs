@@ -3,26 +3,11 @@
 //! refused, a failed run does not stop the others.
 
 mod common;
+use common::{pairdrag, run, text};
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_pairdrag"))
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().expect("binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
 
 const TINY: &str = r#"
 name = "tiny"
@@ -150,7 +135,7 @@ fn killed_campaign_resumes_bit_identical_and_shards_add_up() {
     let k = killed.to_str().unwrap();
     let mut interrupted = 0;
     for extra_ms in [0u64, 30, 150, 400] {
-        let mut child = bin()
+        let mut child = pairdrag()
             .args([
                 "campaign",
                 f,
@@ -188,7 +173,7 @@ fn killed_campaign_resumes_bit_identical_and_shards_add_up() {
     let children: Vec<_> = ["0/2", "1/2"]
         .iter()
         .map(|sh| {
-            bin()
+            pairdrag()
                 .args(["campaign", f, "--out", s, "--jobs", "1", "--shard", sh])
                 .stdout(Stdio::null())
                 .stderr(Stdio::piped())
@@ -246,7 +231,7 @@ fn sigterm_checkpoints_the_running_run_starts_no_other_and_resumes_bit_identical
         "--checkpoint-every",
         "100000",
     ];
-    let child = bin()
+    let child = pairdrag()
         .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -344,7 +329,7 @@ fn a_solver_only_change_applies_to_runs_not_yet_started() {
             "100000".into(),
         ]
     };
-    let child = bin()
+    let child = pairdrag()
         .args(args(&file))
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -831,7 +816,7 @@ fn listings_to_a_closed_pipe_exit_quietly() {
     ] {
         let (reader, writer) = std::io::pipe().unwrap();
         drop(reader); // every write to the pipe now fails with EPIPE
-        let done = bin()
+        let done = pairdrag()
             .args(&args)
             .stdout(writer)
             .stderr(Stdio::piped())
@@ -857,7 +842,7 @@ fn checkpoint_strain(run: &Path) -> f64 {
 /// Runs the campaign in `root` and SIGKILLs it once the run has a checkpoint past `strain`;
 /// false if the run finished first.
 fn kill_past(file: &Path, root: &Path, strain: f64) -> bool {
-    let mut child = bin()
+    let mut child = pairdrag()
         .args([
             "campaign",
             file.to_str().unwrap(),

@@ -2,22 +2,16 @@
 //! and bad input exits with code 2 and a message naming the key or path, leaving nothing.
 
 mod common;
+use common::{run, stderr};
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-
-fn pairdrag(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pairdrag"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
+use std::process::{Output, Stdio};
 
 /// `pairdrag run CONFIG --out OUT` (+ extra arguments).
 fn run_config(cfg: &Path, out: &Path, extra: &[&str]) -> Output {
     let mut args = vec!["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()];
     args.extend_from_slice(extra);
-    pairdrag(&args)
+    run(&args)
 }
 
 fn write_config(dir: &Path, body: &str) -> PathBuf {
@@ -39,10 +33,6 @@ warmup_strain = 0.02
 sample_every = 0.01
 frames_every = 0.03
 "#;
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 #[test]
 fn tiny_run_writes_all_outputs() {
@@ -213,7 +203,7 @@ fn a_run_stopped_with_its_stdout_reader_gone_exits_by_the_signal() {
     let out = tmp.path().join("run");
     let (reader, writer) = std::io::pipe().unwrap();
     drop(reader);
-    let child = Command::new(env!("CARGO_BIN_EXE_pairdrag"))
+    let child = common::pairdrag()
         .args(["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()])
         .stdout(writer)
         .stderr(Stdio::piped())
@@ -244,7 +234,7 @@ fn sigterm_stops_a_run_and_resume_finishes_it_bit_identical() {
         "--out",
         stopped.to_str().unwrap(),
     ];
-    let child = Command::new(env!("CARGO_BIN_EXE_pairdrag"))
+    let child = common::pairdrag()
         .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -264,7 +254,7 @@ fn sigterm_stops_a_run_and_resume_finishes_it_bit_identical() {
     assert!(!stopped.join("summary.json").exists() && !stopped.join("DONE").exists());
 
     // without --resume the stopped folder is refused and left as it is
-    let o = pairdrag(&args);
+    let o = run(&args);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stopped.join("checkpoint.bin").exists());
 
@@ -274,7 +264,7 @@ fn sigterm_stops_a_run_and_resume_finishes_it_bit_identical() {
     let checkpoint = std::fs::read(stopped.join("checkpoint.bin")).unwrap();
     let holder = std::fs::File::open(&stopped).unwrap();
     holder.try_lock().unwrap();
-    let o = pairdrag(&resume);
+    let o = run(&resume);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("another process"), "{}", stderr(&o));
     assert!(std::fs::read(stopped.join("checkpoint.bin")).unwrap() == checkpoint);
@@ -292,7 +282,7 @@ fn sigterm_stops_a_run_and_resume_finishes_it_bit_identical() {
     marked.stage_times.output += 1000.0;
     pairdrag_io::write_checkpoint(&stopped, &marked).unwrap();
 
-    let o = pairdrag(&resume);
+    let o = run(&resume);
     assert!(o.status.success(), "{}", stderr(&o));
     let (fa, fb) = (
         common::files(&reference, "parquet"),
@@ -324,7 +314,7 @@ fn sigterm_stops_a_run_and_resume_finishes_it_bit_identical() {
     assert_eq!(counted(&sa), sa["steps"].as_u64().unwrap());
     assert_eq!(sa["dt_limits"], sb["dt_limits"], "{sb}");
 
-    let o = pairdrag(&resume);
+    let o = run(&resume);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
         String::from_utf8_lossy(&o.stdout).contains("already done"),

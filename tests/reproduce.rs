@@ -18,13 +18,10 @@
 //! was 1–2), and the runs' mean batch-means error over √n, which short windows make too small.
 //! Decided before the check's next run.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
 
-fn json(path: &Path) -> serde_json::Value {
-    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_slice(&bytes).unwrap()
-}
+use common::{json, pairdrag};
+use std::path::Path;
 
 fn estimate(point: &serde_json::Value, key: &str) -> (f64, f64) {
     let s = &point["results"]["scalars"][key];
@@ -81,8 +78,7 @@ fn reduced_campaign_stays_within_the_full_campaigns_error_bars() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let reference = json(&root.join("results/reports/melrose2000/analysis.json"));
     let dir = tempfile::tempdir().unwrap();
-    let bin = env!("CARGO_BIN_EXE_pairdrag");
-    let o = Command::new(bin)
+    let o = pairdrag()
         .args(["campaign", "--out"])
         .arg(dir.path())
         .arg(root.join("campaigns/melrose-reduced.toml"))
@@ -90,11 +86,7 @@ fn reduced_campaign_stays_within_the_full_campaigns_error_bars() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let camp = dir.path().join("melrose-reduced");
-    let o = Command::new(bin)
-        .arg("analyze")
-        .arg(&camp)
-        .output()
-        .unwrap();
+    let o = pairdrag().arg("analyze").arg(&camp).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let ours = json(&camp.join("analysis.json"));
 

@@ -1,10 +1,49 @@
-//! Helpers shared by the end-to-end tests.
+//! Helpers shared by the end-to-end tests of the `pairdrag` binary.
+#![allow(dead_code)] // each test file uses some of them
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output};
 use std::time::{Duration, Instant};
 
-#[allow(dead_code)] // not every test file uses every helper
+/// The `pairdrag` binary under test.
+pub fn pairdrag() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_pairdrag"))
+}
+
+/// Runs `pairdrag ARGS` to its end.
+pub fn run(args: &[&str]) -> Output {
+    pairdrag().args(args).output().expect("binary runs")
+}
+
+/// What a command printed: stdout, then stderr.
+pub fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// What a command printed on stderr.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A JSON file, parsed (the path in the panic message if it cannot be read).
+pub fn json(path: &Path) -> serde_json::Value {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_slice(&bytes).unwrap()
+}
+
+/// analysis.json without what depends on the clock or on the folder it was read from.
+pub fn without_timing(mut v: serde_json::Value) -> serde_json::Value {
+    let o = v.as_object_mut().unwrap();
+    o.remove("wall_seconds");
+    o.remove("bond_rows_per_second");
+    o.remove("source");
+    v
+}
+
 /// Copies the folder `from` with everything under it to `to` (created).
 pub fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
@@ -19,7 +58,6 @@ pub fn copy_dir(from: &Path, to: &Path) {
     }
 }
 
-#[allow(dead_code)]
 /// Every file under `root` with the given extension, relative path → bytes.
 pub fn files(root: &Path, ext: &str) -> Vec<(PathBuf, Vec<u8>)> {
     let mut out = vec![];
@@ -41,7 +79,6 @@ pub fn files(root: &Path, ext: &str) -> Vec<(PathBuf, Vec<u8>)> {
     out
 }
 
-#[allow(dead_code)]
 /// Sends SIGTERM to `child` once the run in `run_dir` has written its first segments (it is
 /// stepping; 200 ms later, so it is mid-run), and waits for it.
 pub fn sigterm_once_stepping(child: Child, run_dir: &Path) -> Output {

@@ -549,8 +549,10 @@ pub fn run_point(
         };
         let stepped = sim.advance(end, &mut tee).map_err(|e| e.to_string())?;
         let rows_after = tee.bond_rows;
-        let Some(sampled) = stepped else {
-            return Ok(false);
+        let sampled = match stepped {
+            pairdrag_core::Advanced::Reached => return Ok(false),
+            pairdrag_core::Advanced::Sampled => true,
+            pairdrag_core::Advanced::Stepped => false,
         };
         let crossed = cfg.output.bonds && rows_after / rows_per_group > bond_rows / rows_per_group;
         bond_rows = rows_after;

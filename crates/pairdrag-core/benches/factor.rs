@@ -4,7 +4,7 @@
 //! law, background drag 0.01·6πηa), 1 thread, best of several. Also the stored values of L.
 //!   cargo bench -p pairdrag-core --bench factor
 //! The build over the application is what the rebuild rule counts as the build's cost
-//! (`FACTOR_COST_PER_SOLVE` in sim.rs, in preconditioned iterations per solve of a step).
+//! (`FACTOR_COST_PER_SOLVE` in factor_policy.rs, in preconditioned iterations per solve of a step).
 
 mod common;
 

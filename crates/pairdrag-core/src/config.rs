@@ -127,7 +127,7 @@ pub struct FlowConfig {
     pub pe_convention: PeConvention,
     /// Stress control: the imposed shear stress σxy in kT/d³ (default: none, rate control).
     /// Each step solves for the shear rate that gives this deterministic (hydrodynamic +
-    /// spring) σxy at the step's start configuration (see `sim.rs`). The realised rate γ̇τ_a
+    /// spring) σxy at the step's start configuration (see `stress_control.rs`). The realised rate γ̇τ_a
     /// plays Pe, so σxy/γ̇ is the viscosity in the units of a rate-controlled σxy/Pe.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shear_stress: Option<f64>,

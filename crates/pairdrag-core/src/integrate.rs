@@ -1,0 +1,405 @@
+//! The Ball–Melrose mid-point step (docs/model.md §5.2) with step rejection (§6.6).
+//!
+//! One step from X₀ at strain γ₀ (positions wrapped at the start of the step):
+//! 1. pairs, forcing F_C + F_E and the Brownian forcing F_B (noise keyed by seed, step, i, j)
+//!    at X₀; Δt from the limits of §6.4, clipped to land on the next sample boundary
+//!    ([`crate::timestep`]);
+//! 2. solve R(X₀) U₀ = F_C + F_E + F_B; predictor X' = X₀ + Δt (U₀ + γ̇ y₀ e_x), unwrapped;
+//! 3. at X' with the Lees–Edwards offset of γ₀ + γ̇Δt: solve R(X') U' = F_C(X') + F_E(X') + F_B
+//!    with the same F_B (pairs that entered the cutoff get drag, no noise);
+//! 4. X₁ = X₀ + (Δt/2)(U₀ + U' + γ̇ (y₀ + y') e_x), then wrap.
+//!    A gap ≤ h_min at X' or X₁ rejects the step: Δt is halved and the same deviates are
+//!    rescaled by the new 1/√Δt (they are a pure function of the step counter).
+//!
+//! With shear modes the unknowns U are (u, w): 2N vectors, w = ω − Ω∞ (only u moves the
+//! particles). Under stress control step 1 also solves R U_C = F_C and R U_E = F_E(γ̇ = 1) at
+//! X₀ and takes the rate that gives the target deterministic σxy
+//! ([`crate::stress_control`]); the whole step then runs at that rate. On sampling steps the
+//! parts are solved apart ([`crate::sample`]).
+
+use crate::error::{SimError, STAGE0, STAGE1};
+use crate::factor_policy;
+use crate::lees_edwards::LeesEdwardsBox;
+use crate::measure::lap;
+use crate::neighbours::VerletList;
+use crate::observe::Observer;
+use crate::params::{Flow, Params};
+use crate::resistance::ClosestPair;
+use crate::stage_solve::{Solver, StageSolve};
+use crate::state::State;
+use crate::timestep::{choose_dt, Attempt};
+use crate::vec3::{add, norm, scale, sub, V3};
+use crate::workspace::Workspace;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// What one step is asked to do, from the sampling schedule ([`crate::schedule`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepPlan {
+    /// Build a sample of this step and hand it to the observer.
+    pub sampling: bool,
+    /// With a frame (positions and velocities) in the sample.
+    pub frame: bool,
+    /// The strain the step must not pass (the next sample boundary, or the end).
+    pub boundary: f64,
+}
+
+/// Which stages are solved in two parts (deterministic and Brownian): always on sampling
+/// steps, and at stage 0 under stress control (its deterministic part is solved for the
+/// rate); never without noise.
+#[derive(Clone, Copy, Debug)]
+struct Splits {
+    stage0: bool,
+    stage1: bool,
+}
+
+/// The verdict on an attempt once its corrector is known.
+enum Verdict {
+    Accepted,
+    /// A gap ≤ h_min at X' or X₁.
+    Overlap(ClosestPair),
+    /// The Verlet list does not cover the attempt's displacements (the largest is given).
+    Uncovered { step_max: f64 },
+}
+
+/// One accepted step (with as many rejected attempts as needed): advances `s` by one step
+/// and, when `plan.sampling`, hands its sample to `observer`. On error the state is the one
+/// at the start of the step.
+pub fn step(
+    p: &Params,
+    s: &mut State,
+    ws: &mut Workspace,
+    plan: StepPlan,
+    observer: &mut dyn Observer,
+) -> Result<(), SimError> {
+    let mut t = Instant::now();
+    let b0 = s.le_box(s.strain);
+    prepare(p, s, ws, &b0, &mut t)?;
+    let rate = ws.rate;
+    let choice = {
+        // ḣ from the previous step's velocities; under stress control from this step's
+        // deterministic U_C + γ̇U_E, since the rate can change a lot from step to step
+        let u = if p.stress_controlled() {
+            &ws.stage0.u
+        } else {
+            &s.warm.unknowns
+        };
+        choose_dt(p, &ws.stage0.pairs, u, rate)
+    };
+    lap(&mut t, &mut ws.meters.times.time_step);
+    let mut attempt = Attempt::first(&choice, (plan.boundary - s.strain) / rate);
+    let mut list_fresh = false;
+    let splits = Splits {
+        stage0: p.brownian && (plan.sampling || p.stress_controlled()),
+        stage1: p.brownian && plan.sampling,
+    };
+    loop {
+        attempt.check_collapse(p, s.step, s.strain)?;
+        scale_noise(p, ws, attempt.dt);
+        lap(&mut t, &mut ws.meters.times.brownian);
+        let strain1 = predictor(p, s, ws, &attempt, &plan, splits, &mut t)?;
+        let b1 = s.le_box(strain1);
+        lap(&mut t, &mut ws.meters.times.integrate);
+        match corrector(p, s, ws, &b1, strain1, &attempt, &plan, splits, &mut t)? {
+            Verdict::Accepted => {}
+            Verdict::Uncovered { step_max } => {
+                if !list_fresh && 2.0 * step_max < 0.5 * ws.neighbours.tracker.skin() {
+                    // rebuild at X0 and redo the attempt with the same Δt (the pairs at
+                    // X0, and so the forcing and stage-0 solutions, are unchanged)
+                    ws.neighbours.rebuild(&b0, &s.pos, s.strain);
+                    list_fresh = true;
+                    lap(&mut t, &mut ws.meters.times.neighbours);
+                    let nb = &ws.neighbours.list;
+                    ws.stage0.pairs.update(nb, &b0, &s.pos, &s.radii, &p.law);
+                    lap(&mut t, &mut ws.meters.times.pairs);
+                } else {
+                    // one step moves particles by more than the skin allows: shorten it
+                    attempt.halvings += 1;
+                    s.stats.rejected_steps += 1;
+                    attempt.halve();
+                }
+                continue;
+            }
+            Verdict::Overlap(c) => {
+                attempt.culprit = Some((c.i, c.j, c.gap));
+                attempt.halvings += 1;
+                s.stats.rejected_steps += 1;
+                if attempt.halvings > p.dt.max_rejections {
+                    return Err(SimError::Overlap {
+                        step: s.step,
+                        strain: s.strain,
+                        i: c.i,
+                        j: c.j,
+                        gap: c.gap,
+                        halvings: attempt.halvings - 1,
+                        dt: attempt.dt,
+                    });
+                }
+                attempt.halve();
+                continue;
+            }
+        }
+        if plan.sampling {
+            crate::sample::emit(p, s, ws, attempt.dt, plan.frame, observer)?;
+        }
+        return commit(p, s, ws, &b1, strain1, &attempt, splits);
+    }
+}
+
+/// Step 1 at X₀: the Verlet list when due, the stage-0 pairs (an overlap there fails the
+/// step), the factor when due, the rate and deterministic forcing, the unit noise.
+fn prepare(
+    p: &Params,
+    s: &mut State,
+    ws: &mut Workspace,
+    b0: &LeesEdwardsBox,
+    t: &mut Instant,
+) -> Result<(), SimError> {
+    if ws.neighbours.tracker.needs_rebuild(s.strain) {
+        ws.neighbours.rebuild(b0, &s.pos, s.strain);
+    }
+    lap(t, &mut ws.meters.times.neighbours);
+    let st0 = &mut ws.stage0;
+    st0.pairs
+        .update(&ws.neighbours.list, b0, &s.pos, &s.radii, &p.law);
+    if let Some(c) = st0.pairs.closest.filter(|c| c.gap <= p.law.min_gap) {
+        return Err(SimError::Overlap {
+            step: s.step,
+            strain: s.strain,
+            i: c.i,
+            j: c.j,
+            gap: c.gap,
+            halvings: 0,
+            dt: 0.0,
+        });
+    }
+    st0.update_components(p.drag.is_on());
+    lap(t, &mut ws.meters.times.pairs);
+    factor_policy::refresh_before_step(p, s, ws)?;
+    lap(t, &mut ws.meters.times.solve);
+    match p.flow {
+        Flow::Stress { target, min_rate } => {
+            lap(t, &mut ws.meters.times.pairs);
+            let geometry = (s.pos.len(), s.volume());
+            let mut solver = Solver {
+                p,
+                work: &mut ws.solver,
+                stats: &mut s.stats,
+                schedule: &mut s.schedule,
+                step: s.step,
+                strain: s.strain,
+            };
+            ws.rate = crate::stress_control::solve_rate(
+                &mut solver,
+                &mut ws.stage0,
+                &mut ws.stress_control,
+                &s.warm,
+                target,
+                min_rate,
+                geometry,
+                &mut ws.meters.dt_limits,
+            )?;
+            lap(t, &mut ws.meters.times.solve);
+        }
+        Flow::Rate(rate) => {
+            ws.rate = rate;
+            let st0 = &mut ws.stage0;
+            st0.pairs.deterministic_forcing(rate, &mut st0.forcing);
+            lap(t, &mut ws.meters.times.pairs);
+        }
+    }
+    if p.brownian {
+        let st0 = &mut ws.stage0;
+        st0.pairs
+            .brownian_forcing_unit(p.seed, s.step, &p.drag, &mut ws.noise_unit);
+    }
+    lap(t, &mut ws.meters.times.brownian);
+    Ok(())
+}
+
+/// F_B of this attempt: the unit deviates scaled by 1/√Δt (zero without noise).
+fn scale_noise(p: &Params, ws: &mut Workspace, dt: f64) {
+    let inv_sqrt_dt = 1.0 / dt.sqrt();
+    for (f, fu) in ws.noise.iter_mut().zip(&ws.noise_unit) {
+        *f = if p.brownian {
+            scale(inv_sqrt_dt, *fu)
+        } else {
+            [0.0; 3]
+        };
+    }
+}
+
+/// Step 2: the stage-0 solve and the predictor X' = X₀ + Δt (U₀ + γ̇ y₀ e_x); returns the
+/// strain at X' (the boundary's when the attempt lands on it).
+fn predictor(
+    p: &Params,
+    s: &mut State,
+    ws: &mut Workspace,
+    attempt: &Attempt,
+    plan: &StepPlan,
+    splits: Splits,
+    t: &mut Instant,
+) -> Result<f64, SimError> {
+    let (rate, dt) = (ws.rate, attempt.dt);
+    let how = StageSolve::choose(splits.stage0, plan.sampling, p.stress_controlled());
+    let mut solver = Solver {
+        p,
+        work: &mut ws.solver,
+        stats: &mut s.stats,
+        schedule: &mut s.schedule,
+        step: s.step,
+        strain: s.strain,
+    };
+    solver.solve_stage(STAGE0, &mut ws.stage0, &ws.noise, &s.warm.unknowns, how)?;
+    lap(t, &mut ws.meters.times.solve);
+    for k in 0..s.pos.len() {
+        let x = s.pos[k];
+        let v = add(ws.stage0.total(splits.stage0, k), [rate * x[1], 0.0, 0.0]);
+        ws.x_pred[k] = add(x, scale(dt, v));
+    }
+    Ok(if attempt.lands {
+        plan.boundary
+    } else {
+        s.strain + rate * dt
+    })
+}
+
+/// Steps 3–4: the stage-1 pairs at X' (in box `b1` at `strain1`), their solve, the
+/// corrector X₁, and the checks that decide the attempt: overlaps at X' and X₁, and the
+/// Verlet list's coverage of the attempt.
+#[allow(clippy::too_many_arguments)]
+fn corrector(
+    p: &Params,
+    s: &mut State,
+    ws: &mut Workspace,
+    b1: &LeesEdwardsBox,
+    strain1: f64,
+    attempt: &Attempt,
+    plan: &StepPlan,
+    splits: Splits,
+    t: &mut Instant,
+) -> Result<Verdict, SimError> {
+    let (rate, dt, n) = (ws.rate, attempt.dt, s.pos.len());
+    let min_gap = p.law.min_gap;
+    let st1 = &mut ws.stage1;
+    st1.pairs
+        .update(&ws.neighbours.list, b1, &ws.x_pred, &s.radii, &p.law);
+    if let Some(c) = st1.pairs.closest.filter(|c| c.gap <= min_gap) {
+        return Ok(Verdict::Overlap(c));
+    }
+    st1.update_components(p.drag.is_on());
+    st1.pairs.deterministic_forcing(rate, &mut st1.forcing);
+    lap(t, &mut ws.meters.times.pairs);
+    let how = StageSolve::choose(splits.stage1, plan.sampling, false);
+    let mut solver = Solver {
+        p,
+        work: &mut ws.solver,
+        stats: &mut s.stats,
+        schedule: &mut s.schedule,
+        step: s.step,
+        strain: s.strain,
+    };
+    solver.solve_stage(STAGE1, &mut ws.stage1, &ws.noise, &ws.stage0.u, how)?;
+    lap(t, &mut ws.meters.times.solve);
+    for k in 0..n {
+        let u_mean = scale(
+            0.5,
+            add(
+                ws.stage0.total(splits.stage0, k),
+                ws.stage1.total(splits.stage1, k),
+            ),
+        );
+        let y_mean = 0.5 * (s.pos[k][1] + ws.x_pred[k][1]);
+        let d = scale(dt, add(u_mean, [rate * y_mean, 0.0, 0.0]));
+        ws.x_new[k] = add(s.pos[k], d);
+        // non-affine displacement (relative to γ̇ y₀ dt) for the list tracker
+        ws.disp[k] = sub(d, [rate * dt * s.pos[k][1], 0.0, 0.0]);
+    }
+    let overlap = closest_gap(&ws.neighbours.list, b1, &ws.x_new, &s.radii)
+        .filter(|c| c.gap <= min_gap);
+    // the Verlet list must still hold every pair that can be in range at X' and X1
+    let step_max = (0..n)
+        .map(|k| {
+            let pred = sub(
+                sub(ws.x_pred[k], s.pos[k]),
+                [rate * dt * s.pos[k][1], 0.0, 0.0],
+            );
+            norm(pred).max(norm(ws.disp[k]))
+        })
+        .fold(0.0, f64::max);
+    lap(t, &mut ws.meters.times.integrate);
+    Ok(match overlap {
+        Some(c) => Verdict::Overlap(c),
+        None if !ws.neighbours.tracker.covers_step(strain1, step_max) => {
+            Verdict::Uncovered { step_max }
+        }
+        None => Verdict::Accepted,
+    })
+}
+
+/// Takes the accepted attempt: the warm starts for the next step, X₁ wrapped into the box
+/// `b1` of `strain1`, the clock and counters, the factor's refresh rule and the Δt counts.
+fn commit(
+    p: &Params,
+    s: &mut State,
+    ws: &mut Workspace,
+    b1: &LeesEdwardsBox,
+    strain1: f64,
+    attempt: &Attempt,
+    splits: Splits,
+) -> Result<(), SimError> {
+    let mut t = Instant::now();
+    for (k, u) in s.warm.unknowns.iter_mut().enumerate() {
+        *u = ws.stage1.total(splits.stage1, k);
+    }
+    if s.warm.unknowns.iter().flatten().any(|c| !c.is_finite()) {
+        return Err(SimError::NonFinite {
+            step: s.step,
+            strain: s.strain,
+            what: "velocity",
+        });
+    }
+    if p.stress_controlled() {
+        let parts = &ws.stress_control;
+        s.warm.springs.copy_from_slice(&parts.u_springs);
+        s.warm.unit_rate.copy_from_slice(&parts.u_unit_rate);
+    }
+    ws.neighbours.tracker.add(&ws.disp);
+    for (x, x_new) in s.pos.iter_mut().zip(&ws.x_new) {
+        *x = b1.wrap(*x_new);
+    }
+    s.strain = strain1;
+    s.time += attempt.dt;
+    s.step += 1;
+    s.stats.steps = s.step;
+    let tally = &mut ws.solver.tally;
+    factor_policy::after_step(&mut s.factor, ws.solver.factor.is_some(), tally);
+    *tally = Default::default();
+    attempt.count(&mut ws.meters.dt_limits);
+    lap(&mut t, &mut ws.meters.times.integrate);
+    Ok(())
+}
+
+/// The closest list pair at positions `pos` (ties broken by list order).
+fn closest_gap(
+    list: &VerletList,
+    b: &LeesEdwardsBox,
+    pos: &[V3],
+    radii: &[f64],
+) -> Option<ClosestPair> {
+    (0..list.len())
+        .into_par_iter()
+        .with_min_len(1024)
+        .map(|k| {
+            let (i, j) = (list.owner[k], list.partners[k]);
+            let contact = radii[i as usize] + radii[j as usize];
+            let gap = norm(b.minimum_image(sub(pos[j as usize], pos[i as usize]))) - contact;
+            (gap, k)
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+        .map(|(gap, k)| ClosestPair {
+            i: list.owner[k],
+            j: list.partners[k],
+            gap,
+        })
+}

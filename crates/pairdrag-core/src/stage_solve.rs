@@ -1,0 +1,172 @@
+//! The linear solves of a step: R U = F at one stage's pairs by PCG, with the warm start,
+//! preconditioner and counting rules the integrator relies on (docs/model.md §6.3).
+
+use crate::error::SimError;
+use crate::params::Params;
+use crate::resistance::{PairSet, Resistance};
+use crate::solve::{pcg, Components, Preconditioner};
+use crate::state::{RunStats, SampleSchedule};
+use crate::vec3::{add, V3};
+use crate::workspace::{SolverWork, StageBuffers};
+
+/// The right-hand side of a solve: one forcing, or the sum of two (F_C + F_E and F_B).
+#[derive(Clone, Copy)]
+pub(crate) enum Rhs<'a> {
+    One(&'a [V3]),
+    Sum(&'a [V3], &'a [V3]),
+}
+
+/// How a stage's unknowns are solved.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum StageSolve {
+    /// The deterministic and Brownian forcing together, in one solve.
+    Total,
+    /// Apart (the bonds and the stress split need the parts): the deterministic part when
+    /// `deterministic` (stress control has already solved stage 0's), the Brownian part when
+    /// the run is Brownian.
+    Parts { deterministic: bool },
+}
+
+impl StageSolve {
+    /// `split`: the stage's parts are needed apart; `sampling`: a sampling step (its
+    /// deterministic velocities give the bonds even without noise); `deterministic_known`:
+    /// stress control solved stage 0's deterministic part already.
+    pub(crate) fn choose(split: bool, sampling: bool, deterministic_known: bool) -> StageSolve {
+        if split || sampling || deterministic_known {
+            StageSolve::Parts {
+                deterministic: !deterministic_known,
+            }
+        } else {
+            StageSolve::Total
+        }
+    }
+}
+
+/// The solves of one step at one moment: the run's parameters, the shared solver buffers
+/// and the counters every solve adds to (the run's totals, the sample's, the step's).
+pub(crate) struct Solver<'a> {
+    pub p: &'a Params,
+    pub work: &'a mut SolverWork,
+    pub stats: &'a mut RunStats,
+    pub schedule: &'a mut SampleSchedule,
+    /// Step and strain named in errors.
+    pub step: u64,
+    pub strain: f64,
+}
+
+impl Solver<'_> {
+    /// Solves R x = rhs at `pairs` (`components`: the zero-mode projection without
+    /// background drag). Warm start from `warm` with background drag; otherwise, or without
+    /// `warm`, cold, so that null modes (rattlers, floppy modes, rotations of finite
+    /// clusters) carry no velocity (the ζ → 0⁺ limit). The stale factor preconditions when
+    /// there is one (it needs background drag, so no projection); else block Jacobi.
+    pub(crate) fn solve(
+        &mut self,
+        stage: &'static str,
+        pairs: &PairSet,
+        components: Option<&Components>,
+        rhs: Rhs,
+        x: &mut [V3],
+        warm: Option<&[V3]>,
+    ) -> Result<(), SimError> {
+        let w = &mut *self.work;
+        match rhs {
+            Rhs::One(f) => w.rhs.copy_from_slice(f),
+            Rhs::Sum(f, g) => {
+                for (k, r) in w.rhs.iter_mut().enumerate() {
+                    *r = add(f[k], g[k]);
+                }
+            }
+        }
+        match warm {
+            Some(src) if self.p.drag.is_on() => x.copy_from_slice(src),
+            _ => x.iter_mut().for_each(|v| *v = [0.0; 3]),
+        }
+        let op = Resistance {
+            pairs,
+            drag: &self.p.drag,
+        };
+        let m = match (w.factor.as_mut(), components) {
+            (Some(f), None) => Preconditioner::Factor(f),
+            _ => Preconditioner::BlockJacobi { deflate: true },
+        };
+        let st = pcg(
+            &op,
+            components,
+            &w.rhs,
+            x,
+            self.p.solver.tolerance,
+            self.p.solver.max_iterations,
+            &mut w.cg,
+            m,
+        )
+        .map_err(|source| SimError::Solver {
+            step: self.step,
+            strain: self.strain,
+            stage,
+            source,
+        })?;
+        let iterations = st.iterations as u64;
+        self.stats.solves += 1;
+        self.stats.cg_iterations += iterations;
+        w.tally.iterations += iterations;
+        w.tally.solves += 1;
+        self.schedule.solves_since_sample += 1;
+        self.schedule.iterations_since_sample += iterations;
+        Ok(())
+    }
+
+    /// Solves stage `st` (named `stage` in errors) as `how` says, with the Brownian forcing
+    /// `noise`; the deterministic (or total) solve starts warm from `warm`, the Brownian one
+    /// cold.
+    pub(crate) fn solve_stage(
+        &mut self,
+        stage: &'static str,
+        st: &mut StageBuffers,
+        noise: &[V3],
+        warm: &[V3],
+        how: StageSolve,
+    ) -> Result<(), SimError> {
+        let comps = st.components.as_ref();
+        match how {
+            StageSolve::Parts { deterministic } => {
+                if deterministic {
+                    let rhs = Rhs::One(&st.forcing);
+                    self.solve(stage, &st.pairs, comps, rhs, &mut st.u, Some(warm))?;
+                }
+                if self.p.brownian {
+                    let rhs = Rhs::One(noise);
+                    self.solve(stage, &st.pairs, comps, rhs, &mut st.u_brownian, None)?;
+                }
+                Ok(())
+            }
+            StageSolve::Total => {
+                let rhs = Rhs::Sum(&st.forcing, noise);
+                self.solve(stage, &st.pairs, comps, rhs, &mut st.u, Some(warm))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The parts are solved apart whenever they are needed apart, on sampling steps and
+    /// when stress control already knows the deterministic part; otherwise together.
+    #[test]
+    fn a_stage_is_split_when_its_parts_are_needed() {
+        use StageSolve::*;
+        assert_eq!(StageSolve::choose(false, false, false), Total);
+        let both = Parts {
+            deterministic: true,
+        };
+        assert_eq!(StageSolve::choose(true, false, false), both);
+        assert_eq!(StageSolve::choose(false, true, false), both);
+        let brownian_only = Parts {
+            deterministic: false,
+        };
+        assert_eq!(StageSolve::choose(false, false, true), brownian_only);
+        assert_eq!(StageSolve::choose(true, true, true), brownian_only);
+    }
+}

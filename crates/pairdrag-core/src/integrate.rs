@@ -59,7 +59,9 @@ enum Verdict {
     /// A gap ≤ h_min at X' or X₁.
     Overlap(ClosestPair),
     /// The Verlet list does not cover the attempt's displacements (the largest is given).
-    Uncovered { step_max: f64 },
+    Uncovered {
+        step_max: f64,
+    },
 }
 
 /// One accepted step (with as many rejected attempts as needed): advances `s` by one step
@@ -315,8 +317,8 @@ fn corrector(
         // non-affine displacement (relative to γ̇ y₀ dt) for the list tracker
         ws.disp[k] = sub(d, [rate * dt * s.pos[k][1], 0.0, 0.0]);
     }
-    let overlap = closest_gap(&ws.neighbours.list, b1, &ws.x_new, &s.radii)
-        .filter(|c| c.gap <= min_gap);
+    let overlap =
+        closest_gap(&ws.neighbours.list, b1, &ws.x_new, &s.radii).filter(|c| c.gap <= min_gap);
     // the Verlet list must still hold every pair that can be in range at X' and X1
     let step_max = (0..n)
         .map(|k| {

@@ -41,14 +41,14 @@ pub mod vec3;
 pub mod workspace;
 
 pub use config::RunConfig;
-pub use lees_edwards::LeesEdwardsBox;
-pub use observe::{
-    Bond, BondClass, Frame, Observer, ObserverError, Sample, StressParts, StressTensor,
-};
 pub use error::SimError;
 pub use factor_policy::FactorState;
 pub use integrate::{step, StepPlan};
+pub use lees_edwards::LeesEdwardsBox;
 pub use measure::StageTimes;
+pub use observe::{
+    Bond, BondClass, Frame, Observer, ObserverError, Sample, StressParts, StressTensor,
+};
 pub use params::Params;
 pub use schedule::{advance, Advanced};
 pub use sim::Simulation;

@@ -31,8 +31,7 @@ pub fn plan_step(p: &Params, s: &State, until: f64) -> Option<StepPlan> {
     }
     let next = &s.schedule;
     let sampling = s.strain >= next.next_sample - tiny;
-    let frame =
-        sampling && p.schedule.frames_every > 0.0 && s.strain >= next.next_frame - tiny;
+    let frame = sampling && p.schedule.frames_every > 0.0 && s.strain >= next.next_frame - tiny;
     let boundary = if sampling {
         next.next_sample + every
     } else {

@@ -171,8 +171,12 @@ impl State {
             });
         }
         self.warm.unknowns.copy_from_slice(&snap.u_prev[..m]);
-        self.warm.springs.copy_from_slice(&snap.u_prev[m..m + parts]);
-        self.warm.unit_rate.copy_from_slice(&snap.u_prev[m + parts..]);
+        self.warm
+            .springs
+            .copy_from_slice(&snap.u_prev[m..m + parts]);
+        self.warm
+            .unit_rate
+            .copy_from_slice(&snap.u_prev[m + parts..]);
         self.strain = snap.strain;
         self.time = snap.time;
         self.step = snap.step;

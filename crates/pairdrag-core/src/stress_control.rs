@@ -31,7 +31,9 @@ pub(crate) fn solve_rate(
     counts: &mut DtLimitCounts,
 ) -> Result<f64, SimError> {
     stage0.pairs.forcing(0.0, true, &mut stage0.forcing);
-    stage0.pairs.forcing(1.0, false, &mut parts.unit_rate_forcing);
+    stage0
+        .pairs
+        .forcing(1.0, false, &mut parts.unit_rate_forcing);
     let comps: Option<&Components> = stage0.components.as_ref();
     let (pairs, u_c, u_e) = (&stage0.pairs, &mut parts.u_springs, &mut parts.u_unit_rate);
     let rhs = Rhs::One(&stage0.forcing);

@@ -277,6 +277,9 @@ mod tests {
         a.halve();
         assert_eq!((a.dt, a.lands), (0.125, false));
         a.count(&mut counts);
-        assert_eq!((counts.strain, counts.halved, counts.accepted_steps()), (1, 1, 2));
+        assert_eq!(
+            (counts.strain, counts.halved, counts.accepted_steps()),
+            (1, 1, 2)
+        );
     }
 }

@@ -191,9 +191,12 @@ impl State {
     }
 }
 
-/// The box, positions and radii a run starts from: the CSV file of `system.init` (read as
-/// given: resolve relative paths before calling), or a random packing of `[system]`.
-pub fn initial_configuration(cfg: &RunConfig) -> Result<([f64; 3], Vec<V3>, Vec<f64>), SimError> {
+/// The box lengths, positions and radii (d) a run starts from.
+pub type Configuration = ([f64; 3], Vec<V3>, Vec<f64>);
+
+/// The configuration a run starts from: the CSV file of `system.init` (read as given:
+/// resolve relative paths before calling), or a random packing of `[system]`.
+pub fn initial_configuration(cfg: &RunConfig) -> Result<Configuration, SimError> {
     match (&cfg.system.init, cfg.system.box_lengths) {
         (Some(path), Some(lengths)) => {
             let (pos, radii) =

@@ -19,9 +19,11 @@ use crate::workspace::{StepTally, Workspace};
 pub struct FactorState {
     /// Positions at the step the factor was built (empty: no factor yet).
     pub positions: Vec<V3>,
+    /// Strain at that step (sets the Lees–Edwards offset of its pairs).
     pub strain: f64,
     /// Accepted steps since, and the sum over them of each step's CG iterations per solve.
     pub steps: u64,
+    /// Σ w over those steps ([`refresh_rule`]).
     pub iterations_per_solve: f64,
     /// Rebuild before the next step's solves.
     pub due: bool,

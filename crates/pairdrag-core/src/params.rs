@@ -13,7 +13,12 @@ pub enum Flow {
     Rate(f64),
     /// Stress control: each step solves the rate that gives the target deterministic σxy
     /// (kT/d³), floored at `min_rate` ([`crate::stress_control`]).
-    Stress { target: f64, min_rate: f64 },
+    Stress {
+        /// σ*, `flow.shear_stress`.
+        target: f64,
+        /// `flow.min_rate`.
+        min_rate: f64,
+    },
 }
 
 /// The limits of docs/model.md §6.4 and the rejection rule of §6.6 (`[run]`).

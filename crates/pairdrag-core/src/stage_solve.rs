@@ -12,7 +12,9 @@ use crate::workspace::{SolverWork, StageBuffers};
 /// The right-hand side of a solve: one forcing, or the sum of two (F_C + F_E and F_B).
 #[derive(Clone, Copy)]
 pub(crate) enum Rhs<'a> {
+    /// One forcing as it is.
     One(&'a [V3]),
+    /// The sum of two, element by element (the first plus the second).
     Sum(&'a [V3], &'a [V3]),
 }
 
@@ -45,9 +47,13 @@ impl StageSolve {
 /// The solves of one step at one moment: the run's parameters, the shared solver buffers
 /// and the counters every solve adds to (the run's totals, the sample's, the step's).
 pub(crate) struct Solver<'a> {
+    /// The run's drag and stopping rule.
     pub p: &'a Params,
+    /// Right-hand side, PCG vectors, the factor and the step's tally.
     pub work: &'a mut SolverWork,
+    /// The run's solve and iteration totals.
     pub stats: &'a mut RunStats,
+    /// The solves and iterations since the last sample.
     pub schedule: &'a mut SampleSchedule,
     /// Step and strain named in errors.
     pub step: u64,

@@ -10,11 +10,17 @@ use crate::vec3::V3;
 /// Counters of a finished (or interrupted) run.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RunStats {
+    /// Accepted steps.
     pub steps: u64,
+    /// Rejected attempts (overlap or list coverage), each followed by a halved Δt.
     pub rejected_steps: u64,
+    /// Linear solves.
     pub solves: u64,
+    /// CG iterations over all solves.
     pub cg_iterations: u64,
+    /// The strain reached.
     pub strain: f64,
+    /// Samples handed to the observer.
     pub samples: u64,
 }
 
@@ -24,19 +30,27 @@ pub struct RunStats {
 /// when it was built.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Snapshot {
+    /// Box lengths (d).
     pub lengths: [f64; 3],
+    /// Positions, wrapped into the box of `strain`.
     pub positions: Vec<V3>,
     /// Particle radii in d (empty = all 1/2, as in checkpoints before polydispersity).
     pub radii: Vec<f64>,
     /// Solver warm starts: the previous step's unknowns (N or, with shear modes, 2N
     /// entries), followed under stress control by the spring-driven and the unit-rate parts.
     pub u_prev: Vec<V3>,
+    /// Total strain.
     pub strain: f64,
+    /// Time in τ_a.
     pub time: f64,
+    /// Accepted steps (keys the noise of the next one).
     pub step: u64,
+    /// The run's counters.
     pub stats: RunStats,
+    /// Strain of the next sample and the next frame.
     pub next_sample: f64,
     pub next_frame: f64,
+    /// Solver work since the last sample (its mean iterations per solve).
     pub iterations_since_sample: u64,
     pub solves_since_sample: u64,
     /// The stale-factor preconditioner (`run.preconditioner`): where its factor was built
@@ -53,6 +67,7 @@ pub struct WarmStarts {
     /// Stress control: the previous step's solutions of R U_C = F_C and R U_E = F_E(γ̇ = 1)
     /// (empty under rate control).
     pub springs: Vec<V3>,
+    /// Stress control: the previous step's U_E (empty under rate control).
     pub unit_rate: Vec<V3>,
 }
 
@@ -60,9 +75,13 @@ pub struct WarmStarts {
 /// sample reports its mean iterations per solve).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SampleSchedule {
+    /// Strain at which the next sampling step starts.
     pub next_sample: f64,
+    /// Strain at which the next frame is due (on a sampling step).
     pub next_frame: f64,
+    /// CG iterations since the last sample.
     pub iterations_since_sample: u64,
+    /// Solves since the last sample.
     pub solves_since_sample: u64,
 }
 
@@ -81,8 +100,11 @@ pub struct State {
     pub time: f64,
     /// Accepted steps; keys the Brownian deviates.
     pub step: u64,
+    /// The run's counters.
     pub stats: RunStats,
+    /// The solver's warm starts.
     pub warm: WarmStarts,
+    /// The sampling schedule.
     pub schedule: SampleSchedule,
     /// Where the stale factor was built and how it has done since.
     pub factor: FactorState,

@@ -23,8 +23,11 @@ pub enum DtLimit {
 /// Which limit of §6.4 set a time step, and at which pair (i, j, gap).
 #[derive(Clone, Copy, Debug)]
 pub struct DtChoice {
+    /// The largest Δt allowed (× `run.dt_scale`).
     pub dt: f64,
+    /// The pair (i, j, gap) that set it; none when the strain limit did.
     pub pair: Option<(u32, u32, f64)>,
+    /// The limit that set it.
     pub limit: DtLimit,
 }
 

@@ -77,7 +77,9 @@ pub struct StressControlBuffers {
 /// The Verlet list and the rule that says when to rebuild it (docs/model.md §6.5).
 #[derive(Debug)]
 pub struct Neighbours {
+    /// The pairs within the list range at the last build.
     pub list: VerletList,
+    /// The displacements and strain since that build.
     pub tracker: RebuildTracker,
 }
 
@@ -93,7 +95,9 @@ impl Neighbours {
 /// refresh rule reads them.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StepTally {
+    /// CG iterations.
     pub iterations: u64,
+    /// Solves.
     pub solves: u64,
 }
 
@@ -121,20 +125,25 @@ pub struct Workspace {
     pub stage0: StageBuffers,
     /// The corrector stage at X'.
     pub stage1: StageBuffers,
+    /// Stress control's stage-0 parts.
     pub stress_control: StressControlBuffers,
-    /// The unit Brownian forcing (Δt = 1) of the step, and its scaling by 1/√Δt.
+    /// The unit Brownian forcing (Δt = 1) of the step.
     pub noise_unit: Vec<V3>,
+    /// F_B of the current attempt: `noise_unit` / √Δt.
     pub noise: Vec<V3>,
-    /// Predictor positions X', corrector positions X₁ (unwrapped), and the step's
-    /// non-affine displacement (for the list tracker).
+    /// Predictor positions X' (unwrapped).
     pub x_pred: Vec<V3>,
+    /// Corrector positions X₁ (unwrapped).
     pub x_new: Vec<V3>,
+    /// The attempt's non-affine displacement X₁ − X₀ − γ̇ y₀ Δt e_x (for the list tracker).
     pub disp: Vec<V3>,
     /// The bonds of the sample being built.
     pub bonds: Vec<Bond>,
     /// The solver's buffers, its preconditioner and the step's tally.
     pub solver: SolverWork,
+    /// The Verlet list and its rebuild rule.
     pub neighbours: Neighbours,
+    /// Measurements (wall times, Δt limits, factor builds).
     pub meters: Meters,
 }
 

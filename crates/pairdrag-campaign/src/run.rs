@@ -6,7 +6,7 @@
 //! that everything written so far is readable, writes summary.json with `status = "failed"`
 //! and the message, and writes no DONE.
 //!
-//! Resume (design.md §5 `checkpoint.bin`): the Parquet tables are written in segments
+//! Resume (docs/outputs.md `checkpoint.bin`): the Parquet tables are written in segments
 //! (`pairdrag_io::SegmentedWriters`); a checkpoint closes the current segment and then
 //! records the simulation snapshot, the summary series and the number of complete segments.
 //! On resume, segments after the checkpoint are deleted and the run continues from the
@@ -156,7 +156,7 @@ const UNITS: Units = Units {
     stress: "kT/d^3",
 };
 
-/// summary.json (design.md §5 field names, plus errors and cost figures).
+/// summary.json (docs/outputs.md field names, plus errors and cost figures).
 #[derive(Clone, Debug, Serialize)]
 pub struct RunSummary {
     pub status: String,
@@ -165,7 +165,7 @@ pub struct RunSummary {
     pub viscosity_err: f64,
     pub relative_viscosity: f64,
     pub relative_viscosity_err: f64,
-    /// σxy/Pe with the stress in kT/a³ (8 times smaller), physics.md §1.3.
+    /// σxy/Pe with the stress in kT/a³ (8 times smaller), docs/model.md §1.3.
     pub viscosity_kt_per_a3: f64,
     pub n1_over_pe: f64,
     pub n1_over_pe_err: f64,
@@ -177,7 +177,7 @@ pub struct RunSummary {
     pub contact_coordination: f64,
     pub contact_coordination_err: f64,
     pub bonds_per_particle: f64,
-    /// Background-drag power over shear power σxy·γ̇ (should be ≪ 1, physics.md §4).
+    /// Background-drag power over shear power σxy·γ̇ (should be ≪ 1, docs/model.md §4).
     pub background_drag_power_fraction: f64,
     pub production_samples: usize,
     pub warmup_strain: f64,
@@ -193,7 +193,7 @@ pub struct RunSummary {
     /// process that ran the run from strain `time_split_from_strain` (the time an interrupted
     /// process spent after its last checkpoint is not in it, as in `wall_seconds`).
     pub time_split: pairdrag_core::StageTimes,
-    /// Which physics.md §6.4 limit set the accepted steps' Δt (counts, same span as
+    /// Which docs/model.md §6.4 limit set the accepted steps' Δt (counts, same span as
     /// `time_split`).
     pub dt_limits: pairdrag_core::DtLimitCounts,
     /// Where `time_split` and `dt_limits` start: 0, or the strain of a checkpoint written

@@ -1,4 +1,4 @@
-//! Short whole runs of the model extensions (issue 5): shear modes against squeeze only
+//! Short whole runs of the model extensions: shear modes against squeeze only
 //! (the paper's Fig. 1), stress control against rate control, and a bidisperse 1:1.4
 //! suspension. Each run is a few strain units of N = 100 at φ = 0.54, so the comparisons are
 //! made within the batch-means errors of those short windows.

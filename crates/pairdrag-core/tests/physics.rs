@@ -120,7 +120,7 @@ fn cluster(n: usize, seed: u64) -> (PairSet, Vec<V3>, LeesEdwardsBox) {
     (ps, pos, b)
 }
 
-/// ⟨F_B F_Bᵀ⟩ = 2kT R/Δt (physics.md §5.1), element by element within sampling error.
+/// ⟨F_B F_Bᵀ⟩ = 2kT R/Δt (docs/model.md §5.1), element by element within sampling error.
 #[test]
 fn pair_noise_covariance_is_twice_the_resistance() {
     let n = 24;
@@ -154,7 +154,7 @@ fn pair_noise_covariance_is_twice_the_resistance() {
     assert!(ps.pairs.len() > 20, "the test needs a connected cluster");
 }
 
-/// Frame invariance (physics.md §5.3): adding a rigid translation and rotation to the
+/// Frame invariance (docs/model.md §5.3): adding a rigid translation and rotation to the
 /// non-affine velocities changes no pair force; with u = 0 (pure affine motion) every pair
 /// force equals the affine forcing.
 #[test]
@@ -319,7 +319,7 @@ fn halving_the_time_step_leaves_the_viscosity_unchanged() {
     );
 }
 
-/// The default CG tolerance (10⁻⁶, looser than physics.md's 10⁻⁸) gives the same viscosity as
+/// The default CG tolerance (10⁻⁶, looser than docs/model.md's 10⁻⁸) gives the same viscosity as
 /// a tight 10⁻⁹ within the statistical error of the difference, as for the Δt halving. The
 /// two runs share the noise (keyed by step), so they start identical and separate only as the
 /// solver differences are amplified.
@@ -354,7 +354,7 @@ fn the_stale_factor_leaves_the_viscosity_unchanged() {
 }
 
 /// Without background drag the solver projects out the per-component translations
-/// (physics.md §6.3); a short Brownian run must still go through with finite stress.
+/// (docs/model.md §6.3); a short Brownian run must still go through with finite stress.
 #[test]
 fn runs_without_background_drag() {
     let mut c = RunConfig::default();

@@ -1,4 +1,4 @@
-//! Shear (tangential) modes, physics.md §2.3, §5.1, §6.2: frame invariance, symmetry and
+//! Shear (tangential) modes, docs/model.md §2.3, §5.1, §6.2: frame invariance, symmetry and
 //! positivity of the 6N resistance, force and angular-momentum balance, the noise
 //! covariance over all modes, and exact two-sphere numbers. Unequal radii are included
 //! throughout: every statement holds for any pair of radii.
@@ -244,7 +244,7 @@ fn forces_and_torques_balance() {
 }
 
 /// ⟨F_B F_Bᵀ⟩ = 2kT R/Δt over all 6N components (squeeze, sliding, pumping, one-body
-/// translational and rotational drag), physics.md §5.1.
+/// translational and rotational drag), docs/model.md §5.1.
 #[test]
 fn noise_covariance_over_all_modes_is_twice_the_resistance() {
     let law = shear_law();
@@ -324,7 +324,7 @@ fn two_sphere_sliding_and_pumping_exact_numbers() {
 }
 
 /// Unequal radii: swapping the labels of the two spheres permutes the forces and torques
-/// and changes nothing else (physics.md §2.3 with the lever arms l_i = f_i r, f_i + f_j = 1).
+/// and changes nothing else (docs/model.md §2.3 with the lever arms l_i = f_i r, f_i + f_j = 1).
 #[test]
 fn unequal_pairs_are_symmetric_under_swapping_the_particles() {
     let law = shear_law();

@@ -32,7 +32,7 @@ fn steady_run(pe: f64) -> SummaryNumbers {
     s
 }
 
-/// physics.md §9.2 items 1 and 3: at φ = 0.54 the coated model thickens between Pe = 100
+/// docs/model.md §9.2 items 1 and 3: at φ = 0.54 the coated model thickens between Pe = 100
 /// and Pe = 1000, and N₁ < 0 in the thickened state.
 #[test]
 #[ignore]

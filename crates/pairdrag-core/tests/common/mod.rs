@@ -1,7 +1,7 @@
 //! Helpers shared by the integration tests.
 
 /// Largest deviation, in sampling standard deviations, of the sample covariance of
-/// `draw(step)` (one flat forcing vector per step, Δt = 1) from 2R (physics.md §5.1:
+/// `draw(step)` (one flat forcing vector per step, Δt = 1) from 2R (docs/model.md §5.1:
 /// ⟨F_B F_Bᵀ⟩ = 2kT R/Δt). The sd of a product mean of Gaussians with covariance 2R is
 /// √((4 R_aa R_bb + (2R_ab)²)/samples).
 pub fn worst_noise_covariance_deviation(

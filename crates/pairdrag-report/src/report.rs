@@ -71,8 +71,8 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
         "Source `{}`: {} runs in {} grid points, {} bond rows analysed in {:.1} s ({:.2e} rows/s). \
          Values are means over the production window (strain ≥ warm-up); ± is the standard error \
          over replicas (batch means within the run when there is one replica). Units: kT, d, \
-         τ_a = 6πηa³/kT; σ/Pe in kT/d³ (design.md §6). Definitions: physics.md §7.4 and §8, \
-         choices in ARCHITECTURE.md (\"Analysis\").\n",
+         τ_a = 6πηa³/kT; σ/Pe in kT/d³ (docs/model.md §1). Definitions and choices: docs/model.md \
+         §7.4 and §8.\n",
         a.source.display(),
         a.runs.len(),
         a.points.len(),
@@ -91,7 +91,7 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
             s,
             "{} of the {} runs were merged from their digests (`digest.json.gz`: the run's \
              accumulators and scalars as written when its Parquet files were analysed; \
-             ARCHITECTURE.md, \"Run digests\"), so their bond rows were counted then; the rate \
+             docs/outputs.md, \"Digests and legs\"), so their bond rows were counted then; the rate \
              counts the rows read here.\n",
             digested.len(),
             a.runs.len()
@@ -181,9 +181,9 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
         s,
         "Subset: the contact network (h < 2δ) for Pe ≥ 300, bonds with |f_lub| > {} kT/d below; \
          split by the lubrication class (approaching = compression). Paper values from \
-         physics.md §9.2; x, y are the principal fabric axis (sign y > 0) of the 3D fabric, \
+         docs/model.md §9.2; x, y are the principal fabric axis (sign y > 0) of the 3D fabric, \
          |(x, y)| < 1 when it leaves the flow–gradient plane. \"visco\" is σxy/Pe in kT/d³ \
-         (design.md §6); the kT/a³ column (÷ 8) is the other convention of physics.md §1.3.\n",
+         (docs/model.md §1); the kT/a³ column (÷ 8) is the other convention of docs/model.md §1.3.\n",
         num(a.options.high_force)
     );
     let _ = writeln!(s, "| φ | N | Pe | subset | class | N1/Pe | paper | visco | visco in kT/a³ | paper | x | paper | y | paper | \\|(x, y)\\| | bonds/sample |");
@@ -331,7 +331,7 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
     }
     let _ = writeln!(
         s,
-        "\nEffective deformation (physics.md §8.5) of clusters with M ≥ 4 that do not wrap the box, \
+        "\nEffective deformation (docs/model.md §8.5) of clusters with M ≥ 4 that do not wrap the box, \
          followed from one frame to the next when the frames are at most {} strain apart: \
          max|eig E_c|/(Δγ/2) (1 = affine, 0 = rigid; \"large\" = M ≥ 10) and the rotation \
          ½(A_xy − A_yx)/(Δγ/2) (1 = affine vorticity). Contact clusters and clusters of bonds \

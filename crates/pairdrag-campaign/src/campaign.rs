@@ -23,6 +23,7 @@
 //!   (a started run keeps the solver choice its run.json records, [`config_for_folder`]);
 //!   runs not yet started take the new file's.
 
+use crate::cost::estimated_cost;
 use crate::run::{run_point, RunError, RunOptions, RunOutcome};
 use crate::select::RunSelection;
 use crate::spec::{Campaign, RunSpec, Shard};
@@ -625,13 +626,13 @@ pub fn in_run_order(todo: &mut [&RunSpec]) {
     todo.sort_by(|a, b| {
         a.replica
             .cmp(&b.replica)
-            .then(Campaign::estimated_cost(b).total_cmp(&Campaign::estimated_cost(a)))
+            .then(estimated_cost(b).total_cmp(&estimated_cost(a)))
             .then(a.index.cmp(&b.index))
     });
 }
 
 /// Wall seconds of `runs` on `jobs` workers: started in [`in_run_order`], each run on the
-/// first worker to come free, each taking its [`Campaign::estimated_cost`] (a run is one
+/// first worker to come free, each taking its [`estimated_cost`] (a run is one
 /// process, so extra workers do not shorten it).
 pub fn scheduled_wall_seconds(runs: &[&RunSpec], jobs: usize) -> f64 {
     let mut order = runs.to_vec();
@@ -642,7 +643,7 @@ pub fn scheduled_wall_seconds(runs: &[&RunSpec], jobs: usize) -> f64 {
             .iter_mut()
             .min_by(|a, b| a.total_cmp(b))
             .expect("at least one worker");
-        *first += Campaign::estimated_cost(spec);
+        *first += estimated_cost(spec);
     }
     free_at.into_iter().fold(0.0, f64::max)
 }
@@ -688,9 +689,13 @@ mod order_tests {
         // worker A: dear, cheap, dear; worker B: cheap, dear, cheap
         let wall = scheduled_wall_seconds(&runs, 2);
         assert!((wall - (2.0 * dear + cheap)).abs() < 1e-6, "{wall}");
-        assert!(wall > c.total_estimated_cost() / 2.0);
+        assert!(wall > c.runs().iter().map(estimated_cost).sum::<f64>() / 2.0);
         // one worker: the total; as many workers as runs: the longest run
-        assert!((scheduled_wall_seconds(&runs, 1) - c.total_estimated_cost()).abs() < 1e-6);
+        assert!(
+            (scheduled_wall_seconds(&runs, 1) - c.runs().iter().map(estimated_cost).sum::<f64>())
+                .abs()
+                < 1e-6
+        );
         assert!((scheduled_wall_seconds(&runs, 6) - dear).abs() < 1e-6);
     }
 }

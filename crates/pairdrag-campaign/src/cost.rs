@@ -137,7 +137,7 @@ mod tests {
             "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [500]\n[base]\nrun.strain = 2.0\n\
              flow.pe = 1000.0\n",
         );
-        let cost = Campaign::estimated_cost(&c.runs()[0]);
+        let cost = estimated_cost(&c.runs()[0]);
         // the table's Pe 1000 point at N = 500 (block Jacobi, which "auto" uses above
         // N = 500 and with shear modes): 500 × 2 × 0.045, over 1.31 with the factor
         assert!((cost - 45.0 / 1.31).abs() < 1e-9, "{cost}");
@@ -145,15 +145,15 @@ mod tests {
             "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [500]\n[base]\nrun.strain = 2.0\n\
              flow.pe = 1000.0\nrun.preconditioner = \"block_jacobi\"\n",
         );
-        let cost = Campaign::estimated_cost(&c.runs()[0]);
+        let cost = estimated_cost(&c.runs()[0]);
         assert!((cost - 45.0).abs() < 1e-9, "{cost}");
-        assert_eq!(c.total_estimated_cost(), cost);
+        assert_eq!(c.runs().iter().map(estimated_cost).sum::<f64>(), cost);
         // halving Δt doubles it, shear modes multiply it
         let c = campaign(
             "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [500]\n[base]\nrun.strain = 2.0\n\
              flow.pe = 1000.0\nrun.dt_scale = 0.5\nmodel.shear_modes = true\n",
         );
-        let scaled = Campaign::estimated_cost(&c.runs()[0]);
+        let scaled = estimated_cost(&c.runs()[0]);
         assert!(
             (scaled - cost * 2.0 * cost_model().shear_modes_factor).abs() < 1e-9,
             "{scaled}"
@@ -163,7 +163,7 @@ mod tests {
             "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [2000]\npe = [1000.0, 10000.0]\n\
              [base]\nrun.strain = 2.0\n",
         );
-        let costs: Vec<f64> = c.runs().iter().map(Campaign::estimated_cost).collect();
+        let costs: Vec<f64> = c.runs().iter().map(estimated_cost).collect();
         assert!(
             (costs[0] / cost - 4.0 * 4f64.powf(0.64)).abs() < 1e-9,
             "{costs:?}"
@@ -179,7 +179,7 @@ mod tests {
                 "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [500]\n[base]\n\
                  run.strain = 2.0\nflow.pe = {pe:?}\nmodel.law = \"hard_sphere\"\n{model}"
             ));
-            Campaign::estimated_cost(&c.runs()[0])
+            estimated_cost(&c.runs()[0])
         };
         for pe in [100.0, 10000.0] {
             let cost = hs("model.hs_spring_k_per_pe = 1e5\n", pe);
@@ -191,10 +191,10 @@ mod tests {
         // 3.0 · 4^−0.44 (factor_speedup), against 2000 × 2 × 0.50 × 4^0.64 with "auto"
         let text = "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [2000]\n[base]\n\
                     run.strain = 2.0\nflow.pe = 3000.0\n";
-        let auto = Campaign::estimated_cost(&campaign(text).runs()[0]);
+        let auto = estimated_cost(&campaign(text).runs()[0]);
         assert!((auto - 2000.0 * 4f64.powf(0.64)).abs() < 1e-9, "{auto}");
         let c = campaign(&format!("{text}run.preconditioner = \"factor\"\n"));
-        let factor = Campaign::estimated_cost(&c.runs()[0]);
+        let factor = estimated_cost(&c.runs()[0]);
         let expected = 2000.0 * 4f64.powf(0.64) / (3.0 * 4f64.powf(-0.44));
         assert!((factor - expected).abs() < 1e-9, "{factor}");
         // stress control: priced at Pe 1000, times the stress-control factor
@@ -202,7 +202,7 @@ mod tests {
             "name = \"t\"\nreplicas = 1\nseed = 1\n[grid]\nn = [500]\n[base]\nrun.strain = 2.0\n\
              flow.shear_stress = 5000.0\nrun.preconditioner = \"block_jacobi\"\n",
         );
-        let stress = Campaign::estimated_cost(&c.runs()[0]);
+        let stress = estimated_cost(&c.runs()[0]);
         assert!(
             (stress - cost * cost_model().stress_control_factor).abs() < 1e-9,
             "{stress}"

@@ -296,13 +296,6 @@ pub struct RunSpec {
     pub config: RunConfig,
 }
 
-impl RunSpec {
-    /// See [`Campaign::estimated_cost`].
-    pub fn estimated_cost(&self) -> f64 {
-        Campaign::estimated_cost(self)
-    }
-}
-
 /// A validated campaign and its expansion.
 #[derive(Clone, Debug)]
 pub struct Campaign {
@@ -363,17 +356,6 @@ impl Campaign {
 
     pub fn is_empty(&self) -> bool {
         self.runs.is_empty()
-    }
-
-    /// Rough cost of one run in core-seconds ([`crate::cost::estimated_cost`]): it orders
-    /// runs (largest first) and sizes `--dry-run` estimates.
-    pub fn estimated_cost(spec: &RunSpec) -> f64 {
-        crate::cost::estimated_cost(spec)
-    }
-
-    /// Sum of [`Campaign::estimated_cost`] over all runs, in core-seconds.
-    pub fn total_estimated_cost(&self) -> f64 {
-        self.runs.iter().map(Campaign::estimated_cost).sum()
     }
 
     /// See [`CampaignFile::canonical_text`].

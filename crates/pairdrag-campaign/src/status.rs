@@ -4,7 +4,7 @@
 //! Hours left for an open run (pending, running, interrupted): its remaining strain times its
 //! recent wall seconds per strain unit when the manifest has that rate ([`ManifestEntry::
 //! seconds_per_strain`], from progress.json), otherwise the dry-run estimate
-//! ([`Campaign::estimated_cost`]) scaled by the fraction of the strain still to run, marked `*`.
+//! ([`estimated_cost`]) scaled by the fraction of the strain still to run, marked `*`.
 
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -13,6 +13,7 @@ use std::path::Path;
 use crate::campaign::{
     campaign_status, config_for_folder, scheduled_wall_seconds, Manifest, RunState, CAMPAIGN_COPY,
 };
+use crate::cost::estimated_cost;
 use crate::run::RunError;
 use crate::select::RunSelection;
 use crate::spec::{Campaign, RunSpec, Shard};
@@ -41,14 +42,11 @@ pub fn dry_run_table(
             s.id,
             s.particles,
             s.config.run.strain,
-            Campaign::estimated_cost(s) / 3600.0
+            estimated_cost(s) / 3600.0
         );
     }
-    let total: f64 = runs.iter().map(|s| Campaign::estimated_cost(s)).sum();
-    let longest = runs
-        .iter()
-        .map(|s| Campaign::estimated_cost(s))
-        .fold(0.0, f64::max);
+    let total: f64 = runs.iter().map(|s| estimated_cost(s)).sum();
+    let longest = runs.iter().map(|s| estimated_cost(s)).fold(0.0, f64::max);
     let wall = scheduled_wall_seconds(runs, jobs);
     let selected = if only.is_all() {
         String::new()
@@ -87,7 +85,7 @@ pub fn status_table(dir: &Path) -> Result<StatusTable, RunError> {
                 .map(|s| {
                     let mut s = s.clone();
                     s.config = config_for_folder(&s.config, &dir.join(&s.folder));
-                    (s.index, Campaign::estimated_cost(&s))
+                    (s.index, estimated_cost(&s))
                 })
                 .collect()
         })

@@ -2,7 +2,6 @@
 //! (`run.preconditioner`, docs/model.md §6.3): built at a step's start configuration, kept
 //! while it pays, rebuilt at the minimum mean cost per step ([`refresh_rule`]).
 
-use crate::config::RunConfig;
 use crate::error::{SimError, STAGE0};
 use crate::factor::ResistanceFactor;
 use crate::measure::Meters;
@@ -10,24 +9,8 @@ use crate::neighbours::build_verlet_list;
 use crate::params::Params;
 use crate::resistance::{PairSet, Resistance};
 use crate::solve::SolveError;
-use crate::state::State;
-use crate::vec3::V3;
+use crate::state::{FactorState, State};
 use crate::workspace::{StepTally, Workspace};
-
-/// Where the stale Cholesky factor was built and how it has done since ([`refresh_rule`]).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct FactorState {
-    /// Positions at the step the factor was built (empty: no factor yet).
-    pub positions: Vec<V3>,
-    /// Strain at that step (sets the Lees–Edwards offset of its pairs).
-    pub strain: f64,
-    /// Accepted steps since, and the sum over them of each step's CG iterations per solve.
-    pub steps: u64,
-    /// Σ w over those steps ([`refresh_rule`]).
-    pub iterations_per_solve: f64,
-    /// Rebuild before the next step's solves.
-    pub due: bool,
-}
 
 /// The cost of building the stale factor in units of one CG iteration preconditioned by it
 /// (two triangular solves and a product R·p) in each of a plain step's two solves, i.e. the
@@ -38,17 +21,6 @@ pub struct FactorState {
 /// i.e. 12–29 here. The mean cost per step is flat near the optimum of the rule: twice this
 /// value ran the same Pe 10⁴ window in 2.25–3.06 s against 2.47–2.91 s (27 builds against 43).
 pub const FACTOR_COST_PER_SOLVE: f64 = 15.0;
-
-/// Whether `run.preconditioner` means the stale factor for a run of `n` particles.
-pub fn uses_factor(cfg: &RunConfig, n: usize) -> bool {
-    use crate::config::{PreconditionerChoice, FACTOR_AUTO_MAX_PARTICLES};
-    let applies = !cfg.model.shear_modes && cfg.model.background_drag > 0.0;
-    match cfg.run.preconditioner {
-        PreconditionerChoice::BlockJacobi => false,
-        PreconditionerChoice::Factor => applies,
-        PreconditionerChoice::Auto => applies && n <= FACTOR_AUTO_MAX_PARTICLES,
-    }
-}
 
 /// After an accepted step whose solves took w CG iterations each on average, s steps and
 /// W = Σ w (this one included) since the factor was built: rebuild when w·s > C + W, i.e.
@@ -138,6 +110,8 @@ pub fn restore_factor(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::RunConfig;
+    use crate::params::uses_factor;
 
     /// Rebuild when a step costs more than the mean step since the build, the build (15
     /// iterations per solve) included: steps of 1.5, 1.5, 2.5, 2.5, 7.5 iterations per solve

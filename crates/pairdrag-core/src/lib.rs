@@ -42,7 +42,6 @@ pub mod workspace;
 
 pub use config::RunConfig;
 pub use error::SimError;
-pub use factor_policy::FactorState;
 pub use integrate::{step, StepPlan};
 pub use lees_edwards::LeesEdwardsBox;
 pub use measure::StageTimes;
@@ -52,6 +51,7 @@ pub use observe::{
 pub use params::Params;
 pub use schedule::{advance, Advanced};
 pub use sim::Simulation;
+pub use state::FactorState;
 pub use state::{RunStats, Snapshot, State};
 pub use timestep::DtLimitCounts;
 pub use workspace::Workspace;

@@ -2,7 +2,6 @@
 //! the pair law and the background drag built once.
 
 use crate::config::RunConfig;
-use crate::factor_policy::uses_factor;
 use crate::laws::PairLaw;
 use crate::resistance::BackgroundDrag;
 
@@ -192,6 +191,17 @@ pub fn check_radii(n: usize, radii: &[f64]) -> Result<(), crate::config::ConfigE
         });
     }
     Ok(())
+}
+
+/// Whether `run.preconditioner` means the stale factor for a run of `n` particles.
+pub fn uses_factor(cfg: &RunConfig, n: usize) -> bool {
+    use crate::config::{PreconditionerChoice, FACTOR_AUTO_MAX_PARTICLES};
+    let applies = !cfg.model.shear_modes && cfg.model.background_drag > 0.0;
+    match cfg.run.preconditioner {
+        PreconditionerChoice::BlockJacobi => false,
+        PreconditionerChoice::Factor => applies,
+        PreconditionerChoice::Auto => applies && n <= FACTOR_AUTO_MAX_PARTICLES,
+    }
 }
 
 #[cfg(test)]

@@ -14,10 +14,11 @@ use crate::vec3::V3;
 use crate::workspace::Workspace;
 
 pub use crate::error::SimError;
-pub use crate::factor_policy::{uses_factor, FactorState};
 pub use crate::measure::StageTimes;
+pub use crate::params::uses_factor;
 pub use crate::params::{check_box, list_range};
 pub use crate::schedule::Advanced;
+pub use crate::state::FactorState;
 pub use crate::state::{RunStats, Snapshot};
 pub use crate::timestep::DtLimitCounts;
 

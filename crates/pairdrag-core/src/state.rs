@@ -2,7 +2,6 @@
 
 use crate::config::RunConfig;
 use crate::error::SimError;
-use crate::factor_policy::FactorState;
 use crate::init::{cubic_box_length_for, random_packing};
 use crate::lees_edwards::LeesEdwardsBox;
 use crate::vec3::V3;
@@ -252,4 +251,19 @@ pub fn initial_configuration(cfg: &RunConfig) -> Result<Configuration, SimError>
             Ok(([l; 3], pos, radii))
         }
     }
+}
+
+/// Where the stale Cholesky factor was built and how it has done since ([`crate::factor_policy::refresh_rule`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FactorState {
+    /// Positions at the step the factor was built (empty: no factor yet).
+    pub positions: Vec<V3>,
+    /// Strain at that step (sets the Lees–Edwards offset of its pairs).
+    pub strain: f64,
+    /// Accepted steps since, and the sum over them of each step's CG iterations per solve.
+    pub steps: u64,
+    /// Σ w over those steps ([`crate::factor_policy::refresh_rule`]).
+    pub iterations_per_solve: f64,
+    /// Rebuild before the next step's solves.
+    pub due: bool,
 }

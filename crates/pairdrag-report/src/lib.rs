@@ -20,6 +20,7 @@ pub mod claims;
 pub mod digest;
 pub mod error;
 pub mod figures;
+mod foreign;
 pub mod labels;
 pub mod legs;
 pub mod options;

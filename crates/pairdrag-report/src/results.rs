@@ -16,7 +16,7 @@ use pairdrag_core::units::RELATIVE_VISCOSITY_FACTOR;
 use serde::{Deserialize, Serialize};
 
 use crate::run::{ForceHistograms, Graph, GraphAcc, RunAccumulator};
-use crate::{AnalyzeError, AnalyzeOptions};
+use crate::{foreign, AnalyzeError, AnalyzeOptions};
 
 /// A mean with its standard error (`None` when it cannot be estimated).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -28,7 +28,7 @@ pub struct Estimate {
 }
 
 /// A JSON number, or null (what serde_json writes for NaN and ±∞) as NaN.
-fn null_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+pub(crate) fn null_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
@@ -42,17 +42,20 @@ impl From<MeanErr> for Estimate {
 }
 
 /// Fits of one class (compression or extension) of one bond set (physics.md §8.2).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct ClassFit {
-    pub class: &'static str,
+    pub class: String,
     pub bonds: u64,
     pub contact_bonds: u64,
     /// Sum of two exponentials by binned maximum likelihood on f ≥ 0.
+    #[serde(deserialize_with = "foreign::option_two_exp_fit")]
     pub two_exponentials: Option<TwoExpFit>,
     pub two_exponentials_error: Option<String>,
     /// Single exponential on the tail f ≥ the `tail_quantile` quantile.
+    #[serde(deserialize_with = "foreign::option_exp_fit")]
     pub tail: Option<ExpFit>,
     /// Single exponential fitted to the contact bonds alone, f ≥ 0.
+    #[serde(deserialize_with = "foreign::option_exp_fit")]
     pub contact_only: Option<ExpFit>,
     /// N_contact / ((1 − w) N): 1 when the high-force component is exactly the contacts.
     pub contact_share_of_high_component: Option<f64>,
@@ -64,14 +67,14 @@ pub struct ClassFit {
     pub contact_density: Vec<(f64, f64)>,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct ForceResults {
     /// Bin width of the fitted histograms, kT/d.
     pub bin_width: f64,
     pub classes: Vec<ClassFit>,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct PhiResults {
     pub particles: u64,
     /// Arithmetic mean of φᵢ.
@@ -94,17 +97,21 @@ pub struct PhiResults {
     pub high_force_histogram: Vec<(f64, f64)>,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct SqResults {
     pub frames: u64,
     /// Largest frame-averaged S inside the first neighbour ring, |q| ≤ 2π/d.
+    #[serde(deserialize_with = "foreign::option_sq_point")]
     pub peak: Option<SqPoint>,
+    #[serde(deserialize_with = "foreign::option_sq_point")]
     pub high_force_peak: Option<SqPoint>,
+    #[serde(deserialize_with = "foreign::vec_sq_point")]
     pub map: Vec<SqPoint>,
+    #[serde(deserialize_with = "foreign::vec_sq_point")]
     pub high_force_map: Vec<SqPoint>,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct DeformationResults {
     /// Contact clusters (M ≥ 4, not wrapping the box) followed over one frame interval.
     pub clusters: usize,
@@ -117,15 +124,16 @@ pub struct DeformationResults {
     pub rotation_ratio: Option<Estimate>,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct GraphResults {
     pub name: String,
     pub graph: Graph,
     /// Gyration scaling of the clusters that do not wrap the box.
+    #[serde(deserialize_with = "foreign::GyrationScalingDef::deserialize")]
     pub scaling: GyrationScaling,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct HistoryResults {
     pub start_strain: f64,
     /// Strain lag where the autocorrelation of a tracked particle's λ_min drops below 1/e,
@@ -137,7 +145,7 @@ pub struct HistoryResults {
 }
 
 /// Everything reported for one run or one grid point.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Results {
     pub scalars: BTreeMap<String, Estimate>,
     pub forces: ForceResults,
@@ -313,7 +321,7 @@ fn class_fit(
         _ => (None, None, None),
     };
     ClassFit {
-        class,
+        class: class.to_string(),
         bonds: all.total(),
         contact_bonds: n_contact,
         two_exponentials: two,

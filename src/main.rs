@@ -20,7 +20,9 @@ use pairdrag_campaign::status::{dry_run_table, status_table};
 use pairdrag_campaign::{load_config, run_point, RunError, RunOptions, RunOutcome};
 use pairdrag_report::calibrate::calibrate_and_write;
 use pairdrag_report::legs::{park, park_campaign, Parked};
-use pairdrag_report::{analyze_with, AnalyzeError, AnalyzeOptions, ReportOptions, ANALYSIS_FILE};
+use pairdrag_report::{
+    analyze_with, Analysis, AnalyzeError, AnalyzeOptions, ReportOptions, ANALYSIS_FILE,
+};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -301,10 +303,12 @@ fn report_options(args: &AnalyzeArgs) -> Result<ReportOptions, Failure> {
             let path = dir.join(ANALYSIS_FILE);
             let text = std::fs::read_to_string(&path)
                 .map_err(|e| bad(format!("--with {}: {e}", path.display())))?;
-            extra.push(
-                serde_json::from_str(&text)
-                    .map_err(|e| bad(format!("--with {}: not valid JSON: {e}", path.display())))?,
-            );
+            extra.push(serde_json::from_str::<Analysis>(&text).map_err(|e| {
+                bad(format!(
+                    "--with {}: not an analysis.json: {e}",
+                    path.display()
+                ))
+            })?);
         }
         let notes = match &args.notes {
             None => Default::default(),

@@ -31,8 +31,9 @@ use pairdrag_analysis::criterion::{
 use pairdrag_core::config::ModelConfig;
 use pairdrag_core::laws::PairLaw;
 use serde::Serialize;
-use serde_json::Value;
 
+use crate::analysis::Analysis;
+use crate::results::Estimate;
 use crate::run::read_meta;
 use crate::AnalyzeError;
 
@@ -127,11 +128,12 @@ pub struct Chosen {
     pub how: String,
 }
 
-fn estimate(scalars: &Value, key: &str) -> Option<Measured> {
+/// The scalar `key`, when it has a mean (a NaN mean, written as null, has none).
+fn estimate(scalars: &BTreeMap<String, Estimate>, key: &str) -> Option<Measured> {
     let v = scalars.get(key)?;
-    Some(Measured {
-        mean: v.get("mean")?.as_f64()?,
-        err: v.get("err").and_then(Value::as_f64),
+    (!v.mean.is_nan()).then_some(Measured {
+        mean: v.mean,
+        err: v.err,
     })
 }
 
@@ -350,33 +352,21 @@ fn read_points(
             format!("{e} (run `pairdrag analyze {}` first)", dir.display()),
         )
     })?;
-    let analysis: Value = serde_json::from_str(&text)
-        .map_err(|e| AnalyzeError::input(&path, format!("not valid JSON: {e}")))?;
+    let analysis: Analysis = serde_json::from_str(&text)
+        .map_err(|e| AnalyzeError::input(&path, format!("not an analysis.json: {e}")))?;
     let bad = |m: &str| AnalyzeError::input(&path, m.to_string());
-    let raw_points = analysis
-        .get("points")
-        .and_then(Value::as_array)
-        .ok_or_else(|| bad("no `points` (not a campaign analysis)"))?;
     let mut points = Vec::new();
     let mut models = Vec::new();
-    for p in raw_points {
-        let pe = p
-            .get("pe")
-            .and_then(Value::as_f64)
-            .ok_or_else(|| bad("a point without pe"))?;
+    for p in &analysis.points {
+        let pe = p.pe;
         // the run folder is the run id under the campaign folder (wherever it now lives)
         let id = p
-            .get("runs")
-            .and_then(Value::as_array)
-            .and_then(|r| r.first())
-            .and_then(Value::as_str)
+            .runs
+            .first()
             .ok_or_else(|| bad(&format!("point Pe = {pe}: no analysed run")))?;
         let folder = run_folder(dir, &analysis, id)?;
         let model = read_meta(&folder)?.config.model;
-        let scalars = p
-            .get("results")
-            .and_then(|r| r.get("scalars"))
-            .ok_or_else(|| bad("a point without results.scalars"))?;
+        let scalars = &p.results.scalars;
         let (Some(gap), Some(gtc)) = (
             estimate(scalars, "criterion.contact_gap_median"),
             estimate(scalars, "criterion.gamma_tau_c"),
@@ -394,7 +384,7 @@ fn read_points(
             permeability_floor: model.permeability_floor,
             spring_p: model.spring_p,
             pe,
-            replicas: p.get("replicas").and_then(Value::as_u64).unwrap_or(1) as usize,
+            replicas: p.replicas,
             contact_gap_median: gap,
             gamma_tau_c: gtc,
             viscosity: estimate(scalars, "viscosity"),
@@ -409,11 +399,8 @@ fn read_points(
 /// A run's folder: the run id under the analysed folder `dir` (the analysis was written into
 /// the campaign folder), else under the analysis's `source` (it was written elsewhere with
 /// `--out`).
-fn run_folder(dir: &Path, analysis: &Value, id: &str) -> Result<PathBuf, AnalyzeError> {
-    let mut tried = vec![dir.join(id)];
-    if let Some(source) = analysis.get("source").and_then(Value::as_str) {
-        tried.push(Path::new(source).join(id));
-    }
+fn run_folder(dir: &Path, analysis: &Analysis, id: &str) -> Result<PathBuf, AnalyzeError> {
+    let tried = [dir.join(id), analysis.source.join(id)];
     tried
         .iter()
         .find(|f| f.join("run.json").exists())

@@ -261,10 +261,10 @@ pub fn analyze(
 pub struct ReportOptions {
     /// The report's file name (default `report.md`).
     pub report_file: String,
-    /// The paper's claims (physics.md §9.2) side by side, from this analysis and the extra
-    /// analyses (analysis.json values of the other campaigns), with the notes' reasons; also
+    /// The paper's claims (docs/model.md §9.2) side by side, from this analysis and the extra
+    /// analyses (the analysis.json of the other campaigns), with the notes' reasons; also
     /// written as claims.json.
-    pub claims: Option<(Vec<serde_json::Value>, claims::Notes)>,
+    pub claims: Option<(Vec<Analysis>, claims::Notes)>,
     /// Write each analysed run's digest (`digest.json.gz`) into its run folder, so that the
     /// run can later be merged without its Parquet files ([`digest`]).
     pub write_digests: bool,
@@ -339,15 +339,14 @@ pub fn analyze_with(
     let figures = figures::draw_all(&analysis, &out.join(FIGURES_DIR))?;
     let mut text = report::render(&analysis, &figures);
     if let Some((extra, notes)) = &report_opts.claims {
-        let main = serde_json::to_value(&analysis).map_err(AnalyzeError::analysis)?;
-        let evaluated = claims::evaluate(&main, extra);
+        let evaluated = claims::ClaimSet::melrose2000()?.evaluate(&analysis, extra);
         pairdrag_io::write_json_atomic(&out.join(CLAIMS_FILE), &evaluated)
             .map_err(|e| AnalyzeError::input(out, e.to_string()))?;
         // the claims go first, after the report's opening paragraph
         let section = format!(
             "{}\n{}",
             claims::render(&evaluated, notes),
-            claims::render_campaigns(&main, extra, notes)
+            claims::render_campaigns(&analysis, extra, notes)
         );
         let at = text.find("\n## ").map_or(text.len(), |i| i + 1);
         text.insert_str(at, &format!("{section}\n"));

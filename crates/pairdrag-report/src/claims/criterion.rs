@@ -1,0 +1,301 @@
+//! The claims file's criteria: a kind with its parameters ([`Criterion`], `kind = "…"` beside
+//! a claim), and the tests of single estimates its checks apply ([`Test`], `test = "…"`).
+//! [`Criterion::evaluate`] hands each kind to its function in [`super::engine`].
+
+use serde::Deserialize;
+
+use super::engine::{self, Outcome, TwoExpBounds};
+use super::{Est, Point};
+
+/// A criterion kind with its parameters (`kind = "…"` in a claims file).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Criterion {
+    MaxOverMin {
+        key: String,
+        pes: Vec<f64>,
+        max: f64,
+    },
+    LargestDrop {
+        key: String,
+        from: f64,
+        to: f64,
+        sigmas: f64,
+    },
+    Rises {
+        key: String,
+        pes: Vec<f64>,
+        sigmas: f64,
+    },
+    SlopeFalls {
+        key: String,
+        pes: [f64; 3],
+        ranges: [String; 2],
+    },
+    Crosses {
+        key: String,
+        below: Vec<f64>,
+        above: Vec<f64>,
+        level: f64,
+        sigmas: f64,
+    },
+    AtPe {
+        pe: f64,
+        checks: Vec<Check>,
+    },
+    EachPe {
+        pes: Vec<f64>,
+        checks: Vec<Check>,
+        #[serde(default = "default_join")]
+        join: String,
+        #[serde(default)]
+        show: Show,
+    },
+    ShareAbove {
+        pes: Vec<f64>,
+        part: String,
+        total: String,
+        min: f64,
+        label: String,
+    },
+    MagnitudeRises {
+        key: String,
+        pes: Vec<f64>,
+    },
+    SingleExponential {
+        pe: f64,
+        prefix: String,
+        classes: Vec<ClassWeight>,
+        scale_ratio: f64,
+    },
+    TwoExponentials {
+        pes: Vec<f64>,
+        prefix: String,
+        classes: Vec<String>,
+        min_delta_aic: f64,
+        minor_weight: f64,
+        scale_ratio: f64,
+        contact_share: [f64; 2],
+    },
+    Table1Signs,
+    Table1Fabric {
+        tol: f64,
+    },
+    LowQPeak {
+        pe: f64,
+        maps: Vec<NamedMap>,
+        disc: f64,
+        max_angle_degrees: f64,
+        min_over_median: f64,
+    },
+    AcrossSizes {
+        sizes: [u64; 2],
+        keys: Vec<String>,
+        sigmas: f64,
+    },
+    AcrossGrid {
+        grid_key: String,
+        base: String,
+        others: Vec<String>,
+        label_prefix: String,
+        keys: Vec<String>,
+        sigmas: f64,
+    },
+    WeakThickening {
+        key: String,
+        pes: [f64; 2],
+        max_ratio: f64,
+    },
+}
+
+fn default_join() -> String {
+    " / ".into()
+}
+
+impl Criterion {
+    /// Judges the criterion on `pts`, the points of the claim's campaign; `main` are those
+    /// of the analysis being reported (the same unless the claim reads another campaign).
+    pub fn evaluate(&self, pts: &[Point], main: &[Point]) -> Outcome {
+        use Criterion::*;
+        match self {
+            MaxOverMin { key, pes, max } => engine::max_over_min(pts, key, pes, *max),
+            LargestDrop {
+                key,
+                from,
+                to,
+                sigmas,
+            } => engine::largest_drop(pts, key, *from, *to, *sigmas),
+            Rises { key, pes, sigmas } => engine::rises(pts, key, pes, *sigmas),
+            SlopeFalls { key, pes, ranges } => engine::slope_falls(pts, key, pes, ranges),
+            Crosses {
+                key,
+                below,
+                above,
+                level,
+                sigmas,
+            } => engine::crosses(pts, key, below, above, *level, *sigmas),
+            AtPe { pe, checks } => engine::at_pe(pts, *pe, checks),
+            EachPe {
+                pes,
+                checks,
+                join,
+                show,
+            } => engine::each_pe(pts, pes, checks, join, *show),
+            ShareAbove {
+                pes,
+                part,
+                total,
+                min,
+                label,
+            } => engine::share_above(pts, pes, part, total, *min, label),
+            MagnitudeRises { key, pes } => engine::magnitude_rises(pts, key, pes),
+            SingleExponential {
+                pe,
+                prefix,
+                classes,
+                scale_ratio,
+            } => engine::single_exponential(pts, *pe, prefix, classes, *scale_ratio),
+            TwoExponentials {
+                pes,
+                prefix,
+                classes,
+                min_delta_aic,
+                minor_weight,
+                scale_ratio,
+                contact_share,
+            } => engine::two_exponentials(
+                pts,
+                pes,
+                prefix,
+                classes,
+                TwoExpBounds {
+                    min_delta_aic: *min_delta_aic,
+                    minor_weight: *minor_weight,
+                    scale_ratio: *scale_ratio,
+                    contact_share: *contact_share,
+                },
+            ),
+            Table1Signs => engine::table1_signs(pts),
+            Table1Fabric { tol } => engine::table1_fabric(pts, *tol),
+            LowQPeak {
+                pe,
+                maps,
+                disc,
+                max_angle_degrees,
+                min_over_median,
+            } => engine::low_q_peak(pts, *pe, maps, *disc, *max_angle_degrees, *min_over_median),
+            AcrossSizes {
+                sizes,
+                keys,
+                sigmas,
+            } => engine::across_sizes(pts, *sizes, keys, *sigmas),
+            AcrossGrid {
+                grid_key,
+                base,
+                others,
+                label_prefix,
+                keys,
+                sigmas,
+            } => engine::across_grid(pts, grid_key, base, others, label_prefix, keys, *sigmas),
+            WeakThickening {
+                key,
+                pes,
+                max_ratio,
+            } => engine::weak_thickening(pts, main, key, pes, *max_ratio),
+        }
+    }
+}
+
+/// A test of one estimate (`test = "…"` in a check).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(tag = "test", rename_all = "snake_case")]
+pub enum Test {
+    /// min ≤ mean ≤ max.
+    In { min: f64, max: f64 },
+    /// mean ≥ min.
+    AtLeast { min: f64 },
+    /// mean − sigmas·σ > value.
+    Above {
+        value: f64,
+        #[serde(default)]
+        sigmas: f64,
+    },
+    /// mean + sigmas·σ < value.
+    Below {
+        value: f64,
+        #[serde(default)]
+        sigmas: f64,
+    },
+    /// [mean − sigmas·σ, mean + sigmas·σ] reaches into [min, max].
+    Overlaps { min: f64, max: f64, sigmas: f64 },
+    /// |mean − value| ≤ tol.
+    Near { value: f64, tol: f64 },
+    /// |mean − values[i]| ≤ tol at the i-th Pe of the claim.
+    NearEach { values: Vec<f64>, tol: f64 },
+    /// mean > the mean of the scalar `other` at the same point (false when it is missing).
+    AboveKey { other: String },
+}
+
+impl Test {
+    /// Applies the test to `e`, the estimate at the `i`-th Pe of the claim, point `p`.
+    pub fn passes(&self, e: Est, i: usize, p: &Point) -> bool {
+        match self {
+            Test::In { min, max } => (*min..=*max).contains(&e.mean),
+            Test::AtLeast { min } => e.mean >= *min,
+            Test::Above { value, sigmas } => e.mean - sigmas * e.err > *value,
+            Test::Below { value, sigmas } => e.mean + sigmas * e.err < *value,
+            Test::Overlaps { min, max, sigmas } => {
+                e.mean + sigmas * e.err >= *min && e.mean - sigmas * e.err <= *max
+            }
+            Test::Near { value, tol } => (e.mean - value).abs() <= *tol,
+            Test::NearEach { values, tol } => {
+                values.get(i).is_some_and(|v| (e.mean - v).abs() <= *tol)
+            }
+            Test::AboveKey { other } => p.get(other).is_some_and(|o| e.mean > o.mean),
+        }
+    }
+}
+
+/// One scalar of a point and its test.
+#[derive(Clone, Debug, Deserialize)]
+pub struct Check {
+    pub key: String,
+    /// Shown before the estimate (`Z_c 5.7 ± 0.02`).
+    #[serde(default)]
+    pub label: Option<String>,
+    #[serde(flatten)]
+    pub test: Test,
+}
+
+/// How [`each_pe`] shows an estimate.
+#[derive(Clone, Copy, Debug, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Show {
+    /// mean ± σ.
+    #[default]
+    Text,
+    /// The mean alone.
+    Mean,
+}
+
+/// A class and the largest weight of the minor exponential that still counts as one.
+#[derive(Clone, Debug, Deserialize)]
+pub struct ClassWeight {
+    pub class: String,
+    pub minor_weight: f64,
+}
+
+/// Which S(q) map of a point's `structure` ([`crate::results::SqResults`]).
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SqMapName {
+    Map,
+    HighForceMap,
+}
+
+/// An S(q) map and its name in the text.
+#[derive(Clone, Debug, Deserialize)]
+pub struct NamedMap {
+    pub name: String,
+    pub map: SqMapName,
+}

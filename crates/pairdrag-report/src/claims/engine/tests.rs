@@ -1,0 +1,1 @@
+//! One test per criterion kind, with exact numbers.

@@ -177,17 +177,23 @@ fn analyze_a_campaign_end_to_end() {
     std::fs::write(&notes, "\"4a\" = \"a test note\"\n").unwrap();
     let size = dir.path().join("size");
     std::fs::create_dir_all(&size).unwrap();
-    std::fs::write(
-        size.join("analysis.json"),
-        r#"{"campaign": "size-convergence", "points": [
-            {"pe": 1000.0, "n": 500, "grid_point": [], "results": {"scalars": {
-                "viscosity": {"mean": 12.0, "err": 0.5},
-                "contact_coordination": {"mean": 5.9, "err": 0.02}}}},
-            {"pe": 1000.0, "n": 2000, "grid_point": [], "results": {"scalars": {
-                "viscosity": {"mean": 12.5, "err": 0.5},
-                "contact_coordination": {"mean": 5.91, "err": 0.02}}}}]}"#,
-    )
-    .unwrap();
+    // a real analysis.json (this campaign's), renamed and cut to two points of sizes 500 and
+    // 2000 at Pe 1000 with the given scalars
+    let mut extra = json(&out1.join("analysis.json"));
+    extra["campaign"] = "size-convergence".into();
+    let template = extra["points"][0].clone();
+    let point = |n: u64, visc: f64, z: f64| {
+        let mut p = template.clone();
+        p["pe"] = 1000.0.into();
+        p["n"] = n.into();
+        p["grid_point"] = serde_json::json!([]);
+        p["results"]["scalars"] = serde_json::json!({
+            "viscosity": {"mean": visc, "err": 0.5},
+            "contact_coordination": {"mean": z, "err": 0.02}});
+        p
+    };
+    extra["points"] = serde_json::json!([point(500, 12.0, 5.9), point(2000, 12.5, 5.91)]);
+    std::fs::write(size.join("analysis.json"), extra.to_string()).unwrap();
     let out4 = dir.path().join("a4");
     let args = |extra: &[&str]| {
         let mut v = vec![
@@ -240,6 +246,24 @@ fn analyze_a_campaign_end_to_end() {
     assert_eq!(claim("11a")["verdict"], "Agree");
     assert_eq!(claim("12")["verdict"], "NotMeasured");
     // a missing --with folder or notes file stops before anything is analysed
+    // a JSON file that is not an analysis.json is bad input too
+    let not_analysis = dir.path().join("not-analysis");
+    std::fs::create_dir_all(&not_analysis).unwrap();
+    std::fs::write(
+        not_analysis.join("analysis.json"),
+        r#"{"campaign": "size-convergence", "points": []}"#,
+    )
+    .unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_pairdrag"))
+        .args(args(&[
+            "--claims",
+            "--with",
+            not_analysis.to_str().unwrap(),
+        ]))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("not an analysis.json"), "{}", text(&o));
     for bad in [
         vec!["--claims", "--with", "/nonexistent/dir"],
         vec!["--claims", "--notes", "/nonexistent/notes.toml"],

@@ -110,9 +110,9 @@ mod tests {
         let again = serde_json::to_string_pretty(&a).unwrap();
         let b: Analysis = serde_json::from_str(&again).unwrap();
         assert_eq!(serde_json::to_string_pretty(&b).unwrap(), again);
-        // and what was read writes as what was read (the file's own formatting aside)
-        let value: serde_json::Value = serde_json::from_str(text).unwrap();
-        assert_eq!(serde_json::to_value(&a).unwrap(), value);
+        // and what was read writes back byte for byte (as pairdrag_io::write_json_atomic
+        // writes it)
+        assert_eq!(format!("{again}\n"), text);
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! Coat calibration (physics.md §3.3): from analysed calibration campaigns (grids over Pe,
+//! Coat calibration (docs/model.md §3.3): from analysed calibration campaigns (grids over Pe,
 //! `model.spring_k` and one of `model.permeability_floor` / `model.spring_p`, see
 //! `campaigns/calibration*.toml`) to the stiffness k_c whose thickening criterion γ̇τ_c first
 //! reaches 1 at the target Pe (200), and the κ₀ or p that brings it back to 1 at the top of
@@ -39,7 +39,7 @@ use crate::AnalyzeError;
 
 /// The allowed stiffness range of step 3 (kT/d²).
 pub const SPRING_K_RANGE: (f64, f64) = (3.0e4, 3.0e5);
-/// Gaps (d) of the step-1 table: those of physics.md §3.3.
+/// Gaps (d) of the step-1 table: those of docs/model.md §3.3.
 const TABLE_GAPS: [f64; 9] = [0.018, 0.015, 0.010, 0.008, 0.005, 0.002, 0.001, 2e-4, 1e-4];
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

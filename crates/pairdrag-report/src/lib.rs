@@ -1,7 +1,7 @@
 //! # pairdrag-report
 //!
 //! Results of many runs. `pairdrag analyze DIR`: the paper's measurements from a run folder or a campaign folder
-//! (physics.md §7.4, §8), written as `analysis.json`, `report.md` and PNG figures.
+//! (docs/model.md §7.4, §8), written as `analysis.json`, `report.md` and PNG figures.
 //!
 //! Runs are streamed one sample at a time ([`run::analyze_run`]); the replicas of a grid point
 //! are merged (histograms, S(q) maps, cluster statistics) and their scalars averaged with the

@@ -41,7 +41,7 @@ impl From<MeanErr> for Estimate {
     }
 }
 
-/// Fits of one class (compression or extension) of one bond set (physics.md §8.2).
+/// Fits of one class (compression or extension) of one bond set (docs/model.md §8.2).
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct ClassFit {
     pub class: String,
@@ -611,7 +611,7 @@ pub fn run_scalars(
     Ok(map)
 }
 
-/// Table 1's scalars of the partial-stress accumulators (physics.md §7.4): each subset's
+/// Table 1's scalars of the partial-stress accumulators (docs/model.md §7.4): each subset's
 /// compression / extension / total σxy/Pe, N₁/Pe, N₂/Pe, bond counts and fabric, and the
 /// extension share of N₁.
 pub fn partial_scalars(
@@ -640,7 +640,7 @@ pub fn partial_scalars(
     Ok(())
 }
 
-/// σxy/Pe and N1/Pe of each stress part over the production window (physics.md §7.3), with
+/// σxy/Pe and N1/Pe of each stress part over the production window (docs/model.md §7.3), with
 /// Pe = the run's [`crate::run::RunMeta::pe`]. For a stress-controlled run these, and the
 /// flow-curve scalars, are time averages over the production window: `viscosity` =
 /// ⟨σxy⟩_t/⟨γ̇⟩_t, `relative_viscosity` = 1 + (3π/4)·that, `n1_over_pe`, `n2_over_pe`,

@@ -742,6 +742,13 @@ fn fcc_crystal_with_equal_forces() {
     // --- outputs ---
     assert!(out.join("analysis.json").is_file());
     let on_disk = json(&out.join("analysis.json"));
+    // it reads back into the types and writes back byte for byte
+    let text = std::fs::read_to_string(out.join("analysis.json")).unwrap();
+    let back: Analysis = serde_json::from_str(&text).unwrap();
+    assert_eq!(
+        format!("{}\n", serde_json::to_string_pretty(&back).unwrap()),
+        text
+    );
     let pt = &on_disk["points"][0]["results"]["scalars"];
     assert_eq!(pt["contact_coordination"]["mean"], 12.0);
     assert_eq!(on_disk["runs"][0]["bond_rows"], r.bond_rows);

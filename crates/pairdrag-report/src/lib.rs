@@ -12,7 +12,8 @@
 //! never drives a run: [`pipeline`] orchestrates, [`run`] accumulates one run, [`results`]
 //! holds the merged measurements, [`digest`] and [`legs`] store them for runs whose Parquet
 //! files are gone, [`figures`] and [`report`] render, [`claims`] sets the paper's claims beside
-//! ours, and [`calibrate`] fits the coat spring from analysed calibration campaigns.
+//! ours (the claims and their criteria are data, `claims/melrose2000.toml`), and [`calibrate`]
+//! fits the coat spring from analysed calibration campaigns.
 
 pub mod analysis;
 pub mod calibrate;

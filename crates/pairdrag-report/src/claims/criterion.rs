@@ -11,27 +11,32 @@ use super::{Est, Point};
 #[derive(Clone, Debug, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Criterion {
+    /// `max_over_min`: [`engine::max_over_min`].
     MaxOverMin {
         key: String,
         pes: Vec<f64>,
         max: f64,
     },
+    /// `largest_drop`: [`engine::largest_drop`].
     LargestDrop {
         key: String,
         from: f64,
         to: f64,
         sigmas: f64,
     },
+    /// `rises`: [`engine::rises`].
     Rises {
         key: String,
         pes: Vec<f64>,
         sigmas: f64,
     },
+    /// `slope_falls`: [`engine::slope_falls`].
     SlopeFalls {
         key: String,
         pes: [f64; 3],
         ranges: [String; 2],
     },
+    /// `crosses`: [`engine::crosses`].
     Crosses {
         key: String,
         below: Vec<f64>,
@@ -39,10 +44,9 @@ pub enum Criterion {
         level: f64,
         sigmas: f64,
     },
-    AtPe {
-        pe: f64,
-        checks: Vec<Check>,
-    },
+    /// `at_pe`: [`engine::at_pe`].
+    AtPe { pe: f64, checks: Vec<Check> },
+    /// `each_pe`: [`engine::each_pe`].
     EachPe {
         pes: Vec<f64>,
         checks: Vec<Check>,
@@ -51,6 +55,7 @@ pub enum Criterion {
         #[serde(default)]
         show: Show,
     },
+    /// `share_above`: [`engine::share_above`].
     ShareAbove {
         pes: Vec<f64>,
         part: String,
@@ -58,16 +63,16 @@ pub enum Criterion {
         min: f64,
         label: String,
     },
-    MagnitudeRises {
-        key: String,
-        pes: Vec<f64>,
-    },
+    /// `magnitude_rises`: [`engine::magnitude_rises`].
+    MagnitudeRises { key: String, pes: Vec<f64> },
+    /// `single_exponential`: [`engine::single_exponential`].
     SingleExponential {
         pe: f64,
         prefix: String,
         classes: Vec<ClassWeight>,
         scale_ratio: f64,
     },
+    /// `two_exponentials`: [`engine::two_exponentials`].
     TwoExponentials {
         pes: Vec<f64>,
         prefix: String,
@@ -77,10 +82,11 @@ pub enum Criterion {
         scale_ratio: f64,
         contact_share: [f64; 2],
     },
+    /// `table1_signs`: [`engine::table1_signs`].
     Table1Signs,
-    Table1Fabric {
-        tol: f64,
-    },
+    /// `table1_fabric`: [`engine::table1_fabric`].
+    Table1Fabric { tol: f64 },
+    /// `low_q_peak`: [`engine::low_q_peak`].
     LowQPeak {
         pe: f64,
         maps: Vec<NamedMap>,
@@ -88,11 +94,13 @@ pub enum Criterion {
         max_angle_degrees: f64,
         min_over_median: f64,
     },
+    /// `across_sizes`: [`engine::across_sizes`].
     AcrossSizes {
         sizes: [u64; 2],
         keys: Vec<String>,
         sigmas: f64,
     },
+    /// `across_grid`: [`engine::across_grid`].
     AcrossGrid {
         grid_key: String,
         base: String,
@@ -101,6 +109,7 @@ pub enum Criterion {
         keys: Vec<String>,
         sigmas: f64,
     },
+    /// `weak_thickening`: [`engine::weak_thickening`].
     WeakThickening {
         key: String,
         pes: [f64; 2],
@@ -230,7 +239,7 @@ pub enum Test {
     Overlaps { min: f64, max: f64, sigmas: f64 },
     /// |mean − value| ≤ tol.
     Near { value: f64, tol: f64 },
-    /// |mean − values[i]| ≤ tol at the i-th Pe of the claim.
+    /// |mean − values\[i\]| ≤ tol at the i-th Pe of the claim.
     NearEach { values: Vec<f64>, tol: f64 },
     /// mean > the mean of the scalar `other` at the same point (false when it is missing).
     AboveKey { other: String },
@@ -267,7 +276,7 @@ pub struct Check {
     pub test: Test,
 }
 
-/// How [`each_pe`] shows an estimate.
+/// How [`engine::each_pe`] shows an estimate.
 #[derive(Clone, Copy, Debug, Default, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Show {

@@ -226,7 +226,7 @@ fn analyze_a_campaign_end_to_end() {
         r#"{"campaign": "size-convergence", "points": []}"#,
     )
     .unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_pairdrag"))
+    let o = common::pairdrag()
         .args(args(&[
             "--claims",
             "--with",

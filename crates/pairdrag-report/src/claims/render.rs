@@ -77,8 +77,8 @@ pub fn render(claims: &[Claim], notes: &Notes) -> String {
     let count = |v: Verdict| claims.iter().filter(|c| c.verdict == v).count();
     let _ = writeln!(
         s,
-        "## The paper's claims (physics.md §9.2) side by side\n\n{} agree, {} disagree, {} not \
-         measured yet. Criteria are fixed in `crates/pairdrag-campaign/src/analyze/claims.rs` \
+        "## The paper's claims (docs/model.md §9.2) side by side\n\n{} agree, {} disagree, {} not \
+         measured yet. Criteria are fixed in `crates/pairdrag-report/claims/melrose2000.toml` \
          (chosen before the production numbers were seen); ± is one standard error; reasons \
          for disagreements are the notes file's.\n",
         count(Verdict::Agree),

@@ -6,23 +6,23 @@
 
 mod cli;
 mod display;
+mod failure;
 
 use clap::Parser;
 use cli::{AnalyzeArgs, CampaignArgs, Cli, Command, SlurmArgs};
 use display::{CampaignDisplay, RunDisplay};
+use failure::Failure;
 use pairdrag_campaign::campaign::{
     default_jobs, prepare_folder, run_campaign, run_state, slurm_script, CampaignOptions, RunState,
 };
 use pairdrag_campaign::run::StopFlag;
 use pairdrag_campaign::select::{OnlyTerm, RunSelection};
-use pairdrag_campaign::spec::{Campaign, CampaignError, Shard};
+use pairdrag_campaign::spec::{Campaign, Shard};
 use pairdrag_campaign::status::{dry_run_table, status_table};
-use pairdrag_campaign::{load_config, run_point, RunError, RunOptions, RunOutcome};
+use pairdrag_campaign::{load_config, run_point, RunOptions, RunOutcome};
 use pairdrag_report::calibrate::calibrate_and_write;
 use pairdrag_report::legs::{park, park_campaign, Parked};
-use pairdrag_report::{
-    analyze_with, Analysis, AnalyzeError, AnalyzeOptions, ReportOptions, ANALYSIS_FILE,
-};
+use pairdrag_report::{analyze_with, AnalyzeOptions, ReportOptions};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -34,53 +34,6 @@ macro_rules! say {
     ($($arg:tt)*) => {{
         let _ = print_stdout(&format!("{}\n", format_args!($($arg)*)));
     }};
-}
-
-/// Why a command failed: printed once, after `error: `, by [`main`], which exits with `code`
-/// (2 bad input, 1 a failed run or analysis).
-struct Failure {
-    code: i32,
-    message: String,
-}
-
-impl Failure {
-    fn bad_input(message: impl Into<String>) -> Self {
-        Failure {
-            code: 2,
-            message: message.into(),
-        }
-    }
-    fn failed(message: impl Into<String>) -> Self {
-        Failure {
-            code: 1,
-            message: message.into(),
-        }
-    }
-}
-
-/// The library errors, each of which knows its exit code.
-trait CodedError: std::fmt::Display {
-    fn code(&self) -> i32;
-}
-
-macro_rules! coded {
-    ($($t:ty),*) => {$(
-        impl CodedError for $t {
-            fn code(&self) -> i32 {
-                self.exit_code()
-            }
-        }
-    )*};
-}
-coded!(RunError, CampaignError, AnalyzeError);
-
-impl<E: CodedError> From<E> for Failure {
-    fn from(e: E) -> Self {
-        Failure {
-            code: e.code(),
-            message: e.to_string(),
-        }
-    }
 }
 
 /// What a command ends with when it did not fail: its exit code (0; 1 when some runs of a
@@ -278,9 +231,9 @@ fn calibrate_command(
 /// The report options of `analyze`: the extra analyses and the notes are read here, so a
 /// missing or malformed one stops before any analysis runs.
 fn report_options(args: &AnalyzeArgs) -> Result<ReportOptions, Failure> {
-    let bad = |m: String| Failure::bad_input(m);
+    let bad = Failure::bad_input;
     if !args.claims && (!args.with.is_empty() || args.notes.is_some()) {
-        return Err(bad("--with and --notes need --claims".into()));
+        return Err(bad("--with and --notes need --claims".to_string()));
     }
     if args.report_name.is_empty()
         || args.report_name.contains('/')
@@ -298,27 +251,10 @@ fn report_options(args: &AnalyzeArgs) -> Result<ReportOptions, Failure> {
         write_digests: args.digests,
     };
     if args.claims {
-        let mut extra = Vec::new();
-        for dir in &args.with {
-            let path = dir.join(ANALYSIS_FILE);
-            let text = std::fs::read_to_string(&path)
-                .map_err(|e| bad(format!("--with {}: {e}", path.display())))?;
-            extra.push(serde_json::from_str::<Analysis>(&text).map_err(|e| {
-                bad(format!(
-                    "--with {}: not an analysis.json: {e}",
-                    path.display()
-                ))
-            })?);
-        }
-        let notes = match &args.notes {
-            None => Default::default(),
-            Some(p) => {
-                let text = std::fs::read_to_string(p)
-                    .map_err(|e| bad(format!("--notes {}: {e}", p.display())))?;
-                toml::from_str(&text).map_err(|e| bad(format!("--notes {}: {e}", p.display())))?
-            }
-        };
-        opts.claims = Some((extra, notes));
+        opts.claims = Some(ReportOptions::read_claims(
+            &args.with,
+            args.notes.as_deref(),
+        )?);
     }
     Ok(opts)
 }

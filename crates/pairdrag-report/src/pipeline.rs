@@ -280,6 +280,30 @@ impl Default for ReportOptions {
     }
 }
 
+impl ReportOptions {
+    /// The claims' inputs read from files: the analysis.json of each side campaign folder in
+    /// `with`, and the notes (TOML `claim-id = "reason"` and `campaign = "reading"` lines).
+    /// Read before any analysis runs, so a missing or malformed one stops it at once.
+    pub fn read_claims(
+        with: &[PathBuf],
+        notes: Option<&Path>,
+    ) -> Result<(Vec<Analysis>, claims::Notes), AnalyzeError> {
+        let extra = with
+            .iter()
+            .map(|dir| Analysis::read(&dir.join(ANALYSIS_FILE)))
+            .collect::<Result<_, _>>()?;
+        let notes = match notes {
+            None => claims::Notes::default(),
+            Some(p) => {
+                let text = std::fs::read_to_string(p)
+                    .map_err(|e| AnalyzeError::input(p, e.to_string()))?;
+                toml::from_str(&text).map_err(|e| AnalyzeError::input(p, e.to_string()))?
+            }
+        };
+        Ok((extra, notes))
+    }
+}
+
 /// [`analyze`] with report options.
 pub fn analyze_with(
     dir: &Path,

@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""Set the finished runs' measured cost beside the dry run's estimate (spec.rs `COST_BY_PE`,
-results/reports/performance/HISTORY.md "Cost estimates"), to check or refit the cost model.
+"""Set the finished runs' measured cost beside the dry run's estimate
+(crates/pairdrag-campaign/data/cost-model.toml, results/reports/performance/HISTORY.md
+"Cost estimates"), to check or refit the cost model.
 
     python3 scripts/cost-vs-estimate.py [CAMPAIGN ...] [--out results] [--bin target/release/pairdrag]
 

@@ -734,7 +734,7 @@ fn number_before(text: &str, label: &str) -> f64 {
     head.split_whitespace().last().unwrap().parse().unwrap()
 }
 
-/// `--dry-run` prices runs by Pe from the measured table (spec.rs `COST_BY_PE`), and the wall
+/// `--dry-run` prices runs by Pe from the measured table (`crates/pairdrag-campaign/data/cost-model.toml`), and the wall
 /// time is at least the longest run's, however many jobs there are.
 #[test]
 fn dry_run_prices_runs_by_pe_and_bounds_the_wall_time_by_the_longest_run() {

@@ -5,7 +5,7 @@
 //! fixed size counted from the first row, so the final files depend only on the rows, never
 //! on where checkpoints (or crashes) fell: a resumed run's files are bit-identical to those
 //! of an uninterrupted one. (A run parked into legs, whose first segments were digested and
-//! removed, ends with the rows of its last leg only: the campaign crate's `analyze::legs`.)
+//! removed, ends with the rows of its last leg only: `pairdrag_report::legs`.)
 
 use std::path::{Path, PathBuf};
 

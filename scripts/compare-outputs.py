@@ -37,24 +37,16 @@ ROOT = Path(__file__).resolve().parent.parent
 SHORT_STRAIN = 0.2
 SHORT_WARMUP = 0.05
 
-# Keys that record the program, the machine's clock or how long something took.
+# Keys that record the commit built from, the clock, or how long something took and how
+# much memory it used (every other key, format versions included, must agree).
 VOLATILE_KEYS = {
-    "version",
-    "program_version",
     "git_commit",
-    "started",
-    "start_time",
-    "finished",
+    "start_unix_seconds",
     "wall_seconds",
-    "rows_per_second",
+    "wall_seconds_per_strain",
     "bond_rows_per_second",
     "time_split",
-    "stage_seconds",
-    "seconds",
-    "from_digest",
     "peak_rss_mb",
-    "wall_seconds_per_strain",
-    "start_unix_seconds",
 }
 
 

@@ -29,11 +29,11 @@ pub fn run_fraction(s: &Sample, strain_target: f64) -> f64 {
 /// runs the strain of their last sample.
 #[derive(Debug)]
 pub struct CampaignTally {
-    pub total_runs: usize,
-    pub total_strain: f64,
+    total_runs: usize,
+    total_strain: f64,
     running: HashMap<usize, f64>,
     finished_strain: f64,
-    pub finished: usize,
+    finished: usize,
 }
 
 impl CampaignTally {

@@ -25,7 +25,7 @@ use crate::neighbours::VerletList;
 use crate::observe::Observer;
 use crate::params::{Flow, Params};
 use crate::resistance::ClosestPair;
-use crate::stage_solve::{Solver, StageSolve};
+use crate::stage_solve::{solver_of, StageSolve};
 use crate::state::State;
 use crate::timestep::{choose_dt, Attempt};
 use crate::vec3::{add, norm, scale, sub, V3};
@@ -183,14 +183,7 @@ fn prepare(
         Flow::Stress { target, min_rate } => {
             lap(t, &mut ws.meters.times.pairs);
             let geometry = (s.pos.len(), s.volume());
-            let mut solver = Solver {
-                p,
-                work: &mut ws.solver,
-                stats: &mut s.stats,
-                schedule: &mut s.schedule,
-                step: s.step,
-                strain: s.strain,
-            };
+            let mut solver = solver_of!(p, ws, s);
             ws.rate = crate::stress_control::solve_rate(
                 &mut solver,
                 &mut ws.stage0,
@@ -244,14 +237,7 @@ fn predictor(
 ) -> Result<f64, SimError> {
     let (rate, dt) = (ws.rate, attempt.dt);
     let how = StageSolve::choose(splits.stage0, plan.sampling, p.stress_controlled());
-    let mut solver = Solver {
-        p,
-        work: &mut ws.solver,
-        stats: &mut s.stats,
-        schedule: &mut s.schedule,
-        step: s.step,
-        strain: s.strain,
-    };
+    let mut solver = solver_of!(p, ws, s);
     solver.solve_stage(STAGE0, &mut ws.stage0, &ws.noise, &s.warm.unknowns, how)?;
     lap(t, &mut ws.meters.times.solve);
     for k in 0..s.pos.len() {
@@ -293,14 +279,7 @@ fn corrector(
     st1.pairs.deterministic_forcing(rate, &mut st1.forcing);
     lap(t, &mut ws.meters.times.pairs);
     let how = StageSolve::choose(splits.stage1, plan.sampling, false);
-    let mut solver = Solver {
-        p,
-        work: &mut ws.solver,
-        stats: &mut s.stats,
-        schedule: &mut s.schedule,
-        step: s.step,
-        strain: s.strain,
-    };
+    let mut solver = solver_of!(p, ws, s);
     solver.solve_stage(STAGE1, &mut ws.stage1, &ws.noise, &ws.stage0.u, how)?;
     lap(t, &mut ws.meters.times.solve);
     for k in 0..n {

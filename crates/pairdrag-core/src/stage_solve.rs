@@ -44,6 +44,23 @@ impl StageSolve {
     }
 }
 
+/// The [`Solver`] of params `$p`, workspace `$ws` and state `$s`. A macro rather than a
+/// function: it borrows only `$ws.solver`, `$s.stats` and `$s.schedule`, so the caller can
+/// still read the rest of the state (positions, warm starts) while the solver lives.
+macro_rules! solver_of {
+    ($p:expr, $ws:expr, $s:expr) => {
+        $crate::stage_solve::Solver {
+            p: $p,
+            work: &mut $ws.solver,
+            stats: &mut $s.stats,
+            schedule: &mut $s.schedule,
+            step: $s.step,
+            strain: $s.strain,
+        }
+    };
+}
+pub(crate) use solver_of;
+
 /// The solves of one step at one moment: the run's parameters, the shared solver buffers
 /// and the counters every solve adds to (the run's totals, the sample's, the step's).
 pub(crate) struct Solver<'a> {

@@ -70,7 +70,7 @@ mod tests {
     use crate::config::RunConfig;
     use crate::error::STAGE0;
     use crate::resistance::ActivePair;
-    use crate::stage_solve::{Rhs, Solver};
+    use crate::stage_solve::{solver_of, Rhs};
     use crate::stress::{lubrication_stress, spring_stress};
     use crate::vec3::V3;
     use crate::Simulation;
@@ -97,14 +97,7 @@ mod tests {
                 .update(&ws.neighbours.list, &b0, &s.pos, &s.radii, &p.law);
             st0.update_components(p.drag.is_on());
             let (n, v, c) = (s.pos.len(), s.volume(), 0.02);
-            let mut solver = Solver {
-                p,
-                work: &mut ws.solver,
-                stats: &mut s.stats,
-                schedule: &mut s.schedule,
-                step: s.step,
-                strain: s.strain,
-            };
+            let mut solver = solver_of!(p, ws, s);
             let mut counts = Default::default();
             let rate = super::solve_rate(
                 &mut solver,

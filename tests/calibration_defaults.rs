@@ -12,17 +12,18 @@ fn model_defaults_are_the_committed_calibration() {
         serde_json::from_slice(&std::fs::read(&path).expect("calibration.json is committed"))
             .unwrap();
     let chosen = &c["chosen"];
-    let d = ModelConfig::default();
-    assert_eq!(chosen["spring_k"].as_f64(), Some(d.spring_k));
+    let model = ModelConfig::default();
+    let d = model.law.coated().expect("the default law is coated");
+    assert_eq!(chosen["spring_k"].as_f64(), Some(d.spring_k.get()));
     assert_eq!(
         chosen["permeability_floor"].as_f64(),
-        Some(d.permeability_floor)
+        Some(d.permeability_floor.get())
     );
-    assert_eq!(chosen["spring_p"].as_f64(), Some(d.spring_p));
+    assert_eq!(chosen["spring_p"].as_f64(), Some(d.spring_p.get()));
     // and the calibration was made with the other coat parameters of the defaults
     let m = &c["model"];
-    assert_eq!(m["coat_thickness"].as_f64(), Some(d.coat_thickness));
-    assert_eq!(m["pore_size"].as_f64(), Some(d.pore_size));
-    assert_eq!(m["permeability_m"].as_f64(), Some(d.permeability_m));
-    assert_eq!(m["cutoff"].as_f64(), Some(d.cutoff));
+    assert_eq!(m["coat_thickness"].as_f64(), Some(d.coat_thickness.get()));
+    assert_eq!(m["pore_size"].as_f64(), Some(d.pore_size.get()));
+    assert_eq!(m["permeability_m"].as_f64(), Some(d.permeability_m.get()));
+    assert_eq!(m["cutoff"].as_f64(), Some(model.cutoff.get()));
 }

@@ -538,17 +538,17 @@ fn a_different_campaign_never_overwrites_results() {
 #[test]
 fn a_failed_run_is_isolated_and_reported() {
     let tmp = tempfile::tempdir().unwrap();
-    // without a spring, soft-regularised hard spheres run into each other: the hard-sphere
-    // run fails (time step collapse), the coated one finishes
+    // without a spring, soft-regularised hard spheres run into each other: the run without
+    // one fails (time step collapse), the one with the default spring finishes
     let body = r#"
 name = "mixed"
 replicas = 1
 seed = 1
 [grid]
 n = [64]
-"model.law" = ["coated", "hard_sphere"]
+"model.hs_spring_k" = [1e6, 0.0]
 [base.model]
-hs_spring_k = 0.0
+law = "hard_sphere"
 regularisation = 0.1
 brownian = false
 [base.run]

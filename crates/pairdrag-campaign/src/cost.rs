@@ -4,7 +4,6 @@
 
 use std::sync::OnceLock;
 
-use pairdrag_core::config::LawKind;
 use serde::Deserialize;
 
 use crate::spec::RunSpec;
@@ -97,15 +96,20 @@ pub fn estimated_cost(spec: &RunSpec) -> f64 {
     } else {
         1.0
     };
-    let per_particle = match c.model.law {
-        LawKind::HardSphere => {
+    // the spring the run will use (a config model_for_pairs refuses does not validate)
+    let hard_sphere_k = c
+        .model_for_pairs()
+        .ok()
+        .and_then(|m| m.law.hard_sphere().map(|h| h.spring_k.get()));
+    let per_particle = match hard_sphere_k {
+        Some(k) => {
             let rate = c.shear_rate().unwrap_or(1000.0);
-            let k_per_pe = c.model_for_pairs().hs_spring_k / rate;
+            let k_per_pe = k / rate;
             m.hard_sphere_core_seconds
                 * (k_per_pe / m.hard_sphere_reference_k_per_pe).max(1.0)
                 * control
         }
-        LawKind::Coated => core_seconds_per_particle_strain(pe) * control / speedup,
+        None => core_seconds_per_particle_strain(pe) * control / speedup,
     };
     let n = spec.particles as f64;
     n * c.run.strain * per_particle * (n / 500.0).powf(m.size_exponent) * modes / c.run.dt_scale

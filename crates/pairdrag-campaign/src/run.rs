@@ -17,7 +17,7 @@
 //! checkpoint at its next sample and return, leaving the folder as a kill right after that
 //! checkpoint would, so a Slurm time limit or a Ctrl-C loses no simulated strain.
 
-use pairdrag_core::config::{PeConvention, RunConfig};
+use pairdrag_core::config::{PeConvention, Recorded, RunConfig};
 use pairdrag_core::summary::{Estimate, SummaryAccumulator};
 use pairdrag_core::{Observer, ObserverError, Sample, Simulation};
 use pairdrag_io::{
@@ -376,7 +376,7 @@ fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Existing, RunE
 
 /// A recorded config with every default filled in and resolved (`None` if it does not parse).
 fn resolved_config(v: &serde_json::Value) -> Option<serde_json::Value> {
-    let cfg: RunConfig = serde_json::from_value(v.clone()).ok()?;
+    let cfg = serde_json::from_value::<Recorded>(v.clone()).ok()?.0;
     serde_json::to_value(cfg.resolved()).ok()
 }
 

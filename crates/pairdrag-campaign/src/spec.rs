@@ -480,6 +480,7 @@ impl Campaign {
                                 format!("{key} is not a run-config field ({m})"),
                             ));
                         }
+                        let m = m.strip_prefix(&format!("{key}: ")).unwrap_or(&m);
                         return Err(err(vkey, format!("= {v}: {key}: {m}")));
                     }
                 };
@@ -860,15 +861,26 @@ fn locate_run_error(table: &Table, prefix: &str) -> Option<(String, String)> {
     }
     let mut all = Vec::new();
     leaves(table, &mut Vec::new(), &mut all);
+    // a leaf is tried with the table's `model.law`, which decides the keys [model] takes
+    let law = match table.get("model") {
+        Some(Value::Table(m)) => m.get("law").cloned(),
+        _ => None,
+    };
     for (path, v) in all {
         let segs: Vec<&str> = path.iter().map(String::as_str).collect();
         let mut t = Table::new();
+        if let Some(law) = &law {
+            insert_path(&mut t, &["model", "law"], law.clone()).ok()?;
+        }
         insert_path(&mut t, &segs, v).ok()?;
         if let Err(e) = t.try_into::<RunConfig>() {
-            return Some((
-                format!("{prefix}.{}", path.join(".")),
-                e.message().trim().to_string(),
-            ));
+            let message = e.message().trim();
+            // messages that name their own key (`model.hs_spring_k: …`) keep only the rest
+            let message = match message.split_once(": ") {
+                Some((key, rest)) if key == path.join(".") => rest,
+                _ => message,
+            };
+            return Some((format!("{prefix}.{}", path.join(".")), message.to_string()));
         }
     }
     None
@@ -1255,11 +1267,20 @@ mod tests {
         assert!(s.contains("system.phi") && s.contains("0.7"), "{s}");
         // a bad combination blamed on a base key names the grid point
         let e = reject(&format!(
-            "{HEAD}[grid]\n\"model.law\" = [\"coated\", \"hard_sphere\"]\n[base]\n\
-             model.hs_spring_range = 0.3\n"
+            "{HEAD}[grid]\n\"model.cutoff\" = [0.25, 0.01]\n[base]\n\
+             model.law = \"hard_sphere\"\nmodel.hs_spring_range = 0.02\n"
         ));
         assert_eq!(e.key(), Some("base.model.hs_spring_range"));
-        assert!(e.to_string().contains("model.law=hard_sphere"), "{e}");
+        assert!(e.to_string().contains("model.cutoff=0.01"), "{e}");
+        // a key of the other pair law, in the base or on the grid
+        let e = reject(&format!("{HEAD}[base]\nmodel.hs_spring_k = 1e6\n"));
+        assert_eq!(e.key(), Some("base.model.hs_spring_k"));
+        assert!(e.to_string().contains("set model.law = \"hard_sphere\""), "{e}");
+        let e = reject(&format!(
+            "{HEAD}[grid]\n\"model.spring_k\" = [1e5]\n[base]\nmodel.law = \"hard_sphere\"\n"
+        ));
+        assert_eq!(e.key(), Some("grid.\"model.spring_k\"[0]"));
+        assert!(e.to_string().contains("a key of law = \"coated\""), "{e}");
     }
 
     #[test]

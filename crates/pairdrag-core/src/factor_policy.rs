@@ -154,9 +154,9 @@ mod tests {
         c.run.preconditioner = PreconditionerChoice::BlockJacobi;
         assert!(!uses_factor(&c, 500));
         c.run.preconditioner = PreconditionerChoice::Auto;
-        c.model.background_drag = 0.0;
+        c.model.background_drag = crate::config::DragFraction::new(0.0).unwrap();
         assert!(!uses_factor(&c, 500));
-        c.model.background_drag = 0.01;
+        c.model.background_drag = crate::config::DragFraction::new(0.01).unwrap();
         c.model.shear_modes = true;
         assert!(!uses_factor(&c, 500));
         c.run.preconditioner = PreconditionerChoice::Factor;

@@ -1,7 +1,7 @@
 //! The resolved, immutable parameters of a run: what the step needs from the config, with
 //! the pair law and the background drag built once.
 
-use crate::config::RunConfig;
+use crate::config::{ConfigError, RunConfig};
 use crate::laws::PairLaw;
 use crate::resistance::BackgroundDrag;
 
@@ -90,8 +90,9 @@ pub struct Params {
 }
 
 impl Params {
-    /// Resolves `cfg` for particles of the given radii (validate the config first).
-    pub fn new(cfg: &RunConfig, radii: &[f64]) -> Params {
+    /// Resolves `cfg` for particles of the given radii (validate the config first); fails only
+    /// where [`RunConfig::model_for_pairs`] does.
+    pub fn new(cfg: &RunConfig, radii: &[f64]) -> Result<Params, ConfigError> {
         let n = radii.len();
         let r = &cfg.run;
         let flow = match cfg.flow.shear_stress {
@@ -101,9 +102,13 @@ impl Params {
             },
             None => Flow::Rate(cfg.shear_rate().unwrap_or(0.0)),
         };
-        Params {
-            law: PairLaw::from_model(&cfg.model_for_pairs()),
-            drag: BackgroundDrag::new(radii, cfg.model.background_drag, cfg.model.shear_modes),
+        Ok(Params {
+            law: PairLaw::from_model(&cfg.model_for_pairs()?),
+            drag: BackgroundDrag::new(
+                radii,
+                cfg.model.background_drag.get(),
+                cfg.model.shear_modes,
+            ),
             flow,
             brownian: cfg.model.brownian,
             seed: cfg.system.seed,
@@ -129,7 +134,7 @@ impl Params {
                 sample_every: r.sample_every,
                 frames_every: r.frames_every,
             },
-        }
+        })
     }
 
     /// Stress control on?
@@ -149,7 +154,7 @@ impl Params {
 /// Verlet-list range: the largest contact distance 2a_max plus cutoff and skin.
 pub fn list_range(cfg: &RunConfig, radii: &[f64]) -> f64 {
     let a_max = radii.iter().copied().fold(crate::laws::RADIUS, f64::max);
-    2.0 * a_max + cfg.model.cutoff + cfg.run.neighbour_skin
+    2.0 * a_max + cfg.model.cutoff.get() + cfg.run.neighbour_skin
 }
 
 /// The box must exceed twice the list range so the minimum image is unique; the error names
@@ -196,7 +201,7 @@ pub fn check_radii(n: usize, radii: &[f64]) -> Result<(), crate::config::ConfigE
 /// Whether `run.preconditioner` means the stale factor for a run of `n` particles.
 pub fn uses_factor(cfg: &RunConfig, n: usize) -> bool {
     use crate::config::{PreconditionerChoice, FACTOR_AUTO_MAX_PARTICLES};
-    let applies = !cfg.model.shear_modes && cfg.model.background_drag > 0.0;
+    let applies = !cfg.model.shear_modes && cfg.model.background_drag.get() > 0.0;
     match cfg.run.preconditioner {
         PreconditionerChoice::BlockJacobi => false,
         PreconditionerChoice::Factor => applies,
@@ -219,8 +224,8 @@ mod tests {
         f.run.preconditioner = crate::config::PreconditionerChoice::BlockJacobi;
         let text = toml::to_string(&f).unwrap();
         assert!(text.contains("preconditioner = \"block_jacobi\""), "{text}");
-        let back: RunConfig = toml::from_str(&text).unwrap();
-        assert_eq!(back, f);
+        let back: crate::config::Recorded = toml::from_str(&text).unwrap();
+        assert_eq!(back.0, f);
     }
 
     /// Rate control keeps the imposed rate; stress control starts at 0 and carries the
@@ -229,14 +234,14 @@ mod tests {
     fn the_flow_is_resolved_from_the_config() {
         let mut c = RunConfig::default();
         let radii = vec![0.5; 10];
-        let p = Params::new(&c, &radii);
+        let p = Params::new(&c, &radii).unwrap();
         assert_eq!(p.flow, Flow::Rate(c.shear_rate().unwrap()));
         assert_eq!(p.initial_rate(), c.shear_rate().unwrap());
         assert_eq!(p.unknowns, 10);
         c.flow.pe = None;
         c.flow.shear_stress = Some(200.0);
         c.model.shear_modes = true;
-        let p = Params::new(&c, &radii);
+        let p = Params::new(&c, &radii).unwrap();
         assert!(p.stress_controlled());
         assert_eq!(
             p.flow,

@@ -77,7 +77,7 @@ impl Simulation {
         cfg.validate()?;
         check_radii(pos.len(), &radii)?;
         check_box(cfg, lengths, &radii)?;
-        let params = Params::new(cfg, &radii);
+        let params = Params::new(cfg, &radii)?;
         let state = State::new(
             lengths,
             pos,

@@ -237,7 +237,7 @@ mod tests {
         let mut sim = Simulation::new(&cfg).unwrap();
         sim.run_until(0.05, &mut ()).unwrap();
         let (_, s, ws) = sim.parts_mut();
-        let mut p = Params::new(&cfg, &s.radii);
+        let mut p = Params::new(&cfg, &s.radii).unwrap();
         let rate = ws.rate;
         let choose = |p: &Params| choose_dt(p, &ws.stage0.pairs, &s.warm.unknowns, rate);
         let plain = choose(&p);

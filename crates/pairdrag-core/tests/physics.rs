@@ -2,7 +2,10 @@
 
 mod common;
 
-use pairdrag_core::config::{LawKind, PreconditionerChoice, RunConfig};
+use pairdrag_core::config::{
+    DragFraction, HardSphereLaw, LawConfig, PreconditionerChoice, RunConfig, SpringRange,
+    Stiffness,
+};
 use pairdrag_core::laws::PairLaw;
 use pairdrag_core::neighbours::build_verlet_list;
 use pairdrag_core::resistance::{BackgroundDrag, PairSet, Resistance};
@@ -23,9 +26,11 @@ fn quiet_config() -> RunConfig {
 #[test]
 fn two_sphere_squeeze_against_analytic_reynolds() {
     let mut c = quiet_config();
-    c.model.law = LawKind::HardSphere;
-    c.model.hs_spring_range = 0.2;
-    c.model.hs_spring_k = 100.0;
+    c.model.law = LawConfig::HardSphere(HardSphereLaw {
+        spring_range: SpringRange::new(0.2).unwrap(),
+        spring_k: Stiffness::new(100.0).unwrap(),
+        ..HardSphereLaw::default()
+    });
     c.flow.pe = Some(1.0); // the pair lies along x, so the shear does not act on it (n_x n_y = 0)
     c.run.strain = 0.05;
     c.run.warmup_strain = 0.0;
@@ -80,12 +85,15 @@ fn two_sphere_squeeze_against_analytic_reynolds() {
 fn the_rate_scaled_hard_sphere_spring_is_k_per_pe_times_pe() {
     let final_gap = |k: Option<f64>, per_pe: Option<f64>| {
         let mut c = quiet_config();
-        c.model.law = LawKind::HardSphere;
-        c.model.hs_spring_range = 0.2;
+        let mut law = HardSphereLaw {
+            spring_range: SpringRange::new(0.2).unwrap(),
+            spring_k_per_pe: per_pe.map(|k| Stiffness::new(k).unwrap()),
+            ..HardSphereLaw::default()
+        };
         if let Some(k) = k {
-            c.model.hs_spring_k = k;
+            law.spring_k = Stiffness::new(k).unwrap();
         }
-        c.model.hs_spring_k_per_pe = per_pe;
+        c.model.law = LawConfig::HardSphere(law);
         c.flow.pe = Some(2.0);
         c.run.strain = 0.05;
         c.run.warmup_strain = 0.0;
@@ -359,7 +367,7 @@ fn the_stale_factor_leaves_the_viscosity_unchanged() {
 fn runs_without_background_drag() {
     let mut c = RunConfig::default();
     c.system.n = 64;
-    c.model.background_drag = 0.0;
+    c.model.background_drag = DragFraction::new(0.0).unwrap();
     c.flow.pe = Some(500.0);
     c.run.strain = 0.05;
     c.run.warmup_strain = 0.0;

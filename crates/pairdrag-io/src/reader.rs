@@ -9,7 +9,8 @@ use arrow_array::{
     Array, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
 };
 use arrow_schema::Schema;
-use pairdrag_core::{Bond, BondClass, Frame, RunConfig, StressParts, StressTensor};
+use pairdrag_core::config::Recorded;
+use pairdrag_core::{Bond, BondClass, Frame, StressParts, StressTensor};
 use parquet::arrow::arrow_reader::{ParquetRecordBatchReader, ParquetRecordBatchReaderBuilder};
 
 use crate::error::IoError;
@@ -150,7 +151,8 @@ fn rate_from_metadata(
         .flatten()
         .find(|kv| kv.key == "pairdrag.run_config")
         .and_then(|kv| kv.value.as_deref())
-        .and_then(|json| serde_json::from_str::<RunConfig>(json).ok());
+        .and_then(|json| serde_json::from_str::<Recorded>(json).ok())
+        .map(|r| r.0);
     config.and_then(|c| c.shear_rate()).ok_or_else(|| {
         IoError::invalid(
             path,

@@ -28,7 +28,7 @@ use pairdrag_analysis::criterion::{
     downward_crossing, interpolate_lin_log, interpolate_log_log, log_fraction, log_lerp,
     upward_crossing,
 };
-use pairdrag_core::config::ModelConfig;
+use pairdrag_core::config::{CoatedLaw, ModelConfig, PermeabilityFloor, SpringExponent, Stiffness};
 use pairdrag_core::laws::PairLaw;
 use serde::Serialize;
 
@@ -164,10 +164,8 @@ pub fn fit_calibration(
         let k = f64::from_bits(k_bits);
         pts.sort_by(|a, b| a.pe.total_cmp(&b.pe));
         let curve: Vec<(f64, f64)> = pts.iter().map(|p| (p.pe, p.gamma_tau_c.mean)).collect();
-        let law = PairLaw::from_model(&ModelConfig {
-            spring_k: k,
-            ..model.clone()
-        });
+        let c = coat(model);
+        let law = law_with(model, k, c.permeability_floor.get(), c.spring_p.get());
         let top = curve.last().filter(|c| c.0 == highest_pe).map(|c| c.1);
         curves.push(StiffnessCurve {
             spring_k: k,
@@ -176,7 +174,7 @@ pub fn fit_calibration(
             return_pe: downward_crossing(&curve, 1.0),
             peak: curve.iter().map(|c| c.1).fold(f64::NEG_INFINITY, f64::max),
             at_highest_pe: top.unwrap_or(f64::NAN),
-            tau_c_max: tau_c_max(&law, 2.0 * model.coat_thickness),
+            tau_c_max: tau_c_max(&law, 2.0 * coat(model).coat_thickness.get()),
         });
     }
     curves.sort_by(|a, b| a.spring_k.total_cmp(&b.spring_k));
@@ -202,8 +200,8 @@ pub fn fit_calibration(
         .collect();
     SettingCalibration {
         at_range_limit: range_limit.is_some(),
-        permeability_floor: model.permeability_floor,
-        spring_p: model.spring_p,
+        permeability_floor: coat(model).permeability_floor.get(),
+        spring_p: coat(model).spring_p.get(),
         curves,
         interpolated_spring_k: interpolated,
         spring_k: chosen,
@@ -366,6 +364,11 @@ fn read_points(
             .ok_or_else(|| bad(&format!("point Pe = {pe}: no analysed run")))?;
         let folder = run_folder(dir, &analysis, id)?;
         let model = read_meta(&folder)?.config.model;
+        let Some(c) = model.law.coated() else {
+            return Err(bad(&format!(
+                "{id}: the calibration is of the coated law; this run has law = \"hard_sphere\""
+            )));
+        };
         let scalars = &p.results.scalars;
         let (Some(gap), Some(gtc)) = (
             estimate(scalars, "criterion.contact_gap_median"),
@@ -380,9 +383,9 @@ fn read_points(
             continue;
         };
         points.push(CalibrationPoint {
-            spring_k: model.spring_k,
-            permeability_floor: model.permeability_floor,
-            spring_p: model.spring_p,
+            spring_k: c.spring_k.get(),
+            permeability_floor: c.permeability_floor.get(),
+            spring_p: c.spring_p.get(),
             pe,
             replicas: p.replicas,
             contact_gap_median: gap,
@@ -433,12 +436,14 @@ pub fn calibrate(dirs: &[PathBuf], target_pe: f64) -> Result<Calibration, Analyz
     }
     // Only k_c, κ₀ and p may differ between the runs; the starting values of κ₀ and p (the
     // axes of step 4) are those of the defaults.
-    let start = ModelConfig::default();
-    let common = |m: &ModelConfig| ModelConfig {
-        spring_k: start.spring_k,
-        permeability_floor: start.permeability_floor,
-        spring_p: start.spring_p,
-        ..m.clone()
+    let start = CoatedLaw::default();
+    let common = |m: &ModelConfig| {
+        with_coat(
+            m,
+            start.spring_k.get(),
+            start.permeability_floor.get(),
+            start.spring_p.get(),
+        )
     };
     let (_, first) = models.first().ok_or_else(|| {
         AnalyzeError::input(
@@ -476,15 +481,16 @@ pub fn calibrate(dirs: &[PathBuf], target_pe: f64) -> Result<Calibration, Analyz
     let settings: Vec<SettingCalibration> = by_setting
         .into_iter()
         .map(|((floor, p), pts)| {
-            let m = ModelConfig {
-                permeability_floor: f64::from_bits(floor),
-                spring_p: f64::from_bits(p),
-                ..model.clone()
-            };
+            let k = coat(&model).spring_k.get();
+            let m = with_coat(&model, k, f64::from_bits(floor), f64::from_bits(p));
             fit_calibration(&pts, &m, target_pe, highest_pe)
         })
         .collect();
-    let chosen = choose(&settings, model.permeability_floor, model.spring_p);
+    let chosen = choose(
+        &settings,
+        coat(&model).permeability_floor.get(),
+        coat(&model).spring_p.get(),
+    );
     Ok(Calibration {
         sources: dirs.to_vec(),
         target_pe,
@@ -522,19 +528,33 @@ fn opt(x: Option<f64>) -> String {
     x.map_or("not in the grid".into(), sig)
 }
 
+/// The coated law of a calibration model: [`read_points`] admits no other, and every model
+/// here derives from one it read.
+fn coat(m: &ModelConfig) -> &CoatedLaw {
+    m.law.coated().expect("calibration models are coated")
+}
+
+/// `m` with the calibration's three axes k_c, κ₀ and p set; the values come from recorded
+/// (so range-checked) configs.
+fn with_coat(m: &ModelConfig, k: f64, floor: f64, p: f64) -> ModelConfig {
+    let mut m = m.clone();
+    if let Some(c) = m.law.coated_mut() {
+        c.spring_k = Stiffness::new(k).expect("a recorded k_c");
+        c.permeability_floor = PermeabilityFloor::new(floor).expect("a recorded κ₀");
+        c.spring_p = SpringExponent::new(p).expect("a recorded p");
+    }
+    m
+}
+
 fn law_with(m: &ModelConfig, k: f64, floor: f64, p: f64) -> PairLaw {
-    PairLaw::from_model(&ModelConfig {
-        spring_k: k,
-        permeability_floor: floor,
-        spring_p: p,
-        ..m.clone()
-    })
+    PairLaw::from_model(&with_coat(m, k, floor, p))
 }
 
 /// The calibration report (Markdown).
 pub fn render(c: &Calibration) -> String {
     let mut s = String::new();
     let m = &c.model;
+    let mc = coat(m);
     let sources: Vec<String> = c.sources.iter().map(|d| d.display().to_string()).collect();
     let _ = writeln!(s, "# Coat calibration (docs/model.md §3.3)\n");
     let _ = writeln!(
@@ -551,12 +571,12 @@ pub fn render(c: &Calibration) -> String {
          κ₀ (`model.permeability_floor`, from {}) and the spring exponent p (`model.spring_p`, \
          from {}). Target: γ̇τ_c first reaches 1 at Pe = {} (step 3), and is back near 1 at \
          the top of the grid, Pe = {} (step 4).\n",
-        m.coat_thickness,
-        m.pore_size,
-        m.permeability_m,
-        m.spring_law,
-        m.permeability_floor,
-        m.spring_p,
+        mc.coat_thickness.get(),
+        mc.pore_size.get(),
+        mc.permeability_m.get(),
+        mc.spring_law,
+        mc.permeability_floor.get(),
+        mc.spring_p.get(),
         sig(c.target_pe),
         sig(c.highest_pe)
     );
@@ -673,7 +693,7 @@ pub fn render(c: &Calibration) -> String {
     kp.sort_by(|a, b| a.partial_cmp(b).unwrap());
     kp.dedup();
     for (p, k) in kp {
-        let law = law_with(m, k, m.permeability_floor, p);
+        let law = law_with(m, k, mc.permeability_floor.get(), p);
         let f = TABLE_GAPS
             .iter()
             .map(|&h| sig(law.spring(h).force))
@@ -833,7 +853,7 @@ fn figure(c: &Calibration, path: &Path) -> Result<(), AnalyzeError> {
                 title: "median contact gap h*".into(),
                 y_desc: "h* (d)".into(),
                 y_log: false,
-                reference: Some(2.0 * c.model.coat_thickness),
+                reference: Some(2.0 * coat(&c.model).coat_thickness.get()),
                 curves: gap,
             },
         ],

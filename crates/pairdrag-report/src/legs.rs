@@ -29,6 +29,7 @@ use serde::{Deserialize, Serialize};
 use crate::digest::{RunDigest, DIGEST_VERSION};
 use crate::results::Estimate;
 use crate::{AnalyzeError, AnalyzeOptions};
+use pairdrag_core::config::Recorded;
 use pairdrag_io::campaign_folder::{lock_path, open_lock, Manifest, MANIFEST};
 use pairdrag_io::legs::{digested_segments, leg_files, leg_name, LEGS_DIR};
 
@@ -123,8 +124,9 @@ pub fn park(folder: &Path, opts: &AnalyzeOptions) -> Result<Parked, AnalyzeError
     let run_json = folder.join("run.json");
     let record: serde_json::Value = pairdrag_io::read_json(&run_json)
         .map_err(|e| AnalyzeError::input(&run_json, e.to_string()))?;
-    let config: pairdrag_core::RunConfig = serde_json::from_value(record["config"].clone())
-        .map_err(|e| AnalyzeError::input(&run_json, format!("config: {e}")))?;
+    let config = serde_json::from_value::<Recorded>(record["config"].clone())
+        .map_err(|e| AnalyzeError::input(&run_json, format!("config: {e}")))?
+        .0;
     if config.flow.stress_controlled() {
         return Err(AnalyzeError::input(
             folder,

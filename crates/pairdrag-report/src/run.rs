@@ -29,6 +29,7 @@ use crate::{AnalyzeError, AnalyzeOptions};
 #[derive(Clone, Debug, serde::Serialize, Deserialize)]
 pub struct RunMeta {
     pub folder: PathBuf,
+    #[serde(deserialize_with = "RunConfig::deserialize_record")]
     pub config: RunConfig,
     pub n: usize,
     pub phi: f64,
@@ -53,6 +54,7 @@ impl RunMeta {
 
 #[derive(Deserialize)]
 struct RunRecord {
+    #[serde(deserialize_with = "RunConfig::deserialize_record")]
     config: RunConfig,
     n: usize,
     phi: f64,
@@ -452,7 +454,9 @@ impl RunAccumulator {
             .collect::<Result<_, _>>()?;
         let history_start =
             (meta.config.run.strain - opts.history_window).max(meta.config.run.warmup_strain);
-        let law = PairLaw::from_model(&meta.config.model_for_pairs());
+        let model = (meta.config.model_for_pairs())
+            .map_err(|e| AnalyzeError::input(&meta.folder, e.to_string()))?;
+        let law = PairLaw::from_model(&model);
         Ok(RunAccumulator {
             forces: ForceHistograms::new(width)?,
             voronoi_forces: ForceHistograms::new(width)?,

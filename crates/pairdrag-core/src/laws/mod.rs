@@ -18,7 +18,7 @@ pub use spring::{
     AlexanderDeGennesSpring, HookeanSpring, PowerSpring, SpringLaw, SpringTerms, WinklerSpring,
 };
 
-use crate::config::{CoatLubricationKind, LawKind, ModelConfig, SpringKind};
+use crate::config::{CoatLubricationKind, LawConfig, ModelConfig, SpringKind};
 use crate::units::ETA;
 use std::f64::consts::PI;
 
@@ -188,61 +188,60 @@ pub struct PairLaw {
 
 impl PairLaw {
     pub fn from_model(m: &ModelConfig) -> PairLaw {
-        let two_delta = 2.0 * m.coat_thickness;
-        let (drag, spring) = match m.law {
-            LawKind::Coated => {
-                let drag = match m.coat_lubrication {
+        let min_gap = m.min_gap.get();
+        let (drag, spring, shear_log_floor) = match &m.law {
+            LawConfig::Coated(c) => {
+                let (delta, pore) = (c.coat_thickness.get(), c.pore_size.get());
+                let two_delta = 2.0 * delta;
+                let drag = match c.coat_lubrication {
                     CoatLubricationKind::Darcy => Drag::Darcy(CoatLubricationTable::new(
                         two_delta,
-                        m.pore_size,
-                        m.permeability_m,
-                        m.permeability_floor,
-                        m.min_gap,
+                        pore,
+                        c.permeability_m.get(),
+                        c.permeability_floor.get(),
+                        min_gap,
                         CoatLubricationTable::POINTS,
                     )),
                     CoatLubricationKind::Multiplicative => {
                         Drag::Multiplicative(MultiplicativeCoat::new(
-                            m.coat_thickness,
-                            m.pore_size,
-                            m.multiplicative_a,
-                            m.multiplicative_q,
+                            delta,
+                            pore,
+                            c.multiplicative_a.get(),
+                            c.multiplicative_q.get(),
                         ))
                     }
                 };
-                let spring = match m.spring_law {
+                let k = c.spring_k.get();
+                let spring = match c.spring_law {
                     SpringKind::Power => {
-                        Spring::Power(PowerSpring::new(two_delta, m.spring_k, m.spring_p))
+                        Spring::Power(PowerSpring::new(two_delta, k, c.spring_p.get()))
                     }
-                    SpringKind::Hookean => {
-                        Spring::Hookean(HookeanSpring::new(two_delta, m.spring_k))
+                    SpringKind::Hookean => Spring::Hookean(HookeanSpring::new(two_delta, k)),
+                    SpringKind::Winkler => Spring::Winkler(WinklerSpring::new(two_delta, k)),
+                    SpringKind::AlexanderDeGennes => {
+                        Spring::AlexanderDeGennes(AlexanderDeGennesSpring::new(two_delta, k))
                     }
-                    SpringKind::Winkler => {
-                        Spring::Winkler(WinklerSpring::new(two_delta, m.spring_k))
-                    }
-                    SpringKind::AlexanderDeGennes => Spring::AlexanderDeGennes(
-                        AlexanderDeGennesSpring::new(two_delta, m.spring_k),
-                    ),
                 };
-                (drag, spring)
+                (drag, spring, pore)
             }
-            LawKind::HardSphere => (
-                Drag::RegularisedReynolds(Reynolds::new(m.regularisation)),
-                Spring::Hookean(HookeanSpring::new(m.hs_spring_range, m.hs_spring_k)),
-            ),
+            LawConfig::HardSphere(h) => {
+                let eps = h.regularisation.get();
+                (
+                    Drag::RegularisedReynolds(Reynolds::new(eps)),
+                    Spring::Hookean(HookeanSpring::new(h.spring_range.get(), h.spring_k.get())),
+                    eps,
+                )
+            }
         };
         let contact_range = spring.range();
-        let shear_log_floor = match m.law {
-            LawKind::Coated => m.pore_size,
-            LawKind::HardSphere => m.regularisation,
-        };
         let mut law = PairLaw {
             drag,
             spring,
             log_term: m.reynolds_log_term.then_some(ReynoldsLog),
             contact_range,
-            cutoff: m.cutoff,
+            cutoff: m.cutoff.get(),
             shift: 0.0,
-            min_gap: m.min_gap,
+            min_gap,
             shear_modes: m.shear_modes,
             pumping: m.shear_modes && m.pumping_mode,
             shear_log_floor,
@@ -363,6 +362,7 @@ impl PairLaw {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::{PermeabilityExponent, PermeabilityFloor, SpringExponent, Stiffness};
 
     fn rel(a: f64, b: f64) -> f64 {
         ((a - b) / b).abs()
@@ -372,13 +372,13 @@ mod tests {
     /// k_c = 1e5: the values its §2.2 and §3.3 tables are computed for), pinned so that the
     /// tables are checked whatever the calibrated defaults are.
     fn coated() -> PairLaw {
-        PairLaw::from_model(&ModelConfig {
-            permeability_m: 2.0,
-            permeability_floor: 1e-3,
-            spring_p: 1.0,
-            spring_k: 1e5,
-            ..ModelConfig::default()
-        })
+        let mut m = ModelConfig::default();
+        let c = m.law.coated_mut().unwrap();
+        c.permeability_m = PermeabilityExponent::new(2.0).unwrap();
+        c.permeability_floor = PermeabilityFloor::new(1e-3).unwrap();
+        c.spring_p = SpringExponent::new(1.0).unwrap();
+        c.spring_k = Stiffness::new(1e5).unwrap();
+        PairLaw::from_model(&m)
     }
 
     /// docs/model.md §2.2 table (m = 2, κ₀ = 1e-3, unshifted), quoted to three figures there.
@@ -470,11 +470,7 @@ mod tests {
 
     #[test]
     fn hard_sphere_law_is_regularised_reynolds_plus_short_spring() {
-        let m = ModelConfig {
-            law: LawKind::HardSphere,
-            ..ModelConfig::default()
-        };
-        let law = PairLaw::from_model(&m);
+        let law = PairLaw::from_model(&ModelConfig::hard_sphere());
         let eps = 5e-4;
         let shift = 1.0 / (2.0 * (0.25 + eps));
         for h in [1e-6, 1e-3, 0.05] {
@@ -490,9 +486,8 @@ mod tests {
     #[test]
     fn reynolds_log_term_adds_to_the_drag_law() {
         let law = PairLaw::from_model(&ModelConfig {
-            law: LawKind::HardSphere,
             reynolds_log_term: true,
-            ..ModelConfig::default()
+            ..ModelConfig::hard_sphere()
         });
         let eps = 5e-4;
         // 1/(2(h + ε)) + 0.9 ln(0.5/h) at h = 0.005
@@ -506,10 +501,8 @@ mod tests {
     #[test]
     fn multiplicative_form() {
         // A = 0.01·(0.01/0.0005)² = 4, q = 2: at h = δ, α = α_R(δ)(1 + 4) = 50·5
-        let m = ModelConfig {
-            coat_lubrication: CoatLubricationKind::Multiplicative,
-            ..ModelConfig::default()
-        };
+        let mut m = ModelConfig::default();
+        m.law.coated_mut().unwrap().coat_lubrication = CoatLubricationKind::Multiplicative;
         let law = PairLaw::from_model(&m);
         assert!(rel(law.alpha_unshifted(0.01), 250.0) < 1e-12);
         assert!(rel(law.alpha_unshifted(0.03), 1.0 / 0.06) < 1e-12);

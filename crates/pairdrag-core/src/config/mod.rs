@@ -3,7 +3,17 @@
 //! default, documented on the field. [`RunConfig::validate`] checks ranges and names the key.
 //! All lengths are in particle diameters d, times in τ_a = 6πηa³/kT, forces in kT/d.
 
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
+
+mod bounded;
+mod model;
+mod toml_key;
+
+pub use bounded::*;
+pub use model::{
+    CoatLubricationKind, CoatedLaw, HardSphereLaw, LawConfig, LawKind, ModelConfig, ModelRecord,
+    RecordedModel, SpringKind,
+};
 
 /// Random close packing: the generator refuses φ at or above this.
 pub const PHI_RCP: f64 = 0.64;
@@ -16,6 +26,27 @@ pub struct RunConfig {
     pub model: ModelConfig,
     pub run: RunControl,
     pub output: OutputConfig,
+}
+
+/// [`RunConfig`] as records hold it: see [`RunConfig::deserialize_record`].
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+struct RecordedRunConfig {
+    system: SystemConfig,
+    flow: FlowConfig,
+    model: RecordedModel,
+    run: RunControl,
+    output: OutputConfig,
+}
+
+/// A recorded config, read with [`RunConfig::deserialize_record`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Recorded(pub RunConfig);
+
+impl<'de> Deserialize<'de> for Recorded {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Recorded, D::Error> {
+        RunConfig::deserialize_record(d).map(Recorded)
+    }
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -160,133 +191,6 @@ impl FlowConfig {
     /// Stress-controlled (`shear_stress` given)?
     pub fn stress_controlled(&self) -> bool {
         self.shear_stress.is_some()
-    }
-}
-
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum LawKind {
-    /// Coat-modified squeeze lubrication + coat spring (docs/model.md §2.2, §3.2).
-    Coated,
-    /// Regularised Reynolds + short stiff spring (docs/model.md §2.5, the control run).
-    HardSphere,
-}
-
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum CoatLubricationKind {
-    /// Reynolds–Darcy thin-gap integral (docs/model.md §2.2), tabulated at start-up.
-    Darcy,
-    /// α_R(h)[1 + A((2δ − h)/h)^q], A = multiplicative_a (δ/d_p)².
-    Multiplicative,
-}
-
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum SpringKind {
-    /// F = k 2δ[(2δ/h)^p − 1]/p (p → 0: k 2δ ln(2δ/h)); docs/model.md §3.2.
-    Power,
-    /// F = k (2δ − h): Hookean with a hard core (overlap → step rejection).
-    Hookean,
-    /// Winkler thin elastic layer F = π R* k (2δ − h)²/(2δ) (k plays the modulus E_c).
-    Winkler,
-    /// Alexander–de Gennes brush (Derjaguin): F ∝ 7x^(−5/4) + 5x^(7/4) − 12, x = h/2δ,
-    /// normalised so F(δ) = k·2δ as for the power law.
-    AlexanderDeGennes,
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct ModelConfig {
-    /// "coated" (default) or "hard_sphere".
-    pub law: LawKind,
-    /// Coat thickness δ (default 0.01 d) [SEED]; coats touch at h = 2δ.
-    pub coat_thickness: f64,
-    /// Coat pore (Brinkman) length d_p (default 0.0005 d) [SEED].
-    pub pore_size: f64,
-    /// "darcy" (default) or "multiplicative" coat lubrication [ASSUMED].
-    pub coat_lubrication: CoatLubricationKind,
-    /// Compression exponent m of κ(H) = d_p²[(H/2δ)^m + κ₀] (default 2) [ASSUMED].
-    pub permeability_m: f64,
-    /// Permeability floor κ₀ (default 1e-3) [ASSUMED; checked by the calibration of
-    /// docs/model.md §3.3 step 4 and kept: 1e-2 and 0.1 leave γ̇τ_c at Pe 10⁴ unchanged].
-    pub permeability_floor: f64,
-    /// Prefactor c of A = c (δ/d_p)² for the multiplicative form (default 0.01) [ASSUMED].
-    pub multiplicative_a: f64,
-    /// Exponent q of the multiplicative form (default 2) [ASSUMED].
-    pub multiplicative_q: f64,
-    /// Coat spring law (default "power") [ASSUMED].
-    pub spring_law: SpringKind,
-    /// Spring constant k_c (default 6.6e4 kT/d², calibrated by docs/model.md §3.3 so that γ̇τ_c
-    /// first reaches 1 at Pe 200: results/reports/calibration/REPORT.md; docs/model.md's starting
-    /// value was 1e5) [ASSUMED, calibrated].
-    pub spring_k: f64,
-    /// Spring exponent p (default 1) [ASSUMED; checked by the calibration of docs/model.md §3.3
-    /// step 4 and kept: p = 3 and 5 move the onset above Pe 200 at every allowed k_c].
-    pub spring_p: f64,
-    /// Pair drag acts for gaps h < cutoff (default 0.25 d = LF_DEM's 0.5 a) [ASSUMED].
-    pub cutoff: f64,
-    /// Shift α by α(h_c) so that it vanishes continuously at the cutoff (default true; false
-    /// leaves a jump in R there, docs/model.md §2.4) [ASSUMED].
-    pub cutoff_shift: bool,
-    /// One-body drag relative to the affine flow, as a fraction of Stokes drag 6πηa
-    /// (default 0.01; 0 switches it off and uses the zero-mode projection) [ASSUMED].
-    pub background_drag: f64,
-    /// Pairwise Brownian forces on/off (default true).
-    pub brownian: bool,
-    /// Tangential (shear) lubrication modes, docs/model.md §2.3 (default false): sliding with
-    /// the frame-invariant lever arms, and pumping; angular velocities become unknowns (6N
-    /// system). Needs background_drag > 0 (it removes the rotational zero modes).
-    pub shear_modes: bool,
-    /// With shear modes: include the pumping (relative rolling) mode (default true).
-    pub pumping_mode: bool,
-    /// Hard-sphere law: Reynolds regularisation ε in 1/(h + ε) (default 5e-4 d = 1e-3 a).
-    pub regularisation: f64,
-    /// Add the (9/40) ln(a/h) next-order squeeze term to Reynolds (default false).
-    pub reynolds_log_term: bool,
-    /// Numerical inner guard h_min: gaps at or below it count as core overlap (default 1e-7 d).
-    pub min_gap: f64,
-    /// Hard-sphere law: range of the short repulsive spring (default 0.01 d).
-    pub hs_spring_range: f64,
-    /// Hard-sphere law: stiffness of the short spring F = k (range − h) (default 1e6 kT/d²).
-    pub hs_spring_k: f64,
-    /// Hard-sphere law, rate control: when given, the spring stiffness is
-    /// k = hs_spring_k_per_pe · Pe (Pe = γ̇τ_a, docs/model.md §1.2) instead of `hs_spring_k`, so
-    /// the largest spring force k · range grows with the shear forces and the compression
-    /// (range − h)/range of a loaded contact does not depend on Pe: the hard-sphere limit at
-    /// every Pe. A fixed k is overrun at high Pe (k = 10⁷ fails at Pe 10⁴, docs/model.md
-    /// §3.2). Unset by default.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub hs_spring_k_per_pe: Option<f64>,
-}
-
-impl Default for ModelConfig {
-    fn default() -> Self {
-        ModelConfig {
-            law: LawKind::Coated,
-            coat_thickness: 0.01,
-            pore_size: 0.0005,
-            coat_lubrication: CoatLubricationKind::Darcy,
-            permeability_m: 2.0,
-            permeability_floor: 1e-3,
-            multiplicative_a: 0.01,
-            multiplicative_q: 2.0,
-            spring_law: SpringKind::Power,
-            spring_k: 6.6e4,
-            spring_p: 1.0,
-            cutoff: 0.25,
-            cutoff_shift: true,
-            background_drag: 0.01,
-            brownian: true,
-            shear_modes: false,
-            pumping_mode: true,
-            regularisation: 5e-4,
-            reynolds_log_term: false,
-            min_gap: 1e-7,
-            hs_spring_range: 0.01,
-            hs_spring_k: 1e6,
-            hs_spring_k_per_pe: None,
-        }
     }
 }
 
@@ -444,14 +348,36 @@ fn check_range(key: &str, v: f64, lo: f64, lo_open: bool, hi: f64) -> Result<(),
 }
 
 impl RunConfig {
-    /// Parses TOML text; unknown keys and wrong types are errors that name the key.
+    /// Parses TOML text. Syntax errors, unknown keys, wrong types, values out of range and
+    /// keys of the other pair law are errors that name the key and the line.
     pub fn from_toml(text: &str) -> Result<RunConfig, ConfigError> {
         toml::from_str::<RunConfig>(text).map_err(|e| {
-            let msg = e.message().to_string();
-            ConfigError {
-                key: "config".into(),
-                message: msg,
+            let message = e.message().trim();
+            let span = e.span();
+            let at = span
+                .clone()
+                .map(|s| format!("line {}: ", toml_key::line_of(text, s.start)))
+                .unwrap_or_default();
+            if let Some((key, rest)) = toml_key::split_keyed(message) {
+                return bad(key, format!("{at}{rest}"));
             }
+            let key = span
+                .and_then(|s| toml_key::key_at(text, s.start))
+                .unwrap_or_else(|| "config".into());
+            bad(&key, format!("{at}{message}"))
+        })
+    }
+
+    /// Reads back a config that pairdrag recorded (run.json, the Parquet metadata, digests):
+    /// as [`RunConfig`]'s own reader, except that `[model]` holds the keys of both laws there,
+    /// the unused law's at their defaults, and those are ignored.
+    pub fn deserialize_record<'de, D: Deserializer<'de>>(d: D) -> Result<RunConfig, D::Error> {
+        RecordedRunConfig::deserialize(d).map(|r| RunConfig {
+            system: r.system,
+            flow: r.flow,
+            model: r.model.0,
+            run: r.run,
+            output: r.output,
         })
     }
 
@@ -463,15 +389,29 @@ impl RunConfig {
             .map(|pe| self.flow.pe_convention.to_primary(pe))
     }
 
-    /// The model the pair law is built from: [`ModelConfig::hs_spring_k_per_pe`], when given,
-    /// resolved against the shear rate, hs_spring_k = hs_spring_k_per_pe · Pe; otherwise the
-    /// model as given.
-    pub fn model_for_pairs(&self) -> ModelConfig {
+    /// The model the pair law is built from: the hard-sphere law's `hs_spring_k_per_pe`, when
+    /// given, resolved against the shear rate, hs_spring_k = hs_spring_k_per_pe · Pe; otherwise
+    /// the model as given. Refused under stress control (the rate is not known in advance) and
+    /// when the product is above the stiffness limit.
+    pub fn model_for_pairs(&self) -> Result<ModelConfig, ConfigError> {
         let mut m = self.model.clone();
-        if let (Some(per_pe), Some(rate)) = (m.hs_spring_k_per_pe, self.shear_rate()) {
-            m.hs_spring_k = per_pe * rate;
+        if let LawConfig::HardSphere(h) = &mut m.law {
+            if let Some(per_pe) = h.spring_k_per_pe {
+                let key = "model.hs_spring_k_per_pe";
+                let Some(rate) = self.shear_rate() else {
+                    return Err(bad(
+                        key,
+                        "needs rate control (flow.pe): under flow.shear_stress the rate is not \
+                         known in advance; give model.hs_spring_k instead",
+                    ));
+                };
+                let k = per_pe.get() * rate;
+                h.spring_k = Stiffness::new(k).map_err(|e| {
+                    bad(key, format!("{} × Pe = {k} kT/d²: {e}", per_pe.get()))
+                })?;
+            }
         }
-        m
+        Ok(m)
     }
 
     /// This config with every default written out (`flow.pe` = 1000 when neither `pe` nor
@@ -547,67 +487,9 @@ impl RunConfig {
             _ => {}
         }
         check_range("flow.min_rate", self.flow.min_rate, 0.0, true, 1e6)?;
-        check_range("model.coat_thickness", m.coat_thickness, 0.0, true, 0.2)?;
-        check_range("model.pore_size", m.pore_size, 0.0, true, 1.0)?;
-        check_range("model.permeability_m", m.permeability_m, 0.0, false, 10.0)?;
-        check_range(
-            "model.permeability_floor",
-            m.permeability_floor,
-            0.0,
-            false,
-            1.0,
-        )?;
-        check_range(
-            "model.multiplicative_a",
-            m.multiplicative_a,
-            0.0,
-            false,
-            1e6,
-        )?;
-        check_range(
-            "model.multiplicative_q",
-            m.multiplicative_q,
-            0.0,
-            true,
-            10.0,
-        )?;
-        check_range("model.spring_k", m.spring_k, 0.0, false, 1e12)?;
-        check_range("model.spring_p", m.spring_p, 0.0, false, 10.0)?;
-        check_range("model.cutoff", m.cutoff, 0.0, true, 2.0)?;
-        check_range(
-            "model.background_drag",
-            m.background_drag,
-            0.0,
-            false,
-            100.0,
-        )?;
-        check_range("model.regularisation", m.regularisation, 0.0, false, 0.1)?;
-        check_range("model.min_gap", m.min_gap, 0.0, true, 1e-3)?;
-        check_range("model.hs_spring_range", m.hs_spring_range, 0.0, true, 0.5)?;
-        check_range("model.hs_spring_k", m.hs_spring_k, 0.0, false, 1e12)?;
-        if let Some(per_pe) = m.hs_spring_k_per_pe {
-            check_range("model.hs_spring_k_per_pe", per_pe, 0.0, false, 1e12)?;
-            if self.flow.stress_controlled() {
-                return Err(bad(
-                    "model.hs_spring_k_per_pe",
-                    "needs rate control (flow.pe): under flow.shear_stress the rate is not \
-                     known in advance; give model.hs_spring_k instead",
-                ));
-            }
-            let k = self.model_for_pairs().hs_spring_k;
-            if k > 1e12 {
-                return Err(bad(
-                    "model.hs_spring_k_per_pe",
-                    format!("{per_pe} × Pe = {k} kT/d² is above the limit of 1e12"),
-                ));
-            }
-        }
-        let contact_range = match m.law {
-            LawKind::Coated => 2.0 * m.coat_thickness,
-            LawKind::HardSphere => m.hs_spring_range,
-        };
-        if contact_range >= m.cutoff {
-            let key = match m.law {
+        let contact_range = m.law.contact_range();
+        if contact_range >= m.cutoff.get() {
+            let key = match m.law.kind() {
                 LawKind::Coated => "model.coat_thickness",
                 LawKind::HardSphere => "model.hs_spring_range",
             };
@@ -616,11 +498,12 @@ impl RunConfig {
                 format!(
                     "the spring range {contact_range} d must be below model.cutoff = {} d, so every \
                      spring pair also carries drag (docs/model.md §2.4)",
-                    m.cutoff
+                    m.cutoff.get()
                 ),
             ));
         }
-        if m.shear_modes && m.background_drag == 0.0 {
+        self.model_for_pairs()?;
+        if m.shear_modes && m.background_drag.get() == 0.0 {
             return Err(bad(
                 "model.shear_modes",
                 "shear modes need model.background_drag > 0: without it the rotations of \
@@ -669,7 +552,7 @@ impl RunConfig {
             return Err(bad("run.cg_max_iterations", "must be at least 1"));
         }
         if r.preconditioner == PreconditionerChoice::Factor
-            && (m.shear_modes || m.background_drag == 0.0)
+            && (m.shear_modes || m.background_drag.get() == 0.0)
         {
             return Err(bad(
                 "run.preconditioner",
@@ -690,14 +573,19 @@ impl RunConfig {
 mod tests {
     use super::*;
 
+    fn hs_k(m: &ModelConfig) -> f64 {
+        m.law.hard_sphere().unwrap().spring_k.get()
+    }
+
     #[test]
     fn empty_toml_gives_documented_defaults() {
         let c = RunConfig::from_toml("").unwrap();
         assert_eq!(c, RunConfig::default());
-        assert_eq!(c.model.coat_thickness, 0.01);
-        assert_eq!(c.model.pore_size, 0.0005);
-        assert_eq!(c.model.cutoff, 0.25);
-        assert_eq!(c.model.spring_k, 6.6e4); // calibrated: tests/calibration_defaults.rs
+        let coat = c.model.law.coated().unwrap();
+        assert_eq!(coat.coat_thickness.get(), 0.01);
+        assert_eq!(coat.pore_size.get(), 0.0005);
+        assert_eq!(c.model.cutoff.get(), 0.25);
+        assert_eq!(coat.spring_k.get(), 6.6e4); // calibrated: tests/calibration_defaults.rs
         c.validate().unwrap();
     }
 
@@ -705,6 +593,63 @@ mod tests {
     fn unknown_key_is_named() {
         let e = RunConfig::from_toml("[system]\nphii = 0.5\n").unwrap_err();
         assert!(e.message.contains("phii"), "{e}");
+        assert_eq!(e.key, "system.phii");
+    }
+
+    /// Type, range and syntax errors of the TOML reader name the dotted key and the line.
+    #[test]
+    fn toml_errors_name_the_key_and_the_line() {
+        let cases = [
+            ("[system]\nn = \"30\"\n", "system.n", "line 2: invalid type: string"),
+            ("[flow]\npe = \"100\"\n", "flow.pe", "line 2: invalid type"),
+            ("[model]\ncoat_thickness = 0.5\n", "model.coat_thickness", "line 2: 0.5 is outside"),
+            ("model.spring_law = \"foo\"\n", "model.spring_law", "line 1: unknown variant"),
+            ("[run]\nstrain = 1\nstrain = 2\n", "run.strain", "line 3: duplicate key"),
+            ("[output]\ncompression = \"lz4\"\n", "output.compression", "unknown variant"),
+        ];
+        for (text, key, start) in cases {
+            let e = RunConfig::from_toml(text).unwrap_err();
+            assert_eq!(e.key, key, "{text}: {e}");
+            assert!(e.message.contains(start), "{text}: {e}");
+        }
+    }
+
+    /// `law` picks which keys a `[model]` takes: a key of the other law is refused, naming it
+    /// and saying what to write instead.
+    #[test]
+    fn a_key_of_the_other_law_is_refused_by_name() {
+        let e = RunConfig::from_toml("[model]\nhs_spring_k = 1e6\n").unwrap_err();
+        assert_eq!(e.key, "model.hs_spring_k");
+        assert!(e.message.contains("law = \"hard_sphere\""), "{e}");
+        assert!(e.message.contains("the default when `law` is not given"), "{e}");
+        let e = RunConfig::from_toml("[model]\nlaw = \"hard_sphere\"\nspring_k = 1e5\n")
+            .unwrap_err();
+        assert_eq!(e.key, "model.spring_k");
+        assert!(e.message.contains("remove model.spring_k"), "{e}");
+        let c = RunConfig::from_toml("[model]\nlaw = \"hard_sphere\"\nhs_spring_k = 2e6\n")
+            .unwrap();
+        assert_eq!(hs_k(&c.model), 2e6);
+        assert_eq!(c.model.cutoff.get(), 0.25, "shared keys keep their defaults");
+    }
+
+    /// Records hold both laws' keys (the unused law's at its defaults): the same bytes as the
+    /// flat table before `law` was a tag, read back by `deserialize_record` but refused as input.
+    #[test]
+    fn records_list_both_laws_and_read_back() {
+        let hs = RunConfig {
+            model: ModelConfig::hard_sphere(),
+            ..RunConfig::default()
+        };
+        for c in [RunConfig::default(), hs] {
+            let text = toml::to_string(&c).unwrap();
+            for key in ["coat_thickness = 0.01", "spring_k = 66000.0", "hs_spring_k = 1000000.0"] {
+                assert!(text.contains(key), "{key}: {text}");
+            }
+            let back: Recorded = toml::from_str(&text).unwrap();
+            assert_eq!(back.0, c);
+            let e = RunConfig::from_toml(&text).unwrap_err();
+            assert!(e.key.starts_with("model."), "{e}");
+        }
     }
 
     #[test]
@@ -725,8 +670,9 @@ mod tests {
         let mut c = RunConfig::default();
         c.system.n = 1;
         assert_eq!(c.validate().unwrap_err().key, "system.n");
+        // in range alone, but 2δ = 0.4 reaches the cutoff 0.25
         let mut c = RunConfig::default();
-        c.model.coat_thickness = 0.2;
+        c.model.law.coated_mut().unwrap().coat_thickness = CoatThickness::new(0.2).unwrap();
         assert_eq!(c.validate().unwrap_err().key, "model.coat_thickness");
         let mut c = RunConfig::default();
         c.run.dt_scale = 0.0;
@@ -742,26 +688,23 @@ mod tests {
             "[flow]\npe = 10000.0\n[model]\nlaw = \"hard_sphere\"\nhs_spring_k_per_pe = 1e5\n";
         let c = RunConfig::from_toml(text).unwrap();
         c.validate().unwrap();
-        assert_eq!(c.model_for_pairs().hs_spring_k, 1e9);
-        assert_eq!(
-            c.model.hs_spring_k, 1e6,
-            "the given value stays in the config"
-        );
+        assert_eq!(hs_k(&c.model_for_pairs().unwrap()), 1e9);
+        assert_eq!(hs_k(&c.model), 1e6, "the given value stays in the config");
         let mut eta = c.clone();
         eta.flow.pe_convention = PeConvention::EtaA3;
         eta.flow.pe = Some(100.0);
-        let k = eta.model_for_pairs().hs_spring_k;
+        let k = hs_k(&eta.model_for_pairs().unwrap());
         assert!(
             (k - 1e5 * 6.0 * std::f64::consts::PI * 100.0).abs() < 1e-3,
             "{k}"
         );
         let plain = RunConfig::default();
-        assert_eq!(plain.model_for_pairs(), plain.model);
+        assert_eq!(plain.model_for_pairs().unwrap(), plain.model);
         // refused: not positive, above the stiffness limit once scaled, under stress control
+        let e = RunConfig::from_toml(&text.replace("1e5", "-1.0")).unwrap_err();
+        assert_eq!(e.key, "model.hs_spring_k_per_pe");
         let mut bad = c.clone();
-        bad.model.hs_spring_k_per_pe = Some(-1.0);
-        assert_eq!(bad.validate().unwrap_err().key, "model.hs_spring_k_per_pe");
-        bad.model.hs_spring_k_per_pe = Some(1e9);
+        bad.model.law.hard_sphere_mut().unwrap().spring_k_per_pe = Some(Stiffness::new(1e9).unwrap());
         assert_eq!(bad.validate().unwrap_err().key, "model.hs_spring_k_per_pe");
         let mut stress = c.clone();
         stress.flow.pe = None;
@@ -780,7 +723,7 @@ mod tests {
         let mut c = RunConfig::default();
         c.model.shear_modes = true;
         c.validate().unwrap();
-        c.model.background_drag = 0.0;
+        c.model.background_drag = DragFraction::new(0.0).unwrap();
         assert_eq!(c.validate().unwrap_err().key, "model.shear_modes");
         let mut c = RunConfig::default();
         c.system.size_ratio = 0.8;

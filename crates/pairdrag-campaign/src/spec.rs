@@ -1275,7 +1275,10 @@ mod tests {
         // a key of the other pair law, in the base or on the grid
         let e = reject(&format!("{HEAD}[base]\nmodel.hs_spring_k = 1e6\n"));
         assert_eq!(e.key(), Some("base.model.hs_spring_k"));
-        assert!(e.to_string().contains("set model.law = \"hard_sphere\""), "{e}");
+        assert!(
+            e.to_string().contains("set model.law = \"hard_sphere\""),
+            "{e}"
+        );
         let e = reject(&format!(
             "{HEAD}[grid]\n\"model.spring_k\" = [1e5]\n[base]\nmodel.law = \"hard_sphere\"\n"
         ));

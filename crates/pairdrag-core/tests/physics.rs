@@ -3,8 +3,7 @@
 mod common;
 
 use pairdrag_core::config::{
-    DragFraction, HardSphereLaw, LawConfig, PreconditionerChoice, RunConfig, SpringRange,
-    Stiffness,
+    DragFraction, HardSphereLaw, LawConfig, PreconditionerChoice, RunConfig, SpringRange, Stiffness,
 };
 use pairdrag_core::laws::PairLaw;
 use pairdrag_core::neighbours::build_verlet_list;

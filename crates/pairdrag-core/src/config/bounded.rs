@@ -139,8 +139,11 @@ mod tests {
         assert!(PermeabilityFloor::new(0.0).is_ok(), "closed at 0");
         assert!(Stiffness::new(1.1e12).is_err());
         assert_eq!(Cutoff::default().get(), 0.25);
-        let json = toml::to_string(&std::collections::BTreeMap::from([("c", Cutoff::default())]))
-            .unwrap();
+        let json = toml::to_string(&std::collections::BTreeMap::from([(
+            "c",
+            Cutoff::default(),
+        )]))
+        .unwrap();
         assert_eq!(json, "c = 0.25\n");
     }
 }

@@ -406,9 +406,8 @@ impl RunConfig {
                     ));
                 };
                 let k = per_pe.get() * rate;
-                h.spring_k = Stiffness::new(k).map_err(|e| {
-                    bad(key, format!("{} × Pe = {k} kT/d²: {e}", per_pe.get()))
-                })?;
+                h.spring_k = Stiffness::new(k)
+                    .map_err(|e| bad(key, format!("{} × Pe = {k} kT/d²: {e}", per_pe.get())))?;
             }
         }
         Ok(m)
@@ -426,9 +425,18 @@ impl RunConfig {
 
     /// Range checks; the first failure is returned with its key.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        self.validate_system()?;
+        self.validate_flow()?;
+        self.validate_model()?;
+        self.validate_run()?;
+        if self.output.row_group_rows < 1024 {
+            return Err(bad("output.row_group_rows", "must be at least 1024"));
+        }
+        Ok(())
+    }
+
+    fn validate_system(&self) -> Result<(), ConfigError> {
         let s = &self.system;
-        let m = &self.model;
-        let r = &self.run;
         if s.init.is_none() {
             if s.n < 2 {
                 return Err(bad(
@@ -465,6 +473,10 @@ impl RunConfig {
         check_range("system.init_min_gap", s.init_min_gap, 0.0, false, 0.1)?;
         check_range("system.size_ratio", s.size_ratio, 1.0, false, 10.0)?;
         check_range("system.large_fraction", s.large_fraction, 0.0, false, 1.0)?;
+        Ok(())
+    }
+
+    fn validate_flow(&self) -> Result<(), ConfigError> {
         match (self.flow.pe, self.flow.shear_stress) {
             (Some(_), Some(_)) => {
                 return Err(bad(
@@ -487,6 +499,12 @@ impl RunConfig {
             _ => {}
         }
         check_range("flow.min_rate", self.flow.min_rate, 0.0, true, 1e6)?;
+        Ok(())
+    }
+
+    /// The cross-key checks of `[model]` (each key's range is checked as it is read).
+    fn validate_model(&self) -> Result<(), ConfigError> {
+        let m = &self.model;
         let contact_range = m.law.contact_range();
         if contact_range >= m.cutoff.get() {
             let key = match m.law.kind() {
@@ -510,6 +528,11 @@ impl RunConfig {
                  isolated particles and clusters are zero modes of the 6N resistance",
             ));
         }
+        Ok(())
+    }
+
+    fn validate_run(&self) -> Result<(), ConfigError> {
+        let (m, r) = (&self.model, &self.run);
         check_range("run.strain", r.strain, 0.0, true, 1e7)?;
         check_range("run.warmup_strain", r.warmup_strain, 0.0, false, 1e7)?;
         if r.warmup_strain >= r.strain {
@@ -562,9 +585,6 @@ impl RunConfig {
             ));
         }
         check_range("run.neighbour_skin", r.neighbour_skin, 0.0, true, 1.0)?;
-        if self.output.row_group_rows < 1024 {
-            return Err(bad("output.row_group_rows", "must be at least 1024"));
-        }
         Ok(())
     }
 }
@@ -600,12 +620,32 @@ mod tests {
     #[test]
     fn toml_errors_name_the_key_and_the_line() {
         let cases = [
-            ("[system]\nn = \"30\"\n", "system.n", "line 2: invalid type: string"),
+            (
+                "[system]\nn = \"30\"\n",
+                "system.n",
+                "line 2: invalid type: string",
+            ),
             ("[flow]\npe = \"100\"\n", "flow.pe", "line 2: invalid type"),
-            ("[model]\ncoat_thickness = 0.5\n", "model.coat_thickness", "line 2: 0.5 is outside"),
-            ("model.spring_law = \"foo\"\n", "model.spring_law", "line 1: unknown variant"),
-            ("[run]\nstrain = 1\nstrain = 2\n", "run.strain", "line 3: duplicate key"),
-            ("[output]\ncompression = \"lz4\"\n", "output.compression", "unknown variant"),
+            (
+                "[model]\ncoat_thickness = 0.5\n",
+                "model.coat_thickness",
+                "line 2: 0.5 is outside",
+            ),
+            (
+                "model.spring_law = \"foo\"\n",
+                "model.spring_law",
+                "line 1: unknown variant",
+            ),
+            (
+                "[run]\nstrain = 1\nstrain = 2\n",
+                "run.strain",
+                "line 3: duplicate key",
+            ),
+            (
+                "[output]\ncompression = \"lz4\"\n",
+                "output.compression",
+                "unknown variant",
+            ),
         ];
         for (text, key, start) in cases {
             let e = RunConfig::from_toml(text).unwrap_err();
@@ -621,15 +661,22 @@ mod tests {
         let e = RunConfig::from_toml("[model]\nhs_spring_k = 1e6\n").unwrap_err();
         assert_eq!(e.key, "model.hs_spring_k");
         assert!(e.message.contains("law = \"hard_sphere\""), "{e}");
-        assert!(e.message.contains("the default when `law` is not given"), "{e}");
-        let e = RunConfig::from_toml("[model]\nlaw = \"hard_sphere\"\nspring_k = 1e5\n")
-            .unwrap_err();
+        assert!(
+            e.message.contains("the default when `law` is not given"),
+            "{e}"
+        );
+        let e =
+            RunConfig::from_toml("[model]\nlaw = \"hard_sphere\"\nspring_k = 1e5\n").unwrap_err();
         assert_eq!(e.key, "model.spring_k");
         assert!(e.message.contains("remove model.spring_k"), "{e}");
-        let c = RunConfig::from_toml("[model]\nlaw = \"hard_sphere\"\nhs_spring_k = 2e6\n")
-            .unwrap();
+        let c =
+            RunConfig::from_toml("[model]\nlaw = \"hard_sphere\"\nhs_spring_k = 2e6\n").unwrap();
         assert_eq!(hs_k(&c.model), 2e6);
-        assert_eq!(c.model.cutoff.get(), 0.25, "shared keys keep their defaults");
+        assert_eq!(
+            c.model.cutoff.get(),
+            0.25,
+            "shared keys keep their defaults"
+        );
     }
 
     /// Records hold both laws' keys (the unused law's at its defaults): the same bytes as the
@@ -642,7 +689,11 @@ mod tests {
         };
         for c in [RunConfig::default(), hs] {
             let text = toml::to_string(&c).unwrap();
-            for key in ["coat_thickness = 0.01", "spring_k = 66000.0", "hs_spring_k = 1000000.0"] {
+            for key in [
+                "coat_thickness = 0.01",
+                "spring_k = 66000.0",
+                "hs_spring_k = 1000000.0",
+            ] {
                 assert!(text.contains(key), "{key}: {text}");
             }
             let back: Recorded = toml::from_str(&text).unwrap();
@@ -704,7 +755,8 @@ mod tests {
         let e = RunConfig::from_toml(&text.replace("1e5", "-1.0")).unwrap_err();
         assert_eq!(e.key, "model.hs_spring_k_per_pe");
         let mut bad = c.clone();
-        bad.model.law.hard_sphere_mut().unwrap().spring_k_per_pe = Some(Stiffness::new(1e9).unwrap());
+        bad.model.law.hard_sphere_mut().unwrap().spring_k_per_pe =
+            Some(Stiffness::new(1e9).unwrap());
         assert_eq!(bad.validate().unwrap_err().key, "model.hs_spring_k_per_pe");
         let mut stress = c.clone();
         stress.flow.pe = None;

@@ -76,7 +76,10 @@ mod tests {
         assert_eq!(key_at(text, 0), None);
         let top = "model.spring_k = \"x\"\n[run]\nstrain = [\n 1,\n 2]\n";
         assert_eq!(key_at(top, 17).as_deref(), Some("model.spring_k"));
-        assert_eq!(key_at(top, top.find('2').unwrap()).as_deref(), Some("run.strain"));
+        assert_eq!(
+            key_at(top, top.find('2').unwrap()).as_deref(),
+            Some("run.strain")
+        );
         assert_eq!(line_of(top, top.find('2').unwrap()), 5);
     }
 

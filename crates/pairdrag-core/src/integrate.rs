@@ -8,8 +8,8 @@
 //! 3. at X' with the Lees–Edwards offset of γ₀ + γ̇Δt: solve R(X') U' = F_C(X') + F_E(X') + F_B
 //!    with the same F_B (pairs that entered the cutoff get drag, no noise);
 //! 4. X₁ = X₀ + (Δt/2)(U₀ + U' + γ̇ (y₀ + y') e_x), then wrap.
-//!    A gap ≤ h_min at X' or X₁ rejects the step: Δt is halved and the same deviates are
-//!    rescaled by the new 1/√Δt (they are a pure function of the step counter).
+//!    A gap ≤ h_min at X' or X₁, or displacements the Verlet list does not cover, reject the
+//!    attempt: Δt is halved and the deviates are drawn afresh (keyed by step and attempt).
 //!
 //! With shear modes the unknowns U are (u, w): 2N vectors, w = ω − Ω∞ (only u moves the
 //! particles). Under stress control step 1 also solves R U_C = F_C and R U_E = F_E(γ̇ = 1) at
@@ -119,6 +119,7 @@ pub fn step(
                     attempt.halvings += 1;
                     s.stats.rejected_steps += 1;
                     attempt.halve();
+                    redraw_noise(p, s, ws, attempt.halvings);
                 }
                 continue;
             }
@@ -138,6 +139,7 @@ pub fn step(
                     });
                 }
                 attempt.halve();
+                redraw_noise(p, s, ws, attempt.halvings);
                 continue;
             }
         }
@@ -203,13 +205,24 @@ fn prepare(
             lap(t, &mut ws.meters.times.pairs);
         }
     }
-    if p.brownian {
-        let st0 = &mut ws.stage0;
-        st0.pairs
-            .brownian_forcing_unit(p.seed, s.step, &p.drag, &mut ws.noise_unit);
-    }
+    redraw_noise(p, s, ws, 0);
     lap(t, &mut ws.meters.times.brownian);
     Ok(())
+}
+
+/// The unit deviates of attempt `rejected` (0 for the first) of this step, keyed by the step
+/// and the attempt. A rejected attempt is retried with fresh deviates rather than the same
+/// ones rescaled: a rejection depends on the noise that caused it, and retrying that noise
+/// at a shorter Δt would keep the rejected displacement's direction, biasing the sampled
+/// distribution towards where rejections happen (docs/model.md §6.6). Steps below 2⁴⁸ keep
+/// the key of their first attempt distinct from every retry.
+fn redraw_noise(p: &Params, s: &State, ws: &mut Workspace, rejected: u32) {
+    if p.brownian {
+        let key = s.step ^ (u64::from(rejected) << 48);
+        ws.stage0
+            .pairs
+            .brownian_forcing_unit(p.seed, key, &p.drag, &mut ws.noise_unit);
+    }
 }
 
 /// F_B of this attempt: the unit deviates scaled by 1/√Δt (zero without noise).

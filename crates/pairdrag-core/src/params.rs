@@ -29,8 +29,10 @@ pub struct DtParams {
     pub gap_fraction: f64,
     /// 0.1 α/k: `run.dt_spring_fraction`.
     pub spring_fraction: f64,
-    /// α h²: `run.dt_brownian_fraction`.
+    /// (α + ζ_ij) h²: `run.dt_brownian_fraction`.
     pub brownian_fraction: f64,
+    /// ζ s²/2 of a particle without pairs: `run.dt_one_body_fraction`.
+    pub one_body_fraction: f64,
     /// Multiplies every limit at once (the Δt-independence check), `run.dt_scale`.
     pub scale: f64,
     /// Below this Δt the run fails, `run.dt_min`.
@@ -121,6 +123,7 @@ impl Params {
                 gap_fraction: r.dt_gap_fraction,
                 spring_fraction: r.dt_spring_fraction,
                 brownian_fraction: r.dt_brownian_fraction,
+                one_body_fraction: r.dt_one_body_fraction,
                 scale: r.dt_scale,
                 min: r.dt_min,
                 max_rejections: r.max_rejections,

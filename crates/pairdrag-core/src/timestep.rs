@@ -14,8 +14,10 @@ pub enum DtLimit {
     Gap,
     /// 0.1 α/k (coat spring stiffness).
     Spring,
-    /// Brownian diffusion over the gap, α h².
+    /// Brownian diffusion over the gap, (α + ζ_ij) h².
     Brownian,
+    /// Free Brownian diffusion of a particle with no pair inside the cutoff, over the skin.
+    OneBody,
     /// The largest strain per step.
     Strain,
 }
@@ -40,8 +42,10 @@ pub struct DtLimitCounts {
     pub gap: u64,
     /// 0.1 α/k (coat spring stiffness).
     pub spring: u64,
-    /// Brownian diffusion over the gap, α h².
+    /// Brownian diffusion over the gap, (α + ζ_ij) h².
     pub brownian: u64,
+    /// Free Brownian diffusion of a particle with no pair inside the cutoff, over the skin.
+    pub one_body: u64,
     /// The largest strain per step, `run.dt_max_strain`.
     pub strain: u64,
     /// Shortened to land on (or split evenly before) a sample boundary.
@@ -56,7 +60,13 @@ impl DtLimitCounts {
     /// The accepted steps counted: each is in exactly one of `gap` … `halved` (`rate_floor`
     /// counts on top of them).
     pub fn accepted_steps(&self) -> u64 {
-        self.gap + self.spring + self.brownian + self.strain + self.boundary + self.halved
+        self.gap
+            + self.spring
+            + self.brownian
+            + self.one_body
+            + self.strain
+            + self.boundary
+            + self.halved
     }
 }
 
@@ -68,6 +78,7 @@ impl std::ops::Add for DtLimitCounts {
             gap: self.gap + o.gap,
             spring: self.spring + o.spring,
             brownian: self.brownian + o.brownian,
+            one_body: self.one_body + o.one_body,
             strain: self.strain + o.strain,
             boundary: self.boundary + o.boundary,
             halved: self.halved + o.halved,
@@ -80,10 +91,20 @@ impl std::ops::Add for DtLimitCounts {
 /// `rate`, with ḣ from the velocities `u` (the previous step's; under stress control this
 /// step's deterministic U_C + γ̇U_E, since the rate can change a lot from step to step).
 /// Ties between pairs go to the first in pair order, so the choice is deterministic.
+///
+/// The Brownian limits bound the random displacement of the step (kT = 1):
+/// * pair (i, j): the gap's variance 2Δt bᵀR⁻¹b is at most 2Δt/(α + ζ_ij), with
+///   ζ_ij = ζ_iζ_j/(ζ_i + ζ_j) the two one-body drags in series (R ⪰ α bbᵀ + diag ζ and
+///   Sherman–Morrison), so Δt ≤ c_B (α + ζ_ij) h² keeps its rms below √(2c_B) h. α is the
+///   shifted drag of R: near the cutoff it vanishes and the one-body drag bounds the motion.
+///   Without background drag ζ_ij = 0 and the unshifted α stands in for it;
+/// * one body: a particle with no pair inside the cutoff diffuses freely, variance 2Δt/ζ_k
+///   per axis, so Δt ≤ c_1 ζ_k s²/2 keeps its rms below √c_1 times the skin s.
 pub fn choose_dt(p: &Params, pairs: &PairSet, u: &[V3], rate: f64) -> DtChoice {
     let r = &p.dt;
     let brownian = p.brownian;
     let min_gap = p.law.min_gap;
+    let zeta = &p.drag.translational;
     let best = pairs
         .pairs
         .par_iter()
@@ -106,7 +127,14 @@ pub fn choose_dt(p: &Params, pairs: &PairSet, u: &[V3], rate: f64) -> DtChoice {
                 }
             }
             if brownian {
-                let d = r.brownian_fraction * p.terms.alpha_unshifted * h * h;
+                let resistance = match zeta.is_empty() {
+                    true => p.terms.alpha_unshifted,
+                    false => {
+                        let (zi, zj) = (zeta[p.i as usize], zeta[p.j as usize]);
+                        p.terms.alpha + zi * zj / (zi + zj)
+                    }
+                };
+                let d = r.brownian_fraction * resistance * h * h;
                 if d < dt {
                     (dt, limit) = (d, DtLimit::Brownian);
                 }
@@ -124,13 +152,19 @@ pub fn choose_dt(p: &Params, pairs: &PairSet, u: &[V3], rate: f64) -> DtChoice {
                 }
             },
         );
+    let mut best = (best.0, Some((best.1, best.2, best.3)), best.4);
+    if let Some((dt, k)) = one_body_limit(p, pairs) {
+        if dt < best.0 {
+            best = (dt, Some((k, k, f64::INFINITY)), DtLimit::OneBody);
+        }
+    }
     let strain_limit = r.max_strain / rate;
     // run.dt_scale multiplies every limit at once (the Δt-independence check); × 1 is exact
     if best.0 < strain_limit {
         DtChoice {
             dt: best.0 * r.scale,
-            pair: Some((best.1, best.2, best.3)),
-            limit: best.4,
+            pair: best.1,
+            limit: best.2,
         }
     } else {
         DtChoice {
@@ -139,6 +173,29 @@ pub fn choose_dt(p: &Params, pairs: &PairSet, u: &[V3], rate: f64) -> DtChoice {
             limit: DtLimit::Strain,
         }
     }
+}
+
+/// The one-body Brownian limit c_1 ζ_k s²/2 (see [`choose_dt`]) over the particles k with no
+/// pair inside the cutoff, and the first such k with the smallest ζ_k; `None` without noise,
+/// without background drag (the zero-mode projection then has no free particles to bound) or
+/// when every particle has a pair.
+fn one_body_limit(p: &Params, pairs: &PairSet) -> Option<(f64, u32)> {
+    let zeta = &p.drag.translational;
+    if !p.brownian || zeta.is_empty() {
+        return None;
+    }
+    let mut paired = vec![false; zeta.len()];
+    for q in &pairs.pairs {
+        paired[q.i as usize] = true;
+        paired[q.j as usize] = true;
+    }
+    let (k, z) = zeta
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| !paired[*k])
+        .min_by(|a, b| a.1.total_cmp(b.1))?;
+    let skin = p.neighbour_skin;
+    Some((p.dt.one_body_fraction * z * skin * skin / 2.0, k as u32))
 }
 
 /// The Δt of a step's current attempt and how it came about.
@@ -216,6 +273,7 @@ impl Attempt {
             (false, false, DtLimit::Gap) => counts.gap += 1,
             (false, false, DtLimit::Spring) => counts.spring += 1,
             (false, false, DtLimit::Brownian) => counts.brownian += 1,
+            (false, false, DtLimit::OneBody) => counts.one_body += 1,
             (false, false, DtLimit::Strain) => counts.strain += 1,
         }
     }

@@ -212,8 +212,15 @@ pub struct RunControl {
     pub dt_gap_fraction: f64,
     /// Δt ≤ this × min τ_c = α/k over compressed bonds (default 0.1).
     pub dt_spring_fraction: f64,
-    /// Brownian runs: Δt ≤ this × min α h²/kT (default 0.005).
+    /// Brownian runs: Δt ≤ this × min (α + ζ_ij) h² over pairs, α the pair's drag and ζ_ij the
+    /// two one-body drags in series: the gap's random change stays below √(2·this) h
+    /// (default 0.005; docs/model.md §6.4).
     pub dt_brownian_fraction: f64,
+    /// Brownian runs: a particle with no pair inside the cutoff takes Δt ≤ this × ζ s²/2, so
+    /// its free random displacement stays below √this × the skin s per axis (default 0.0025;
+    /// docs/model.md §6.4) [ASSUMED]. Written out only when not the default.
+    #[serde(skip_serializing_if = "RunControl::is_default_one_body_fraction")]
+    pub dt_one_body_fraction: f64,
     /// Multiplies all four limits above at once (default 1): 0.5 and 2 are the Δt-halved and
     /// Δt-doubled runs of the Δt-independence check (docs/model.md §9.2 item 11,
     /// `campaigns/dt-check.toml`).
@@ -251,6 +258,7 @@ impl Default for RunControl {
             dt_gap_fraction: 0.1,
             dt_spring_fraction: 0.1,
             dt_brownian_fraction: 0.005,
+            dt_one_body_fraction: DEFAULT_ONE_BODY_FRACTION,
             dt_scale: 1.0,
             dt_min: 1e-12,
             max_rejections: 30,
@@ -259,6 +267,16 @@ impl Default for RunControl {
             preconditioner: PreconditionerChoice::Auto,
             neighbour_skin: 0.1,
         }
+    }
+}
+
+/// Default of [`RunControl::dt_one_body_fraction`]: an rms step of 0.05 skin per axis, five
+/// standard deviations below the quarter skin at which an attempt is halved (§6.5).
+pub const DEFAULT_ONE_BODY_FRACTION: f64 = 0.0025;
+
+impl RunControl {
+    fn is_default_one_body_fraction(v: &f64) -> bool {
+        *v == DEFAULT_ONE_BODY_FRACTION
     }
 }
 
@@ -558,6 +576,13 @@ impl RunConfig {
         check_range(
             "run.dt_brownian_fraction",
             r.dt_brownian_fraction,
+            0.0,
+            true,
+            1.0,
+        )?;
+        check_range(
+            "run.dt_one_body_fraction",
+            r.dt_one_body_fraction,
             0.0,
             true,
             1.0,

@@ -1,0 +1,148 @@
+//! Brownian equilibrium of two coated spheres (docs/model.md §5.2): at a vanishing shear rate
+//! the gap h of the pair must be distributed as (1 + h)² exp(−U(h)/kT) (the shell area of the
+//! centre–centre distance r = 1 + h, times the spring's Boltzmann factor), normalised beyond
+//! the drag cutoff where nothing acts.
+//!
+//! The density is the time spent in each gap bin (every accepted step weighs its Δt at its
+//! start position). Error bars come from `BLOCKS` equal stretches of the run: the pair's gap
+//! decorrelates in about L²/D ≈ 9 d² / 25 d²/τ_a ≈ 0.4 τ_a (free diffusion across the box),
+//! so a block of ≥ 10 τ_a holds many independent visits.
+//!
+//! `cargo test --release -p pairdrag-core --test brownian_equilibrium -- --ignored --nocapture`
+
+use pairdrag_core::config::{PoreSize, RunConfig, SpringExponent, Stiffness};
+use pairdrag_core::{LeesEdwardsBox, Simulation};
+
+const BLOCKS: usize = 10;
+const BOX: f64 = 3.0;
+
+/// Bin edges in h (d): logarithmic through the coat, linear outside it.
+fn edges() -> Vec<f64> {
+    let mut e: Vec<f64> = (0..=8).map(|k| 1e-3 * 20f64.powf(k as f64 / 8.0)).collect();
+    e.extend([0.04, 0.08, 0.12, 0.16, 0.2, 0.25, 0.3, 0.4, 0.5]);
+    e
+}
+
+fn config(spring_p: f64, time: f64) -> RunConfig {
+    let mut c = RunConfig::default();
+    let pe = 1e-4;
+    c.flow.pe = Some(pe);
+    let coat = c.model.law.coated_mut().unwrap();
+    coat.spring_k = Stiffness::new(1e4).unwrap();
+    coat.spring_p = SpringExponent::new(spring_p).unwrap();
+    coat.pore_size = PoreSize::new(0.005).unwrap();
+    c.model.background_drag = pairdrag_core::config::DragFraction::new(0.1).unwrap();
+    c.run.strain = pe * time;
+    c.run.warmup_strain = 0.0;
+    c.run.sample_every = pe * 0.01;
+    c.run.frames_every = 0.0;
+    c
+}
+
+/// Time spent per bin and block, and the rejected / accepted step counts.
+fn gap_histogram(c: &RunConfig, time: f64) -> (Vec<Vec<f64>>, u64, u64) {
+    let pos = vec![[1.0, 1.5, 1.5], [2.1, 1.5, 1.5]];
+    let mut sim = Simulation::from_positions(c, [BOX; 3], pos).unwrap();
+    let e = edges();
+    let mut h = vec![vec![0.0; e.len() - 1]; BLOCKS];
+    while sim.strain() < c.run.strain * (1.0 - 1e-12) {
+        let t0 = sim.time();
+        let b = LeesEdwardsBox::new([BOX; 3]).with_strain(sim.strain());
+        let p = sim.positions();
+        let d = b.minimum_image(pairdrag_core::vec3::sub(p[1], p[0]));
+        let gap = pairdrag_core::vec3::norm(d) - 1.0;
+        sim.advance(c.run.strain, &mut ()).unwrap();
+        let dt = sim.time() - t0;
+        let block = ((t0 / time * BLOCKS as f64) as usize).min(BLOCKS - 1);
+        if let Some(k) = e.windows(2).position(|w| gap >= w[0] && gap < w[1]) {
+            h[block][k] += dt;
+        }
+    }
+    let stats = sim.stats();
+    (h, stats.rejected_steps, stats.steps)
+}
+
+/// ∫ (1 + h)² exp(−U(h)) dh over each bin, U(h) = ∫_h^∞ F_c dh' of the run's spring.
+fn reference(c: &RunConfig) -> Vec<f64> {
+    let law = pairdrag_core::laws::PairLaw::from_model(&c.model);
+    let e = edges();
+    let fine = 20_000;
+    // U on a fine grid from the outside in
+    let (lo, hi): (f64, f64) = (1e-4, 0.5);
+    let hs: Vec<f64> = (0..=fine)
+        .map(|k| lo * (hi / lo).powf(k as f64 / fine as f64))
+        .collect();
+    let mut u = vec![0.0; hs.len()];
+    for k in (0..fine).rev() {
+        let f = 0.5 * (law.spring(hs[k]).force + law.spring(hs[k + 1]).force);
+        u[k] = u[k + 1] + f * (hs[k + 1] - hs[k]);
+    }
+    let mut w = vec![0.0; e.len() - 1];
+    for k in 0..fine {
+        let hm = 0.5 * (hs[k] + hs[k + 1]);
+        let um = 0.5 * (u[k] + u[k + 1]);
+        if let Some(b) = e.windows(2).position(|x| hm >= x[0] && hm < x[1]) {
+            w[b] += (1.0 + hm).powi(2) * (-um).exp() * (hs[k + 1] - hs[k]);
+        }
+    }
+    w
+}
+
+/// Density over reference per bin with its block error, both normalised on the bins beyond
+/// the cutoff (h ≥ 0.3).
+fn compare(c: &RunConfig, time: f64) -> Vec<(f64, f64, f64)> {
+    let (h, rejected, steps) = gap_histogram(c, time);
+    let w = reference(c);
+    let e = edges();
+    let outer: Vec<usize> = (0..w.len()).filter(|&k| e[k] >= 0.3).collect();
+    let ratio = |hist: &[f64]| -> Vec<f64> {
+        let norm_h: f64 = outer.iter().map(|&k| hist[k]).sum();
+        let norm_w: f64 = outer.iter().map(|&k| w[k]).sum();
+        (0..w.len())
+            .map(|k| (hist[k] / norm_h) / (w[k] / norm_w))
+            .collect()
+    };
+    let per_block: Vec<Vec<f64>> = h.iter().map(|b| ratio(b)).collect();
+    let total: Vec<f64> = (0..w.len()).map(|k| h.iter().map(|b| b[k]).sum()).collect();
+    let mean = ratio(&total);
+    println!(
+        "p = {}: {steps} steps, {rejected} rejected ({:.2} %)",
+        c.model.law.coated().unwrap().spring_p,
+        100.0 * rejected as f64 / steps as f64
+    );
+    (0..w.len())
+        .map(|k| {
+            let xs: Vec<f64> = per_block.iter().map(|r| r[k]).collect();
+            let m = xs.iter().sum::<f64>() / BLOCKS as f64;
+            let var = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (BLOCKS - 1) as f64;
+            let err = (var / BLOCKS as f64).sqrt();
+            println!(
+                "  h ∈ [{:.4}, {:.4}): density / Boltzmann = {:.3} ± {:.3}",
+                e[k],
+                e[k + 1],
+                mean[k],
+                err
+            );
+            (e[k], mean[k], err)
+        })
+        .collect()
+}
+
+#[test]
+#[ignore = "long: a Brownian equilibrium run, see the module doc for the command"]
+fn two_coated_spheres_sample_the_boltzmann_gap_distribution() {
+    let time: f64 = std::env::var("PAIRDRAG_EQ_TIME")
+        .ok()
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(100.0);
+    let mut bad = Vec::new();
+    for p in [1.0, 3.0] {
+        let c = config(p, time);
+        for (h, ratio, err) in compare(&c, time) {
+            if (ratio - 1.0).abs() > 3.0 * err.max(0.02) {
+                bad.push(format!("p = {p}, h = {h}: {ratio:.3} ± {err:.3}"));
+            }
+        }
+    }
+    assert!(bad.is_empty(), "bins off the Boltzmann density: {bad:#?}");
+}

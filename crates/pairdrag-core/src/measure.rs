@@ -79,11 +79,12 @@ mod tests {
             boundary: 5,
             halved: 6,
             rate_floor: 7,
+            one_body: 8,
         };
-        assert_eq!(limits.accepted_steps(), 21);
+        assert_eq!(limits.accepted_steps(), 29);
         let twice = limits + limits;
         assert_eq!((twice.gap, twice.halved, twice.rate_floor), (2, 12, 14));
-        assert_eq!(twice.accepted_steps(), 42);
+        assert_eq!(twice.accepted_steps(), 58);
         let times = StageTimes {
             neighbours: 0.5,
             pairs: 1.0,

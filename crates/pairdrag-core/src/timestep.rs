@@ -3,7 +3,7 @@
 
 use crate::error::SimError;
 use crate::params::Params;
-use crate::resistance::PairSet;
+use crate::resistance::{ActivePair, PairSet};
 use crate::vec3::{dot, sub, V3};
 use rayon::prelude::*;
 
@@ -44,8 +44,6 @@ pub struct DtLimitCounts {
     pub spring: u64,
     /// Brownian diffusion over the gap, (α + ζ_ij) h².
     pub brownian: u64,
-    /// Free Brownian diffusion of a particle with no pair inside the cutoff, over the skin.
-    pub one_body: u64,
     /// The largest strain per step, `run.dt_max_strain`.
     pub strain: u64,
     /// Shortened to land on (or split evenly before) a sample boundary.
@@ -54,6 +52,9 @@ pub struct DtLimitCounts {
     pub halved: u64,
     /// Stress control: steps whose solved rate fell below flow.min_rate and ran at it.
     pub rate_floor: u64,
+    /// Free Brownian diffusion of a particle with no pair inside the cutoff, over the skin
+    /// (an accepted step, counted with `gap` … `halved`).
+    pub one_body: u64,
 }
 
 impl DtLimitCounts {
@@ -78,11 +79,11 @@ impl std::ops::Add for DtLimitCounts {
             gap: self.gap + o.gap,
             spring: self.spring + o.spring,
             brownian: self.brownian + o.brownian,
-            one_body: self.one_body + o.one_body,
             strain: self.strain + o.strain,
             boundary: self.boundary + o.boundary,
             halved: self.halved + o.halved,
             rate_floor: self.rate_floor + o.rate_floor,
+            one_body: self.one_body + o.one_body,
         }
     }
 }
@@ -92,54 +93,46 @@ impl std::ops::Add for DtLimitCounts {
 /// step's deterministic U_C + γ̇U_E, since the rate can change a lot from step to step).
 /// Ties between pairs go to the first in pair order, so the choice is deterministic.
 ///
-/// The Brownian limits bound the random displacement of the step (kT = 1):
-/// * pair (i, j): the gap's variance 2Δt bᵀR⁻¹b is at most 2Δt/(α + ζ_ij), with
-///   ζ_ij = ζ_iζ_j/(ζ_i + ζ_j) the two one-body drags in series (R ⪰ α bbᵀ + diag ζ and
-///   Sherman–Morrison), so Δt ≤ c_B (α + ζ_ij) h² keeps its rms below √(2c_B) h. α is the
-///   shifted drag of R: near the cutoff it vanishes and the one-body drag bounds the motion.
-///   Without background drag ζ_ij = 0 and the unshifted α stands in for it;
-/// * one body: a particle with no pair inside the cutoff diffuses freely, variance 2Δt/ζ_k
-///   per axis, so Δt ≤ c_1 ζ_k s²/2 keeps its rms below √c_1 times the skin s.
+/// The Brownian limits keep the random displacement of a step small against the length over
+/// which the mobility changes (kT = 1); see [`brownian_pair_limit`] and [`one_body_limit`].
 pub fn choose_dt(p: &Params, pairs: &PairSet, u: &[V3], rate: f64) -> DtChoice {
     let r = &p.dt;
     let brownian = p.brownian;
     let min_gap = p.law.min_gap;
-    let zeta = &p.drag.translational;
+    let env = if brownian {
+        environment(p, pairs)
+    } else {
+        Vec::new()
+    };
     let best = pairs
         .pairs
         .par_iter()
         .with_min_len(1024)
-        .map(|p| {
-            let h = p.h.max(min_gap);
-            let du = sub(u[p.j as usize], u[p.i as usize]);
-            let hdot = dot(du, p.n) + rate * p.r * p.n[0] * p.n[1];
+        .map(|q| {
+            let h = q.h.max(min_gap);
+            let du = sub(u[q.j as usize], u[q.i as usize]);
+            let hdot = dot(du, q.n) + rate * q.r * q.n[0] * q.n[1];
             let mut dt = f64::INFINITY;
             let mut limit = DtLimit::Strain;
             if hdot != 0.0 {
                 dt = r.gap_fraction * h / hdot.abs();
                 limit = DtLimit::Gap;
             }
-            let k = p.terms.spring.stiffness;
+            let k = q.terms.spring.stiffness;
             if k > 0.0 {
-                let d = r.spring_fraction * p.terms.alpha / k;
+                let d = r.spring_fraction * q.terms.alpha / k;
                 if d < dt {
                     (dt, limit) = (d, DtLimit::Spring);
                 }
             }
             if brownian {
-                let resistance = match zeta.is_empty() {
-                    true => p.terms.alpha_unshifted,
-                    false => {
-                        let (zi, zj) = (zeta[p.i as usize], zeta[p.j as usize]);
-                        p.terms.alpha + zi * zj / (zi + zj)
-                    }
-                };
-                let d = r.brownian_fraction * resistance * h * h;
+                let (resistance, a_env) = gap_resistance(q, &env);
+                let d = brownian_pair_limit(p, q, resistance, a_env, h);
                 if d < dt {
                     (dt, limit) = (d, DtLimit::Brownian);
                 }
             }
-            (dt, p.i, p.j, p.h, limit)
+            (dt, q.i, q.j, q.h, limit)
         })
         // min with ties broken by pair order: deterministic
         .reduce(
@@ -173,6 +166,97 @@ pub fn choose_dt(p: &Params, pairs: &PairSet, u: &[V3], rate: f64) -> DtChoice {
             limit: DtLimit::Strain,
         }
     }
+}
+
+/// Per particle k: ζ_k and S_k = Σ_pairs α n nᵀ over its pairs (shifted α), the one-body and
+/// pair resistance the particle feels, as the upper triangle (xx, xy, xz, yy, yz, zz).
+/// Summed in pair order: deterministic.
+fn environment(p: &Params, pairs: &PairSet) -> Vec<(f64, [f64; 6])> {
+    let n = pairs.n_particles();
+    let zeta = &p.drag.translational;
+    let mut env: Vec<(f64, [f64; 6])> = (0..n)
+        .map(|k| (zeta.get(k).copied().unwrap_or(0.0), [0.0; 6]))
+        .collect();
+    for q in &pairs.pairs {
+        let (a, v) = (q.terms.alpha, q.n);
+        let t = [
+            a * v[0] * v[0],
+            a * v[0] * v[1],
+            a * v[0] * v[2],
+            a * v[1] * v[1],
+            a * v[1] * v[2],
+            a * v[2] * v[2],
+        ];
+        for k in [q.i as usize, q.j as usize] {
+            for (s, x) in env[k].1.iter_mut().zip(t) {
+                *s += x;
+            }
+        }
+    }
+    env
+}
+
+/// For pair q: A = α + α_env and α_env (see [`brownian_pair_limit`]).
+fn gap_resistance(q: &ActivePair, env: &[(f64, [f64; 6])]) -> (f64, f64) {
+    let alpha = q.terms.alpha;
+    let side = |k: u32| {
+        let (z, s) = &env[k as usize];
+        (z + along(s, q.n) - alpha).max(0.0)
+    };
+    let (ei, ej) = (side(q.i), side(q.j));
+    let a_env = if ei + ej > 0.0 {
+        ei * ej / (ei + ej)
+    } else {
+        0.0
+    };
+    (alpha + a_env, a_env)
+}
+
+/// nᵀ S n of the packed symmetric S.
+fn along(s: &[f64; 6], n: V3) -> f64 {
+    s[0] * n[0] * n[0]
+        + s[3] * n[1] * n[1]
+        + s[5] * n[2] * n[2]
+        + 2.0 * (s[1] * n[0] * n[1] + s[2] * n[0] * n[2] + s[4] * n[1] * n[2])
+}
+
+/// The Brownian limit of pair q at (guarded) gap h: Δt ≤ c_B A L², which keeps the gap's
+/// random change √(2Δt/A) below √(2c_B) L (kT = 1), where
+/// * A = α + α_env is the resistance to the gap's change: the pair's shifted α plus its
+///   surroundings', α_env = e_i e_j/(e_i + e_j) in series, e_i = ζ_i + nᵀS_i n − α the
+///   one-body drag and the other pairs of i along n (exact for an isolated pair, where
+///   α_env = ζ_iζ_j/(ζ_i + ζ_j); an estimate in a network, which moves collectively);
+/// * L = min(h, A/|α'|) is the length over which the gap's mobility 1/A changes: h, or less
+///   where α changes quickly against A, as near the cutoff, where α vanishes with a finite
+///   slope while A is only the surroundings' drag. α' is the law's slope at h (from the
+///   unit-sphere law: α' / α does not depend on the radii).
+///
+/// Without background drag and without other pairs A can vanish; then the unshifted α
+/// stands in for A and L = h, as for a pair far from the cutoff.
+fn brownian_pair_limit(p: &Params, q: &ActivePair, resistance: f64, a_env: f64, h: f64) -> f64 {
+    let c = p.dt.brownian_fraction;
+    if a_env == 0.0 {
+        return c * q.terms.alpha_unshifted * h * h;
+    }
+    let eps = 1e-3;
+    let law = &p.law;
+    let (lo, hi) = (
+        law.alpha_unshifted(h * (1.0 - eps)),
+        law.alpha_unshifted(h * (1.0 + eps)),
+    );
+    let unit = law.alpha_unshifted(h);
+    let rel_slope = if unit > 0.0 {
+        ((lo - hi) / (2.0 * eps * h) / unit).abs()
+    } else {
+        0.0
+    };
+    let slope = rel_slope * q.terms.alpha_unshifted;
+    let length = if slope > 0.0 {
+        h.min(resistance / slope)
+    } else {
+        h
+    };
+    c * resistance * length * length
 }
 
 /// The one-body Brownian limit c_1 ζ_k s²/2 (see [`choose_dt`]) over the particles k with no
@@ -313,6 +397,51 @@ mod tests {
         assert_eq!(strain.limit, DtLimit::Strain);
         p.dt.scale = 0.5;
         assert_eq!(choose(&p).dt, 0.5 * strain.dt);
+    }
+
+    /// Two hard spheres along x at rest (ḣ = 0, so no gap limit), hard-sphere law
+    /// α = 1/(2(h + ε)) − 1/(2(h_c + ε)) (reduced units, unit spheres), background drag
+    /// fraction 0.01 (ζ = 0.04 each, so α_env = ζ/2 = 0.02 for the isolated pair):
+    /// * at h = 0.24, near the cutoff: A = α + 0.02 = 0.102994, |α'| = 1/(2(h + ε)²) = 8.64450,
+    ///   L = A/|α'| = 0.0119144 < h, Δt = c_B A L² = 7.3102e-8;
+    /// * at h = 0.3, beyond the cutoff (no pair): the one-body limit c_1 ζ s²/2 = 5e-7.
+    #[test]
+    fn brownian_limits_of_an_isolated_pair_have_the_documented_values() {
+        use crate::config::{LawConfig, ModelConfig};
+        let dt_of = |h: f64| {
+            let mut cfg = RunConfig::default();
+            cfg.model = ModelConfig::hard_sphere();
+            assert!(matches!(cfg.model.law, LawConfig::HardSphere(_)));
+            cfg.flow.pe = Some(1e-4);
+            cfg.run.strain = 1e-4;
+            cfg.run.warmup_strain = 0.0;
+            cfg.run.sample_every = 1e-4;
+            let pos = vec![[2.0, 2.0, 2.0], [3.0 + h, 2.0, 2.0]];
+            let mut sim = Simulation::from_positions(&cfg, [5.0; 3], pos).unwrap();
+            sim.run_until(0.0, &mut ()).unwrap();
+            let (p, s, ws) = sim.parts_mut();
+            let b = s.le_box(s.strain);
+            ws.stage0
+                .pairs
+                .update(&ws.neighbours.list, &b, &s.pos, &s.radii, &p.law);
+            choose_dt(p, &ws.stage0.pairs, &vec![[0.0; 3]; 2], 1e-4)
+        };
+        let (h, eps, hc) = (0.24f64, 5e-4, 0.25);
+        let alpha = 0.5 / (h + eps) - 0.5 / (hc + eps);
+        let a = alpha + 0.02;
+        let length = a / (0.5 / ((h + eps) * (h + eps)));
+        let want = 0.005 * a * length * length;
+        assert!((want - 7.3102e-8).abs() < 1e-12, "{want}");
+        let near = dt_of(h);
+        assert_eq!(near.limit, DtLimit::Brownian);
+        assert!(
+            ((near.dt - want) / want).abs() < 1e-5,
+            "{} vs {want}",
+            near.dt
+        );
+        let apart = dt_of(0.3);
+        assert_eq!(apart.limit, DtLimit::OneBody);
+        assert!(((apart.dt - 5e-7) / 5e-7).abs() < 1e-12, "{}", apart.dt);
     }
 
     /// A step that reaches the boundary lands on it (clipped only when it reached beyond);

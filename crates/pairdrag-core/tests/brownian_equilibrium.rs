@@ -128,6 +128,19 @@ fn compare(c: &RunConfig, time: f64) -> Vec<(f64, f64, f64)> {
         .collect()
 }
 
+/// The failure case: a Hookean coat (finite energy at contact) lets Brownian motion
+/// bring the pair to the inner guard.
+#[test]
+#[ignore = "long"]
+fn hookean_pair_runs_to_its_end() {
+    let time = 20.0;
+    let mut c = config(1.0, time);
+    c.model.law.coated_mut().unwrap().spring_law = pairdrag_core::config::SpringKind::Hookean;
+    for (h, ratio, err) in compare(&c, time) {
+        let _ = (h, ratio, err);
+    }
+}
+
 #[test]
 #[ignore = "long: a Brownian equilibrium run, see the module doc for the command"]
 fn two_coated_spheres_sample_the_boltzmann_gap_distribution() {
@@ -136,7 +149,11 @@ fn two_coated_spheres_sample_the_boltzmann_gap_distribution() {
         .and_then(|t| t.parse().ok())
         .unwrap_or(100.0);
     let mut bad = Vec::new();
-    for p in [1.0, 3.0] {
+    let springs: Vec<f64> = std::env::var("PAIRDRAG_EQ_P")
+        .ok()
+        .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect())
+        .unwrap_or(vec![1.0, 3.0]);
+    for p in springs {
         let c = config(p, time);
         for (h, ratio, err) in compare(&c, time) {
             if (ratio - 1.0).abs() > 3.0 * err.max(0.02) {

@@ -1,6 +1,7 @@
 //! `checkpoint.bin`: the state that lets a run continue bit-identically (docs/outputs.md).
 //!
-//! Layout, all little-endian: magic `PDCKPT05` (older files still load: `PDCKPT04` has no
+//! Layout, all little-endian: magic `PDCKPT06` (older files still load: `PDCKPT05` has no
+//! one-body Δt count, `PDCKPT04` no
 //! measurement block, `PDCKPT03` neither and its factor block counts CG iterations per step,
 //! `PDCKPT02` has no factor block either, and `PDCKPT01` not even radii); the resolved run config as JSON (u64 length +
 //! bytes), to refuse a checkpoint of a different config; the number of complete output
@@ -10,7 +11,8 @@
 //! preconditioner's state (positions it was built at, its strain, steps since and the sum of
 //! their CG iterations per solve, refresh due as 0/1); the measurement block, which never
 //! affects results: the run's time split so far (8 f64, [`StageTimes`] in field order), its
-//! Δt-limit counts (7 u64, [`DtLimitCounts`] in field order) and the strain they count from
+//! Δt-limit counts (8 u64: gap, spring, brownian, strain, boundary, halved, rate_floor,
+//! one_body) and the strain they count from
 //! (f64); finally an FNV-1a 64
 //! checksum of everything before it, so a truncated or damaged file is detected. Floats are
 //! stored as their bit patterns: restoring is exact.
@@ -23,7 +25,9 @@ use crate::error::IoError;
 use crate::json::write_bytes_atomic;
 
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
-const MAGIC: &[u8; 8] = b"PDCKPT05";
+const MAGIC: &[u8; 8] = b"PDCKPT06";
+/// The layout before the one-body Δt count.
+const MAGIC_V5: &[u8; 8] = b"PDCKPT05";
 /// The layout before the measurement block.
 const MAGIC_V4: &[u8; 8] = b"PDCKPT04";
 /// The factor block's iteration count as a u64 sum of iterations per step (commit 6f1ffef).
@@ -167,8 +171,11 @@ pub fn encode_checkpoint(c: &Checkpoint) -> Vec<u8> {
         boundary,
         halved,
         rate_floor,
+        one_body,
     } = c.dt_limits;
-    for v in [gap, spring, brownian, strain, boundary, halved, rate_floor] {
+    for v in [
+        gap, spring, brownian, strain, boundary, halved, rate_floor, one_body,
+    ] {
         e.u64(v);
     }
     e.f64(c.measured_from_strain);
@@ -183,7 +190,8 @@ pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
     let v2 = body.starts_with(MAGIC_V2);
     let v3 = body.starts_with(MAGIC_V3);
     let v4 = body.starts_with(MAGIC_V4);
-    if !(body.starts_with(MAGIC) || v1 || v2 || v3 || v4)
+    let v5 = body.starts_with(MAGIC_V5);
+    if !(body.starts_with(MAGIC) || v1 || v2 || v3 || v4 || v5)
         || u64::from_le_bytes(tail.try_into().ok()?) != fnv1a64(body)
     {
         return None;
@@ -263,6 +271,7 @@ pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
             boundary: d.u64()?,
             halved: d.u64()?,
             rate_floor: d.u64()?,
+            one_body: if v5 { 0 } else { d.u64()? },
         };
         (stage_times, dt_limits, d.f64()?)
     };
@@ -353,13 +362,14 @@ mod tests {
                 boundary: 37,
                 halved: 2,
                 rate_floor: 0,
+                one_body: 4,
             },
             measured_from_strain: 0.125,
         }
     }
 
-    /// The measurement block's bytes: 8 f64, 7 u64 and an f64.
-    const MEASURED_BYTES: usize = 8 * 8 + 7 * 8 + 8;
+    /// The measurement block's bytes: 8 f64, 8 u64 and an f64.
+    const MEASURED_BYTES: usize = 8 * 8 + 8 * 8 + 8;
 
     /// Replaces the magic of `bytes` and its checksum.
     fn reseal(bytes: &mut [u8], magic: &[u8; 8]) {
@@ -376,6 +386,22 @@ mod tests {
         bytes.drain(body - MEASURED_BYTES..body);
         reseal(&mut bytes, MAGIC_V4);
         bytes
+    }
+
+    /// A `PDCKPT05` file (before the one-body count: 7 counts) loads with one_body = 0 and
+    /// everything else as written.
+    #[test]
+    fn version_5_checkpoints_load_without_the_one_body_count() {
+        let c = sample();
+        let mut bytes = encode_checkpoint(&c);
+        let body = bytes.len() - 8;
+        // one_body is the last u64 before the f64 of measured_from_strain
+        bytes.drain(body - 16..body - 8);
+        reseal(&mut bytes, MAGIC_V5);
+        let back = decode_checkpoint(&bytes).expect("a version-5 file loads");
+        let mut want = c.clone();
+        want.dt_limits.one_body = 0;
+        assert_eq!(back, want);
     }
 
     /// A `PDCKPT04` file (written before the measurement block) loads with no totals, counted

@@ -403,8 +403,9 @@ mod tests {
     /// α = 1/(2(h + ε)) − 1/(2(h_c + ε)) (reduced units, unit spheres), background drag
     /// fraction 0.01 (ζ = 0.04 each, so α_env = ζ/2 = 0.02 for the isolated pair):
     /// * at h = 0.24, near the cutoff: A = α + 0.02 = 0.102994, |α'| = 1/(2(h + ε)²) = 8.64450,
-    ///   L = A/|α'| = 0.0119144 < h, Δt = c_B A L² = 7.3102e-8;
-    /// * at h = 0.3, beyond the cutoff (no pair): the one-body limit c_1 ζ s²/2 = 5e-7.
+    ///   L = A/|α'| = 0.0119144 < h, Δt = c_B A L² = 1.82754e-8 (c_B = 0.00125);
+    /// * at h = 0.3, beyond the cutoff (no pair): the one-body limit c_1 ζ s²/2 = 1.25e-7
+    ///   (c_1 = 0.000625, s = 0.1).
     #[test]
     fn brownian_limits_of_an_isolated_pair_have_the_documented_values() {
         use crate::config::{LawConfig, ModelConfig};
@@ -430,8 +431,8 @@ mod tests {
         let alpha = 0.5 / (h + eps) - 0.5 / (hc + eps);
         let a = alpha + 0.02;
         let length = a / (0.5 / ((h + eps) * (h + eps)));
-        let want = 0.005 * a * length * length;
-        assert!((want - 7.3102e-8).abs() < 1e-12, "{want}");
+        let want = 0.00125 * a * length * length;
+        assert!((want - 1.82754e-8).abs() < 1e-13, "{want}");
         let near = dt_of(h);
         assert_eq!(near.limit, DtLimit::Brownian);
         assert!(
@@ -441,7 +442,11 @@ mod tests {
         );
         let apart = dt_of(0.3);
         assert_eq!(apart.limit, DtLimit::OneBody);
-        assert!(((apart.dt - 5e-7) / 5e-7).abs() < 1e-12, "{}", apart.dt);
+        assert!(
+            ((apart.dt - 1.25e-7) / 1.25e-7).abs() < 1e-12,
+            "{}",
+            apart.dt
+        );
     }
 
     /// A step that reaches the boundary lands on it (clipped only when it reached beyond);

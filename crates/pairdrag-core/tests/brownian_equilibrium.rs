@@ -36,6 +36,18 @@ fn config(spring_p: f64, time: f64) -> RunConfig {
     c.run.warmup_strain = 0.0;
     c.run.sample_every = pe * 0.01;
     c.run.frames_every = 0.0;
+    if let Some(f) = std::env::var("PAIRDRAG_EQ_CB")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        c.run.dt_brownian_fraction = f;
+    }
+    if let Some(f) = std::env::var("PAIRDRAG_EQ_C1")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        c.run.dt_one_body_fraction = f;
+    }
     c
 }
 
@@ -128,8 +140,28 @@ fn compare(c: &RunConfig, time: f64) -> Vec<(f64, f64, f64)> {
         .collect()
 }
 
-/// The failure case: a Hookean coat (finite energy at contact) lets Brownian motion
-/// bring the pair to the inner guard.
+/// A short stretch of the equilibrium run (in the default test suite): the Δt limits leave
+/// well under 1 % of attempts rejected (the rules before 2026-12-23 rejected 4.3 per accepted
+/// step here), the pair limit sets Δt while the pair is within the cutoff and the one-body
+/// limit while it is apart.
+#[test]
+fn two_spheres_at_equilibrium_rarely_reject_a_step() {
+    let time = 0.05;
+    let c = config(1.0, time);
+    let pos = vec![[1.0, 1.5, 1.5], [2.1, 1.5, 1.5]];
+    let mut sim = Simulation::from_positions(&c, [BOX; 3], pos).unwrap();
+    sim.run(&mut ()).unwrap();
+    let (stats, limits) = (sim.stats(), sim.dt_limit_counts());
+    assert!(stats.steps > 1000, "{stats:?}");
+    assert!(
+        (stats.rejected_steps as f64) < 0.01 * stats.steps as f64,
+        "{stats:?}"
+    );
+    assert!(limits.brownian > 0 && limits.one_body > 0, "{limits:?}");
+}
+
+/// A Hookean coat (finite energy at contact) lets Brownian motion bring the pair to the inner
+/// guard; the run must reach its end.
 #[test]
 #[ignore = "long"]
 fn hookean_pair_runs_to_its_end() {

@@ -212,13 +212,14 @@ pub struct RunControl {
     pub dt_gap_fraction: f64,
     /// Δt ≤ this × min τ_c = α/k over compressed bonds (default 0.1).
     pub dt_spring_fraction: f64,
-    /// Brownian runs: Δt ≤ this × min (α + ζ_ij) h² over pairs, α the pair's drag and ζ_ij the
-    /// two one-body drags in series: the gap's random change stays below √(2·this) h
-    /// (default 0.005; docs/model.md §6.4).
+    /// Brownian runs: Δt ≤ this × min A L² over pairs (A the resistance to the gap's change, L
+    /// the length over which it changes; docs/model.md §6.4): the gap's random change stays
+    /// below √(2·this) L (default 0.00125: 0.05 L; 0.005 left the two-sphere density 0.56 of
+    /// Boltzmann at h = 0.02–0.04 d, results/reports/brownian/REPORT.md) [ASSUMED].
     pub dt_brownian_fraction: f64,
     /// Brownian runs: a particle with no pair inside the cutoff takes Δt ≤ this × ζ s²/2, so
-    /// its free random displacement stays below √this × the skin s per axis (default 0.0025;
-    /// docs/model.md §6.4) [ASSUMED]. Written out only when not the default.
+    /// its free random displacement stays below √this × the skin s per axis (default
+    /// 0.000625: 0.025 s; docs/model.md §6.4) [ASSUMED]. Written out only when not the default.
     #[serde(skip_serializing_if = "RunControl::is_default_one_body_fraction")]
     pub dt_one_body_fraction: f64,
     /// Multiplies all four limits above at once (default 1): 0.5 and 2 are the Δt-halved and
@@ -257,7 +258,7 @@ impl Default for RunControl {
             dt_max_strain: 1e-3,
             dt_gap_fraction: 0.1,
             dt_spring_fraction: 0.1,
-            dt_brownian_fraction: 0.005,
+            dt_brownian_fraction: 0.00125,
             dt_one_body_fraction: DEFAULT_ONE_BODY_FRACTION,
             dt_scale: 1.0,
             dt_min: 1e-12,
@@ -270,9 +271,10 @@ impl Default for RunControl {
     }
 }
 
-/// Default of [`RunControl::dt_one_body_fraction`]: an rms step of 0.05 skin per axis, five
-/// standard deviations below the quarter skin at which an attempt is halved (§6.5).
-pub const DEFAULT_ONE_BODY_FRACTION: f64 = 0.0025;
+/// Default of [`RunControl::dt_one_body_fraction`]: an rms step of 0.025 skin per axis, ten
+/// standard deviations below the quarter skin at which an attempt is halved (§6.5), and fine
+/// enough against the drag's kink at the cutoff (results/reports/brownian/REPORT.md).
+pub const DEFAULT_ONE_BODY_FRACTION: f64 = 0.000625;
 
 impl RunControl {
     fn is_default_one_body_fraction(v: &f64) -> bool {

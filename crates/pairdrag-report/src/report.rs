@@ -6,6 +6,7 @@ use crate::figures::Figure;
 use crate::labels::{num, pe_label};
 use crate::results::Estimate;
 use crate::{Analysis, PointEntry};
+use pairdrag_io::format_f64;
 
 /// The paper's Table 1 (docs/model.md §9.2 item 6): (Pe, class, N1/Pe, visco, x, y).
 pub const PAPER_TABLE1: [(f64, &str, f64, f64, f64, f64); 8] = [
@@ -54,10 +55,26 @@ fn sorted_points(a: &Analysis) -> Vec<&PointEntry> {
     v
 }
 
+/// The whole `report.md` text, section by section.
 pub fn render(a: &Analysis, figures: &[Figure]) -> String {
     let mut s = String::new();
     let points = sorted_points(a);
-    let f = pairdrag_io::format_f64;
+    write_header(&mut s, a);
+    write_flow_curve(&mut s, &points);
+    write_voronoi_bonds(&mut s, &points);
+    write_table1(&mut s, a, &points);
+    write_table1_shares(&mut s, &points);
+    write_force_distributions(&mut s, a, &points);
+    write_gyration(&mut s, a, &points);
+    write_deformation(&mut s, a, &points);
+    write_structure(&mut s, a, &points);
+    write_figures(&mut s, figures);
+    s
+}
+
+/// The title and the paragraphs before the tables: the source, digests, stress control,
+/// shear modes, skipped and failed runs.
+fn write_header(s: &mut String, a: &Analysis) {
     let _ = writeln!(
         s,
         "# pairdrag analysis{}\n",
@@ -128,14 +145,18 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
     for f in &a.failed {
         let _ = writeln!(s, "**Analysis failed** for `{}`: {}\n", f.id, f.reason);
     }
+}
+
+/// "Flow curve and contact network": σ/Pe, η_r, normal stress differences and Z_c per point.
+fn write_flow_curve(s: &mut String, points: &[&PointEntry]) {
     let _ = writeln!(s, "## Flow curve and contact network\n");
     let _ = writeln!(s, "| φ | N | Pe | reps | σxy/Pe | η_r | N1/Pe | N2/Pe | coat-lub σxy/Pe | Z_c | contact fraction | percolating | ψ strings |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for p in &points {
+    for p in points {
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            f(p.phi),
+            format_f64(p.phi),
             p.n,
             pe_label(p),
             p.replicas,
@@ -150,6 +171,10 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
             est(get(p, "string_order")),
         );
     }
+}
+
+/// Z_c and the neighbour counts over Voronoi-neighbour bonds only.
+fn write_voronoi_bonds(s: &mut String, points: &[&PointEntry]) {
     let _ = writeln!(
         s,
         "\nZ_c = 2 N_contact/N and the contact fraction use every pair inside the drag cutoff \
@@ -157,11 +182,11 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
     );
     let _ = writeln!(s, "| φ | N | Pe | Z_c (Voronoi bonds) | contact fraction (Voronoi bonds) | Voronoi neighbours per particle | pair terms that are Voronoi pairs | Voronoi pairs with a pair term | percolation dimension |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
-    for p in &points {
+    for p in points {
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            f(p.phi),
+            format_f64(p.phi),
             p.n,
             pe_label(p),
             est(get(p, "voronoi.contact_coordination")),
@@ -172,7 +197,10 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
             est(get(p, "percolation_dimension")),
         );
     }
+}
 
+/// "Table 1": partial stress and fabric of the bond subsets beside the paper's values.
+fn write_table1(s: &mut String, a: &Analysis, points: &[&PointEntry]) {
     let _ = writeln!(
         s,
         "\n## Table 1: partial stress and fabric of bond subsets\n"
@@ -188,7 +216,7 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
     );
     let _ = writeln!(s, "| φ | N | Pe | subset | class | N1/Pe | paper | visco | visco in kT/a³ | paper | x | paper | y | paper | \\|(x, y)\\| | bonds/sample |");
     let _ = writeln!(s, "|{}", "---|".repeat(16));
-    for p in &points {
+    for p in points {
         let subset = table1_subset(p.pe);
         for class in ["compression", "extension"] {
             let k = format!("table1.{subset}.lub_class.{class}");
@@ -210,7 +238,7 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
             let _ = writeln!(
                 s,
                 "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-                f(p.phi),
+                format_f64(p.phi),
                 p.n,
                 pe_label(p),
                 subset,
@@ -229,17 +257,21 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
             );
         }
     }
+}
+
+/// The extension share of N1, and Table 1 under the net-sign split.
+fn write_table1_shares(s: &mut String, points: &[&PointEntry]) {
     let _ = writeln!(s, "\nShare of the subset's N1 carried by extension bonds (paper: about 2/3), and the same table under the alternative split by the sign of the net normal force:\n");
     let _ = writeln!(s, "| φ | N | Pe | ext. share of N1 (lub. class) | ext. share (net sign) | comp. visco (net sign) | ext. visco (net sign) | comp. N1/Pe (net sign) | ext. N1/Pe (net sign) |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
-    for p in &points {
+    for p in points {
         let subset = table1_subset(p.pe);
         let lub = format!("table1.{subset}.lub_class");
         let net = format!("table1.{subset}.net_sign");
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            f(p.phi),
+            format_f64(p.phi),
             p.n,
             pe_label(p),
             est(get(p, &format!("{lub}.extension_n1_share"))),
@@ -250,7 +282,10 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
             est(get(p, &format!("{net}.extension.n1_over_pe"))),
         );
     }
+}
 
+/// "Force distributions": the two-exponential fits of |f_lub| per class.
+fn write_force_distributions(s: &mut String, a: &Analysis, points: &[&PointEntry]) {
     let _ = writeln!(s, "\n## Force distributions\n");
     let _ = writeln!(
         s,
@@ -267,13 +302,13 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
         s,
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
-    for p in &points {
+    for p in points {
         for c in &p.results.forces.classes {
             let k = format!("pooled.force.{}", c.class);
             let _ = writeln!(
                 s,
                 "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-                f(p.phi),
+                format_f64(p.phi),
                 p.n,
                 pe_label(p),
                 c.class,
@@ -290,7 +325,10 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
             );
         }
     }
+}
 
+/// "Clusters, deformation, stress history": gyration exponents per cluster graph.
+fn write_gyration(s: &mut String, a: &Analysis, points: &[&PointEntry]) {
     let _ = writeln!(s, "\n## Clusters, deformation, stress history\n");
     let _ = writeln!(
         s,
@@ -311,13 +349,13 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
         "| φ | N | Pe | graph | ν₁ | ν₂ | ν₃ | clusters (M ≥ 2) | particles in wrapping clusters |"
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
-    for p in &points {
+    for p in points {
         for g in &p.results.gyration {
             let nu = |i: usize| est(get(p, &format!("pooled.gyration.{}.nu{i}", g.name)));
             let _ = writeln!(
                 s,
                 "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-                f(p.phi),
+                format_f64(p.phi),
                 p.n,
                 pe_label(p),
                 g.name,
@@ -329,6 +367,10 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
             );
         }
     }
+}
+
+/// Effective deformation of clusters, and the stress-history correlation strain.
+fn write_deformation(s: &mut String, a: &Analysis, points: &[&PointEntry]) {
     let _ = writeln!(
         s,
         "\nEffective deformation (docs/model.md §8.5) of clusters with M ≥ 4 that do not wrap the box, \
@@ -342,14 +384,14 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
     );
     let _ = writeln!(s, "| φ | N | Pe | graph | clusters | mean window | affine ratio | large | min large | rotation ratio | correlation strain | extreme's |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for p in &points {
+    for p in points {
         for (g, name) in ["contact", "force"].iter().enumerate() {
             let d = &p.results.deformation[g];
             let k = format!("pooled.deformation.{name}");
             let _ = writeln!(
                 s,
                 "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-                f(p.phi),
+                format_f64(p.phi),
                 p.n,
                 pe_label(p),
                 name,
@@ -364,7 +406,10 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
             );
         }
     }
+}
 
+/// "Structure and local volume fraction": S(q) peaks, ψ and local φ.
+fn write_structure(s: &mut String, a: &Analysis, points: &[&PointEntry]) {
     let _ = writeln!(s, "\n## Structure and local volume fraction\n");
     let _ = writeln!(
         s,
@@ -383,7 +428,7 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
     );
     let _ = writeln!(s, "| φ | N | Pe | frames | S peak | at (q_x, q_y) | S_P peak | at (q_x, q_y) | ψ | φ_local mean | peak | high-force peak | high-force particles |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for p in &points {
+    for p in points {
         let at = |pk: &Option<pairdrag_analysis::structure::SqPoint>| {
             pk.map(|q| format!("({:.2}, {:.2})", q.qx, q.qy))
                 .unwrap_or_else(|| "–".into())
@@ -393,7 +438,7 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            f(p.phi),
+            format_f64(p.phi),
             p.n,
             pe_label(p),
             st.frames,
@@ -410,7 +455,10 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
             lp.high_force_particles,
         );
     }
+}
 
+/// "Figures": each figure with its caption.
+fn write_figures(s: &mut String, figures: &[Figure]) {
     let _ = writeln!(s, "\n## Figures\n");
     for fig in figures {
         let _ = writeln!(
@@ -419,5 +467,4 @@ pub fn render(a: &Analysis, figures: &[Figure]) -> String {
             fig.file, fig.file, fig.caption
         );
     }
-    s
 }

@@ -11,6 +11,10 @@ pub struct Failure {
     pub message: String,
 }
 
+/// What a command ends with when it did not fail: its exit code (0; 1 when some runs of a
+/// campaign or analysis failed, listed already; 128 + the signal that stopped it).
+pub type Outcome = Result<i32, Failure>;
+
 impl Failure {
     pub fn bad_input(message: impl Into<String>) -> Self {
         Failure {

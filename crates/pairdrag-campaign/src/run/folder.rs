@@ -1,0 +1,155 @@
+//! What a run folder already holds, and the lock that keeps a second process out of it.
+
+use super::error::{bad, RunError};
+use pairdrag_core::config::Recorded;
+use pairdrag_io::{
+    is_done, read_checkpoint, remove_segments, segments_complete_from, Checkpoint, CHECKPOINT_FILE,
+};
+use std::path::Path;
+
+/// What an existing run folder holds, for resuming.
+pub(super) enum Existing {
+    Nothing,
+    Done,
+    Failed(String),
+    /// Started; maybe with a checkpoint.
+    Incomplete(Option<Box<Checkpoint>>),
+}
+
+pub(super) fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Existing, RunError> {
+    if !out.exists() {
+        return Ok(Existing::Nothing);
+    }
+    let entries: Vec<String> = std::fs::read_dir(out)
+        .map_err(|e| bad(format!("{}: cannot read output folder: {e}", out.display())))?
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .collect();
+    if entries.is_empty() {
+        return Ok(Existing::Nothing);
+    }
+    if !resume {
+        return Err(bad(format!(
+            "{}: output folder is not empty; choose a new folder, or pass --resume to continue \
+             the run in it (nothing was written)",
+            out.display()
+        )));
+    }
+    let run_json = out.join("run.json");
+    if !run_json.exists() {
+        // killed before run.json was complete: only temporary files can be there
+        if entries.iter().all(|e| e.ends_with(".tmp")) {
+            return Ok(Existing::Nothing);
+        }
+        return Err(bad(format!(
+            "{}: folder holds files but no run.json; it is not a pairdrag run folder",
+            out.display()
+        )));
+    }
+    let record: serde_json::Value =
+        pairdrag_io::read_json(&run_json).map_err(|e| bad(e.to_string()))?;
+    let ours: serde_json::Value = serde_json::from_str(config_json).expect("config JSON parses");
+    // compare resolved configs, so that a folder written before a key existed (with that
+    // key's default) still counts as the same run; its checkpoint, whose JSON differs, is
+    // not used (its segments have the older columns): such a run restarts
+    let same = record.get("config").and_then(resolved_config) == resolved_config(&ours);
+    if !same {
+        return Err(bad(format!(
+            "{}: holds a run of a different configuration; it is left untouched",
+            out.display()
+        )));
+    }
+    if is_done(out) {
+        return Ok(Existing::Done);
+    }
+    if let Ok(summary) = pairdrag_io::read_json::<serde_json::Value>(&out.join("summary.json")) {
+        if summary["status"] == "failed" {
+            let msg = summary["error"].as_str().unwrap_or("failed").to_string();
+            return Ok(Existing::Failed(msg));
+        }
+    }
+    let ckpt = read_checkpoint(out).map_err(|e| bad(e.to_string()))?;
+    // segments before `digested` were parked into legs (`pairdrag park`) and are not needed
+    let digested = pairdrag_io::legs::digested_segments(out).map_err(|e| bad(e.to_string()))?;
+    let usable = |c: &pairdrag_io::Checkpoint| -> Result<(), String> {
+        if c.config_json != config_json {
+            return Err("its config differs from this one's".into());
+        }
+        if c.segments < digested {
+            return Err(format!(
+                "it is older than the legs (segment {} < {digested})",
+                c.segments
+            ));
+        }
+        match segments_complete_from(out, digested, c.segments) {
+            Ok(true) => Ok(()),
+            Ok(false) => Err(format!(
+                "segments {digested}..{} are not all there",
+                c.segments
+            )),
+            Err(e) => Err(e.to_string()),
+        }
+    };
+    let ckpt = match ckpt {
+        Some(c) => match usable(&c) {
+            Ok(()) => Some(Box::new(c)),
+            // the legs hold rows no restart would bring back: never drop them silently
+            Err(why) if digested > 0 => {
+                return Err(bad(format!(
+                    "{}: has legs (segments 0..{digested} parked) but its checkpoint cannot \
+                     be resumed: {why}; remove legs/ and checkpoint.bin to start it over",
+                    out.display()
+                )))
+            }
+            Err(_) => None,
+        },
+        None if digested > 0 => {
+            return Err(bad(format!(
+                "{}: has legs (segments 0..{digested} parked) but no checkpoint.bin; remove \
+                 legs/ to start it over",
+                out.display()
+            )))
+        }
+        None => None,
+    };
+    if ckpt.is_some() {
+        // segments a leg holds, left by an interrupted park: never merge them twice
+        pairdrag_io::remove_segments_below(out, digested).map_err(|e| bad(e.to_string()))?;
+    }
+    Ok(Existing::Incomplete(ckpt))
+}
+
+/// A recorded config with every default filled in and resolved (`None` if it does not parse).
+fn resolved_config(v: &serde_json::Value) -> Option<serde_json::Value> {
+    let cfg = serde_json::from_value::<Recorded>(v.clone()).ok()?.0;
+    serde_json::to_value(cfg.resolved()).ok()
+}
+
+/// Removes what a kill between DONE (or a failure record) and the final clean-up left: the
+/// checkpoint, the segments and temporary files.
+pub(super) fn remove_leftovers(out: &Path) {
+    let _ = std::fs::remove_file(out.join(CHECKPOINT_FILE));
+    let _ = remove_segments(out);
+    if let Ok(entries) = std::fs::read_dir(out) {
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().ends_with(".tmp") {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
+/// An exclusive flock on the run folder, held while a process runs it.
+pub(super) fn lock_folder(out: &Path) -> Result<std::fs::File, String> {
+    let folder = std::fs::File::open(out)
+        .map_err(|e| format!("{}: cannot open output folder: {e}", out.display()))?;
+    match folder.try_lock() {
+        Ok(()) => Ok(folder),
+        Err(std::fs::TryLockError::WouldBlock) => Err(format!(
+            "{}: another process is running this run folder (nothing was written)",
+            out.display()
+        )),
+        Err(std::fs::TryLockError::Error(e)) => {
+            Err(format!("{}: cannot lock output folder: {e}", out.display()))
+        }
+    }
+}

@@ -42,8 +42,12 @@
 //! Check: Σ V_i = V.
 
 use pairdrag_core::lees_edwards::LeesEdwardsBox;
-use pairdrag_core::vec3::{add, cross, dot, norm, scale, sub, V3};
+use pairdrag_core::vec3::{dot, scale, V3};
 use rayon::prelude::*;
+
+mod poly;
+
+use poly::{Candidate, Clip, Label, Poly, Work};
 
 /// Clipping tolerance relative to the starting cube's half-side.
 const EPS_REL: f64 = 1e-11;
@@ -433,130 +437,8 @@ impl Grid {
     }
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Candidate {
-    d2: f64,
-    d: V3,
-    j: u32,
-    shift: [i32; 3],
-}
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Label {
-    /// a face of the starting cube
-    Wall,
-    Image(u32, [i32; 3]),
-}
-
-/// A face polygon: `len` vertex indices from `start` in `Poly::idx`, counter-clockwise seen
-/// from outside.
-#[derive(Clone, Copy, Debug)]
-struct Face {
-    label: Label,
-    start: usize,
-    len: usize,
-}
-
-/// Convex polyhedron: vertices relative to the cell's centre, faces as vertex-index polygons.
-#[derive(Default)]
-struct Poly {
-    verts: Vec<V3>,
-    idx: Vec<u32>,
-    faces: Vec<Face>,
-}
-
-#[derive(Clone, Copy, PartialEq)]
-enum Status {
-    Open,
-    Complete,
-    Empty,
-}
-
-enum Clip {
-    None,
-    Cut,
-    Empty,
-}
-
+/// The finished cell's volume and its faces towards images (with their areas).
 impl Poly {
-    /// The cube [−h, h]³, faces oriented outward.
-    fn cube(&mut self, h: f64) {
-        self.verts.clear();
-        self.idx.clear();
-        self.faces.clear();
-        // vertex k has coordinates (±h, ±h, ±h) with bit 0, 1, 2 of k choosing + for x, y, z
-        for k in 0..8 {
-            self.verts
-                .push([0, 1, 2].map(|b| if k >> b & 1 == 1 { h } else { -h }));
-        }
-        let quads: [[u32; 4]; 6] = [
-            [1, 3, 7, 5], // +x
-            [0, 4, 6, 2], // −x
-            [2, 6, 7, 3], // +y
-            [0, 1, 5, 4], // −y
-            [4, 5, 7, 6], // +z
-            [0, 2, 3, 1], // −z
-        ];
-        for q in quads {
-            self.faces.push(Face {
-                label: Label::Wall,
-                start: self.idx.len(),
-                len: 4,
-            });
-            self.idx.extend_from_slice(&q);
-        }
-    }
-
-    fn max_r2(&self) -> f64 {
-        let mut m = 0.0;
-        for p in &self.verts {
-            let r2 = dot(*p, *p);
-            if r2 > m {
-                m = r2;
-            }
-        }
-        m
-    }
-
-    fn has_wall(&self) -> bool {
-        self.faces.iter().any(|f| f.label == Label::Wall)
-    }
-
-    fn face_pts(&self, f: &Face) -> impl Iterator<Item = V3> + '_ {
-        self.idx[f.start..f.start + f.len]
-            .iter()
-            .map(|&k| self.verts[k as usize])
-    }
-
-    /// Signed volume: Σ_f Σ_k (1/6) p₀·(p_k × p_{k+1}).
-    fn volume(&self) -> f64 {
-        let mut v = 0.0;
-        for f in &self.faces {
-            let mut p = self.face_pts(f);
-            let p0 = p.next().unwrap();
-            let mut prev = p.next().unwrap();
-            for q in p {
-                v += dot(p0, cross(prev, q));
-                prev = q;
-            }
-        }
-        v / 6.0
-    }
-
-    /// ½ |Σ_k (p_k − p₀) × (p_{k+1} − p₀)|.
-    fn area(&self, f: &Face) -> f64 {
-        let mut p = self.face_pts(f);
-        let p0 = p.next().unwrap();
-        let mut prev = sub(p.next().unwrap(), p0);
-        let mut a = [0.0; 3];
-        for q in p {
-            let q = sub(q, p0);
-            a = add(a, cross(prev, q));
-            prev = q;
-        }
-        0.5 * norm(a)
-    }
-
     fn to_cell(&self, min_face_area: f64) -> VoronoiCell {
         let mut faces: Vec<VoronoiFace> = self
             .faces
@@ -579,211 +461,18 @@ impl Poly {
     }
 }
 
-/// Scratch buffers, one per rayon job.
-#[derive(Default)]
-struct Work {
-    poly: Poly,
-    next: Poly,
-    dist: Vec<f64>,
-    side: Vec<u8>,
-    /// old vertex index → new index (`u32::MAX`: cut away)
-    remap: Vec<u32>,
-    /// new vertices on the plane: kept "on" vertices and edge intersections
-    cut: Vec<u32>,
-    /// edge (old a, old b) → its intersection vertex
-    edge_pts: Vec<(u32, u32, u32)>,
-    flat: Vec<(f64, f64, usize)>,
-    hull: Vec<(f64, f64, usize)>,
-    cands: Vec<Candidate>,
-    order: Vec<(u64, u32)>,
-}
-
-impl Work {
-    /// Clip `poly` by the half-space n·x ≤ s. Vertices within ε of the plane count as on it.
-    fn clip(&mut self, n: V3, s: f64, label: Label, eps: f64) -> Clip {
-        let Work {
-            poly,
-            next,
-            dist,
-            side,
-            remap,
-            cut,
-            edge_pts,
-            flat,
-            hull,
-            ..
-        } = self;
-        // most planes miss the cell: test them before storing anything
-        let mut dmax = f64::NEG_INFINITY;
-        for p in &poly.verts {
-            let d = dot(n, *p);
-            if d > dmax {
-                dmax = d;
-            }
-        }
-        dmax -= s;
-        if dmax <= eps {
-            return Clip::None;
-        }
-        // side of each vertex: IN, ON (within ε) or OUT
-        const IN: u8 = 0;
-        const ON: u8 = 1;
-        const OUT: u8 = 2;
-        dist.clear();
-        side.clear();
-        let mut any_in = false;
-        for p in &poly.verts {
-            let d = dot(n, *p) - s;
-            dist.push(d);
-            let c = if d < -eps {
-                any_in = true;
-                IN
-            } else if d <= eps {
-                ON
-            } else {
-                OUT
-            };
-            side.push(c);
-        }
-        if !any_in {
-            // nothing strictly inside: at most a flat remnant of zero volume
-            poly.verts.clear();
-            poly.idx.clear();
-            poly.faces.clear();
-            return Clip::Empty;
-        }
-        next.verts.clear();
-        next.idx.clear();
-        next.faces.clear();
-        remap.clear();
-        cut.clear();
-        edge_pts.clear();
-        for (p, &c) in poly.verts.iter().zip(side.iter()) {
-            if c == OUT {
-                remap.push(u32::MAX);
-            } else {
-                let k = next.verts.len() as u32;
-                remap.push(k);
-                next.verts.push(*p);
-                if c == ON {
-                    cut.push(k);
-                }
-            }
-        }
-        // Sutherland–Hodgman on each face
-        for f in &poly.faces {
-            let start = next.idx.len();
-            let ids = &poly.idx[f.start..f.start + f.len];
-            if ids.iter().fold(IN, |acc, &k| acc | side[k as usize]) == IN {
-                // untouched face (the common case)
-                next.idx.extend(ids.iter().map(|&k| remap[k as usize]));
-                next.faces.push(Face { start, ..*f });
-                continue;
-            }
-            let mut b = ids[f.len - 1]; // the edge (b, a) ends at a
-            for &a in ids {
-                let (sa, sb) = (side[a as usize], side[b as usize]);
-                if sa ^ sb == IN ^ OUT {
-                    // each edge is in two faces: make its intersection vertex once
-                    let key = (a.min(b), a.max(b));
-                    let k = match edge_pts.iter().find(|e| (e.0, e.1) == key) {
-                        Some(e) => e.2,
-                        None => {
-                            // from the inside end, so the point does not depend on the face
-                            let (pi, po) = if sa == IN { (a, b) } else { (b, a) };
-                            let (di, dout) = (dist[pi as usize], dist[po as usize]);
-                            let (pi, po) = (poly.verts[pi as usize], poly.verts[po as usize]);
-                            let k = next.verts.len() as u32;
-                            next.verts
-                                .push(add(pi, scale(di / (di - dout), sub(po, pi))));
-                            edge_pts.push((key.0, key.1, k));
-                            cut.push(k);
-                            k
-                        }
-                    };
-                    next.idx.push(k);
-                }
-                if sa != OUT {
-                    next.idx.push(remap[a as usize]);
-                }
-                b = a;
-            }
-            let len = next.idx.len() - start;
-            if len >= 3 {
-                next.faces.push(Face {
-                    label: f.label,
-                    start,
-                    len,
-                });
-            } else {
-                next.idx.truncate(start);
-            }
-        }
-        // the new face: convex hull of the cut vertices in the plane, counter-clockwise about n
-        let u = perpendicular(n);
-        let v = cross(n, u);
-        flat.clear();
-        flat.extend(cut.iter().map(|&k| {
-            let p = next.verts[k as usize];
-            (dot(u, p), dot(v, p), k as usize)
-        }));
-        convex_hull(flat, hull);
-        if hull.len() >= 3 {
-            next.faces.push(Face {
-                label,
-                start: next.idx.len(),
-                len: hull.len(),
-            });
-            next.idx.extend(hull.iter().map(|h| h.2 as u32));
-        }
-        std::mem::swap(poly, next);
-        Clip::Cut
-    }
-}
-
-/// A unit vector perpendicular to the unit vector n; (u, n × u) is then right-handed about n.
-fn perpendicular(n: V3) -> V3 {
-    let a = if n[0].abs() < 0.6 {
-        [1.0, 0.0, 0.0]
-    } else {
-        [0.0, 1.0, 0.0]
-    };
-    let u = sub(a, scale(dot(a, n), n));
-    scale(1.0 / norm(u), u)
-}
-
-/// Andrew's monotone chain: the counter-clockwise hull of `pts` into `out` (collinear and
-/// repeated points dropped; fewer than 3 points when degenerate).
-fn convex_hull(pts: &mut [(f64, f64, usize)], out: &mut Vec<(f64, f64, usize)>) {
-    out.clear();
-    if pts.len() < 3 {
-        return;
-    }
-    pts.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-    let turn = |o: (f64, f64, usize), a: (f64, f64, usize), b: (f64, f64, usize)| {
-        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
-    };
-    for &p in pts.iter() {
-        while out.len() >= 2 && turn(out[out.len() - 2], out[out.len() - 1], p) <= 0.0 {
-            out.pop();
-        }
-        out.push(p);
-    }
-    // the upper chain starts from the rightmost point, already in `out`
-    let lower = out.len() + 1;
-    for &p in pts.iter().rev().skip(1) {
-        while out.len() >= lower && turn(out[out.len() - 2], out[out.len() - 1], p) <= 0.0 {
-            out.pop();
-        }
-        out.push(p);
-    }
-    out.pop(); // the leftmost point again
+#[derive(Clone, Copy, PartialEq)]
+enum Status {
+    Open,
+    Complete,
+    Empty,
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use pairdrag_core::rng::SplitMix64;
+    use pairdrag_core::vec3::{norm, sub};
 
     const AREA_MIN: f64 = 1e-6;
 

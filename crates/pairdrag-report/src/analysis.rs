@@ -7,8 +7,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::foreign::null_as_nan;
 use crate::options::AnalyzeOptions;
-use crate::results::{null_as_nan, Estimate, Results};
+use crate::results::{Estimate, Results};
 use crate::AnalyzeError;
 
 /// Scalars and counts of one run.

@@ -9,7 +9,10 @@ use pairdrag_analysis::fit::{ExpFit, TwoExpFit};
 use pairdrag_analysis::structure::SqPoint;
 use serde::{Deserialize, Deserializer};
 
-use crate::results::null_as_nan;
+/// A JSON number, or null (what serde_json writes for NaN and ±∞) as NaN.
+pub(crate) fn null_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
 
 #[derive(Deserialize)]
 #[serde(remote = "ExpFit")]

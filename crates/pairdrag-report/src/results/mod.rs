@@ -10,7 +10,6 @@ pub use scalars::{
     aggregate, fit_scalars, fit_scalars_pooled, partial_scalars, run_scalars, subset_key,
     summary_scalars,
 };
-pub(crate) use types::null_as_nan;
 pub use types::{
     ClassFit, DeformationResults, Estimate, ForceResults, GraphResults, HistoryResults, PhiResults,
     Results, SqResults,

@@ -10,6 +10,7 @@ use pairdrag_analysis::structure::SqPoint;
 use serde::{Deserialize, Serialize};
 
 use crate::foreign;
+use crate::foreign::null_as_nan;
 use crate::run::Graph;
 
 /// A mean with its standard error (`None` when it cannot be estimated).
@@ -19,11 +20,6 @@ pub struct Estimate {
     #[serde(deserialize_with = "null_as_nan")]
     pub mean: f64,
     pub err: Option<f64>,
-}
-
-/// A JSON number, or null (what serde_json writes for NaN and ±∞) as NaN.
-pub(crate) fn null_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 impl From<MeanErr> for Estimate {

@@ -2,211 +2,35 @@
 //! (merge-joined on `sample`), feeds the pure functions of `pairdrag-analysis`, and keeps only
 //! accumulators (histograms, per-sample scalars, maps), so memory is bounded by one sample.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use pairdrag_analysis::clusters::{clusters, Cluster, GyrationAccumulator};
 use pairdrag_analysis::criterion::median_contact_gap;
 use pairdrag_analysis::deformation::{affine_fit, unwrap_displacements};
 use pairdrag_analysis::fit::Histogram;
 use pairdrag_analysis::network::{contact_stats, percolation, Edge};
-use pairdrag_analysis::partial::{BondSubset, PartialStress, Split};
+use pairdrag_analysis::partial::PartialStress;
 use pairdrag_analysis::particle_stress::{most_stressed, particle_stresses, StressHistory};
-use pairdrag_analysis::radii::{all_equal, centre_distances, check_radii, sphere_volume};
+use pairdrag_analysis::radii::{all_equal, centre_distances, sphere_volume};
 use pairdrag_analysis::structure::{
     flow_gradient_wavevectors, string_order_parameter, structure_factor_in_box, SqMap,
 };
 use pairdrag_analysis::voronoi::tessellate;
-use pairdrag_core::config::species_radii;
 use pairdrag_core::laws::PairLaw;
-use pairdrag_core::{Bond, BondClass, LeesEdwardsBox, RunConfig};
+use pairdrag_core::{Bond, LeesEdwardsBox};
 use pairdrag_io::{SampleBonds, SampleFrame};
 use serde::Deserialize;
 
 use crate::{AnalyzeError, AnalyzeOptions};
 
-/// What run.json (and, for the realised rate and the radii, stress.parquet and the first frame)
-/// tells the analysis.
-#[derive(Clone, Debug, serde::Serialize, Deserialize)]
-pub struct RunMeta {
-    pub folder: PathBuf,
-    #[serde(deserialize_with = "RunConfig::deserialize_record")]
-    pub config: RunConfig,
-    pub n: usize,
-    pub phi: f64,
-    /// The Pe (= γ̇τ_a) that normalises σ/Pe, sets the force-bin widths and picks the Table-1
-    /// subset: the imposed rate under rate control; under stress control the mean realised
-    /// rate ⟨γ̇⟩ over the production window (stress.parquet's `shear_rate`), so that σxy/Pe
-    /// is a ratio of means, ⟨σxy⟩/⟨γ̇⟩.
-    pub pe: f64,
-    /// The imposed shear stress σxy (kT/d³) of a stress-controlled run.
-    pub shear_stress: Option<f64>,
-    pub lengths: [f64; 3],
-    /// Particle radii (d), by particle: the first frame's, or without frames the config's
-    /// species rule (`species_radii`) for the run's n. All 0.5 for monodisperse runs.
-    pub radii: Vec<f64>,
-}
+mod histograms;
+mod meta;
 
-impl RunMeta {
-    pub fn volume(&self) -> f64 {
-        self.lengths.iter().product()
-    }
-}
-
-#[derive(Deserialize)]
-struct RunRecord {
-    #[serde(deserialize_with = "RunConfig::deserialize_record")]
-    config: RunConfig,
-    n: usize,
-    phi: f64,
-    box_lengths: [f64; 3],
-}
-
-pub fn read_meta(folder: &Path) -> Result<RunMeta, AnalyzeError> {
-    let path = folder.join("run.json");
-    let record: RunRecord =
-        pairdrag_io::read_json(&path).map_err(|e| AnalyzeError::input(&path, e.to_string()))?;
-    let shear_stress = record.config.flow.shear_stress;
-    let pe = match record.config.shear_rate() {
-        Some(rate) => rate,
-        None => mean_shear_rate(folder, record.config.run.warmup_strain)?,
-    };
-    // The requested φ (exact, as in the grid) unless the packing came from a file.
-    let phi = if record.config.system.init.is_none() {
-        record.config.system.phi
-    } else {
-        record.phi
-    };
-    let radii = run_radii(folder, &record.config, record.n)?;
-    Ok(RunMeta {
-        folder: folder.to_path_buf(),
-        n: record.n,
-        phi,
-        pe,
-        shear_stress,
-        lengths: record.box_lengths,
-        config: record.config,
-        radii,
-    })
-}
-
-/// Time-averaged realised shear rate Δγ/Δt of a stress-controlled run over its production
-/// window (samples with strain ≥ `warmup`), from stress.parquet's `strain` and `time`
-/// columns. (A mean of the per-sample `shear_rate` would weight fast stretches by strain:
-/// samples are spaced in strain.)
-pub fn mean_shear_rate(folder: &Path, warmup: f64) -> Result<f64, AnalyzeError> {
-    let path = folder.join(pairdrag_io::STRESS_FILE);
-    if !path.exists() {
-        return Err(AnalyzeError::input(
-            &path,
-            "a stress-controlled run needs stress.parquet for its realised shear rate \
-             (was [output] stress = false?)"
-                .to_string(),
-        ));
-    }
-    let mut first: Option<(f64, f64)> = None;
-    let mut last = (f64::NAN, f64::NAN);
-    let mut count = 0usize;
-    pairdrag_io::for_each_f64_columns(&path, &["strain", "time"], |c| {
-        for (strain, time) in c[0].iter().zip(c[1]) {
-            if *strain >= warmup {
-                first.get_or_insert((*strain, *time));
-                last = (*strain, *time);
-                count += 1;
-            }
-        }
-        Ok::<(), pairdrag_io::IoError>(())
-    })
-    .map_err(|e| AnalyzeError::input(&path, e.to_string()))?;
-    let mean = first.map_or(f64::NAN, |(g0, t0)| (last.0 - g0) / (last.1 - t0));
-    if count < 2 || !(mean.is_finite() && mean > 0.0) {
-        return Err(AnalyzeError::input(
-            &path,
-            format!(
-                "no positive mean shear rate over the production window (strain ≥ {warmup}): \
-                 {count} rows, Δγ/Δt = {mean}"
-            ),
-        ));
-    }
-    Ok(mean)
-}
-
-/// The run's radii: those of the first frame of frames.parquet; without frames those of the
-/// init file when it has a radius column, else the config's species rule for `n` particles
-/// (checked: n finite positive radii).
-fn run_radii(folder: &Path, config: &RunConfig, n: usize) -> Result<Vec<f64>, AnalyzeError> {
-    let path = folder.join(pairdrag_io::FRAMES_FILE);
-    let first = if path.exists() {
-        pairdrag_io::read_frames(&path)
-            .and_then(|mut frames| frames.next().transpose())
-            .map_err(|e| AnalyzeError::input(&path, e.to_string()))?
-    } else {
-        None
-    };
-    let (radii, source) = match (first, &config.system.init) {
-        (Some(f), _) => (f.frame.radii, path),
-        // an init file may give the radii itself (run.json records its resolved path)
-        (None, Some(init)) => {
-            let file = Path::new(init);
-            let lengths = config.system.box_lengths.unwrap_or([f64::INFINITY; 3]);
-            let (_, radii) = pairdrag_core::init::read_positions_csv(file, lengths)
-                .map_err(|e| AnalyzeError::input(file, e.to_string()))?;
-            let radii = radii.unwrap_or_else(|| {
-                species_radii(n, config.system.size_ratio, config.system.large_fraction)
-            });
-            (radii, file.to_path_buf())
-        }
-        (None, None) => (
-            species_radii(n, config.system.size_ratio, config.system.large_fraction),
-            folder.join("run.json"),
-        ),
-    };
-    check_radii(&radii, n).map_err(|e| AnalyzeError::input(&source, e.to_string()))?;
-    Ok(radii)
-}
-
-/// |f| histograms of one bond set, by lubrication class (0 = compression, 1 = extension), for
-/// all bonds and for bonds with coats in contact.
-#[derive(Clone, Debug, serde::Serialize, Deserialize)]
-pub struct ForceHistograms {
-    pub all: [Histogram; 2],
-    pub contact: [Histogram; 2],
-}
-
-impl ForceHistograms {
-    fn new(width: f64) -> Result<Self, AnalyzeError> {
-        let h = || Histogram::new(width).map_err(AnalyzeError::analysis);
-        Ok(ForceHistograms {
-            all: [h()?, h()?],
-            contact: [h()?, h()?],
-        })
-    }
-
-    fn add(&mut self, b: &Bond) {
-        let k = class_index(b.class);
-        let f = b.f_lub.abs();
-        self.all[k].add(f);
-        if b.in_contact {
-            self.contact[k].add(f);
-        }
-    }
-
-    /// Adds another replica's histograms, at the coarser width when they differ
-    /// ([`merge_histograms`]).
-    pub fn merge(&mut self, o: &ForceHistograms) -> Result<(), AnalyzeError> {
-        for k in 0..2 {
-            merge_histograms(&mut self.all[k], &o.all[k])?;
-            merge_histograms(&mut self.contact[k], &o.contact[k])?;
-        }
-        Ok(())
-    }
-}
-
-pub fn class_index(c: BondClass) -> usize {
-    match c {
-        BondClass::Compression => 0,
-        BondClass::Extension => 1,
-    }
-}
+pub use histograms::{
+    class_index, force_bin_width, force_thresholds, histogram_pe, merge_histograms,
+    partial_subsets, ForceHistograms, Thresholds, MAX_FORCE_BINS,
+};
+pub use meta::{mean_shear_rate, read_meta, RunMeta};
 
 /// Bin width of the local volume fraction φ_i = (4/3)π a_i³/V_i histograms (docs/model.md §8.8).
 pub const PHI_BIN: f64 = 0.0025;
@@ -308,131 +132,6 @@ pub struct GraphAcc {
     pub graph: Graph,
     pub gyration: GyrationAccumulator,
     pub wrapping_fraction: Vec<f64>,
-}
-
-/// Force thresholds of one run, from quantiles of its production-window |f_lub| distribution.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct Thresholds {
-    /// Bin width of the run's force histograms, kT/d ([`force_bin_width`]).
-    pub bin_width: f64,
-    /// Quantiles of the force-cluster graphs: `cluster_quantiles`, plus `high_force_quantile`
-    /// (whose clusters are followed for the deformation tensor) when it is not among them.
-    pub quantiles: Vec<f64>,
-    /// The |f_lub| threshold of each of `quantiles`, kT/d.
-    pub clusters: Vec<f64>,
-}
-
-/// First pass: only the `strain` and `f_lub` columns, production window.
-pub fn force_thresholds(
-    bonds_path: &Path,
-    meta: &RunMeta,
-    opts: &AnalyzeOptions,
-) -> Result<Thresholds, AnalyzeError> {
-    let warmup = meta.config.run.warmup_strain;
-    let read_error = |e: pairdrag_io::IoError| AnalyzeError::input(bonds_path, e.to_string());
-    // Pass 1a: the largest force fixes the bin width (bounded bin count).
-    let mut largest = 0.0f64;
-    pairdrag_io::for_each_f64_columns(bonds_path, &["strain", "f_lub"], |c| {
-        for (strain, f) in c[0].iter().zip(c[1]) {
-            if *strain >= warmup && f.is_finite() {
-                largest = largest.max(f.abs());
-            }
-        }
-        Ok(())
-    })
-    .map_err(read_error)?;
-    let width = force_bin_width(histogram_pe(meta), largest);
-    let mut h = Histogram::new(width).map_err(AnalyzeError::analysis)?;
-    pairdrag_io::for_each_f64_columns(bonds_path, &["strain", "f_lub"], |c| {
-        for (strain, f) in c[0].iter().zip(c[1]) {
-            if *strain >= warmup {
-                h.add(f.abs());
-            }
-        }
-        Ok(())
-    })
-    .map_err(read_error)?;
-    let mut quantiles = opts.cluster_quantiles.clone();
-    if !quantiles.contains(&opts.high_force_quantile) {
-        quantiles.push(opts.high_force_quantile);
-    }
-    let clusters = quantiles
-        .iter()
-        .map(|&q| {
-            h.quantile(q)
-                .map_err(|e| AnalyzeError::analysis(format!("|f_lub| quantile {q}: {e}")))
-        })
-        .collect::<Result<_, _>>()?;
-    Ok(Thresholds {
-        bin_width: width,
-        quantiles,
-        clusters,
-    })
-}
-
-/// The partial-stress subsets of Table 1, in output order.
-pub fn partial_subsets(high_force: f64) -> Vec<(BondSubset, Split)> {
-    vec![
-        (BondSubset::Contact, Split::LubricationClass),
-        (BondSubset::Contact, Split::NetForceSign),
-        (BondSubset::ForceAbove(high_force), Split::LubricationClass),
-        (BondSubset::ForceAbove(high_force), Split::NetForceSign),
-    ]
-}
-
-/// Most bins of a force histogram (2 MB of counts each).
-pub const MAX_FORCE_BINS: f64 = 262_144.0;
-
-/// Force-histogram bin width: forces scale with Pe, so Pe/100 kT/d keeps ~100 bins per decay
-/// length at every Pe (1 kT/d at Pe = 100; never below 0.01 kT/d), doubled as often as needed
-/// to keep the largest force `largest` within [`MAX_FORCE_BINS`] bins (so a few outliers
-/// cannot cost memory). Widths are the Pe rule times a power of two, so replicas merge.
-pub fn force_bin_width(pe: f64, largest: f64) -> f64 {
-    let mut w = (pe / 100.0).max(0.01);
-    while largest / w > MAX_FORCE_BINS {
-        w *= 2.0;
-    }
-    w
-}
-
-/// The Pe of [`force_bin_width`]: the run's Pe under rate control; under stress control the
-/// realised ⟨Pe⟩ rounded to 100 × a power of two, so that the widths of replicas (whose ⟨Pe⟩
-/// differ) stay powers of two apart and their histograms merge.
-pub fn histogram_pe(meta: &RunMeta) -> f64 {
-    match meta.shear_stress {
-        None => meta.pe,
-        // 2^k with k ≥ −6, so that the 0.01 kT/d floor of the width never applies
-        Some(_) => 100.0 * (meta.pe / 100.0).log2().round().max(-6.0).exp2(),
-    }
-}
-
-/// Merges `b` into `a`, first coarsening the finer one when their widths differ by a power of
-/// two (replicas with different largest forces).
-pub fn merge_histograms(a: &mut Histogram, b: &Histogram) -> Result<(), AnalyzeError> {
-    let coarsen = |h: &Histogram, width: f64| -> Result<Histogram, AnalyzeError> {
-        let ratio = width / h.width;
-        let factor = ratio.round() as usize;
-        if !factor.is_power_of_two() || (ratio - factor as f64).abs() > 1e-9 * ratio {
-            return Err(AnalyzeError::analysis(format!(
-                "force histograms of bin widths {} and {width} kT/d cannot be merged: their \
-                 ratio is not a power of two",
-                h.width
-            )));
-        }
-        let mut out = Histogram::new(width).map_err(AnalyzeError::analysis)?;
-        out.counts = h.counts.chunks(factor).map(|c| c.iter().sum()).collect();
-        out.rejected = h.rejected;
-        Ok(out)
-    };
-    if a.width < b.width {
-        *a = coarsen(a, b.width)?;
-    }
-    if b.width < a.width {
-        a.merge(&coarsen(b, a.width)?)
-            .map_err(AnalyzeError::analysis)
-    } else {
-        a.merge(b).map_err(AnalyzeError::analysis)
-    }
 }
 
 impl RunAccumulator {
@@ -825,6 +524,9 @@ pub fn analyze_run(folder: &Path, opts: &AnalyzeOptions) -> Result<RunAccumulato
 #[cfg(test)]
 mod tests {
     use super::*;
+    use pairdrag_analysis::partial::{BondSubset, Split};
+    use pairdrag_core::RunConfig;
+    use std::path::PathBuf;
 
     #[test]
     fn bin_width_follows_pe_and_caps_the_bin_count() {

@@ -5,7 +5,7 @@
 
 use std::f64::consts::PI;
 
-use super::criterion::{Check, ClassWeight, NamedMap, Show, SqMapName};
+use super::check::{Check, ClassWeight, NamedMap, Show, SqMapName};
 use super::{at, combined, list, num, values, Est, Point};
 use crate::report::{table1_subset, PAPER_TABLE1};
 

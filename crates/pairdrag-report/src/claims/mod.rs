@@ -23,6 +23,7 @@ use serde::{Deserialize, Serialize};
 use crate::analysis::{Analysis, PointEntry};
 use crate::AnalyzeError;
 
+mod check;
 pub mod criterion;
 pub mod engine;
 mod render;

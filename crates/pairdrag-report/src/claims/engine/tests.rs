@@ -4,7 +4,7 @@ use pairdrag_analysis::structure::SqPoint;
 
 use super::*;
 use crate::analysis::{Analysis, PointEntry};
-use crate::claims::criterion::Test;
+use crate::claims::check::Test;
 use crate::claims::points;
 use crate::claims::tests::{analysis, point, set_mean};
 

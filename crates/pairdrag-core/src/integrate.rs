@@ -127,15 +127,7 @@ pub fn step(
                 attempt.halvings += 1;
                 s.stats.rejected_steps += 1;
                 if attempt.halvings > p.dt.max_rejections {
-                    return Err(SimError::Overlap {
-                        step: s.step,
-                        strain: s.strain,
-                        i: c.i,
-                        j: c.j,
-                        gap: c.gap,
-                        halvings: attempt.halvings - 1,
-                        dt: attempt.dt,
-                    });
+                    return Err(overlap(s, c, attempt.halvings - 1, attempt.dt));
                 }
                 attempt.halve();
                 continue;
@@ -145,6 +137,20 @@ pub fn step(
             crate::sample::emit(p, s, ws, attempt.dt, plan.frame, observer)?;
         }
         return commit(p, s, ws, &b1, strain1, &attempt, splits);
+    }
+}
+
+/// The failure of a step at `s` whose closest pair `c` overlaps after `halvings` halvings
+/// (the last attempt's Δt `dt`; 0 and 0 for an overlap at the step's start).
+fn overlap(s: &State, c: ClosestPair, halvings: u32, dt: f64) -> SimError {
+    SimError::Overlap {
+        step: s.step,
+        strain: s.strain,
+        i: c.i,
+        j: c.j,
+        gap: c.gap,
+        halvings,
+        dt,
     }
 }
 
@@ -165,15 +171,7 @@ fn prepare(
     st0.pairs
         .update(&ws.neighbours.list, b0, &s.pos, &s.radii, &p.law);
     if let Some(c) = st0.pairs.closest.filter(|c| c.gap <= p.law.min_gap) {
-        return Err(SimError::Overlap {
-            step: s.step,
-            strain: s.strain,
-            i: c.i,
-            j: c.j,
-            gap: c.gap,
-            halvings: 0,
-            dt: 0.0,
-        });
+        return Err(overlap(s, c, 0, 0.0));
     }
     st0.update_components(p.drag.is_on());
     lap(t, &mut ws.meters.times.pairs);

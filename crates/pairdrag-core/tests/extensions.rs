@@ -48,7 +48,9 @@ fn shear_modes_raise_the_viscosity() {
 /// stress comes on top), so it is the rate run's σxy minus its Brownian part.
 #[test]
 fn stress_control_matches_rate_control() {
-    let pe = 100.0;
+    // Pe 1000: at Pe 100 the Brownian limit at the coat edge takes ~43 000 steps per strain
+    // unit here (results/reports/brownian/REPORT.md); the comparison is the same
+    let pe = 1000.0;
     let mut c = base(pe);
     c.run.strain = 4.0;
     let rate = run(&c).0;
@@ -121,7 +123,11 @@ fn extensions_are_bit_identical_on_any_thread_count() {
             .unwrap();
         pool.install(|| {
             let mut sim = Simulation::new(&c).unwrap();
-            sim.run_until(0.004, &mut ()).unwrap();
+            // a fixed number of steps: with Brownian forces a fresh packing's steps are
+            // short (the coat-edge pairs), so a fixed strain would be thousands of them
+            for _ in 0..6 {
+                sim.advance(1.0, &mut ()).unwrap();
+            }
             let mut b: Vec<u64> = sim
                 .positions()
                 .iter()

@@ -106,7 +106,7 @@ pub(crate) fn run_command(config: &Path, out: &Path, threads: usize, resume: boo
             out.display()
         );
     }
-    let mut display = RunDisplay::new(cfg.run.strain);
+    let mut display = RunDisplay::new(cfg.run_length());
     let opts = RunOptions {
         threads,
         resume,

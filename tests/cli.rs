@@ -96,6 +96,53 @@ fn tiny_run_writes_all_outputs() {
     assert_eq!(run["seed"], 3);
 }
 
+/// An equilibrium run (`flow.pe = 0`) is measured in time: it samples every
+/// `run.sample_every` τ_a to `run.time`, the strain stays 0, the σ/Pe fields of summary.json
+/// are null and the stress itself is reported instead.
+#[test]
+fn equilibrium_run_reports_the_stress_in_time() {
+    let tmp = tempfile::tempdir().unwrap();
+    let body = "[system]\nn = 32\nphi = 0.3\nseed = 3\n[flow]\npe = 0.0\n\
+                [run]\ntime = 0.002\nwarmup_time = 0.0005\nsample_every = 0.0005\nframes_every = 0.001\n";
+    let cfg = write_config(tmp.path(), body);
+    let out = tmp.path().join("out");
+    let o = run_config(&cfg, &out, &["--threads", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "done");
+    assert_eq!(summary["strain"], 0.0);
+    assert!((summary["time"].as_f64().unwrap() - 0.002).abs() < 1e-15);
+    assert_eq!(summary["warmup_time"], 0.0005);
+    for key in [
+        "viscosity",
+        "n1_over_pe",
+        "brownian_viscosity",
+        "steps_per_strain",
+    ] {
+        assert!(summary[key].is_null(), "{key}: {}", summary[key]);
+    }
+    for key in ["stress_xy", "stress_n1", "brownian_stress_n2"] {
+        assert!(summary[key].as_f64().unwrap().is_finite(), "{key}");
+    }
+    assert_eq!(
+        summary["production_samples"], 3,
+        "t = 0.0005, 0.001, 0.0015"
+    );
+    // samples at t = 0, 0.0005, 0.001, 0.0015; frames at 0 and 0.001
+    let stress = pairdrag_io::read_stress(&out.join("stress.parquet")).unwrap();
+    assert_eq!(stress.len(), 4);
+    for (k, row) in stress.iter().enumerate() {
+        assert_eq!(row.strain, 0.0);
+        assert!((row.time - 0.0005 * k as f64).abs() < 1e-15);
+        assert!(row.viscosity.is_nan() && row.total.xy.is_finite());
+    }
+    assert_eq!(
+        pairdrag_io::count_rows(&out.join("frames.parquet")).unwrap(),
+        2 * 32
+    );
+}
+
 fn expect_bad_input(body: &str, needle: &str) {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = write_config(tmp.path(), body);

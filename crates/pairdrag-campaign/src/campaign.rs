@@ -229,7 +229,7 @@ fn entry(campaign_dir: &Path, spec: &RunSpec) -> ManifestEntry {
         grid_point: spec.grid_point.clone(),
         replica: spec.replica,
         seed: spec.seed,
-        strain_target: spec.config.run.strain,
+        strain_target: spec.config.run_length(),
         status,
         strain,
         error,
@@ -425,13 +425,13 @@ impl Observer for RunProgress<'_> {
             0.0
         };
         self.last_step = (Instant::now(), s.step);
-        self.shown.sample(self.spec, s.strain, rate);
+        self.shown.sample(self.spec, s.progress, rate);
         let seconds_per_strain = self
             .rate
-            .push(self.started.elapsed().as_secs_f64(), s.strain);
+            .push(self.started.elapsed().as_secs_f64(), s.progress);
         if self.last_write.elapsed() > Duration::from_secs(5) || s.index == 0 {
             let rec = ProgressRecord {
-                strain: s.strain,
+                strain: s.progress,
                 step: s.step,
                 seconds_per_strain,
             };

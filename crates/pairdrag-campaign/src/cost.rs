@@ -73,7 +73,7 @@ fn log_log_interpolate(table: &[(f64, f64)], pe: f64) -> f64 {
 }
 
 /// Rough cost of one run in core-seconds:
-/// N × strain × [`core_seconds_per_particle_strain`](Pe) × (N / 500)^size_exponent, divided by
+/// N × strain (time at Pe = 0) × [`core_seconds_per_particle_strain`](Pe) × (N / 500)^size_exponent, divided by
 /// `run.dt_scale` (the number of steps goes as 1/Δt), times shear_modes_factor with shear
 /// modes and stress_control_factor under stress control (priced at Pe 1000), over
 /// [`factor_speedup`] when the run uses the stale factor. The hard-sphere law replaces the Pe
@@ -109,10 +109,16 @@ pub fn estimated_cost(spec: &RunSpec) -> f64 {
                 * (k_per_pe / m.hard_sphere_reference_k_per_pe).max(1.0)
                 * control
         }
+        // an equilibrium run is priced per τ_a as a run at the table's lowest Pe, whose
+        // steps the Brownian limits set, whatever the rate: cost per strain × that Pe
+        None if c.equilibrium() => {
+            let (lowest, per_strain) = cost_model().coated_by_pe[0];
+            per_strain * lowest / speedup
+        }
         None => core_seconds_per_particle_strain(pe) * control / speedup,
     };
     let n = spec.particles as f64;
-    n * c.run.strain * per_particle * (n / 500.0).powf(m.size_exponent) * modes / c.run.dt_scale
+    n * c.run_length() * per_particle * (n / 500.0).powf(m.size_exponent) * modes / c.run.dt_scale
 }
 
 #[cfg(test)]

@@ -8,11 +8,12 @@ use pairdrag_core::Sample;
 use crate::campaign::RunState;
 use crate::spec::RunSpec;
 
-/// The progress of one run: `strain/target`, σxy/Pe, accepted steps and CG iterations.
+/// The progress of one run: `strain/target` (time in τ_a for an equilibrium run: the run's
+/// clock, as everywhere in these displays), σxy/Pe, accepted steps and CG iterations.
 pub fn run_message(s: &Sample, strain_target: f64) -> String {
     format!(
         "{:.3}/{} visc {:.3} step {} cg {:.0}",
-        s.strain,
+        s.progress,
         strain_target,
         s.viscosity(),
         s.step,
@@ -22,7 +23,7 @@ pub fn run_message(s: &Sample, strain_target: f64) -> String {
 
 /// The fraction of a run done, in [0, 1].
 pub fn run_fraction(s: &Sample, strain_target: f64) -> f64 {
-    (s.strain / strain_target).clamp(0.0, 1.0)
+    (s.progress / strain_target).clamp(0.0, 1.0)
 }
 
 /// The strain done over a campaign's runs: finished runs count their whole strain, running
@@ -40,7 +41,7 @@ impl CampaignTally {
     pub fn new(runs: &[&RunSpec]) -> Self {
         CampaignTally {
             total_runs: runs.len(),
-            total_strain: runs.iter().map(|s| s.config.run.strain).sum(),
+            total_strain: runs.iter().map(|s| s.config.run_length()).sum(),
             running: HashMap::new(),
             finished_strain: 0.0,
             finished: 0,
@@ -61,7 +62,7 @@ impl CampaignTally {
     pub fn finish(&mut self, spec: &RunSpec) {
         self.running.remove(&spec.index);
         self.finished += 1;
-        self.finished_strain += spec.config.run.strain;
+        self.finished_strain += spec.config.run_length();
     }
 
     /// `strain done/total` of the whole campaign.
@@ -73,7 +74,10 @@ impl CampaignTally {
     pub fn run_line(spec: &RunSpec, strain: f64, steps_per_second: f64) -> String {
         format!(
             "{}  strain {:.3}/{}  {:.0} steps/s",
-            spec.id, strain, spec.config.run.strain, steps_per_second
+            spec.id,
+            strain,
+            spec.config.run_length(),
+            steps_per_second
         )
     }
 
@@ -89,7 +93,7 @@ impl CampaignTally {
             "[{elapsed:>7.1} s] {} strain {:.3}/{} ({:.0} steps/s); campaign strain {:.1}/{:.1}",
             spec.id,
             strain,
-            spec.config.run.strain,
+            spec.config.run_length(),
             steps_per_second,
             self.strain_done(),
             self.total_strain

@@ -41,7 +41,7 @@ pub fn dry_run_table(
             s.index,
             s.id,
             s.particles,
-            s.config.run.strain,
+            s.config.run_length(),
             estimated_cost(s) / 3600.0
         );
     }

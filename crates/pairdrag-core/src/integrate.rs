@@ -17,6 +17,7 @@
 //! ([`crate::stress_control`]); the whole step then runs at that rate. On sampling steps the
 //! parts are solved apart ([`crate::sample`]).
 
+use crate::config::Clock;
 use crate::error::{SimError, STAGE0, STAGE1};
 use crate::factor_policy;
 use crate::lees_edwards::LeesEdwardsBox;
@@ -89,7 +90,12 @@ pub fn step(
         choose_dt(p, &ws.stage0.pairs, u, rate)
     };
     lap(&mut t, &mut ws.meters.times.time_step);
-    let mut attempt = Attempt::first(&choice, (plan.boundary - s.strain) / rate);
+    // Δt to the boundary on the run's clock: strain at rate γ̇, or time at Pe = 0
+    let clock_rate = match p.schedule.clock {
+        Clock::Strain => rate,
+        Clock::Time => 1.0,
+    };
+    let mut attempt = Attempt::first(&choice, (plan.boundary - p.progress(s)) / clock_rate);
     let mut list_fresh = false;
     let splits = Splits {
         stage0: p.brownian && (plan.sampling || p.stress_controlled()),
@@ -138,7 +144,11 @@ pub fn step(
         if plan.sampling {
             crate::sample::emit(p, s, ws, attempt.dt, plan.frame, observer)?;
         }
-        return commit(p, s, ws, &b1, strain1, &attempt, splits);
+        let time1 = match p.schedule.clock {
+            Clock::Time if attempt.lands => plan.boundary,
+            _ => s.time + attempt.dt,
+        };
+        return commit(p, s, ws, &b1, (strain1, time1), &attempt, splits);
     }
 }
 
@@ -256,7 +266,7 @@ fn predictor(
         let v = add(ws.stage0.total(splits.stage0, k), [rate * x[1], 0.0, 0.0]);
         ws.x_pred[k] = add(x, scale(dt, v));
     }
-    Ok(if attempt.lands {
+    Ok(if attempt.lands && p.schedule.clock == Clock::Strain {
         plan.boundary
     } else {
         s.strain + rate * dt
@@ -330,13 +340,14 @@ fn corrector(
 }
 
 /// Takes the accepted attempt: the warm starts for the next step, X₁ wrapped into the box
-/// `b1` of `strain1`, the clock and counters, the factor's refresh rule and the Δt counts.
+/// `b1` of `strain1`, the strain and time at the step's end, the counters, the factor's
+/// refresh rule and the Δt counts.
 fn commit(
     p: &Params,
     s: &mut State,
     ws: &mut Workspace,
     b1: &LeesEdwardsBox,
-    strain1: f64,
+    (strain1, time1): (f64, f64),
     attempt: &Attempt,
     splits: Splits,
 ) -> Result<(), SimError> {
@@ -361,7 +372,7 @@ fn commit(
         *x = b1.wrap(*x_new);
     }
     s.strain = strain1;
-    s.time += attempt.dt;
+    s.time = time1;
     s.step += 1;
     s.stats.steps = s.step;
     let tally = &mut ws.solver.tally;

@@ -153,6 +153,9 @@ pub struct Sample<'a> {
     pub strain: f64,
     /// Time in τ_a.
     pub time: f64,
+    /// Where the run stands on its clock: `strain`, or `time` in an equilibrium run
+    /// (`flow.pe = 0`, [`crate::config::RunConfig::clock`]).
+    pub progress: f64,
     /// Time step of the sampled step, τ_a.
     pub dt: f64,
     /// Accepted steps so far.
@@ -175,15 +178,26 @@ pub struct Sample<'a> {
 }
 
 impl Sample<'_> {
-    /// σxy/Pe: the paper's "viscosity" (docs/model.md §1).
+    /// σxy/Pe: the paper's "viscosity" (docs/model.md §1); NaN at Pe = 0, where it is
+    /// undefined (an equilibrium run reports the stress itself).
     pub fn viscosity(&self) -> f64 {
-        self.stress.total().xy / self.pe
+        self.over_pe(self.stress.total().xy)
     }
+    /// N₁/Pe (NaN at Pe = 0).
     pub fn n1_over_pe(&self) -> f64 {
-        self.stress.total().n1() / self.pe
+        self.over_pe(self.stress.total().n1())
     }
+    /// N₂/Pe (NaN at Pe = 0).
     pub fn n2_over_pe(&self) -> f64 {
-        self.stress.total().n2() / self.pe
+        self.over_pe(self.stress.total().n2())
+    }
+    /// x/Pe, NaN at Pe = 0.
+    pub fn over_pe(&self, x: f64) -> f64 {
+        if self.pe == 0.0 {
+            f64::NAN
+        } else {
+            x / self.pe
+        }
     }
 }
 

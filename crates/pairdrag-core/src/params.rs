@@ -1,7 +1,7 @@
 //! The resolved, immutable parameters of a run: what the step needs from the config, with
 //! the pair law and the background drag built once.
 
-use crate::config::{ConfigError, RunConfig};
+use crate::config::{Clock, ConfigError, RunConfig};
 use crate::laws::PairLaw;
 use crate::resistance::BackgroundDrag;
 
@@ -50,10 +50,13 @@ pub struct SolverParams {
     pub max_iterations: u32,
 }
 
-/// Where the run ends and how often it samples (strain units).
+/// Where the run ends and how often it samples, on the run's clock (strain, or τ_a at
+/// Pe = 0).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ScheduleParams {
-    /// `run.strain`.
+    /// Strain, or time at Pe = 0 ([`RunConfig::clock`]).
+    pub clock: Clock,
+    /// `run.strain` (`run.time` at Pe = 0).
     pub end: f64,
     /// `run.sample_every`.
     pub sample_every: f64,
@@ -133,11 +136,20 @@ impl Params {
                 max_iterations: r.cg_max_iterations,
             },
             schedule: ScheduleParams {
-                end: r.strain,
+                clock: cfg.clock(),
+                end: cfg.run_length(),
                 sample_every: r.sample_every,
                 frames_every: r.frames_every,
             },
         })
+    }
+
+    /// Where the run stands on its clock: the strain, or the time at Pe = 0.
+    pub fn progress(&self, s: &crate::state::State) -> f64 {
+        match self.schedule.clock {
+            Clock::Strain => s.strain,
+            Clock::Time => s.time,
+        }
     }
 
     /// Stress control on?

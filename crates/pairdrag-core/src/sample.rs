@@ -55,6 +55,7 @@ pub fn emit(
         index: s.stats.samples,
         strain: s.strain,
         time: s.time,
+        progress: p.progress(s),
         dt,
         step: s.step,
         pe: rate,

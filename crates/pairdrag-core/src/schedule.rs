@@ -1,5 +1,6 @@
 //! The sampling schedule (docs/model.md §7, §8.2): which steps sample, which carry a frame,
-//! and where a step must stop so that samples fall every `run.sample_every` of strain.
+//! and where a step must stop so that samples fall every `run.sample_every` of strain (of
+//! time in τ_a at Pe = 0: the run's clock, [`Params::progress`]).
 
 use crate::error::SimError;
 use crate::integrate::{step, StepPlan};
@@ -20,18 +21,19 @@ pub enum Advanced {
     Reached,
 }
 
-/// The plan of the next step from strain γ towards `until`, or `None` once there (within
+/// The plan of the next step from clock value γ (strain, or time at Pe = 0) towards `until`, or `None` once there (within
 /// 10⁻⁹ of a sample interval): it samples when γ has reached the next sample boundary (a
 /// frame too when frames are due), and must not pass the boundary after that (or `until`).
 pub fn plan_step(p: &Params, s: &State, until: f64) -> Option<StepPlan> {
     let every = p.schedule.sample_every;
     let tiny = 1e-9 * every;
-    if s.strain >= until - tiny {
+    let now = p.progress(s);
+    if now >= until - tiny {
         return None;
     }
     let next = &s.schedule;
-    let sampling = s.strain >= next.next_sample - tiny;
-    let frame = sampling && p.schedule.frames_every > 0.0 && s.strain >= next.next_frame - tiny;
+    let sampling = now >= next.next_sample - tiny;
+    let frame = sampling && p.schedule.frames_every > 0.0 && now >= next.next_frame - tiny;
     let boundary = if sampling {
         next.next_sample + every
     } else {

@@ -114,13 +114,14 @@ impl Simulation {
         self.state.snapshot()
     }
 
-    /// Runs to `run.strain`, handing a sample to `observer` every `run.sample_every`.
+    /// Runs to `run.strain` (`run.time` at Pe = 0), handing a sample to `observer` every
+    /// `run.sample_every`.
     pub fn run(&mut self, observer: &mut dyn Observer) -> Result<RunStats, SimError> {
         let end = self.params.schedule.end;
         self.run_until(end, observer)
     }
 
-    /// Advances to strain `until` (≤ run.strain), sampling on the way.
+    /// Advances to `until` on the run's clock (strain; time at Pe = 0), sampling on the way.
     pub fn run_until(
         &mut self,
         until: f64,
@@ -130,7 +131,7 @@ impl Simulation {
         crate::schedule::run_until(p, s, ws, until, observer)
     }
 
-    /// Takes one step towards strain `until` and says what happened
+    /// Takes one step towards `until` on the run's clock and says what happened
     /// ([`crate::schedule::advance`]). The state between two calls is a valid checkpoint.
     pub fn advance(
         &mut self,
@@ -181,6 +182,11 @@ impl Simulation {
     /// Time in τ_a.
     pub fn time(&self) -> f64 {
         self.state.time
+    }
+    /// Where the run stands on its clock ([`crate::config::RunConfig::clock`]): the strain,
+    /// or the time at Pe = 0.
+    pub fn progress(&self) -> f64 {
+        self.params.progress(&self.state)
     }
     /// Which limit set the time steps (see [`DtLimitCounts`]).
     pub fn dt_limit_counts(&self) -> DtLimitCounts {

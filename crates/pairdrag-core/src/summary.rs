@@ -1,11 +1,13 @@
 //! Online accumulator of the production-window means reported in summary.json
-//! (docs/outputs.md). Samples with strain ≥ warmup_strain are kept as scalar series; the standard
+//! (docs/outputs.md). Samples with strain ≥ warmup_strain (time ≥ warmup_time at Pe = 0) are
+//! kept as scalar series; the standard
 //! error of each mean is from batch means: the series is cut into B = 10 contiguous blocks
 //! (fewer when there are fewer than 20 samples: every block holds at least two; below four
 //! samples the error is NaN), SE = sd(block means)/√B, which accounts for the
 //! correlation between neighbouring samples as long as a block is longer than the
 //! correlation strain.
 
+use crate::config::Clock;
 use crate::observe::{Observer, ObserverError, Sample};
 use crate::units::RELATIVE_VISCOSITY_FACTOR;
 
@@ -97,8 +99,11 @@ pub fn mean_rate(time: &[f64], strain: &[f64], blocks: usize) -> Estimate {
 /// Collects the production-window series.
 #[derive(Clone, Debug, Default)]
 pub struct SummaryAccumulator {
-    warmup_strain: f64,
+    /// The warm-up on `clock`: samples before it are left out.
+    warmup: f64,
     n_particles: usize,
+    /// What the warm-up is measured in: strain, or time at Pe = 0 (set by the caller).
+    pub clock: Clock,
     /// Stress control: report time averages ⟨σ⟩_t/⟨γ̇⟩_t (see [`per_strain_time_average`])
     /// instead of per-sample σ/Pe (set by the caller).
     pub stress_controlled: bool,
@@ -121,6 +126,9 @@ pub struct SummaryAccumulator {
     pub sigma_n1: Vec<f64>,
     pub sigma_n2: Vec<f64>,
     pub sigma_brownian_xy: Vec<f64>,
+    /// N₁ and N₂ of the Brownian stress alone (kT/d³).
+    pub sigma_brownian_n1: Vec<f64>,
+    pub sigma_brownian_n2: Vec<f64>,
 }
 
 /// The means written to summary.json.
@@ -138,17 +146,37 @@ pub struct SummaryNumbers {
     pub shear_rate: Estimate,
     /// Mean background-drag power over mean shear power σxy·γ̇ (docs/model.md §4 diagnostic).
     pub background_drag_power_fraction: f64,
+    /// The stress itself (kT/d³), batch means over the samples: σxy, N₁ = σxx − σyy,
+    /// N₂ = σyy − σzz, total and Brownian part. At Pe = 0 the σ/Pe estimates above are NaN
+    /// and these are what an equilibrium run reports. NaN when a resumed checkpoint from
+    /// before these series lacks the early samples.
+    pub stress: StressEstimates,
     pub samples: usize,
+}
+
+/// The stress estimates of [`SummaryNumbers::stress`] (kT/d³).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct StressEstimates {
+    pub xy: Estimate,
+    pub n1: Estimate,
+    pub n2: Estimate,
+    pub brownian_xy: Estimate,
+    pub brownian_n1: Estimate,
+    pub brownian_n2: Estimate,
 }
 
 pub const BLOCKS: usize = 10;
 /// Number of series in a checkpoint.
-const SERIES: usize = 16;
+const SERIES: usize = 18;
+/// Series in the checkpoints before the Brownian normal stresses (16) and before the
+/// stress-control series (9): they load with the later series empty.
+const EARLIER_SERIES: [usize; 2] = [16, 9];
 
 impl SummaryAccumulator {
-    pub fn new(warmup_strain: f64, n_particles: usize) -> Self {
+    /// Samples before `warmup` (on the run's clock, see [`Self::clock`]) are left out.
+    pub fn new(warmup: f64, n_particles: usize) -> Self {
         SummaryAccumulator {
-            warmup_strain,
+            warmup,
             n_particles,
             ..Default::default()
         }
@@ -172,6 +200,8 @@ impl SummaryAccumulator {
             &mut self.sigma_n1,
             &mut self.sigma_n2,
             &mut self.sigma_brownian_xy,
+            &mut self.sigma_brownian_n1,
+            &mut self.sigma_brownian_n2,
         ]
     }
 
@@ -183,15 +213,10 @@ impl SummaryAccumulator {
     }
 
     /// Rebuilds an accumulator from [`Self::to_series`]; `None` if the count does not match.
-    /// A checkpoint from before the stress-control series (9 series, rate control) loads
-    /// with those series empty.
-    pub fn from_series(
-        warmup_strain: f64,
-        n_particles: usize,
-        series: Vec<Vec<f64>>,
-    ) -> Option<Self> {
-        let mut acc = SummaryAccumulator::new(warmup_strain, n_particles);
-        if series.len() != SERIES && series.len() != 9 {
+    /// A checkpoint with fewer series ([`EARLIER_SERIES`]) loads with the later ones empty.
+    pub fn from_series(warmup: f64, n_particles: usize, series: Vec<Vec<f64>>) -> Option<Self> {
+        let mut acc = SummaryAccumulator::new(warmup, n_particles);
+        if series.len() != SERIES && !EARLIER_SERIES.contains(&series.len()) {
             return None;
         }
         for (dst, src) in acc.series_mut().into_iter().zip(series) {
@@ -239,14 +264,45 @@ impl SummaryAccumulator {
             bonds_per_particle: batch_means(&self.bonds_per_particle, BLOCKS),
             background_drag_power_fraction: batch_means(&self.background_drag_power, BLOCKS).mean
                 / batch_means(&self.shear_power, BLOCKS).mean,
+            stress: self.stress_estimates(),
             samples: self.viscosity.len(),
+        }
+    }
+}
+
+impl SummaryAccumulator {
+    /// Batch means of the stress series; NaN for a series shorter than the window (resumed
+    /// from a checkpoint that did not keep it).
+    fn stress_estimates(&self) -> StressEstimates {
+        let samples = self.viscosity.len();
+        let mean = |x: &[f64]| {
+            if x.len() == samples {
+                batch_means(x, BLOCKS)
+            } else {
+                Estimate {
+                    mean: f64::NAN,
+                    err: f64::NAN,
+                }
+            }
+        };
+        StressEstimates {
+            xy: mean(&self.sigma_xy),
+            n1: mean(&self.sigma_n1),
+            n2: mean(&self.sigma_n2),
+            brownian_xy: mean(&self.sigma_brownian_xy),
+            brownian_n1: mean(&self.sigma_brownian_n1),
+            brownian_n2: mean(&self.sigma_brownian_n2),
         }
     }
 }
 
 impl Observer for SummaryAccumulator {
     fn sample(&mut self, s: &Sample) -> Result<(), ObserverError> {
-        if s.strain < self.warmup_strain - 1e-12 {
+        let at = match self.clock {
+            Clock::Strain => s.strain,
+            Clock::Time => s.time,
+        };
+        if at < self.warmup - 1e-12 {
             return Ok(());
         }
         let contacts = s.bonds.iter().filter(|b| b.in_contact).count() as f64;
@@ -254,7 +310,8 @@ impl Observer for SummaryAccumulator {
         self.viscosity.push(s.viscosity());
         self.n1_over_pe.push(s.n1_over_pe());
         self.n2_over_pe.push(s.n2_over_pe());
-        self.brownian_viscosity.push(s.stress.brownian.xy / s.pe);
+        self.brownian_viscosity
+            .push(s.over_pe(s.stress.brownian.xy));
         self.contact_fraction
             .push(if bonds > 0.0 { contacts / bonds } else { 0.0 });
         self.contact_coordination
@@ -271,6 +328,8 @@ impl Observer for SummaryAccumulator {
         self.sigma_n1.push(total.n1());
         self.sigma_n2.push(total.n2());
         self.sigma_brownian_xy.push(s.stress.brownian.xy);
+        self.sigma_brownian_n1.push(s.stress.brownian.n1());
+        self.sigma_brownian_n2.push(s.stress.brownian.n2());
         Ok(())
     }
 }

@@ -1,5 +1,5 @@
-//! Brownian equilibrium of two coated spheres (docs/model.md §5.2): at a vanishing shear rate
-//! the gap h of the pair must be distributed as (1 + h)² exp(−U(h)/kT) (the shell area of the
+//! Brownian equilibrium of two coated spheres (docs/model.md §5.2): in an equilibrium run
+//! (`flow.pe = 0`) the gap h of the pair must be distributed as (1 + h)² exp(−U(h)/kT) (the shell area of the
 //! centre–centre distance r = 1 + h, times the spring's Boltzmann factor), normalised beyond
 //! the drag cutoff where nothing acts.
 //!
@@ -10,7 +10,8 @@
 //!
 //! `cargo test --release -p pairdrag-core --test brownian_equilibrium -- --ignored --nocapture`
 
-use pairdrag_core::config::{PoreSize, RunConfig, SpringExponent, Stiffness};
+use pairdrag_core::config::{Clock, PoreSize, RunConfig, SpringExponent, Stiffness};
+use pairdrag_core::summary::SummaryAccumulator;
 use pairdrag_core::{LeesEdwardsBox, Simulation};
 
 const BLOCKS: usize = 10;
@@ -25,16 +26,14 @@ fn edges() -> Vec<f64> {
 
 fn config(spring_p: f64, time: f64) -> RunConfig {
     let mut c = RunConfig::default();
-    let pe = 1e-4;
-    c.flow.pe = Some(pe);
+    c.flow.pe = Some(0.0);
     let coat = c.model.law.coated_mut().unwrap();
     coat.spring_k = Stiffness::new(1e4).unwrap();
     coat.spring_p = SpringExponent::new(spring_p).unwrap();
     coat.pore_size = PoreSize::new(0.005).unwrap();
     c.model.background_drag = pairdrag_core::config::DragFraction::new(0.1).unwrap();
-    c.run.strain = pe * time;
-    c.run.warmup_strain = 0.0;
-    c.run.sample_every = pe * 0.01;
+    c.run.time = Some(time);
+    c.run.sample_every = 0.01;
     c.run.frames_every = 0.0;
     if let Some(f) = std::env::var("PAIRDRAG_EQ_CB")
         .ok()
@@ -57,13 +56,13 @@ fn gap_histogram(c: &RunConfig, time: f64) -> (Vec<Vec<f64>>, u64, u64) {
     let mut sim = Simulation::from_positions(c, [BOX; 3], pos).unwrap();
     let e = edges();
     let mut h = vec![vec![0.0; e.len() - 1]; BLOCKS];
-    while sim.strain() < c.run.strain * (1.0 - 1e-12) {
+    let b = LeesEdwardsBox::new([BOX; 3]);
+    while sim.time() < time * (1.0 - 1e-12) {
         let t0 = sim.time();
-        let b = LeesEdwardsBox::new([BOX; 3]).with_strain(sim.strain());
         let p = sim.positions();
         let d = b.minimum_image(pairdrag_core::vec3::sub(p[1], p[0]));
         let gap = pairdrag_core::vec3::norm(d) - 1.0;
-        sim.advance(c.run.strain, &mut ()).unwrap();
+        sim.advance(time, &mut ()).unwrap();
         let dt = sim.time() - t0;
         let block = ((t0 / time * BLOCKS as f64) as usize).min(BLOCKS - 1);
         if let Some(k) = e.windows(2).position(|w| gap >= w[0] && gap < w[1]) {
@@ -150,8 +149,17 @@ fn two_spheres_at_equilibrium_rarely_reject_a_step() {
     let c = config(1.0, time);
     let pos = vec![[1.0, 1.5, 1.5], [2.1, 1.5, 1.5]];
     let mut sim = Simulation::from_positions(&c, [BOX; 3], pos).unwrap();
-    sim.run(&mut ()).unwrap();
+    let mut acc = SummaryAccumulator::new(0.0, 2);
+    acc.clock = Clock::Time;
+    sim.run(&mut acc).unwrap();
     let (stats, limits) = (sim.stats(), sim.dt_limit_counts());
+    // an equilibrium run: no strain, it ends at run.time exactly and samples every 0.01 τ_a
+    assert_eq!(sim.strain(), 0.0);
+    assert_eq!(sim.time(), time);
+    assert_eq!(stats.samples, 5, "samples at t = 0, 0.01, …, 0.04");
+    let nums = acc.numbers();
+    assert!(nums.viscosity.mean.is_nan() && nums.n1_over_pe.mean.is_nan());
+    assert!(nums.stress.xy.mean.is_finite() && nums.stress.brownian_n1.mean.is_finite());
     assert!(stats.steps > 1000, "{stats:?}");
     assert!(
         (stats.rejected_steps as f64) < 0.01 * stats.steps as f64,

@@ -154,6 +154,7 @@ fn sample<'a>(index: u64, strain: f64, bonds: &'a [Bond]) -> Sample<'a> {
         index,
         strain,
         time: strain / 1000.0,
+        progress: strain,
         dt: 1e-5,
         step: 10 * index,
         pe: 1000.0,

@@ -85,6 +85,7 @@ fn sample<'a>(index: u64, bonds: &'a [Bond], frame: Option<&'a Frame>) -> Sample
         index,
         strain: 0.01 * index as f64,
         time: 0.01 * index as f64 / PE,
+        progress: 0.01 * index as f64,
         dt: 1e-5 * (1.0 + index as f64),
         step: 10 * index,
         pe: PE,

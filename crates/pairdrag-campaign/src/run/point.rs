@@ -219,12 +219,13 @@ fn resumed_summary(
 ) -> Result<SummaryAccumulator, RunError> {
     let mut summary = match ckpt {
         Some(c) => {
-            SummaryAccumulator::from_series(cfg.run.warmup_strain, n, c.summary_series.clone())
+            SummaryAccumulator::from_series(cfg.warmup_length(), n, c.summary_series.clone())
                 .ok_or_else(|| bad(format!("{}: checkpoint summary is damaged", out.display())))?
         }
-        None => SummaryAccumulator::new(cfg.run.warmup_strain, n),
+        None => SummaryAccumulator::new(cfg.warmup_length(), n),
     };
     summary.stress_controlled = cfg.flow.stress_controlled();
+    summary.clock = cfg.clock();
     Ok(summary)
 }
 
@@ -255,7 +256,7 @@ impl Stepping<'_> {
     ) -> Result<bool, String> {
         let cfg = self.cfg;
         let rows_per_group = cfg.output.row_group_rows as u64;
-        let end = cfg.run.strain;
+        let end = cfg.run_length();
         let mut last_checkpoint = Instant::now();
         loop {
             let mut tee = Tee {

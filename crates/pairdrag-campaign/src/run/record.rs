@@ -75,8 +75,28 @@ pub struct RunSummary {
     /// Background-drag power over shear power σxy·γ̇ (should be ≪ 1, docs/model.md §4).
     pub background_drag_power_fraction: f64,
     pub production_samples: usize,
+    /// The stress itself in kT/d³ over the production window (batch means): total σxy,
+    /// N₁, N₂ and their Brownian parts. What an equilibrium run (Pe = 0) reports; there the
+    /// σ/Pe fields above are null.
+    pub stress_xy: f64,
+    pub stress_xy_err: f64,
+    pub stress_n1: f64,
+    pub stress_n1_err: f64,
+    pub stress_n2: f64,
+    pub stress_n2_err: f64,
+    pub brownian_stress_xy: f64,
+    pub brownian_stress_xy_err: f64,
+    pub brownian_stress_n1: f64,
+    pub brownian_stress_n1_err: f64,
+    pub brownian_stress_n2: f64,
+    pub brownian_stress_n2_err: f64,
     pub warmup_strain: f64,
+    /// Equilibrium runs: the warm-up in τ_a (`run.warmup_time`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub warmup_time: Option<f64>,
     pub strain: f64,
+    /// Time simulated, τ_a.
+    pub time: f64,
     pub steps: u64,
     pub rejected_steps: u64,
     pub solves: u64,
@@ -153,6 +173,15 @@ pub(super) fn summarise(
     let (contact_fraction, contact_fraction_err) = est(nums.contact_fraction);
     let (contact_coordination, contact_coordination_err) = est(nums.contact_coordination);
     let strain = sim.strain();
+    let st = nums.stress;
+    // per strain unit is undefined without strain (an equilibrium run): null, not 1e308
+    let per_strain = |x: f64| {
+        if strain > 0.0 {
+            x / strain
+        } else {
+            f64::NAN
+        }
+    };
     RunSummary {
         status: if error.is_none() { "done" } else { "failed" }.into(),
         error,
@@ -173,15 +202,29 @@ pub(super) fn summarise(
         bonds_per_particle: nums.bonds_per_particle.mean,
         background_drag_power_fraction: nums.background_drag_power_fraction,
         production_samples: nums.samples,
+        stress_xy: st.xy.mean,
+        stress_xy_err: st.xy.err,
+        stress_n1: st.n1.mean,
+        stress_n1_err: st.n1.err,
+        stress_n2: st.n2.mean,
+        stress_n2_err: st.n2.err,
+        brownian_stress_xy: st.brownian_xy.mean,
+        brownian_stress_xy_err: st.brownian_xy.err,
+        brownian_stress_n1: st.brownian_n1.mean,
+        brownian_stress_n1_err: st.brownian_n1.err,
+        brownian_stress_n2: st.brownian_n2.mean,
+        brownian_stress_n2_err: st.brownian_n2.err,
         warmup_strain: cfg.run.warmup_strain,
+        warmup_time: cfg.equilibrium().then(|| cfg.warmup_length()),
         strain,
+        time: sim.time(),
         steps: stats.steps,
         rejected_steps: stats.rejected_steps,
         solves: stats.solves,
         cg_iterations_per_solve: stats.cg_iterations as f64 / (stats.solves.max(1)) as f64,
-        steps_per_strain: stats.steps as f64 / strain.max(f64::MIN_POSITIVE),
+        steps_per_strain: per_strain(stats.steps as f64),
         wall_seconds: wall,
-        wall_seconds_per_strain: wall / strain.max(f64::MIN_POSITIVE),
+        wall_seconds_per_strain: per_strain(wall),
         time_split: before.stage_times + sim.stage_times(),
         dt_limits: before.dt_limits + sim.dt_limit_counts(),
         time_split_from_strain: before.from_strain,

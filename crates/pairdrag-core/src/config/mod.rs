@@ -143,6 +143,16 @@ impl PeConvention {
     }
 }
 
+/// What a run's length, warm-up and sample spacing are measured in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Clock {
+    /// Strain γ̇t: every sheared run.
+    #[default]
+    Strain,
+    /// Time in τ_a: equilibrium runs (`flow.pe = 0`), where the strain stays 0.
+    Time,
+}
+
 /// Péclet number of a rate-controlled run that names neither `pe` nor `shear_stress`.
 pub const DEFAULT_PE: f64 = 1000.0;
 
@@ -198,13 +208,22 @@ impl FlowConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct RunControl {
     /// Total strain γ̇t to simulate (default 5: a short run; production runs per docs/model.md
-    /// §9.1 set 60 with warmup 10, as `campaigns/melrose2000.toml` does).
+    /// §9.1 set 60 with warmup 10, as `campaigns/melrose2000.toml` does). Not used at
+    /// `flow.pe = 0`, where `time` is the length of the run.
     pub strain: f64,
-    /// Strain before the production window of summary.json (default 1).
+    /// Strain before the production window of summary.json (default 1; at `flow.pe = 0`
+    /// `warmup_time` instead).
     pub warmup_strain: f64,
-    /// Strain between samples (stress row + bonds) (default 0.01).
+    /// Equilibrium runs (`flow.pe = 0`, Brownian): the length of the run in τ_a; required
+    /// there and refused at Pe > 0, where the strain measures a run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time: Option<f64>,
+    /// Equilibrium runs: τ_a before the production window of summary.json (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warmup_time: Option<f64>,
+    /// Strain between samples (stress row + bonds) (default 0.01; τ_a at `flow.pe = 0`).
     pub sample_every: f64,
-    /// Strain between position frames (default 0.5; 0 = no frames).
+    /// Strain between position frames (default 0.5; 0 = no frames; τ_a at `flow.pe = 0`).
     pub frames_every: f64,
     /// Largest strain per step Δγ_max (default 1e-3) (docs/model.md §6.4).
     pub dt_max_strain: f64,
@@ -253,6 +272,8 @@ impl Default for RunControl {
         RunControl {
             strain: 5.0,
             warmup_strain: 1.0,
+            time: None,
+            warmup_time: None,
             sample_every: 0.01,
             frames_every: 0.5,
             dt_max_strain: 1e-3,
@@ -409,6 +430,37 @@ impl RunConfig {
             .map(|pe| self.flow.pe_convention.to_primary(pe))
     }
 
+    /// An equilibrium run: rate control at Pe = 0 (Brownian motion only, no flow).
+    pub fn equilibrium(&self) -> bool {
+        self.shear_rate() == Some(0.0)
+    }
+
+    /// What measures the run's progress: time in τ_a at Pe = 0, strain otherwise.
+    pub fn clock(&self) -> Clock {
+        if self.equilibrium() {
+            Clock::Time
+        } else {
+            Clock::Strain
+        }
+    }
+
+    /// The length of the run on its [`Self::clock`]: `run.time` at Pe = 0, else `run.strain`.
+    pub fn run_length(&self) -> f64 {
+        match self.clock() {
+            Clock::Time => self.run.time.unwrap_or(0.0),
+            Clock::Strain => self.run.strain,
+        }
+    }
+
+    /// The warm-up on the run's clock: `run.warmup_time` (default 0) at Pe = 0, else
+    /// `run.warmup_strain`.
+    pub fn warmup_length(&self) -> f64 {
+        match self.clock() {
+            Clock::Time => self.run.warmup_time.unwrap_or(0.0),
+            Clock::Strain => self.run.warmup_strain,
+        }
+    }
+
     /// The model the pair law is built from: the hard-sphere law's `hs_spring_k_per_pe`, when
     /// given, resolved against the shear rate, hs_spring_k = hs_spring_k_per_pe · Pe; otherwise
     /// the model as given. Refused under stress control (the rate is not known in advance) and
@@ -504,10 +556,20 @@ impl RunConfig {
                     "give flow.pe (rate control) or flow.shear_stress (stress control), not both",
                 ))
             }
-            (Some(pe), None) if !(pe.is_finite() && pe > 0.0) => {
+            (Some(pe), None) if pe == 0.0 && !self.model.brownian => {
                 return Err(bad(
                     "flow.pe",
-                    format!("{pe} must be a positive number (rate-controlled shear)"),
+                    "0 (an equilibrium run) needs model.brownian = true: without shear or \
+                     Brownian forces nothing moves",
+                ))
+            }
+            (Some(pe), None) if !(pe.is_finite() && pe >= 0.0) => {
+                return Err(bad(
+                    "flow.pe",
+                    format!(
+                        "{pe} must be a positive number (rate-controlled shear), or 0 for an \
+                         equilibrium run"
+                    ),
                 ))
             }
             (None, Some(s)) if !(s.is_finite() && s > 0.0) => {
@@ -551,20 +613,64 @@ impl RunConfig {
         Ok(())
     }
 
-    fn validate_run(&self) -> Result<(), ConfigError> {
-        let (m, r) = (&self.model, &self.run);
-        check_range("run.strain", r.strain, 0.0, true, 1e7)?;
-        check_range("run.warmup_strain", r.warmup_strain, 0.0, false, 1e7)?;
-        if r.warmup_strain >= r.strain {
+    /// The run's length and warm-up on its clock: `run.time` and `run.warmup_time` at
+    /// Pe = 0 (and only there), `run.strain` and `run.warmup_strain` otherwise.
+    fn validate_length(&self) -> Result<(), ConfigError> {
+        let r = &self.run;
+        let (length, warmup, names) = match self.clock() {
+            Clock::Time => {
+                let Some(time) = r.time else {
+                    return Err(bad(
+                        "run.time",
+                        "required at flow.pe = 0: the length of the equilibrium run in τ_a \
+                         (the strain stays 0)",
+                    ));
+                };
+                (
+                    time,
+                    r.warmup_time.unwrap_or(0.0),
+                    ("run.time", "run.warmup_time"),
+                )
+            }
+            Clock::Strain => {
+                for key in ["time", "warmup_time"] {
+                    let given = if key == "time" { r.time } else { r.warmup_time };
+                    if given.is_some() {
+                        return Err(bad(
+                            &format!("run.{key}"),
+                            "only for equilibrium runs (flow.pe = 0); a sheared run is \
+                             measured in strain: use run.strain and run.warmup_strain",
+                        ));
+                    }
+                }
+                (
+                    r.strain,
+                    r.warmup_strain,
+                    ("run.strain", "run.warmup_strain"),
+                )
+            }
+        };
+        check_range(names.0, length, 0.0, true, 1e7)?;
+        check_range(names.1, warmup, 0.0, false, 1e7)?;
+        if warmup >= length {
             return Err(bad(
-                "run.warmup_strain",
-                format!(
-                    "{} must be below run.strain = {}",
-                    r.warmup_strain, r.strain
-                ),
+                names.1,
+                format!("{warmup} must be below {} = {length}", names.0),
             ));
         }
-        check_range("run.sample_every", r.sample_every, 0.0, true, r.strain)?;
+        Ok(())
+    }
+
+    fn validate_run(&self) -> Result<(), ConfigError> {
+        let (m, r) = (&self.model, &self.run);
+        self.validate_length()?;
+        check_range(
+            "run.sample_every",
+            r.sample_every,
+            0.0,
+            true,
+            self.run_length(),
+        )?;
         check_range("run.frames_every", r.frames_every, 0.0, false, 1e7)?;
         check_range("run.dt_max_strain", r.dt_max_strain, 0.0, true, 0.1)?;
         check_range("run.dt_gap_fraction", r.dt_gap_fraction, 0.0, true, 1.0)?;
@@ -703,6 +809,43 @@ mod tests {
             c.model.cutoff.get(),
             0.25,
             "shared keys keep their defaults"
+        );
+    }
+
+    /// `flow.pe = 0` is an equilibrium run: Brownian only, measured by `run.time` (τ_a),
+    /// which a sheared run refuses; each error names its key.
+    #[test]
+    fn equilibrium_runs_are_measured_in_time() {
+        let parse = |text: &str| RunConfig::from_toml(text).and_then(|c| c.validate().map(|()| c));
+        let key = |text: &str| parse(text).unwrap_err().key;
+        let c =
+            parse("[flow]\npe = 0.0\n[run]\ntime = 20.0\nwarmup_time = 2.0\nsample_every = 0.05\n")
+                .unwrap();
+        assert!(c.equilibrium());
+        assert_eq!(c.clock(), Clock::Time);
+        assert_eq!((c.run_length(), c.warmup_length()), (20.0, 2.0));
+        assert_eq!(key("[flow]\npe = 0.0\n"), "run.time");
+        assert_eq!(
+            key("[flow]\npe = 0.0\n[model]\nbrownian = false\n[run]\ntime = 1.0\n"),
+            "flow.pe"
+        );
+        assert_eq!(
+            key("[flow]\npe = 0.0\n[run]\ntime = 1.0\nwarmup_time = 1.0\n"),
+            "run.warmup_time"
+        );
+        assert_eq!(
+            key("[flow]\npe = 0.0\n[run]\ntime = 1.0\nsample_every = 2.0\n"),
+            "run.sample_every"
+        );
+        assert_eq!(key("[flow]\npe = 100.0\n[run]\ntime = 1.0\n"), "run.time");
+        assert_eq!(key("[run]\nwarmup_time = 1.0\n"), "run.warmup_time");
+        assert_eq!(key("[flow]\npe = -1.0\n"), "flow.pe");
+        // a sheared run keeps its strain clock
+        let sheared = RunConfig::default();
+        assert!(!sheared.equilibrium());
+        assert_eq!(
+            (sheared.clock(), sheared.run_length()),
+            (Clock::Strain, 5.0)
         );
     }
 

@@ -101,7 +101,7 @@ fn reference(c: &RunConfig) -> Vec<f64> {
 
 /// Density over reference per bin with its block error, both normalised on the bins beyond
 /// the cutoff (h ≥ 0.3).
-fn compare(c: &RunConfig, time: f64) -> Vec<(f64, f64, f64)> {
+fn compare(c: &RunConfig, time: f64) -> (Vec<(f64, f64, f64)>, u64, u64) {
     let (h, rejected, steps) = gap_histogram(c, time);
     let w = reference(c);
     let e = edges();
@@ -117,11 +117,10 @@ fn compare(c: &RunConfig, time: f64) -> Vec<(f64, f64, f64)> {
     let total: Vec<f64> = (0..w.len()).map(|k| h.iter().map(|b| b[k]).sum()).collect();
     let mean = ratio(&total);
     println!(
-        "p = {}: {steps} steps, {rejected} rejected ({:.2} %)",
-        c.model.law.coated().unwrap().spring_p,
+        "{steps} steps, {rejected} rejected ({:.3} %)",
         100.0 * rejected as f64 / steps as f64
     );
-    (0..w.len())
+    let bins = (0..w.len())
         .map(|k| {
             let xs: Vec<f64> = per_block.iter().map(|r| r[k]).collect();
             let m = xs.iter().sum::<f64>() / BLOCKS as f64;
@@ -136,7 +135,8 @@ fn compare(c: &RunConfig, time: f64) -> Vec<(f64, f64, f64)> {
             );
             (e[k], mean[k], err)
         })
-        .collect()
+        .collect();
+    (bins, rejected, steps)
 }
 
 /// A short stretch of the equilibrium run (in the default test suite): the Δt limits leave
@@ -168,19 +168,30 @@ fn two_spheres_at_equilibrium_rarely_reject_a_step() {
     assert!(limits.brownian > 0 && limits.one_body > 0, "{limits:?}");
 }
 
-/// A Hookean coat (finite energy at contact) lets Brownian motion bring the pair to the inner
-/// guard; the run must reach its end.
-#[test]
-#[ignore = "long"]
-fn hookean_pair_runs_to_its_end() {
-    let time = 20.0;
+/// The laws of the long validation: the power spring (p = 1 and 3), the Hookean and
+/// Alexander–de Gennes springs with the Darcy coat lubrication, and the power spring (p = 1)
+/// with the multiplicative coat form.
+fn case(name: &str, time: f64) -> RunConfig {
+    use pairdrag_core::config::{CoatLubricationKind, SpringKind};
     let mut c = config(1.0, time);
-    c.model.law.coated_mut().unwrap().spring_law = pairdrag_core::config::SpringKind::Hookean;
-    for (h, ratio, err) in compare(&c, time) {
-        let _ = (h, ratio, err);
+    let coat = c.model.law.coated_mut().unwrap();
+    match name {
+        "power1" => {}
+        "power3" => coat.spring_p = SpringExponent::new(3.0).unwrap(),
+        "hookean" => coat.spring_law = SpringKind::Hookean,
+        "adg" => coat.spring_law = SpringKind::AlexanderDeGennes,
+        "multiplicative" => coat.coat_lubrication = CoatLubricationKind::Multiplicative,
+        other => panic!("unknown case {other}: power1, power3, hookean, adg, multiplicative"),
     }
+    c
 }
 
+/// Every case (or those of `PAIRDRAG_EQ_CASES`, comma-separated) for `PAIRDRAG_EQ_TIME` τ_a
+/// (default 100): every bin from 10⁻³ d to half the box within 3σ (σ at least 0.02) of the
+/// Boltzmann density, and rejections below 1 % of the accepted steps. A Hookean coat
+/// (finite energy at contact) brings the pair to the inner guard: that run must reach its end.
+/// `PAIRDRAG_EQ_CASES=hookean PAIRDRAG_EQ_TIME=50 cargo test --release -p pairdrag-core
+/// --test brownian_equilibrium -- --ignored --nocapture`
 #[test]
 #[ignore = "long: a Brownian equilibrium run, see the module doc for the command"]
 fn two_coated_spheres_sample_the_boltzmann_gap_distribution() {
@@ -188,16 +199,19 @@ fn two_coated_spheres_sample_the_boltzmann_gap_distribution() {
         .ok()
         .and_then(|t| t.parse().ok())
         .unwrap_or(100.0);
+    let cases = std::env::var("PAIRDRAG_EQ_CASES")
+        .unwrap_or("power1,power3,hookean,adg,multiplicative".into());
     let mut bad = Vec::new();
-    let springs: Vec<f64> = std::env::var("PAIRDRAG_EQ_P")
-        .ok()
-        .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect())
-        .unwrap_or(vec![1.0, 3.0]);
-    for p in springs {
-        let c = config(p, time);
-        for (h, ratio, err) in compare(&c, time) {
-            if (ratio - 1.0).abs() > 3.0 * err.max(0.02) {
-                bad.push(format!("p = {p}, h = {h}: {ratio:.3} ± {err:.3}"));
+    for name in cases.split(',') {
+        let c = case(name, time);
+        println!("case {name}, {time} τ_a");
+        let (bins, rejected, steps) = compare(&c, time);
+        if rejected as f64 >= 0.01 * steps as f64 {
+            bad.push(format!("{name}: {rejected} rejected of {steps} steps"));
+        }
+        for (h, ratio, err) in bins {
+            if h >= 1e-3 && (ratio - 1.0).abs() > 3.0 * err.max(0.02) {
+                bad.push(format!("{name}, h = {h}: {ratio:.3} ± {err:.3}"));
             }
         }
     }

@@ -8,7 +8,8 @@ number (a restructuring, a dependency bump).
 `capture` runs, with one thread per run:
   * quick/      the README's main job: campaigns/quick.toml, then `analyze`;
   * short/      the first grid point of every campaign file (one replica) for 0.2 strain
-                units, and campaigns/single-point.toml for 0.2 strain units with `run`;
+                units (0.002 τ_a for an equilibrium campaign, flow.pe = 0), and
+                campaigns/single-point.toml for 0.2 strain units with `run`;
   * report/     the reproduction report regenerated from the committed reduced run folders
                 (REPORT_ONLY=1 scripts/reproduce-melrose.sh on a copy of the inputs in
                 results/reports/melrose2000, or in $REPORT_SOURCE).
@@ -35,6 +36,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 SHORT_STRAIN = 0.2
+# equilibrium campaigns (flow.pe = 0): τ_a; their steps are ~2e-7 τ_a in a dense packing
+SHORT_TIME = 0.002
 SHORT_WARMUP = 0.05
 
 # Keys that record the commit built from, the clock, or how long something took and how
@@ -82,15 +85,25 @@ def run(cmd, **kw):
     subprocess.run([str(c) for c in cmd], check=True, cwd=ROOT, **kw)
 
 
+def shorten(r):
+    """A [run] table cut to a short strain, or to a short time for an equilibrium run (one
+    that gives run.time, flow.pe = 0)."""
+    if "time" in r:
+        r["time"] = SHORT_TIME
+        r["warmup_time"] = SHORT_TIME / 4
+        r["sample_every"] = min(r.get("sample_every", 0.01), SHORT_TIME / 4)
+    else:
+        r["strain"] = SHORT_STRAIN
+        r["warmup_strain"] = SHORT_WARMUP
+
+
 def first_point(campaign):
-    """The campaign cut to the first grid point, one replica and a short strain."""
+    """The campaign cut to the first grid point, one replica and a short strain (time)."""
     c = dict(campaign)
     c["grid"] = {k: v[:1] for k, v in campaign["grid"].items()}
     c["replicas"] = 1
     base = c.setdefault("base", {})
-    r = base.setdefault("run", {})
-    r["strain"] = SHORT_STRAIN
-    r["warmup_strain"] = SHORT_WARMUP
+    shorten(base.setdefault("run", {}))
     return c
 
 
@@ -108,9 +121,7 @@ def capture(binary, out):
     for f in sorted((ROOT / "campaigns").glob("*.toml")):
         doc = tomllib.loads(f.read_text())
         if "grid" not in doc:  # a run config, not a campaign
-            doc.setdefault("run", {})
-            doc["run"]["strain"] = SHORT_STRAIN
-            doc["run"]["warmup_strain"] = SHORT_WARMUP
+            shorten(doc.setdefault("run", {}))
             cfg = short / f"{f.stem}.run.toml"
             cfg.write_text(toml_text(doc) + "\n")
             run([binary, "run", cfg, "--out", short / f.stem, "--threads", 1])

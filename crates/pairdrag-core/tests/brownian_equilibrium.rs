@@ -15,6 +15,10 @@ use pairdrag_core::summary::SummaryAccumulator;
 use pairdrag_core::{LeesEdwardsBox, Simulation};
 
 const BLOCKS: usize = 10;
+/// A bin is judged when Boltzmann expects at least this much time in it over the run (τ_a):
+/// 0.05 τ_a per block, many visits of a coat bin (a visit of a bin 5·10⁻⁴ d wide at
+/// A ≈ 7 500 lasts about w²A/2 ≈ 10⁻³ τ_a). Deeper bins are printed, not judged.
+const MIN_EXPECTED_TIME: f64 = 0.5;
 const BOX: f64 = 3.0;
 
 /// Bin edges in h (d): logarithmic through the coat, linear outside it.
@@ -99,22 +103,32 @@ fn reference(c: &RunConfig) -> Vec<f64> {
     w
 }
 
+/// One gap bin: its lower edge, density over Boltzmann with its block error, and the time the
+/// Boltzmann density expects there over the whole run (τ_a).
+struct Bin {
+    h: f64,
+    ratio: f64,
+    err: f64,
+    expected_time: f64,
+}
+
 /// Density over reference per bin with its block error, both normalised on the bins beyond
 /// the cutoff (h ≥ 0.3).
-fn compare(c: &RunConfig, time: f64) -> (Vec<(f64, f64, f64)>, u64, u64) {
+fn compare(c: &RunConfig, time: f64) -> (Vec<Bin>, u64, u64) {
     let (h, rejected, steps) = gap_histogram(c, time);
     let w = reference(c);
     let e = edges();
     let outer: Vec<usize> = (0..w.len()).filter(|&k| e[k] >= 0.3).collect();
+    let norm_w: f64 = outer.iter().map(|&k| w[k]).sum();
     let ratio = |hist: &[f64]| -> Vec<f64> {
         let norm_h: f64 = outer.iter().map(|&k| hist[k]).sum();
-        let norm_w: f64 = outer.iter().map(|&k| w[k]).sum();
         (0..w.len())
             .map(|k| (hist[k] / norm_h) / (w[k] / norm_w))
             .collect()
     };
     let per_block: Vec<Vec<f64>> = h.iter().map(|b| ratio(b)).collect();
     let total: Vec<f64> = (0..w.len()).map(|k| h.iter().map(|b| b[k]).sum()).collect();
+    let outer_time: f64 = outer.iter().map(|&k| total[k]).sum();
     let mean = ratio(&total);
     println!(
         "{steps} steps, {rejected} rejected ({:.3} %)",
@@ -126,14 +140,21 @@ fn compare(c: &RunConfig, time: f64) -> (Vec<(f64, f64, f64)>, u64, u64) {
             let m = xs.iter().sum::<f64>() / BLOCKS as f64;
             let var = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (BLOCKS - 1) as f64;
             let err = (var / BLOCKS as f64).sqrt();
+            let expected_time = w[k] / norm_w * outer_time;
             println!(
-                "  h ∈ [{:.4}, {:.4}): density / Boltzmann = {:.3} ± {:.3}",
+                "  h ∈ [{:.4}, {:.4}): density / Boltzmann = {:.3} ± {:.3} (Boltzmann time {:.3} τ_a)",
                 e[k],
                 e[k + 1],
                 mean[k],
-                err
+                err,
+                expected_time
             );
-            (e[k], mean[k], err)
+            Bin {
+                h: e[k],
+                ratio: mean[k],
+                err,
+                expected_time,
+            }
         })
         .collect();
     (bins, rejected, steps)
@@ -187,8 +208,9 @@ fn case(name: &str, time: f64) -> RunConfig {
 }
 
 /// Every case (or those of `PAIRDRAG_EQ_CASES`, comma-separated) for `PAIRDRAG_EQ_TIME` τ_a
-/// (default 100): every bin from 10⁻³ d to half the box within 3σ (σ at least 0.02) of the
-/// Boltzmann density, and rejections below 1 % of the accepted steps. A Hookean coat
+/// (default 100): every bin from 10⁻³ d to half the box that Boltzmann visits long enough
+/// ([`MIN_EXPECTED_TIME`]) within 3σ (σ at least 0.02) of the Boltzmann density, and
+/// rejections below 1 % of the accepted steps. A Hookean coat
 /// (finite energy at contact) brings the pair to the inner guard: that run must reach its end.
 /// `PAIRDRAG_EQ_CASES=hookean PAIRDRAG_EQ_TIME=50 cargo test --release -p pairdrag-core
 /// --test brownian_equilibrium -- --ignored --nocapture`
@@ -209,9 +231,16 @@ fn two_coated_spheres_sample_the_boltzmann_gap_distribution() {
         if rejected as f64 >= 0.01 * steps as f64 {
             bad.push(format!("{name}: {rejected} rejected of {steps} steps"));
         }
-        for (h, ratio, err) in bins {
-            if h >= 1e-3 && (ratio - 1.0).abs() > 3.0 * err.max(0.02) {
-                bad.push(format!("{name}, h = {h}: {ratio:.3} ± {err:.3}"));
+        for b in bins {
+            if b.h < 1e-3 {
+                continue;
+            }
+            if b.expected_time < MIN_EXPECTED_TIME {
+                println!("  h = {}: too rarely visited to judge", b.h);
+                continue;
+            }
+            if (b.ratio - 1.0).abs() > 3.0 * b.err.max(0.02) {
+                bad.push(format!("{name}, h = {}: {:.3} ± {:.3}", b.h, b.ratio, b.err));
             }
         }
     }

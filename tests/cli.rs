@@ -141,6 +141,14 @@ fn equilibrium_run_reports_the_stress_in_time() {
         pairdrag_io::count_rows(&out.join("frames.parquet")).unwrap(),
         2 * 32
     );
+    // analyze measures sheared runs and says so
+    let a = common::run(&["analyze", out.to_str().unwrap()]);
+    assert!(!a.status.success());
+    assert!(
+        common::text(&a).contains("an equilibrium run (flow.pe = 0)"),
+        "{}",
+        common::text(&a)
+    );
 }
 
 fn expect_bad_input(body: &str, needle: &str) {

@@ -240,7 +240,10 @@ fn two_coated_spheres_sample_the_boltzmann_gap_distribution() {
                 continue;
             }
             if (b.ratio - 1.0).abs() > 3.0 * b.err.max(0.02) {
-                bad.push(format!("{name}, h = {}: {:.3} ± {:.3}", b.h, b.ratio, b.err));
+                bad.push(format!(
+                    "{name}, h = {}: {:.3} ± {:.3}",
+                    b.h, b.ratio, b.err
+                ));
             }
         }
     }

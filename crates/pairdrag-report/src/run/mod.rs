@@ -483,6 +483,15 @@ impl RunAccumulator {
 /// Streams one run folder through a [`RunAccumulator`].
 pub fn analyze_run(folder: &Path, opts: &AnalyzeOptions) -> Result<RunAccumulator, AnalyzeError> {
     let meta = read_meta(folder)?;
+    if meta.config.equilibrium() {
+        // every estimator here is per Pe or per strain (force bins, σ/Pe, strain windows)
+        return Err(AnalyzeError::input(
+            &folder.join("run.json"),
+            "an equilibrium run (flow.pe = 0): analyze measures sheared runs; the equilibrium \
+             stress is in summary.json (stress_*, brownian_stress_*, docs/outputs.md)"
+                .to_string(),
+        ));
+    }
     let bonds_path = folder.join(pairdrag_io::BONDS_FILE);
     if !bonds_path.exists() {
         return Err(AnalyzeError::input(

@@ -226,7 +226,9 @@ fn along(s: &[f64; 6], n: V3) -> f64 {
 ///   surroundings', α_env = e_i e_j/(e_i + e_j) in series, e_i = ζ_i + nᵀS_i n − α the
 ///   one-body drag and the other pairs of i along n (exact for an isolated pair, where
 ///   α_env = ζ_iζ_j/(ζ_i + ζ_j); an estimate in a network, which moves collectively);
-/// * L = min(h, A/|α'|) is the length over which the gap's mobility 1/A changes: h, or less
+/// * L = min(max(h, h_floor), A/|α'|) is the length over which the gap's mobility 1/A
+///   changes (h_floor = `run.dt_brownian_gap_floor`, below which a step may cross h = 0 and
+///   is rejected instead of Δt vanishing with h): h, or less
 ///   where α changes quickly against A, as near the cutoff, where α vanishes with a finite
 ///   slope while A is only the surroundings' drag. α' is the law's slope at h (from the
 ///   unit-sphere law: α' / α does not depend on the radii).
@@ -235,8 +237,9 @@ fn along(s: &[f64; 6], n: V3) -> f64 {
 /// stands in for A and L = h, as for a pair far from the cutoff.
 fn brownian_pair_limit(p: &Params, q: &ActivePair, resistance: f64, a_env: f64, h: f64) -> f64 {
     let c = p.dt.brownian_fraction;
+    let near = h.max(p.dt.brownian_gap_floor);
     if a_env == 0.0 {
-        return c * q.terms.alpha_unshifted * h * h;
+        return c * q.terms.alpha_unshifted * near * near;
     }
     let eps = 1e-3;
     let law = &p.law;
@@ -252,9 +255,9 @@ fn brownian_pair_limit(p: &Params, q: &ActivePair, resistance: f64, a_env: f64, 
     };
     let slope = rel_slope * q.terms.alpha_unshifted;
     let length = if slope > 0.0 {
-        h.min(resistance / slope)
+        near.min(resistance / slope)
     } else {
-        h
+        near
     };
     c * resistance * length * length
 }
@@ -405,7 +408,10 @@ mod tests {
     /// * at h = 0.24, near the cutoff: A = α + 0.02 = 0.102994, |α'| = 1/(2(h + ε)²) = 8.64450,
     ///   L = A/|α'| = 0.0119144 < h, Δt = c_B A L² = 1.82754e-8 (c_B = 0.00125);
     /// * at h = 0.3, beyond the cutoff (no pair): the one-body limit c_1 ζ s²/2 = 1.25e-7
-    ///   (c_1 = 0.000625, s = 0.1).
+    ///   (c_1 = 0.000625, s = 0.1);
+    /// * at h = 2·10⁻⁵, below the gap floor 10⁻⁴: A = 959.562, A/|α'| = 5.189·10⁻⁴, so
+    ///   L = max(h, 10⁻⁴) = 10⁻⁴ and Δt = c_B A 10⁻⁸ = 1.19945e-8 (with L = h it would be 25
+    ///   times shorter and would vanish as h → 0).
     #[test]
     fn brownian_limits_of_an_isolated_pair_have_the_documented_values() {
         use crate::config::{LawConfig, ModelConfig};
@@ -439,6 +445,18 @@ mod tests {
             ((near.dt - want) / want).abs() < 1e-5,
             "{} vs {want}",
             near.dt
+        );
+        let h = 2e-5;
+        let a = 0.5 / (h + eps) - 0.5 / (hc + eps) + 0.02;
+        assert!((a - 959.562).abs() < 1e-3 && a / (0.5 / ((h + eps) * (h + eps))) > 1e-4);
+        let floor = 0.00125 * a * 1e-8;
+        assert!((floor - 1.19945e-8).abs() < 1e-13, "{floor}");
+        let contact = dt_of(h);
+        assert_eq!(contact.limit, DtLimit::Brownian);
+        assert!(
+            ((contact.dt - floor) / floor).abs() < 1e-5,
+            "{}",
+            contact.dt
         );
         let apart = dt_of(0.3);
         assert_eq!(apart.limit, DtLimit::OneBody);

@@ -241,6 +241,13 @@ pub struct RunControl {
     /// 0.000625: 0.025 s; docs/model.md §6.4) [ASSUMED]. Written out only when not the default.
     #[serde(skip_serializing_if = "RunControl::is_default_one_body_fraction")]
     pub dt_one_body_fraction: f64,
+    /// Brownian runs: the length L of the pair limit stops shrinking with the gap below this
+    /// gap (default 1e-4 d; docs/model.md §6.4): L = min(max(h, this), A/|α'|). Without it
+    /// a pair that Brownian motion brings to the cores (a Hookean coat has finite energy at
+    /// contact) takes Δt ∝ h² → 0 and the run fails; with it a step there may cross h = 0 and
+    /// is rejected and redrawn (§6.6) [ASSUMED]. Written out only when not the default.
+    #[serde(skip_serializing_if = "RunControl::is_default_brownian_gap_floor")]
+    pub dt_brownian_gap_floor: f64,
     /// Multiplies all four limits above at once (default 1): 0.5 and 2 are the Δt-halved and
     /// Δt-doubled runs of the Δt-independence check (docs/model.md §9.2 item 11,
     /// `campaigns/dt-check.toml`).
@@ -281,6 +288,7 @@ impl Default for RunControl {
             dt_spring_fraction: 0.1,
             dt_brownian_fraction: 0.00125,
             dt_one_body_fraction: DEFAULT_ONE_BODY_FRACTION,
+            dt_brownian_gap_floor: DEFAULT_BROWNIAN_GAP_FLOOR,
             dt_scale: 1.0,
             dt_min: 1e-12,
             max_rejections: 30,
@@ -297,9 +305,17 @@ impl Default for RunControl {
 /// enough against the drag's kink at the cutoff (results/reports/brownian/REPORT.md).
 pub const DEFAULT_ONE_BODY_FRACTION: f64 = 0.000625;
 
+/// Default of [`RunControl::dt_brownian_gap_floor`] (d): a rms gap step of 0.05 × 10⁻⁴ d at the
+/// cores, so steps that cross h = 0 happen only within ~10⁻⁵ d of contact, far below the
+/// 10⁻³ d of the equilibrium checks, while Δt stays near the coat-edge limit (~10⁻⁷ τ_a).
+pub const DEFAULT_BROWNIAN_GAP_FLOOR: f64 = 1e-4;
+
 impl RunControl {
     fn is_default_one_body_fraction(v: &f64) -> bool {
         *v == DEFAULT_ONE_BODY_FRACTION
+    }
+    fn is_default_brownian_gap_floor(v: &f64) -> bool {
+        *v == DEFAULT_BROWNIAN_GAP_FLOOR
     }
 }
 
@@ -694,6 +710,13 @@ impl RunConfig {
             0.0,
             true,
             1.0,
+        )?;
+        check_range(
+            "run.dt_brownian_gap_floor",
+            r.dt_brownian_gap_floor,
+            0.0,
+            false,
+            0.1,
         )?;
         check_range("run.dt_scale", r.dt_scale, 0.0, true, 10.0)?;
         check_range("run.dt_min", r.dt_min, 0.0, true, 1.0)?;

@@ -122,8 +122,9 @@ pub(crate) fn run_command(config: &Path, out: &Path, threads: usize, resume: boo
         }
         RunOutcome::Stopped { strain } => {
             let signal = signal.load(Ordering::SeqCst);
+            let clock = if cfg.equilibrium() { "time" } else { "strain" };
             say!(
-                "{}: stopped by signal {signal} at strain {strain:.4} and checkpointed; \
+                "{}: stopped by signal {signal} at {clock} {strain:.4} and checkpointed; \
                  `pairdrag run {} --out {} --resume` continues it",
                 out.display(),
                 config.display(),

@@ -28,6 +28,7 @@ use crate::run::{run_point, RunError, RunOptions, RunOutcome};
 use crate::select::RunSelection;
 pub use crate::slurm::slurm_script;
 use crate::spec::{Campaign, RunSpec, Shard};
+use pairdrag_core::config::Recorded;
 use pairdrag_core::{Observer, ObserverError, Sample};
 pub use pairdrag_io::campaign_folder::{
     lock_path, locked_elsewhere, open_lock, Manifest, ManifestEntry, RunState, LOCKS, MANIFEST,
@@ -149,17 +150,28 @@ pub fn recorded_rate(dir: &Path) -> Option<f64> {
         .seconds_per_strain
 }
 
-/// The state of one run folder.
+/// Where a run's summary.json says it got to on its clock: `time` for an equilibrium run
+/// (its rate `pe` is 0), `strain` otherwise.
+fn summary_progress(s: &serde_json::Value) -> Option<f64> {
+    if s["pe"].as_f64() == Some(0.0) {
+        s["time"].as_f64()
+    } else {
+        s["strain"].as_f64()
+    }
+}
+
+/// The state of one run folder, with how far it got on its clock (strain; time in τ_a for
+/// an equilibrium run).
 pub fn run_state(dir: &Path) -> (RunState, f64, Option<String>) {
     let summary = || pairdrag_io::read_json::<serde_json::Value>(&dir.join("summary.json")).ok();
     if pairdrag_io::is_done(dir) {
         let strain = summary()
-            .and_then(|s| s["strain"].as_f64())
+            .and_then(|s| summary_progress(&s))
             .unwrap_or(f64::NAN);
         return (RunState::Done, strain, None);
     }
     if let Some(s) = summary().filter(|s| s["status"] == "failed") {
-        let strain = s["strain"].as_f64().unwrap_or(f64::NAN);
+        let strain = summary_progress(&s).unwrap_or(f64::NAN);
         return (
             RunState::Failed,
             strain,
@@ -177,7 +189,15 @@ pub fn run_state(dir: &Path) -> (RunState, f64, Option<String>) {
             pairdrag_io::read_checkpoint(dir)
                 .ok()
                 .flatten()
-                .map_or(0.0, |c| c.snapshot.strain)
+                .map_or(0.0, |c| {
+                    let equilibrium = serde_json::from_str::<Recorded>(&c.config_json)
+                        .is_ok_and(|r| r.0.equilibrium());
+                    if equilibrium {
+                        c.snapshot.time
+                    } else {
+                        c.snapshot.strain
+                    }
+                })
         });
     let fresh = std::fs::metadata(&progress)
         .and_then(|m| m.modified())

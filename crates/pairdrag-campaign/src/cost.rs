@@ -102,18 +102,18 @@ pub fn estimated_cost(spec: &RunSpec) -> f64 {
         .ok()
         .and_then(|m| m.law.hard_sphere().map(|h| h.spring_k.get()));
     let per_particle = match hard_sphere_k {
+        // an equilibrium run is priced per τ_a as a run at the table's lowest Pe, whose
+        // steps the Brownian limits set, whatever the rate: cost per strain × that Pe
+        _ if c.equilibrium() => {
+            let (lowest, per_strain) = cost_model().coated_by_pe[0];
+            per_strain * lowest / speedup
+        }
         Some(k) => {
             let rate = c.shear_rate().unwrap_or(1000.0);
             let k_per_pe = k / rate;
             m.hard_sphere_core_seconds
                 * (k_per_pe / m.hard_sphere_reference_k_per_pe).max(1.0)
                 * control
-        }
-        // an equilibrium run is priced per τ_a as a run at the table's lowest Pe, whose
-        // steps the Brownian limits set, whatever the rate: cost per strain × that Pe
-        None if c.equilibrium() => {
-            let (lowest, per_strain) = cost_model().coated_by_pe[0];
-            per_strain * lowest / speedup
         }
         None => core_seconds_per_particle_strain(pe) * control / speedup,
     };

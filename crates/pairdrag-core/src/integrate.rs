@@ -59,10 +59,13 @@ enum Verdict {
     Accepted,
     /// A gap ≤ h_min at X' or X₁.
     Overlap(ClosestPair),
-    /// The Verlet list does not cover the attempt's displacements (the largest is given).
-    Uncovered {
-        step_max: f64,
-    },
+    /// The Verlet list does not cover the attempt's displacements; they are short enough
+    /// for a list rebuilt at X₀ to cover them.
+    Uncovered,
+    /// A particle moves by more than a quarter of the skin in the attempt: too long a step,
+    /// whatever the list (so the verdict does not depend on when the list was built, and a
+    /// run restored from a checkpoint, whose list is new, takes the same steps).
+    TooLong,
 }
 
 /// One accepted step (with as many rejected attempts as needed): advances `s` by one step
@@ -110,23 +113,23 @@ pub fn step(
         lap(&mut t, &mut ws.meters.times.integrate);
         match corrector(p, s, ws, &b1, strain1, &attempt, &plan, splits, &mut t)? {
             Verdict::Accepted => {}
-            Verdict::Uncovered { step_max } => {
-                if !list_fresh && 2.0 * step_max < 0.5 * ws.neighbours.tracker.skin() {
-                    // rebuild at X0 and redo the attempt with the same Δt (the pairs at
-                    // X0, and so the forcing and stage-0 solutions, are unchanged)
-                    ws.neighbours.rebuild(&b0, &s.pos, s.strain);
-                    list_fresh = true;
-                    lap(&mut t, &mut ws.meters.times.neighbours);
-                    let nb = &ws.neighbours.list;
-                    ws.stage0.pairs.update(nb, &b0, &s.pos, &s.radii, &p.law);
-                    lap(&mut t, &mut ws.meters.times.pairs);
-                } else {
-                    // one step moves particles by more than the skin allows: shorten it
-                    attempt.halvings += 1;
-                    s.stats.rejected_steps += 1;
-                    attempt.halve();
-                    redraw_noise(p, s, ws, attempt.halvings);
-                }
+            Verdict::Uncovered if !list_fresh => {
+                // rebuild at X0 and redo the attempt with the same Δt (the pairs at
+                // X0, and so the forcing and stage-0 solutions, are unchanged)
+                ws.neighbours.rebuild(&b0, &s.pos, s.strain);
+                list_fresh = true;
+                lap(&mut t, &mut ws.meters.times.neighbours);
+                let nb = &ws.neighbours.list;
+                ws.stage0.pairs.update(nb, &b0, &s.pos, &s.radii, &p.law);
+                lap(&mut t, &mut ws.meters.times.pairs);
+                continue;
+            }
+            Verdict::Uncovered | Verdict::TooLong => {
+                // one step moves particles by more than the skin allows: shorten it
+                attempt.halvings += 1;
+                s.stats.rejected_steps += 1;
+                attempt.halve();
+                redraw_noise(p, s, ws, attempt.halvings);
                 continue;
             }
             Verdict::Overlap(c) => {
@@ -330,11 +333,11 @@ fn corrector(
         })
         .fold(0.0, f64::max);
     lap(t, &mut ws.meters.times.integrate);
+    let tracker = &ws.neighbours.tracker;
     Ok(match overlap {
         Some(c) => Verdict::Overlap(c),
-        None if !ws.neighbours.tracker.covers_step(strain1, step_max) => {
-            Verdict::Uncovered { step_max }
-        }
+        None if 2.0 * step_max >= 0.5 * tracker.skin() => Verdict::TooLong,
+        None if !tracker.covers_step(strain1, step_max) => Verdict::Uncovered,
         None => Verdict::Accepted,
     })
 }
@@ -405,4 +408,43 @@ fn closest_gap(
             j: list.partners[k],
             gap,
         })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::redraw_noise;
+    use crate::config::RunConfig;
+    use crate::Simulation;
+
+    /// A rejected attempt draws fresh deviates (keyed by the attempt), not the rejected ones
+    /// rescaled: attempt 0 reproduces the step's own draw, attempts 1 and 2 differ from it and
+    /// from each other in every component.
+    #[test]
+    fn a_rejected_attempt_draws_fresh_deviates() {
+        let mut cfg = RunConfig::default();
+        cfg.flow.pe = Some(0.0);
+        cfg.run.time = Some(1e-3);
+        cfg.run.sample_every = 1e-4;
+        let pos = vec![[1.0, 1.5, 1.5], [2.05, 1.5, 1.5]];
+        let mut sim = Simulation::from_positions(&cfg, [3.0; 3], pos).unwrap();
+        let (p, s, ws) = sim.parts_mut();
+        let b = s.le_box(s.strain);
+        ws.stage0
+            .pairs
+            .update(&ws.neighbours.list, &b, &s.pos, &s.radii, &p.law);
+        let mut draw = |rejected| {
+            redraw_noise(p, s, ws, rejected);
+            ws.noise_unit.clone()
+        };
+        let (first, again, second, third) = (draw(0), draw(0), draw(1), draw(2));
+        assert_eq!(first, again);
+        for other in [&second, &third] {
+            for (a, b) in first.iter().flatten().zip(other.iter().flatten()) {
+                assert_ne!(a, b);
+            }
+        }
+        for (a, b) in second.iter().flatten().zip(third.iter().flatten()) {
+            assert_ne!(a, b);
+        }
+    }
 }

@@ -252,6 +252,34 @@ mod tests {
         assert_eq!(a.radii(), b.radii());
     }
 
+    /// An equilibrium run (Pe = 0, clock in τ_a) restored from a snapshot continues
+    /// bit-identically, to the same end time. (Its fresh packing moves fast at first: before
+    /// 2026-12-24 an attempt moving a particle by more than a quarter skin was halved only
+    /// when the list did not cover it, which depends on when the list was built, and this
+    /// run diverged two steps after the restore.)
+    #[test]
+    fn restore_is_bit_identical_in_an_equilibrium_run() {
+        let mut cfg = RunConfig::default();
+        cfg.system.n = 32;
+        cfg.system.phi = 0.3;
+        cfg.flow.pe = Some(0.0);
+        cfg.run.time = Some(2e-4);
+        cfg.run.sample_every = 5e-5;
+        let mut a = Simulation::new(&cfg).unwrap();
+        a.run_until(1e-4, &mut ()).unwrap();
+        assert_eq!(a.time(), 1e-4);
+        let snap = a.snapshot();
+        a.run(&mut ()).unwrap();
+        let mut b = Simulation::restore(&cfg, snap).unwrap();
+        b.run(&mut ()).unwrap();
+        let bits = |s: &Simulation| -> Vec<u64> {
+            s.state.pos.iter().flatten().map(|x| x.to_bits()).collect()
+        };
+        assert_eq!(bits(&a), bits(&b));
+        assert_eq!((a.time(), b.time(), a.strain()), (2e-4, 2e-4, 0.0));
+        assert_eq!(a.stats().steps, b.stats().steps);
+    }
+
     /// `advance` says what it did: a sampling step first (strain 0 is a sample boundary),
     /// plain steps in between, each sample as the observer sees it, and `Reached` (no
     /// step, state unchanged) once at the strain asked for.

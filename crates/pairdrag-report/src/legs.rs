@@ -127,6 +127,15 @@ pub fn park(folder: &Path, opts: &AnalyzeOptions) -> Result<Parked, AnalyzeError
     let config = serde_json::from_value::<Recorded>(record["config"].clone())
         .map_err(|e| AnalyzeError::input(&run_json, format!("config: {e}")))?
         .0;
+    if config.equilibrium() {
+        // a leg keeps only what the sheared-run analysis reads, and analyze refuses these
+        return Err(AnalyzeError::input(
+            folder,
+            "an equilibrium run (flow.pe = 0) cannot be parked (its legs would keep nothing of \
+             what its own checks read: stress, bonds, frames); stop it and resume it in place"
+                .into(),
+        ));
+    }
     if config.flow.stress_controlled() {
         return Err(AnalyzeError::input(
             folder,

@@ -120,8 +120,19 @@ pub(super) fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Exi
 
 /// A recorded config with every default filled in and resolved (`None` if it does not parse).
 fn resolved_config(v: &serde_json::Value) -> Option<serde_json::Value> {
-    let cfg = serde_json::from_value::<Recorded>(v.clone()).ok()?.0;
-    serde_json::to_value(cfg.resolved()).ok()
+    let mut cfg = serde_json::from_value::<Recorded>(v.clone())
+        .ok()?
+        .0
+        .resolved();
+    if !cfg.model.brownian {
+        // keys that act only with Brownian forces: a run without them is the same run
+        // whatever they say (their defaults changed on 2026-12-24)
+        let d = pairdrag_core::config::RunControl::default();
+        cfg.run.dt_brownian_fraction = d.dt_brownian_fraction;
+        cfg.run.dt_one_body_fraction = d.dt_one_body_fraction;
+        cfg.run.dt_brownian_gap_floor = d.dt_brownian_gap_floor;
+    }
+    serde_json::to_value(cfg).ok()
 }
 
 /// Removes what a kill between DONE (or a failure record) and the final clean-up left: the
@@ -151,5 +162,25 @@ pub(super) fn lock_folder(out: &Path) -> Result<std::fs::File, String> {
         Err(std::fs::TryLockError::Error(e)) => {
             Err(format!("{}: cannot lock output folder: {e}", out.display()))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::resolved_config;
+    use pairdrag_core::config::RunConfig;
+
+    /// A run recorded with the Brownian fraction of before 2026-12-24 (0.005) is the same run
+    /// without Brownian forces, and a different one with them.
+    #[test]
+    fn brownian_only_keys_do_not_split_a_non_brownian_run() {
+        let record = |brownian: bool, c_b: f64| {
+            let mut c = RunConfig::default();
+            c.model.brownian = brownian;
+            c.run.dt_brownian_fraction = c_b;
+            resolved_config(&serde_json::to_value(c).unwrap()).unwrap()
+        };
+        assert_eq!(record(false, 0.005), record(false, 0.00125));
+        assert_ne!(record(true, 0.005), record(true, 0.00125));
     }
 }

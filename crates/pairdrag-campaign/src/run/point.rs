@@ -55,7 +55,8 @@ pub enum RunOutcome {
     /// The folder already held a finished run (`DONE`); nothing was done.
     AlreadyDone,
     /// Stopped on request ([`RunOptions::stop`]) at a sample, just after a checkpoint there:
-    /// the folder is an interrupted run that resumes from `strain` with nothing lost.
+    /// the folder is an interrupted run that resumes from `strain` (the time in τ_a for an
+    /// equilibrium run) with nothing lost.
     Stopped { strain: f64 },
 }
 
@@ -169,7 +170,7 @@ pub fn run_point(
         // no merge, no summary.json (the next segment is opened lazily, so none is open)
         drop(writers);
         return Ok(RunOutcome::Stopped {
-            strain: sim.strain(),
+            strain: sim.progress(),
         });
     }
     stepping.finish(&sim, &summary, writers, result, threads)

@@ -248,7 +248,7 @@ pub struct RunControl {
     /// is rejected and redrawn (§6.6) [ASSUMED]. Written out only when not the default.
     #[serde(skip_serializing_if = "RunControl::is_default_brownian_gap_floor")]
     pub dt_brownian_gap_floor: f64,
-    /// Multiplies all four limits above at once (default 1): 0.5 and 2 are the Δt-halved and
+    /// Multiplies every Δt limit above at once (default 1): 0.5 and 2 are the Δt-halved and
     /// Δt-doubled runs of the Δt-independence check (docs/model.md §9.2 item 11,
     /// `campaigns/dt-check.toml`).
     pub dt_scale: f64,
@@ -493,6 +493,13 @@ impl RunConfig {
                          known in advance; give model.hs_spring_k instead",
                     ));
                 };
+                if rate == 0.0 {
+                    return Err(bad(
+                        key,
+                        "needs a shear rate: at flow.pe = 0 it would give k = 0; give \
+                         model.hs_spring_k instead",
+                    ));
+                }
                 let k = per_pe.get() * rate;
                 h.spring_k = Stiffness::new(k)
                     .map_err(|e| bad(key, format!("{} × Pe = {k} kT/d²: {e}", per_pe.get())))?;
@@ -577,6 +584,13 @@ impl RunConfig {
                     "flow.pe",
                     "0 (an equilibrium run) needs model.brownian = true: without shear or \
                      Brownian forces nothing moves",
+                ))
+            }
+            (Some(pe), None) if pe == 0.0 && self.model.background_drag.get() == 0.0 => {
+                return Err(bad(
+                    "flow.pe",
+                    "0 (an equilibrium run) needs model.background_drag > 0: a particle without \
+                     pairs has no other drag, so nothing would bound its step",
                 ))
             }
             (Some(pe), None) if !(pe.is_finite() && pe >= 0.0) => {
@@ -863,6 +877,10 @@ mod tests {
         assert_eq!(key("[flow]\npe = 100.0\n[run]\ntime = 1.0\n"), "run.time");
         assert_eq!(key("[run]\nwarmup_time = 1.0\n"), "run.warmup_time");
         assert_eq!(key("[flow]\npe = -1.0\n"), "flow.pe");
+        assert_eq!(
+            key("[flow]\npe = 0.0\n[model]\nbackground_drag = 0.0\n[run]\ntime = 1.0\n"),
+            "flow.pe"
+        );
         // a sheared run keeps its strain clock
         let sheared = RunConfig::default();
         assert!(!sheared.equilibrium());

@@ -38,7 +38,11 @@ def main():
     worst = 0.0
     print(f"{len(runs)} runs")
     for key in FIELDS:
-        xs = [r[key] for r in runs]
+        # null where a run resumed from a checkpoint that did not keep the series
+        xs = [r[key] for r in runs if r.get(key) is not None]
+        if len(xs) < 3:
+            print(f"{key:>20}: {len(xs)} runs report it; need at least 3")
+            continue
         m = sum(xs) / len(xs)
         se = math.sqrt(sum((x - m) ** 2 for x in xs) / (len(xs) - 1) / len(xs))
         dev = abs(m) / se if se > 0 else math.inf

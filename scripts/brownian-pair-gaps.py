@@ -80,7 +80,8 @@ def main():
             print(f"{e[k]:9.4f} {e[k + 1]:9.4f} {ma:13.4f} {mb:11.4f}   (no reference visits)")
             continue
         ratio = ma / mb
-        err = ratio * math.sqrt((ea / ma if ma else 0.0) ** 2 + (eb / mb) ** 2)
+        # error of a ratio; a bin the run never visits keeps the reference's error
+        err = math.sqrt(ea**2 + ratio**2 * eb**2) / mb
         off = abs(ratio - 1.0) / err if err > 0 else 0.0
         worst = max(worst, off)
         mark = "  *" if off > 2.0 else ""

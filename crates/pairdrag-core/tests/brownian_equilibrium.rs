@@ -5,8 +5,9 @@
 //!
 //! The density is the time spent in each gap bin (every accepted step weighs its Δt at its
 //! start position). Error bars come from `BLOCKS` equal stretches of the run: the pair's gap
-//! decorrelates in about L²/D ≈ 9 d² / 25 d²/τ_a ≈ 0.4 τ_a (free diffusion across the box),
-//! so a block of ≥ 10 τ_a holds many independent visits.
+//! decorrelates in about L²/D_rel ≈ 9 d² / 5 d²/τ_a ≈ 2 τ_a (free diffusion across the box;
+//! background drag 0.1 gives ζ = 0.4 and D = kT/ζ = 2.5 d²/τ_a per sphere), so a block of
+//! 15 τ_a (of a 150 τ_a run) holds several independent crossings.
 //!
 //! `cargo test --release -p pairdrag-core --test brownian_equilibrium -- --ignored --nocapture`
 

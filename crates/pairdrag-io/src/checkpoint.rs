@@ -401,7 +401,9 @@ mod tests {
         let back = decode_checkpoint(&bytes).expect("a version-5 file loads");
         let mut want = c.clone();
         want.dt_limits.one_body = 0;
-        assert_eq!(back, want);
+        // compared as bytes: the sample's series hold a NaN, which `==` never matches
+        assert_eq!(encode_checkpoint(&back), encode_checkpoint(&want));
+        assert_eq!(back.dt_limits, want.dt_limits);
     }
 
     /// A `PDCKPT04` file (written before the measurement block) loads with no totals, counted

@@ -29,7 +29,7 @@ pub struct DtParams {
     pub gap_fraction: f64,
     /// 0.1 α/k: `run.dt_spring_fraction`.
     pub spring_fraction: f64,
-    /// (α + ζ_ij) h²: `run.dt_brownian_fraction`.
+    /// c_B of the pair limit c_B A L²: `run.dt_brownian_fraction`.
     pub brownian_fraction: f64,
     /// ζ s²/2 of a particle without pairs: `run.dt_one_body_fraction`.
     pub one_body_fraction: f64,

@@ -14,7 +14,7 @@ pub enum DtLimit {
     Gap,
     /// 0.1 α/k (coat spring stiffness).
     Spring,
-    /// Brownian diffusion over the gap, (α + ζ_ij) h².
+    /// Brownian diffusion over the gap, c_B A L² (see `brownian_pair_limit`).
     Brownian,
     /// Free Brownian diffusion of a particle with no pair inside the cutoff, over the skin.
     OneBody,
@@ -42,7 +42,7 @@ pub struct DtLimitCounts {
     pub gap: u64,
     /// 0.1 α/k (coat spring stiffness).
     pub spring: u64,
-    /// Brownian diffusion over the gap, (α + ζ_ij) h².
+    /// Brownian diffusion over the gap, c_B A L² (see `brownian_pair_limit`).
     pub brownian: u64,
     /// The largest strain per step, `run.dt_max_strain`.
     pub strain: u64,

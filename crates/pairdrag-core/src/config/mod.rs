@@ -663,8 +663,7 @@ impl RunConfig {
                 )
             }
             Clock::Strain => {
-                for key in ["time", "warmup_time"] {
-                    let given = if key == "time" { r.time } else { r.warmup_time };
+                for (key, given) in [("time", r.time), ("warmup_time", r.warmup_time)] {
                     if given.is_some() {
                         return Err(bad(
                             &format!("run.{key}"),

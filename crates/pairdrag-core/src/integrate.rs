@@ -2,9 +2,11 @@
 //!
 //! One step from X₀ at strain γ₀ (positions wrapped at the start of the step):
 //! 1. pairs, forcing F_C + F_E and the Brownian forcing F_B (noise keyed by seed, step, i, j)
-//!    at X₀; Δt from the limits of §6.4, clipped to land on the next sample boundary
-//!    ([`crate::timestep`]);
-//! 2. solve R(X₀) U₀ = F_C + F_E + F_B; predictor X' = X₀ + Δt (U₀ + γ̇ y₀ e_x), unwrapped;
+//!    at X₀; with F_B the deterministic part R(X₀) U_D = F_C + F_E is solved here; Δt from the
+//!    limits of §6.4 (ḣ from U_D when it is solved), clipped to land on the next sample
+//!    boundary ([`crate::timestep`]);
+//! 2. solve R(X₀) U₀ = F_C + F_E + F_B (with F_B: R U_B = F_B, U₀ = U_D + U_B); predictor
+//!    X' = X₀ + Δt (U₀ + γ̇ y₀ e_x), unwrapped;
 //! 3. at X' with the Lees–Edwards offset of γ₀ + γ̇Δt: solve R(X') U' = F_C(X') + F_E(X') + F_B
 //!    with the same F_B (pairs that entered the cutoff get drag, no noise);
 //! 4. X₁ = X₀ + (Δt/2)(U₀ + U' + γ̇ (y₀ + y') e_x), then wrap.
@@ -26,7 +28,7 @@ use crate::neighbours::VerletList;
 use crate::observe::Observer;
 use crate::params::{Flow, Params};
 use crate::resistance::ClosestPair;
-use crate::stage_solve::{solver_of, StageSolve};
+use crate::stage_solve::{solver_of, StageSolve, StageWarm, Terms};
 use crate::state::State;
 use crate::timestep::{choose_dt, Attempt};
 use crate::vec3::{add, norm, scale, sub, V3};
@@ -45,9 +47,9 @@ pub struct StepPlan {
     pub boundary: f64,
 }
 
-/// Which stages are solved in two parts (deterministic and Brownian): always on sampling
-/// steps, and at stage 0 under stress control (its deterministic part is solved for the
-/// rate); never without noise.
+/// Which stages are solved in two parts (deterministic and Brownian): stage 0 always (its
+/// deterministic part is solved before Δt is chosen), stage 1 on sampling steps; never
+/// without noise.
 #[derive(Clone, Copy, Debug)]
 struct Splits {
     stage0: bool,
@@ -83,9 +85,11 @@ pub fn step(
     prepare(p, s, ws, &b0, &mut t)?;
     let rate = ws.rate;
     let choice = {
-        // ḣ from the previous step's velocities; under stress control from this step's
-        // deterministic U_C + γ̇U_E, since the rate can change a lot from step to step
-        let u = if p.stress_controlled() {
+        // ḣ from this step's deterministic velocity where `prepare` solved it (its noise
+        // would make the gap limit a Brownian limit with no floor, docs/model.md §6.4, and
+        // under stress control the rate can change a lot from step to step); otherwise
+        // from the previous step's velocities
+        let u = if deterministic_first(p) {
             &ws.stage0.u
         } else {
             &s.warm.unknowns
@@ -101,7 +105,7 @@ pub fn step(
     let mut attempt = Attempt::first(&choice, (plan.boundary - p.progress(s)) / clock_rate);
     let mut list_fresh = false;
     let splits = Splits {
-        stage0: p.brownian && (plan.sampling || p.stress_controlled()),
+        stage0: p.brownian,
         stage1: p.brownian && plan.sampling,
     };
     loop {
@@ -169,8 +173,16 @@ fn overlap(s: &State, c: ClosestPair, halvings: u32, dt: f64) -> SimError {
     }
 }
 
+/// Whether step 1 solves stage 0's deterministic part, before Δt is chosen: with Brownian
+/// forces (Δt then comes from the deterministic ḣ, and only the Brownian part is solved
+/// again when an attempt is rejected) and under stress control (it solves for the rate).
+fn deterministic_first(p: &Params) -> bool {
+    p.brownian || p.stress_controlled()
+}
+
 /// Step 1 at X₀: the Verlet list when due, the stage-0 pairs (an overlap there fails the
-/// step), the factor when due, the rate and deterministic forcing, the unit noise.
+/// step), the factor when due, the rate and deterministic forcing (and, when
+/// [`deterministic_first`], its solve), the unit noise.
 fn prepare(
     p: &Params,
     s: &mut State,
@@ -214,6 +226,14 @@ fn prepare(
             let st0 = &mut ws.stage0;
             st0.pairs.deterministic_forcing(rate, &mut st0.forcing);
             lap(t, &mut ws.meters.times.pairs);
+            if deterministic_first(p) {
+                let mut solver = solver_of!(p, ws, s);
+                let st0 = &mut ws.stage0;
+                let (comps, rhs) = (st0.components.as_ref(), Terms::One(&st0.forcing));
+                let warm = Some(Terms::One(&s.warm.unknowns));
+                solver.solve(STAGE0, &st0.pairs, comps, rhs, &mut st0.u, warm)?;
+                lap(t, &mut ws.meters.times.solve);
+            }
         }
     }
     redraw_noise(p, s, ws, 0);
@@ -260,9 +280,13 @@ fn predictor(
     t: &mut Instant,
 ) -> Result<f64, SimError> {
     let (rate, dt) = (ws.rate, attempt.dt);
-    let how = StageSolve::choose(splits.stage0, plan.sampling, p.stress_controlled());
+    let how = StageSolve::choose(splits.stage0, plan.sampling, deterministic_first(p));
+    let warm = StageWarm {
+        deterministic: &s.warm.unknowns,
+        brownian: None,
+    };
     let mut solver = solver_of!(p, ws, s);
-    solver.solve_stage(STAGE0, &mut ws.stage0, &ws.noise, &s.warm.unknowns, how)?;
+    solver.solve_stage(STAGE0, &mut ws.stage0, &ws.noise, warm, how)?;
     lap(t, &mut ws.meters.times.solve);
     for k in 0..s.pos.len() {
         let x = s.pos[k];
@@ -303,8 +327,14 @@ fn corrector(
     st1.pairs.deterministic_forcing(rate, &mut st1.forcing);
     lap(t, &mut ws.meters.times.pairs);
     let how = StageSolve::choose(splits.stage1, plan.sampling, false);
+    // each part warm from stage 0's: the noise is the same at both stages
+    let st0 = &ws.stage0;
+    let warm = StageWarm {
+        deterministic: &st0.u,
+        brownian: splits.stage0.then_some(&st0.u_brownian[..]),
+    };
     let mut solver = solver_of!(p, ws, s);
-    solver.solve_stage(STAGE1, &mut ws.stage1, &ws.noise, &ws.stage0.u, how)?;
+    solver.solve_stage(STAGE1, &mut ws.stage1, &ws.noise, warm, how)?;
     lap(t, &mut ws.meters.times.solve);
     for k in 0..n {
         let u_mean = scale(
@@ -355,15 +385,23 @@ fn commit(
     splits: Splits,
 ) -> Result<(), SimError> {
     let mut t = Instant::now();
-    for (k, u) in s.warm.unknowns.iter_mut().enumerate() {
-        *u = ws.stage1.total(splits.stage1, k);
-    }
-    if s.warm.unknowns.iter().flatten().any(|c| !c.is_finite()) {
+    let st1 = &ws.stage1;
+    let finite = |k| st1.total(splits.stage1, k).iter().all(|c| c.is_finite());
+    if !(0..s.warm.unknowns.len()).all(finite) {
         return Err(SimError::NonFinite {
             step: s.step,
             strain: s.strain,
             what: "velocity",
         });
+    }
+    // the next step's first solve: its deterministic part where that is solved first
+    // (this step's at X₀), else the total (this step's at X')
+    for (k, u) in s.warm.unknowns.iter_mut().enumerate() {
+        *u = if deterministic_first(p) {
+            ws.stage0.u[k]
+        } else {
+            st1.total(splits.stage1, k)
+        };
     }
     if p.stress_controlled() {
         let parts = &ws.stress_control;

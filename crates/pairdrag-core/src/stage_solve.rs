@@ -9,13 +9,39 @@ use crate::state::{RunStats, SampleSchedule};
 use crate::vec3::{add, V3};
 use crate::workspace::{SolverWork, StageBuffers};
 
-/// The right-hand side of a solve: one forcing, or the sum of two (F_C + F_E and F_B).
+/// One vector, or the element-by-element sum of two: a solve's right-hand side (one
+/// forcing, or F_C + F_E plus F_B) or its warm start (one solution, or the deterministic plus
+/// the Brownian unknowns).
 #[derive(Clone, Copy)]
-pub(crate) enum Rhs<'a> {
-    /// One forcing as it is.
+pub(crate) enum Terms<'a> {
+    /// One vector as it is.
     One(&'a [V3]),
-    /// The sum of two, element by element (the first plus the second).
+    /// The sum of two (the first plus the second).
     Sum(&'a [V3], &'a [V3]),
+}
+
+impl Terms<'_> {
+    /// Writes the vector (or the sum) into `out`.
+    fn write_into(self, out: &mut [V3]) {
+        match self {
+            Terms::One(f) => out.copy_from_slice(f),
+            Terms::Sum(f, g) => {
+                for (k, r) in out.iter_mut().enumerate() {
+                    *r = add(f[k], g[k]);
+                }
+            }
+        }
+    }
+}
+
+/// The warm starts of a stage: of its deterministic (or total) unknowns, and of its Brownian
+/// unknowns when there is one (else the Brownian part starts cold).
+#[derive(Clone, Copy)]
+pub(crate) struct StageWarm<'a> {
+    /// The deterministic unknowns' warm start (with `brownian`, the total's is their sum).
+    pub deterministic: &'a [V3],
+    /// The Brownian unknowns' warm start.
+    pub brownian: Option<&'a [V3]>,
 }
 
 /// How a stage's unknowns are solved.
@@ -88,21 +114,14 @@ impl Solver<'_> {
         stage: &'static str,
         pairs: &PairSet,
         components: Option<&Components>,
-        rhs: Rhs,
+        rhs: Terms,
         x: &mut [V3],
-        warm: Option<&[V3]>,
+        warm: Option<Terms>,
     ) -> Result<(), SimError> {
         let w = &mut *self.work;
-        match rhs {
-            Rhs::One(f) => w.rhs.copy_from_slice(f),
-            Rhs::Sum(f, g) => {
-                for (k, r) in w.rhs.iter_mut().enumerate() {
-                    *r = add(f[k], g[k]);
-                }
-            }
-        }
+        rhs.write_into(&mut w.rhs);
         match warm {
-            Some(src) if self.p.drag.is_on() => x.copy_from_slice(src),
+            Some(src) if self.p.drag.is_on() => src.write_into(x),
             _ => x.iter_mut().for_each(|v| *v = [0.0; 3]),
         }
         let op = Resistance {
@@ -140,32 +159,39 @@ impl Solver<'_> {
     }
 
     /// Solves stage `st` (named `stage` in errors) as `how` says, with the Brownian forcing
-    /// `noise`; the deterministic (or total) solve starts warm from `warm`, the Brownian one
-    /// cold.
+    /// `noise`, each part warm from its `warm` start (the total from their sum).
     pub(crate) fn solve_stage(
         &mut self,
         stage: &'static str,
         st: &mut StageBuffers,
         noise: &[V3],
-        warm: &[V3],
+        warm: StageWarm,
         how: StageSolve,
     ) -> Result<(), SimError> {
         let comps = st.components.as_ref();
+        let deterministic_warm = Terms::One(warm.deterministic);
         match how {
             StageSolve::Parts { deterministic } => {
                 if deterministic {
-                    let rhs = Rhs::One(&st.forcing);
-                    self.solve(stage, &st.pairs, comps, rhs, &mut st.u, Some(warm))?;
+                    let rhs = Terms::One(&st.forcing);
+                    let x = &mut st.u;
+                    self.solve(stage, &st.pairs, comps, rhs, x, Some(deterministic_warm))?;
                 }
                 if self.p.brownian {
-                    let rhs = Rhs::One(noise);
-                    self.solve(stage, &st.pairs, comps, rhs, &mut st.u_brownian, None)?;
+                    let rhs = Terms::One(noise);
+                    let brownian_warm = warm.brownian.map(Terms::One);
+                    let x = &mut st.u_brownian;
+                    self.solve(stage, &st.pairs, comps, rhs, x, brownian_warm)?;
                 }
                 Ok(())
             }
             StageSolve::Total => {
-                let rhs = Rhs::Sum(&st.forcing, noise);
-                self.solve(stage, &st.pairs, comps, rhs, &mut st.u, Some(warm))
+                let rhs = Terms::Sum(&st.forcing, noise);
+                let total_warm = match warm.brownian {
+                    Some(b) => Terms::Sum(warm.deterministic, b),
+                    None => deterministic_warm,
+                };
+                self.solve(stage, &st.pairs, comps, rhs, &mut st.u, Some(total_warm))
             }
         }
     }

@@ -36,7 +36,7 @@ pub struct Snapshot {
     /// Particle radii in d (empty = all 1/2, as in checkpoints before polydispersity).
     pub radii: Vec<f64>,
     /// Solver warm starts: the previous step's unknowns (N or, with shear modes, 2N
-    /// entries), followed under stress control by the spring-driven and the unit-rate parts.
+    /// entries; see [`WarmStarts::unknowns`]), followed under stress control by the spring-driven and the unit-rate parts.
     pub u_prev: Vec<V3>,
     /// Total strain.
     pub strain: f64,
@@ -61,7 +61,9 @@ pub struct Snapshot {
 /// The solver's warm starts, carried from one accepted step to the next.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct WarmStarts {
-    /// The previous step's unknowns at the corrector (N, or 2N with shear modes).
+    /// The previous step's unknowns (N, or 2N with shear modes): the corrector's total, or,
+    /// where the deterministic part is solved before Δt (Brownian forces, stress control),
+    /// stage 0's deterministic part.
     pub unknowns: Vec<V3>,
     /// Stress control: the previous step's solutions of R U_C = F_C and R U_E = F_E(γ̇ = 1)
     /// (empty under rate control).

@@ -4,7 +4,7 @@
 
 use crate::error::{SimError, STAGE0};
 use crate::solve::Components;
-use crate::stage_solve::{Rhs, Solver};
+use crate::stage_solve::{Solver, Terms};
 use crate::state::WarmStarts;
 use crate::stress::{lubrication_stress, spring_stress};
 use crate::timestep::DtLimitCounts;
@@ -36,10 +36,24 @@ pub(crate) fn solve_rate(
         .forcing(1.0, false, &mut parts.unit_rate_forcing);
     let comps: Option<&Components> = stage0.components.as_ref();
     let (pairs, u_c, u_e) = (&stage0.pairs, &mut parts.u_springs, &mut parts.u_unit_rate);
-    let rhs = Rhs::One(&stage0.forcing);
-    solver.solve(STAGE0, pairs, comps, rhs, u_c, Some(&warm.springs))?;
-    let rhs = Rhs::One(&parts.unit_rate_forcing);
-    solver.solve(STAGE0, pairs, comps, rhs, u_e, Some(&warm.unit_rate))?;
+    let rhs = Terms::One(&stage0.forcing);
+    solver.solve(
+        STAGE0,
+        pairs,
+        comps,
+        rhs,
+        u_c,
+        Some(Terms::One(&warm.springs)),
+    )?;
+    let rhs = Terms::One(&parts.unit_rate_forcing);
+    solver.solve(
+        STAGE0,
+        pairs,
+        comps,
+        rhs,
+        u_e,
+        Some(Terms::One(&warm.unit_rate)),
+    )?;
     let contact = solver.p.law.contact_range;
     let pairs = &pairs.pairs;
     let (c, o) = lubrication_stress(pairs, u_c, n, 0.0, volume, contact);
@@ -70,7 +84,7 @@ mod tests {
     use crate::config::RunConfig;
     use crate::error::STAGE0;
     use crate::resistance::ActivePair;
-    use crate::stage_solve::{solver_of, Rhs};
+    use crate::stage_solve::{solver_of, Terms};
     use crate::stress::{lubrication_stress, spring_stress};
     use crate::vec3::V3;
     use crate::Simulation;
@@ -121,7 +135,7 @@ mod tests {
             // the same rate imposed directly
             st0.pairs.deterministic_forcing(rate, &mut st0.forcing);
             let comps = st0.components.as_ref();
-            let rhs = Rhs::One(&st0.forcing);
+            let rhs = Terms::One(&st0.forcing);
             solver
                 .solve(STAGE0, &st0.pairs, comps, rhs, &mut st0.u, None)
                 .unwrap();

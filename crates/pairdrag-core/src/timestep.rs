@@ -89,8 +89,8 @@ impl std::ops::Add for DtLimitCounts {
 }
 
 /// The largest Δt allowed by docs/model.md §6.4 at the stage-0 `pairs` at shear rate
-/// `rate`, with ḣ from the velocities `u` (the previous step's; under stress control this
-/// step's deterministic U_C + γ̇U_E, since the rate can change a lot from step to step).
+/// `rate`, with ḣ from the velocities `u`: this step's deterministic ones when they are solved
+/// before Δt (Brownian forces, stress control), else the previous step's.
 /// Ties between pairs go to the first in pair order, so the choice is deterministic.
 ///
 /// The Brownian limits keep the random displacement of a step small against the length over

@@ -190,6 +190,30 @@ fn two_spheres_at_equilibrium_rarely_reject_a_step() {
     assert!(limits.brownian > 0 && limits.one_body > 0, "{limits:?}");
 }
 
+/// A Hookean pair (coat energy finite at contact) started at the cores, h = 2·10⁻⁷ d, where
+/// Brownian motion brings it, is not held there by its own noise: the gap limit reads this
+/// step's deterministic ḣ. With ḣ from the previous step's total velocity, whose Brownian part
+/// grows as 1/√Δt, the gap limit was Δt ≈ (c_g²/2) A h² and this run fell below run.dt_min
+/// within its first steps (docs/model.md §6.4). Here the pair limit, whose length is floored at
+/// run.dt_brownian_gap_floor, sets every step while the pair is that close.
+#[test]
+fn a_hookean_pair_at_the_cores_keeps_steps_of_the_brownian_limit() {
+    use pairdrag_core::config::SpringKind;
+    let time = 2e-4;
+    let mut c = config(1.0, time);
+    c.model.law.coated_mut().unwrap().spring_law = SpringKind::Hookean;
+    c.run.sample_every = time;
+    let pos = vec![[1.0, 1.5, 1.5], [2.0 + 2e-7, 1.5, 1.5]];
+    let mut sim = Simulation::from_positions(&c, [BOX; 3], pos).unwrap();
+    sim.run(&mut ()).unwrap();
+    let (stats, limits) = (sim.stats(), sim.dt_limit_counts());
+    assert_eq!(sim.time(), time);
+    // near the cores the pair limit c_B A h_f² is ~10⁻⁷ τ_a: about a thousand steps, not the
+    // 10⁻¹² τ_a (run.dt_min) of a limit ∝ h²
+    assert!(stats.steps < 100_000, "{stats:?} {limits:?}");
+    assert!(limits.brownian > limits.gap, "{limits:?}");
+}
+
 /// The laws of the long validation: the power spring (p = 1 and 3), the Hookean and
 /// Alexander–de Gennes springs with the Darcy coat lubrication, and the power spring (p = 1)
 /// with the multiplicative coat form.

@@ -20,7 +20,7 @@
 //! built from the pair list), never scattered, so the result is bit-identical for any thread
 //! count.
 
-use crate::laws::{lever_fraction, PairLaw, PairTerms};
+use crate::laws::{lever_fraction, reduced_radius, PairLaw, PairTerms};
 use crate::lees_edwards::LeesEdwardsBox;
 use crate::neighbours::VerletList;
 use crate::rng::normal_for;
@@ -45,6 +45,20 @@ pub struct ActivePair {
     pub lever_i: f64,
     pub lever_j: f64,
     pub terms: PairTerms,
+}
+
+/// A Verlet-list pair beyond the cutoff (no drag yet): what the Brownian limit of its
+/// approach needs (`timestep.rs` `approach_limit`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BeyondPair {
+    pub i: u32,
+    pub j: u32,
+    /// Unit vector from i to j (minimum image).
+    pub n: V3,
+    /// Surface gap r − (a_i + a_j), at least the cutoff.
+    pub h: f64,
+    /// Reduced radius a_i a_j/(a_i + a_j).
+    pub rstar: f64,
 }
 
 /// E∞·n per unit shear rate: (n_y, n_x, 0)/2.
@@ -192,6 +206,10 @@ pub struct PairSet {
     slots: Vec<(f64, Option<ActivePair>)>,
     fill: Vec<usize>,
     pub closest: Option<ClosestPair>,
+    /// Keep the list pairs beyond the cutoff in `beyond` (stage 0 of a Brownian run).
+    pub track_beyond: bool,
+    /// The list pairs beyond the cutoff, in list order, when `track_beyond`.
+    pub beyond: Vec<BeyondPair>,
 }
 
 impl PairSet {
@@ -235,17 +253,24 @@ impl PairSet {
                 );
             });
         self.pairs.clear();
+        self.beyond.clear();
         self.closest = None;
         for (k, (h, p)) in self.slots.iter().enumerate() {
+            let (i, j) = (list.owner[k], list.partners[k]);
             if self.closest.is_none_or(|c| *h < c.gap) {
-                self.closest = Some(ClosestPair {
-                    i: list.owner[k],
-                    j: list.partners[k],
-                    gap: *h,
-                });
+                self.closest = Some(ClosestPair { i, j, gap: *h });
             }
             if let Some(p) = p {
                 self.pairs.push(*p);
+            } else if self.track_beyond {
+                let d = b.minimum_image(sub(pos[j as usize], pos[i as usize]));
+                self.beyond.push(BeyondPair {
+                    i,
+                    j,
+                    n: scale(1.0 / norm(d), d),
+                    h: *h,
+                    rstar: reduced_radius(radii[i as usize], radii[j as usize]),
+                });
             }
         }
         // adjacency: counting sort of half-edges by particle; pairs are ordered by (i, j),

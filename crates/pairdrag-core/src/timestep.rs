@@ -2,6 +2,7 @@
 //! sample boundary, its halving on a rejection (§6.6), and how often each limit bound.
 
 use crate::error::SimError;
+use crate::laws::RSTAR_EQUAL;
 use crate::params::Params;
 use crate::resistance::{ActivePair, PairSet};
 use crate::vec3::{dot, sub, V3};
@@ -14,7 +15,8 @@ pub enum DtLimit {
     Gap,
     /// 0.1 α/k (coat spring stiffness).
     Spring,
-    /// Brownian diffusion over the gap, c_B A L² (see `brownian_pair_limit`).
+    /// Brownian diffusion over the gap, c_B A L², of a pair inside the cutoff or about to
+    /// enter it (see `brownian_pair_limit`, `approach_limit`).
     Brownian,
     /// Free Brownian diffusion of a particle with no pair inside the cutoff, over the skin.
     OneBody,
@@ -42,7 +44,8 @@ pub struct DtLimitCounts {
     pub gap: u64,
     /// 0.1 α/k (coat spring stiffness).
     pub spring: u64,
-    /// Brownian diffusion over the gap, c_B A L² (see `brownian_pair_limit`).
+    /// Brownian diffusion over the gap, c_B A L², of a pair inside the cutoff or about to
+    /// enter it (see `brownian_pair_limit`, `approach_limit`).
     pub brownian: u64,
     /// The largest strain per step, `run.dt_max_strain`.
     pub strain: u64,
@@ -94,7 +97,8 @@ impl std::ops::Add for DtLimitCounts {
 /// Ties between pairs go to the first in pair order, so the choice is deterministic.
 ///
 /// The Brownian limits keep the random displacement of a step small against the length over
-/// which the mobility changes (kT = 1); see [`brownian_pair_limit`] and [`one_body_limit`].
+/// which the mobility changes (kT = 1); see [`brownian_pair_limit`], [`approach_limit`] and
+/// [`one_body_limit`].
 pub fn choose_dt(p: &Params, pairs: &PairSet, u: &[V3], rate: f64) -> DtChoice {
     let r = &p.dt;
     let brownian = p.brownian;
@@ -146,6 +150,11 @@ pub fn choose_dt(p: &Params, pairs: &PairSet, u: &[V3], rate: f64) -> DtChoice {
             },
         );
     let mut best = (best.0, Some((best.1, best.2, best.3)), best.4);
+    if let Some((dt, i, j, h)) = approach_limit(p, pairs, &env) {
+        if dt < best.0 {
+            best = (dt, Some((i, j, h)), DtLimit::Brownian);
+        }
+    }
     if let Some((dt, k)) = one_body_limit(p, pairs) {
         if dt < best.0 {
             best = (dt, Some((k, k, f64::INFINITY)), DtLimit::OneBody);
@@ -260,6 +269,53 @@ fn brownian_pair_limit(p: &Params, q: &ActivePair, resistance: f64, a_env: f64, 
         near
     };
     c * resistance * length * length
+}
+
+/// The Brownian limit of the list pairs beyond the cutoff, which a step can bring into the
+/// drag: Δt ≤ c_B A L² (see [`brownian_pair_limit`]) with
+/// * A = e_i e_j/(e_i + e_j), e_i = ζ_i + nᵀS_i n, the pair limit's α_env (no α of its own yet);
+/// * L = (h − h_c) + A/|α'(h_c)|: the distance to the cutoff plus the length over which the
+///   gap's mobility changes just inside it (α' of the pair's radii, α ∝ R*²), so that the
+///   limit meets the pair limit at h_c and a step that crosses into the drag is no longer
+///   than one that starts inside.
+///
+/// Returns the smallest (Δt, i, j, h), ties to the first in list order; `None` without
+/// noise, when no pair is beyond the cutoff or when the drag has no slope there.
+fn approach_limit(
+    p: &Params,
+    pairs: &PairSet,
+    env: &[(f64, [f64; 6])],
+) -> Option<(f64, u32, u32, f64)> {
+    if !p.brownian || pairs.beyond.is_empty() {
+        return None;
+    }
+    let law = &p.law;
+    let (hc, eps) = (law.cutoff, 1e-3);
+    let unit_slope =
+        (law.alpha_unshifted(hc * (1.0 - eps)) - law.alpha_unshifted(hc * (1.0 + eps))).abs()
+            / (2.0 * eps * hc);
+    if !(unit_slope > 0.0) {
+        return None;
+    }
+    let c = p.dt.brownian_fraction;
+    pairs
+        .beyond
+        .iter()
+        .filter_map(|q| {
+            let side = |k: u32| {
+                let (z, s) = &env[k as usize];
+                z + along(s, q.n)
+            };
+            let (ei, ej) = (side(q.i), side(q.j));
+            if !(ei + ej > 0.0) {
+                return None;
+            }
+            let a = ei * ej / (ei + ej);
+            let slope = unit_slope * (q.rstar / RSTAR_EQUAL).powi(2);
+            let length = (q.h - hc).max(0.0) + a / slope;
+            Some((c * a * length * length, q.i, q.j, q.h))
+        })
+        .reduce(|a, b| if b.0 < a.0 { b } else { a })
 }
 
 /// The one-body Brownian limit c_1 ζ_k s²/2 (see [`choose_dt`]) over the particles k with no
@@ -407,7 +463,10 @@ mod tests {
     /// fraction 0.01 (ζ = 0.04 each, so α_env = ζ/2 = 0.02 for the isolated pair):
     /// * at h = 0.24, near the cutoff: A = α + 0.02 = 0.102994, |α'| = 1/(2(h + ε)²) = 8.64450,
     ///   L = A/|α'| = 0.0119144 < h, Δt = c_B A L² = 1.82754e-8 (c_B = 0.00125);
-    /// * at h = 0.3, beyond the cutoff (no pair): the one-body limit c_1 ζ s²/2 = 1.25e-7
+    /// * at h = 0.3, beyond the cutoff (a list pair about to enter it): the approach limit,
+    ///   A = 0.02, |α'(h_c)| = 1/(2(h_c + ε)²) = 7.96809, L = (h − h_c) + A/|α'| = 0.0525100,
+    ///   Δt = c_B A L² = 6.89325e-8;
+    /// * at h = 0.34: L = 0.0925100, so the one-body limit c_1 ζ s²/2 = 1.25e-7 binds
     ///   (c_1 = 0.000625, s = 0.1);
     /// * at h = 2·10⁻⁵, below the gap floor 10⁻⁴: A = 959.562, A/|α'| = 5.189·10⁻⁴, so
     ///   L = max(h, 10⁻⁴) = 10⁻⁴ and Δt = c_B A 10⁻⁸ = 1.19945e-8 (with L = h it would be 25
@@ -458,7 +517,22 @@ mod tests {
             "{}",
             contact.dt
         );
-        let apart = dt_of(0.3);
+        // beyond the cutoff: the approach limit, A = ζ/2 = 0.02, L = (h − h_c) + A/|α'(h_c)|
+        let slope = 0.5 / ((hc + eps) * (hc + eps));
+        let length = (0.3 - hc) + 0.02 / slope;
+        let approach = 0.00125 * 0.02 * length * length;
+        assert!((approach - 6.89325e-8).abs() < 1e-13, "{approach}");
+        let entering = dt_of(0.3);
+        assert_eq!(entering.limit, DtLimit::Brownian);
+        assert_eq!(entering.pair.map(|(i, j, _)| (i, j)), Some((0, 1)));
+        assert!(
+            ((entering.dt - approach) / approach).abs() < 1e-5,
+            "{} vs {approach}",
+            entering.dt
+        );
+        // further out (still in the list) the one-body limit c_1 ζ s²/2 is the smaller:
+        // the approach limit is 0.00125 · 0.02 · 0.0925² = 2.14·10⁻⁷ there
+        let apart = dt_of(0.34);
         assert_eq!(apart.limit, DtLimit::OneBody);
         assert!(
             ((apart.dt - 1.25e-7) / 1.25e-7).abs() < 1e-12,

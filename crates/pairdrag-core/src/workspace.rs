@@ -158,9 +158,12 @@ impl Workspace {
             Vec::new()
         };
         let list = build_verlet_list(&s.le_box(s.strain), &s.pos, p.list_range);
+        let mut stage0 = StageBuffers::new(p.unknowns);
+        // the Brownian limit of pairs about to enter the cutoff (timestep.rs)
+        stage0.pairs.track_beyond = p.brownian;
         Workspace {
             rate: p.initial_rate(),
-            stage0: StageBuffers::new(p.unknowns),
+            stage0,
             stage1: StageBuffers::new(p.unknowns),
             stress_control: StressControlBuffers {
                 u_springs: parts.clone(),

@@ -10,6 +10,9 @@
 //! 15 τ_a (of a 150 τ_a run) holds several independent crossings.
 //!
 //! `cargo test --release -p pairdrag-core --test brownian_equilibrium -- --ignored --nocapture`
+//! (`PAIRDRAG_EQ_SEED` sets the seed, default 1. The laws share the dynamics outside the coat,
+//! so with one seed their outer bins fluctuate together: compare seeds, not laws, to tell a
+//! bias from noise.)
 
 use pairdrag_core::config::{Clock, PoreSize, RunConfig, SpringExponent, Stiffness};
 use pairdrag_core::summary::SummaryAccumulator;
@@ -40,6 +43,12 @@ fn config(spring_p: f64, time: f64) -> RunConfig {
     c.run.time = Some(time);
     c.run.sample_every = 0.01;
     c.run.frames_every = 0.0;
+    if let Some(seed) = std::env::var("PAIRDRAG_EQ_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        c.system.seed = seed;
+    }
     if let Some(f) = std::env::var("PAIRDRAG_EQ_CB")
         .ok()
         .and_then(|v| v.parse().ok())
@@ -104,27 +113,49 @@ fn reference(c: &RunConfig) -> Vec<f64> {
     w
 }
 
-/// One gap bin: its lower edge, density over Boltzmann with its block error, and the time the
+/// One gap bin (or range of bins): its edges, density over Boltzmann with its block error, and the time the
 /// Boltzmann density expects there over the whole run (τ_a).
 struct Bin {
     h: f64,
+    hi: f64,
     ratio: f64,
     err: f64,
     expected_time: f64,
 }
 
-/// Density over reference per bin with its block error, both normalised on the bins beyond
-/// the cutoff (h ≥ 0.3).
+/// Gap ranges (d) judged as one bin besides the bins themselves: the coat from the bin at
+/// 0.0045 d to its edge, and
+/// the lubrication zone outside it. Neighbouring bins are strongly correlated (one long
+/// excursion away from contact lowers them all), so a deficit shared by several bins is
+/// judged by the time spent in their range, with its own block error.
+const RANGES: [(f64, f64); 2] = [(0.004, 0.02), (0.02, 0.25)];
+
+/// Density over reference per bin, then per range of [`RANGES`], with block errors, all
+/// normalised on the bins beyond the cutoff (h ≥ 0.3).
 fn compare(c: &RunConfig, time: f64) -> (Vec<Bin>, u64, u64) {
     let (h, rejected, steps) = gap_histogram(c, time);
     let w = reference(c);
     let e = edges();
     let outer: Vec<usize> = (0..w.len()).filter(|&k| e[k] >= 0.3).collect();
     let norm_w: f64 = outer.iter().map(|&k| w[k]).sum();
+    // bins 0..w.len(), then one per range
+    let groups: Vec<Vec<usize>> = (0..w.len())
+        .map(|k| vec![k])
+        .chain(RANGES.iter().map(|&(lo, hi)| {
+            (0..w.len())
+                .filter(|&k| e[k] >= lo * (1.0 - 1e-9) && e[k + 1] <= hi * (1.0 + 1e-9))
+                .collect()
+        }))
+        .collect();
     let ratio = |hist: &[f64]| -> Vec<f64> {
         let norm_h: f64 = outer.iter().map(|&k| hist[k]).sum();
-        (0..w.len())
-            .map(|k| (hist[k] / norm_h) / (w[k] / norm_w))
+        groups
+            .iter()
+            .map(|g| {
+                let got: f64 = g.iter().map(|&k| hist[k]).sum();
+                let want: f64 = g.iter().map(|&k| w[k]).sum();
+                (got / norm_h) / (want / norm_w)
+            })
             .collect()
     };
     let per_block: Vec<Vec<f64>> = h.iter().map(|b| ratio(b)).collect();
@@ -135,23 +166,26 @@ fn compare(c: &RunConfig, time: f64) -> (Vec<Bin>, u64, u64) {
         "{steps} steps, {rejected} rejected ({:.3} %)",
         100.0 * rejected as f64 / steps as f64
     );
-    let bins = (0..w.len())
-        .map(|k| {
+    let bins = groups
+        .iter()
+        .enumerate()
+        .map(|(k, g)| {
             let xs: Vec<f64> = per_block.iter().map(|r| r[k]).collect();
             let m = xs.iter().sum::<f64>() / BLOCKS as f64;
             let var = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (BLOCKS - 1) as f64;
             let err = (var / BLOCKS as f64).sqrt();
-            let expected_time = w[k] / norm_w * outer_time;
+            let expected_time = g.iter().map(|&k| w[k]).sum::<f64>() / norm_w * outer_time;
+            let (lo, hi) = (e[g[0]], e[g[g.len() - 1] + 1]);
+            let what = if g.len() > 1 { " (range)" } else { "" };
             println!(
-                "  h ∈ [{:.4}, {:.4}): density / Boltzmann = {:.3} ± {:.3} (Boltzmann time {:.3} τ_a)",
-                e[k],
-                e[k + 1],
+                "  h ∈ [{lo:.4}, {hi:.4}){what}: density / Boltzmann = {:.3} ± {:.3} (Boltzmann time {:.3} τ_a)",
                 mean[k],
                 err,
                 expected_time
             );
             Bin {
-                h: e[k],
+                h: lo,
+                hi,
                 ratio: mean[k],
                 err,
                 expected_time,
@@ -261,13 +295,13 @@ fn two_coated_spheres_sample_the_boltzmann_gap_distribution() {
                 continue;
             }
             if b.expected_time < MIN_EXPECTED_TIME {
-                println!("  h = {}: too rarely visited to judge", b.h);
+                println!("  h ∈ [{}, {}): too rarely visited to judge", b.h, b.hi);
                 continue;
             }
             if (b.ratio - 1.0).abs() > 3.0 * b.err.max(0.02) {
                 bad.push(format!(
-                    "{name}, h = {}: {:.3} ± {:.3}",
-                    b.h, b.ratio, b.err
+                    "{name}, h ∈ [{}, {}): {:.3} ± {:.3}",
+                    b.h, b.hi, b.ratio, b.err
                 ));
             }
         }

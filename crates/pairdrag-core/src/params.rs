@@ -33,6 +33,8 @@ pub struct DtParams {
     pub brownian_fraction: f64,
     /// ζ s²/2 of a particle without pairs: `run.dt_one_body_fraction`.
     pub one_body_fraction: f64,
+    /// ζ s²/2 of every particle: `run.dt_free_fraction`.
+    pub free_fraction: f64,
     /// The gap below which the pair limit's length stops shrinking: `run.dt_brownian_gap_floor`.
     pub brownian_gap_floor: f64,
     /// Multiplies every limit at once (the Δt-independence check), `run.dt_scale`.
@@ -129,6 +131,7 @@ impl Params {
                 spring_fraction: r.dt_spring_fraction,
                 brownian_fraction: r.dt_brownian_fraction,
                 one_body_fraction: r.dt_one_body_fraction,
+                free_fraction: r.dt_free_fraction,
                 brownian_gap_floor: r.dt_brownian_gap_floor,
                 scale: r.dt_scale,
                 min: r.dt_min,

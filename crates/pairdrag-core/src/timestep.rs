@@ -18,7 +18,8 @@ pub enum DtLimit {
     /// Brownian diffusion over the gap, c_B A L², of a pair inside the cutoff or about to
     /// enter it (see `brownian_pair_limit`, `approach_limit`).
     Brownian,
-    /// Free Brownian diffusion of a particle with no pair inside the cutoff, over the skin.
+    /// Free Brownian diffusion of a particle over the skin: c_1 ζ s²/2 with no pair inside
+    /// the cutoff, c_f ζ s²/2 for every particle (see `one_body_limit`).
     OneBody,
     /// The largest strain per step.
     Strain,
@@ -55,8 +56,8 @@ pub struct DtLimitCounts {
     pub halved: u64,
     /// Stress control: steps whose solved rate fell below flow.min_rate and ran at it.
     pub rate_floor: u64,
-    /// Free Brownian diffusion of a particle with no pair inside the cutoff, over the skin
-    /// (an accepted step, counted with `gap` … `halved`).
+    /// Free Brownian diffusion of a particle over the skin, with no pair inside the cutoff or
+    /// across its pairs (an accepted step, counted with `gap` … `halved`).
     pub one_body: u64,
 }
 
@@ -318,27 +319,38 @@ fn approach_limit(
         .reduce(|a, b| if b.0 < a.0 { b } else { a })
 }
 
-/// The one-body Brownian limit c_1 ζ_k s²/2 (see [`choose_dt`]) over the particles k with no
-/// pair inside the cutoff, and the first such k with the smallest ζ_k; `None` without noise,
-/// without background drag (the zero-mode projection then has no free particles to bound) or
-/// when every particle has a pair.
+/// The one-body Brownian limits and the first particle k with the smallest ζ_k that sets them:
+/// * c_1 ζ_k s²/2 over the particles k with no pair inside the cutoff (see [`choose_dt`]);
+/// * c_f ζ_k s²/2 over every particle (c_f = `run.dt_free_fraction`): a pair resists only
+///   the motion along its axis, so a particle with pairs can still move across them as freely
+///   as one without; its rms step per axis √(2Δt/ζ) ≤ √c_f s = 0.0056 d keeps an attempt that
+///   moves it by a quarter skin (halved, §6.5) a 4.5σ event.
+///
+/// `None` without noise or without background drag (the zero-mode projection then gives
+/// free motion no velocity).
 fn one_body_limit(p: &Params, pairs: &PairSet) -> Option<(f64, u32)> {
     let zeta = &p.drag.translational;
     if !p.brownian || zeta.is_empty() {
         return None;
     }
+    let skin = p.neighbour_skin;
+    let (k_all, z_all) = zeta.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1))?;
+    let free = (p.dt.free_fraction * z_all * skin * skin / 2.0, k_all as u32);
     let mut paired = vec![false; zeta.len()];
     for q in &pairs.pairs {
         paired[q.i as usize] = true;
         paired[q.j as usize] = true;
     }
-    let (k, z) = zeta
+    let pairless = zeta
         .iter()
         .enumerate()
         .filter(|(k, _)| !paired[*k])
-        .min_by(|a, b| a.1.total_cmp(b.1))?;
-    let skin = p.neighbour_skin;
-    Some((p.dt.one_body_fraction * z * skin * skin / 2.0, k as u32))
+        .min_by(|a, b| a.1.total_cmp(b.1))
+        .map(|(k, z)| (p.dt.one_body_fraction * z * skin * skin / 2.0, k as u32));
+    Some(match pairless {
+        Some(b) if b.0 <= free.0 => b,
+        _ => free,
+    })
 }
 
 /// The Δt of a step's current attempt and how it came about.
@@ -466,8 +478,10 @@ mod tests {
     /// * at h = 0.3, beyond the cutoff (a list pair about to enter it): the approach limit,
     ///   A = 0.02, |α'(h_c)| = 1/(2(h_c + ε)²) = 7.96809, L = (h − h_c) + A/|α'| = 0.0525100,
     ///   Δt = c_B A L² = 6.89325e-8;
+    /// * at h = 0.1 the pair limit (≈ 1.4e-5) is longer than the free limit of every
+    ///   particle, c_f ζ s²/2 = 6.2e-7 (c_f = 0.0031, ζ = 0.04, s = 0.1), which binds;
     /// * at h = 0.34: L = 0.0925100, so the one-body limit c_1 ζ s²/2 = 1.25e-7 binds
-    ///   (c_1 = 0.000625, s = 0.1);
+    ///   (c_1 = 0.000625);
     /// * at h = 2·10⁻⁵, below the gap floor 10⁻⁴: A = 959.562, A/|α'| = 5.189·10⁻⁴, so
     ///   L = max(h, 10⁻⁴) = 10⁻⁴ and Δt = c_B A 10⁻⁸ = 1.19945e-8 (with L = h it would be 25
     ///   times shorter and would vanish as h → 0).
@@ -529,6 +543,16 @@ mod tests {
             ((entering.dt - approach) / approach).abs() < 1e-5,
             "{} vs {approach}",
             entering.dt
+        );
+        // half way to the cutoff the pair limit, 0.00125 · 2.99886 · 0.0606² ≈ 1.4·10⁻⁵, is
+        // longer than the free limit of every particle, c_f ζ s²/2 = 0.0031 · 0.04 · 0.01 / 2
+        let middle = dt_of(0.1);
+        assert_eq!(middle.limit, DtLimit::OneBody);
+        assert_eq!(middle.pair, Some((0, 0, f64::INFINITY)));
+        assert!(
+            ((middle.dt - 6.2e-7) / 6.2e-7).abs() < 1e-12,
+            "{}",
+            middle.dt
         );
         // further out (still in the list) the one-body limit c_1 ζ s²/2 is the smaller:
         // the approach limit is 0.00125 · 0.02 · 0.0925² = 2.14·10⁻⁷ there

@@ -55,6 +55,12 @@ fn config(spring_p: f64, time: f64) -> RunConfig {
     {
         c.run.dt_brownian_fraction = f;
     }
+    if let Some(f) = std::env::var("PAIRDRAG_EQ_CF")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        c.run.dt_free_fraction = f;
+    }
     if let Some(f) = std::env::var("PAIRDRAG_EQ_C1")
         .ok()
         .and_then(|v| v.parse().ok())
@@ -222,6 +228,23 @@ fn two_spheres_at_equilibrium_rarely_reject_a_step() {
         "{stats:?}"
     );
     assert!(limits.brownian > 0 && limits.one_body > 0, "{limits:?}");
+}
+
+/// Two spheres half way into the lubrication zone (h = 0.05 d) are not moved across their axis
+/// by a quarter skin: every particle's step is bounded by c_f ζ s²/2. With the pair limit
+/// alone (Δt ≈ 1.6·10⁻⁵ τ_a there, 0.009 d per axis), 11 of the 120 steps of this run were
+/// rejected (2026-12-24).
+#[test]
+fn a_pair_in_the_lubrication_zone_is_not_moved_a_quarter_skin() {
+    let time = 2e-3;
+    let mut c = config(1.0, time);
+    c.run.sample_every = time;
+    let pos = vec![[1.0, 1.5, 1.5], [2.05, 1.5, 1.5]];
+    let mut sim = Simulation::from_positions(&c, [BOX; 3], pos).unwrap();
+    sim.run(&mut ()).unwrap();
+    let (stats, limits) = (sim.stats(), sim.dt_limit_counts());
+    assert_eq!(stats.rejected_steps, 0, "{stats:?} {limits:?}");
+    assert!(limits.one_body > 0, "{limits:?}");
 }
 
 /// A Hookean pair (coat energy finite at contact) started at the cores, h = 2·10⁻⁷ d, where

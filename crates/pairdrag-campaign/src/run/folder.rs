@@ -130,6 +130,7 @@ fn resolved_config(v: &serde_json::Value) -> Option<serde_json::Value> {
         let d = pairdrag_core::config::RunControl::default();
         cfg.run.dt_brownian_fraction = d.dt_brownian_fraction;
         cfg.run.dt_one_body_fraction = d.dt_one_body_fraction;
+        cfg.run.dt_free_fraction = d.dt_free_fraction;
         cfg.run.dt_brownian_gap_floor = d.dt_brownian_gap_floor;
     }
     serde_json::to_value(cfg).ok()

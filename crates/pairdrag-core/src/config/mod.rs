@@ -241,6 +241,12 @@ pub struct RunControl {
     /// 0.000625: 0.025 s; docs/model.md §6.4) [ASSUMED]. Written out only when not the default.
     #[serde(skip_serializing_if = "RunControl::is_default_one_body_fraction")]
     pub dt_one_body_fraction: f64,
+    /// Brownian runs: every particle takes Δt ≤ this × ζ s²/2, pairs or not (a pair resists
+    /// only the motion along its axis), so an attempt that moves a particle by a quarter skin
+    /// stays a 4.5σ event (default 0.0031: 0.0056 s per axis; docs/model.md §6.4) [ASSUMED].
+    /// Written out only when not the default.
+    #[serde(skip_serializing_if = "RunControl::is_default_free_fraction")]
+    pub dt_free_fraction: f64,
     /// Brownian runs: the length L of the pair limit stops shrinking with the gap below this
     /// gap (default 1e-4 d; docs/model.md §6.4): L = min(max(h, this), A/|α'|). Without it
     /// a pair that Brownian motion brings to the cores (a Hookean coat has finite energy at
@@ -288,6 +294,7 @@ impl Default for RunControl {
             dt_spring_fraction: 0.1,
             dt_brownian_fraction: 0.00125,
             dt_one_body_fraction: DEFAULT_ONE_BODY_FRACTION,
+            dt_free_fraction: DEFAULT_FREE_FRACTION,
             dt_brownian_gap_floor: DEFAULT_BROWNIAN_GAP_FLOOR,
             dt_scale: 1.0,
             dt_min: 1e-12,
@@ -310,7 +317,14 @@ pub const DEFAULT_ONE_BODY_FRACTION: f64 = 0.000625;
 /// 10⁻³ d of the equilibrium checks, while Δt stays near the coat-edge limit (~10⁻⁷ τ_a).
 pub const DEFAULT_BROWNIAN_GAP_FLOOR: f64 = 1e-4;
 
+/// Default of [`RunControl::dt_free_fraction`]: an rms step of 0.0056 skin per axis, so that
+/// 4.5 standard deviations reach the quarter skin at which an attempt is halved (§6.5).
+pub const DEFAULT_FREE_FRACTION: f64 = 0.0031;
+
 impl RunControl {
+    fn is_default_free_fraction(v: &f64) -> bool {
+        *v == DEFAULT_FREE_FRACTION
+    }
     fn is_default_one_body_fraction(v: &f64) -> bool {
         *v == DEFAULT_ONE_BODY_FRACTION
     }
@@ -724,6 +738,7 @@ impl RunConfig {
             true,
             1.0,
         )?;
+        check_range("run.dt_free_fraction", r.dt_free_fraction, 0.0, true, 1.0)?;
         check_range(
             "run.dt_brownian_gap_floor",
             r.dt_brownian_gap_floor,

@@ -287,10 +287,12 @@ fn sigterm_checkpoints_the_running_run_starts_no_other_and_resumes_bit_identical
     let (a, b) = (summary(&reference), summary(&stopped));
     assert_eq!(a["dt_limits"], b["dt_limits"]);
     let limits = b["dt_limits"].as_object().unwrap();
-    let counted: u64 = ["gap", "spring", "brownian", "strain", "boundary", "halved"]
-        .iter()
-        .map(|k| limits[*k].as_u64().unwrap())
-        .sum();
+    let counted: u64 = [
+        "gap", "spring", "brownian", "one_body", "strain", "boundary", "halved",
+    ]
+    .iter()
+    .map(|k| limits[*k].as_u64().unwrap())
+    .sum();
     assert_eq!(counted, b["steps"].as_u64().unwrap(), "{b}");
     assert_eq!(b["time_split_from_strain"], 0.0);
     assert!(b["time_split"]["solve"].as_f64().unwrap() > 0.0);

@@ -156,7 +156,7 @@ pub fn choose_dt(p: &Params, pairs: &PairSet, u: &[V3], rate: f64) -> DtChoice {
             best = (dt, Some((i, j, h)), DtLimit::Brownian);
         }
     }
-    if let Some((dt, k)) = one_body_limit(p, pairs) {
+    if let Some((dt, k)) = one_body_limit(p, pairs, &env) {
         if dt < best.0 {
             best = (dt, Some((k, k, f64::INFINITY)), DtLimit::OneBody);
         }
@@ -321,21 +321,29 @@ fn approach_limit(
 
 /// The one-body Brownian limits and the first particle k with the smallest ζ_k that sets them:
 /// * c_1 ζ_k s²/2 over the particles k with no pair inside the cutoff (see [`choose_dt`]);
-/// * c_f ζ_k s²/2 over every particle (c_f = `run.dt_free_fraction`): a pair resists only
-///   the motion along its axis, so a particle with pairs can still move across them as freely
-///   as one without; its rms step per axis √(2Δt/ζ) ≤ √c_f s = 0.0056 d keeps an attempt that
-///   moves it by a quarter skin (halved, §6.5) a 4.5σ event.
+/// * c_f e_k s²/2 over every particle (c_f = `run.dt_free_fraction`), e_k = ζ_k + λ_min(S_k)
+///   the resistance of k in its freest direction, its one-body drag plus the smallest
+///   eigenvalue of S_k = Σ_pairs α n nᵀ: a pair resists only the motion along its axis, so a
+///   particle whose pairs lie along one axis or in one plane moves across them as freely as
+///   one without pairs. Its rms step per axis √(2Δt/e_k) ≤ √c_f s = 0.0056 d keeps an attempt
+///   that moves it by a quarter skin (halved, §6.5) a 4.5σ event. (e_k is a local estimate: a
+///   particle whose neighbours move with it is freer; its mobility is at most 1/ζ_k.)
 ///
-/// `None` without noise or without background drag (the zero-mode projection then gives
-/// free motion no velocity).
-fn one_body_limit(p: &Params, pairs: &PairSet) -> Option<(f64, u32)> {
+/// `env` holds (ζ_k, S_k) ([`environment`]). `None` without noise or without background drag
+/// (the zero-mode projection then gives free motion no velocity).
+fn one_body_limit(p: &Params, pairs: &PairSet, env: &[(f64, [f64; 6])]) -> Option<(f64, u32)> {
     let zeta = &p.drag.translational;
     if !p.brownian || zeta.is_empty() {
         return None;
     }
     let skin = p.neighbour_skin;
-    let (k_all, z_all) = zeta.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1))?;
-    let free = (p.dt.free_fraction * z_all * skin * skin / 2.0, k_all as u32);
+    // ties to the first particle: deterministic
+    let free = env
+        .iter()
+        .enumerate()
+        .map(|(k, (z, s))| (z + smallest_eigenvalue(s).max(0.0), k as u32))
+        .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+        .map(|(e, k)| (p.dt.free_fraction * e * skin * skin / 2.0, k))?;
     let mut paired = vec![false; zeta.len()];
     for q in &pairs.pairs {
         paired[q.i as usize] = true;
@@ -351,6 +359,24 @@ fn one_body_limit(p: &Params, pairs: &PairSet) -> Option<(f64, u32)> {
         Some(b) if b.0 <= free.0 => b,
         _ => free,
     })
+}
+
+/// The smallest eigenvalue of the symmetric 3×3 matrix packed as (xx, xy, xz, yy, yz, zz), by
+/// the trigonometric solution of its characteristic cubic (Smith 1961).
+fn smallest_eigenvalue(s: &[f64; 6]) -> f64 {
+    let [xx, xy, xz, yy, yz, zz] = *s;
+    let off = xy * xy + xz * xz + yz * yz;
+    if off == 0.0 {
+        return xx.min(yy).min(zz);
+    }
+    let q = (xx + yy + zz) / 3.0;
+    let p2 = (xx - q).powi(2) + (yy - q).powi(2) + (zz - q).powi(2) + 2.0 * off;
+    let p = (p2 / 6.0).sqrt();
+    let (a, d, f) = ((xx - q) / p, (yy - q) / p, (zz - q) / p);
+    let (b, c, e) = (xy / p, xz / p, yz / p);
+    let det = a * (d * f - e * e) - b * (b * f - e * c) + c * (b * e - d * c);
+    let phi = (det / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
+    q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos()
 }
 
 /// The Δt of a step's current attempt and how it came about.
@@ -563,6 +589,29 @@ mod tests {
             "{}",
             apart.dt
         );
+    }
+
+    /// The smallest eigenvalue of packed symmetric 3×3 matrices with known spectra: a diagonal
+    /// one, a rank-one α n nᵀ (0: free across n), [[2, 1, 0], [1, 2, 0], [0, 0, 5]] (1, 3, 5)
+    /// and [[4, 1, 1], [1, 4, 1], [1, 1, 4]] (3, 3, 6).
+    #[test]
+    fn the_smallest_eigenvalue_of_known_matrices() {
+        assert_eq!(smallest_eigenvalue(&[3.0, 0.0, 0.0, 1.0, 0.0, 2.0]), 1.0);
+        let n = [0.6, 0.0, 0.8];
+        let a = 7.0;
+        let rank_one = [
+            a * n[0] * n[0],
+            a * n[0] * n[1],
+            a * n[0] * n[2],
+            a * n[1] * n[1],
+            a * n[1] * n[2],
+            a * n[2] * n[2],
+        ];
+        assert!(smallest_eigenvalue(&rank_one).abs() < 1e-12);
+        let got = smallest_eigenvalue(&[2.0, 1.0, 0.0, 2.0, 0.0, 5.0]);
+        assert!((got - 1.0).abs() < 1e-12, "{got}");
+        let got = smallest_eigenvalue(&[4.0, 1.0, 1.0, 4.0, 1.0, 4.0]);
+        assert!((got - 3.0).abs() < 1e-12, "{got}");
     }
 
     /// A step that reaches the boundary lands on it (clipped only when it reached beyond);

@@ -19,7 +19,8 @@ pub enum DtLimit {
     /// enter it (see `brownian_pair_limit`, `approach_limit`).
     Brownian,
     /// Free Brownian diffusion of a particle over the skin: c_1 ζ s²/2 with no pair inside
-    /// the cutoff, c_f ζ s²/2 for every particle (see `one_body_limit`).
+    /// the cutoff, c_f e s²/2 for every particle, e its resistance in its freest direction
+    /// (see `one_body_limit`).
     OneBody,
     /// The largest strain per step.
     Strain,
@@ -319,7 +320,8 @@ fn approach_limit(
         .reduce(|a, b| if b.0 < a.0 { b } else { a })
 }
 
-/// The one-body Brownian limits and the first particle k with the smallest ζ_k that sets them:
+/// The smaller of two one-body Brownian limits, and the particle that sets it (ties to the
+/// first):
 /// * c_1 ζ_k s²/2 over the particles k with no pair inside the cutoff (see [`choose_dt`]);
 /// * c_f e_k s²/2 over every particle (c_f = `run.dt_free_fraction`), e_k = ζ_k + λ_min(S_k)
 ///   the resistance of k in its freest direction, its one-body drag plus the smallest

@@ -242,9 +242,10 @@ pub struct RunControl {
     #[serde(skip_serializing_if = "RunControl::is_default_one_body_fraction")]
     pub dt_one_body_fraction: f64,
     /// Brownian runs: every particle takes Δt ≤ this × e s²/2, e = ζ + λ_min(Σ_pairs α n nᵀ)
-    /// its resistance in its freest direction (a pair resists only the motion along its axis), so an attempt that moves a particle by a quarter skin
-    /// stays a 4.5σ event (default 0.0031: 0.0056 s per axis; docs/model.md §6.4) [ASSUMED].
-    /// Written out only when not the default.
+    /// its resistance in its freest direction (a pair resists only the motion along its
+    /// axis), so an attempt that moves a particle by a quarter skin stays a 4.5σ event
+    /// (default 0.0031: 0.0056 s per axis; docs/model.md §6.4) [ASSUMED]. Written out only
+    /// when not the default.
     #[serde(skip_serializing_if = "RunControl::is_default_free_fraction")]
     pub dt_free_fraction: f64,
     /// Brownian runs: the length L of the pair limit stops shrinking with the gap below this

@@ -189,15 +189,7 @@ fn environment(p: &Params, pairs: &PairSet) -> Vec<(f64, [f64; 6])> {
         .map(|k| (zeta.get(k).copied().unwrap_or(0.0), [0.0; 6]))
         .collect();
     for q in &pairs.pairs {
-        let (a, v) = (q.terms.alpha, q.n);
-        let t = [
-            a * v[0] * v[0],
-            a * v[0] * v[1],
-            a * v[0] * v[2],
-            a * v[1] * v[1],
-            a * v[1] * v[2],
-            a * v[2] * v[2],
-        ];
+        let t = packed_outer(q.terms.alpha, q.n);
         for k in [q.i as usize, q.j as usize] {
             for (s, x) in env[k].1.iter_mut().zip(t) {
                 *s += x;
@@ -221,6 +213,18 @@ fn gap_resistance(q: &ActivePair, env: &[(f64, [f64; 6])]) -> (f64, f64) {
         0.0
     };
     (alpha + a_env, a_env)
+}
+
+/// a v vᵀ packed as the upper triangle (xx, xy, xz, yy, yz, zz).
+fn packed_outer(a: f64, v: V3) -> [f64; 6] {
+    [
+        a * v[0] * v[0],
+        a * v[0] * v[1],
+        a * v[0] * v[2],
+        a * v[1] * v[1],
+        a * v[1] * v[2],
+        a * v[2] * v[2],
+    ]
 }
 
 /// nᵀ S n of the packed symmetric S.
@@ -599,16 +603,7 @@ mod tests {
     #[test]
     fn the_smallest_eigenvalue_of_known_matrices() {
         assert_eq!(smallest_eigenvalue(&[3.0, 0.0, 0.0, 1.0, 0.0, 2.0]), 1.0);
-        let n = [0.6, 0.0, 0.8];
-        let a = 7.0;
-        let rank_one = [
-            a * n[0] * n[0],
-            a * n[0] * n[1],
-            a * n[0] * n[2],
-            a * n[1] * n[1],
-            a * n[1] * n[2],
-            a * n[2] * n[2],
-        ];
+        let rank_one = packed_outer(7.0, [0.6, 0.0, 0.8]);
         assert!(smallest_eigenvalue(&rank_one).abs() < 1e-12);
         let got = smallest_eigenvalue(&[2.0, 1.0, 0.0, 2.0, 0.0, 5.0]);
         assert!((got - 1.0).abs() < 1e-12, "{got}");

@@ -396,8 +396,9 @@ fn commit(
     }
     // the next step's first solve: its deterministic part where that is solved first
     // (this step's at X₀), else the total (this step's at X')
+    let deterministic = deterministic_first(p);
     for (k, u) in s.warm.unknowns.iter_mut().enumerate() {
-        *u = if deterministic_first(p) {
+        *u = if deterministic {
             ws.stage0.u[k]
         } else {
             st1.total(splits.stage1, k)

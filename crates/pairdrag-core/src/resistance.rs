@@ -203,7 +203,8 @@ pub struct PairSet {
     edge_shear: Vec<ShearEdge>,
     /// Scratch: each pair's forcing load (reused by every forcing gather).
     loads: Vec<PairLoad>,
-    slots: Vec<(f64, Option<ActivePair>)>,
+    /// Per list entry: the gap, the unit vector i → j and the pair when inside the cutoff.
+    slots: Vec<(f64, V3, Option<ActivePair>)>,
     fill: Vec<usize>,
     pub closest: Option<ClosestPair>,
     /// Keep the list pairs beyond the cutoff in `beyond` (stage 0 of a Brownian run).
@@ -226,7 +227,8 @@ impl PairSet {
     ) {
         let n = pos.len();
         self.rotations = law.shear_modes;
-        self.slots.resize(list.len(), (f64::INFINITY, None));
+        self.slots
+            .resize(list.len(), (f64::INFINITY, [0.0; 3], None));
         self.slots
             .par_iter_mut()
             .with_min_len(1024)
@@ -238,12 +240,14 @@ impl PairSet {
                 let (ai, aj) = (radii[i as usize], radii[j as usize]);
                 let contact = ai + aj;
                 let h = r - contact;
+                let n = scale(1.0 / r, d);
                 *slot = (
                     h,
+                    n,
                     (h < law.cutoff).then(|| ActivePair {
                         i,
                         j,
-                        n: scale(1.0 / r, d),
+                        n,
                         r,
                         h,
                         lever_i: r * lever_fraction(ai, aj),
@@ -255,7 +259,7 @@ impl PairSet {
         self.pairs.clear();
         self.beyond.clear();
         self.closest = None;
-        for (k, (h, p)) in self.slots.iter().enumerate() {
+        for (k, (h, n, p)) in self.slots.iter().enumerate() {
             let (i, j) = (list.owner[k], list.partners[k]);
             if self.closest.is_none_or(|c| *h < c.gap) {
                 self.closest = Some(ClosestPair { i, j, gap: *h });
@@ -263,11 +267,10 @@ impl PairSet {
             if let Some(p) = p {
                 self.pairs.push(*p);
             } else if self.track_beyond {
-                let d = b.minimum_image(sub(pos[j as usize], pos[i as usize]));
                 self.beyond.push(BeyondPair {
                     i,
                     j,
-                    n: scale(1.0 / norm(d), d),
+                    n: *n,
                     h: *h,
                     rstar: reduced_radius(radii[i as usize], radii[j as usize]),
                 });

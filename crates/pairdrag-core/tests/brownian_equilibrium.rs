@@ -13,10 +13,22 @@
 //! (`PAIRDRAG_EQ_SEED` sets the seed, default 1. The laws share the dynamics outside the coat,
 //! so with one seed their outer bins fluctuate together: compare seeds, not laws, to tell a
 //! bias from noise.)
+//!
+//! The coat holds the pair for about 0.5 % of the time, so one 150 τ_a run of the code
+//! (15 min) measures the coat's density to ±0.1–0.15. The two-sphere reference
+//! ([`two_sphere_reference`]), an independent implementation of the documented step, takes
+//! the code's steps to 10⁻¹⁰ d (`the_code_takes_the_documented_two_sphere_steps`, in the
+//! default suite) and runs about 10× faster, so its long runs carry the statistics:
+//! `cargo test --release -p pairdrag-core --test brownian_equilibrium reference_samples --
+//! --ignored --nocapture`.
 
 use pairdrag_core::config::{Clock, PoreSize, RunConfig, SpringExponent, Stiffness};
 use pairdrag_core::summary::SummaryAccumulator;
 use pairdrag_core::{LeesEdwardsBox, Simulation};
+
+#[path = "brownian_equilibrium/two_sphere_reference.rs"]
+mod two_sphere_reference;
+use two_sphere_reference::Reference;
 
 const BLOCKS: usize = 10;
 /// A bin is judged when Boltzmann expects at least this much time in it over the run (τ_a):
@@ -71,9 +83,22 @@ fn config(spring_p: f64, time: f64) -> RunConfig {
 }
 
 /// Time spent per bin and block, and the rejected / accepted step counts.
-fn gap_histogram(c: &RunConfig, time: f64) -> (Vec<Vec<f64>>, u64, u64) {
-    let pos = vec![[1.0, 1.5, 1.5], [2.1, 1.5, 1.5]];
-    let mut sim = Simulation::from_positions(c, [BOX; 3], pos).unwrap();
+type Histogram = (Vec<Vec<f64>>, u64, u64);
+
+/// Adds the time `dt` of a step that started at gap `gap` and time `t0` to its bin and block.
+fn add_time(h: &mut [Vec<f64>], edges: &[f64], time: f64, t0: f64, gap: f64, dt: f64) {
+    let block = ((t0 / time * BLOCKS as f64) as usize).min(BLOCKS - 1);
+    if let Some(k) = edges.windows(2).position(|w| gap >= w[0] && gap < w[1]) {
+        h[block][k] += dt;
+    }
+}
+
+/// The starting positions of the long runs: two spheres 0.1 d apart in the middle of the box.
+const START: [[f64; 3]; 2] = [[1.0, 1.5, 1.5], [2.1, 1.5, 1.5]];
+
+/// The code's run ([`Simulation`]).
+fn gap_histogram(c: &RunConfig, time: f64) -> Histogram {
+    let mut sim = Simulation::from_positions(c, [BOX; 3], START.to_vec()).unwrap();
     let e = edges();
     let mut h = vec![vec![0.0; e.len() - 1]; BLOCKS];
     let b = LeesEdwardsBox::new([BOX; 3]);
@@ -83,14 +108,29 @@ fn gap_histogram(c: &RunConfig, time: f64) -> (Vec<Vec<f64>>, u64, u64) {
         let d = b.minimum_image(pairdrag_core::vec3::sub(p[1], p[0]));
         let gap = pairdrag_core::vec3::norm(d) - 1.0;
         sim.advance(time, &mut ()).unwrap();
-        let dt = sim.time() - t0;
-        let block = ((t0 / time * BLOCKS as f64) as usize).min(BLOCKS - 1);
-        if let Some(k) = e.windows(2).position(|w| gap >= w[0] && gap < w[1]) {
-            h[block][k] += dt;
-        }
+        add_time(&mut h, &e, time, t0, gap, sim.time() - t0);
     }
     let stats = sim.stats();
     (h, stats.rejected_steps, stats.steps)
+}
+
+/// The same run by the two-sphere reference ([`Reference`]), with no sample boundaries.
+fn reference_histogram(c: &RunConfig, time: f64) -> Histogram {
+    let reference = Reference::new(c, BOX);
+    let e = edges();
+    let mut h = vec![vec![0.0; e.len() - 1]; BLOCKS];
+    let b = LeesEdwardsBox::new([BOX; 3]);
+    let (mut x, mut t, mut steps, mut rejected) = (START, 0.0, 0u64, 0u64);
+    while t < time {
+        let d = b.minimum_image(pairdrag_core::vec3::sub(x[1], x[0]));
+        let gap = pairdrag_core::vec3::norm(d) - 1.0;
+        let (step, _) = reference.step(x, steps, f64::INFINITY);
+        add_time(&mut h, &e, time, t, gap, step.dt);
+        (x, t) = (step.x1.map(|p| b.wrap(p)), t + step.dt);
+        steps += 1;
+        rejected += u64::from(step.rejected);
+    }
+    (h, rejected, steps)
 }
 
 /// ∫ (1 + h)² exp(−U(h)) dh over each bin, U(h) = ∫_h^∞ F_c dh' of the run's spring.
@@ -138,8 +178,7 @@ const RANGES: [(f64, f64); 2] = [(0.004, 0.02), (0.02, 0.25)];
 
 /// Density over reference per bin, then per range of [`RANGES`], with block errors, all
 /// normalised on the bins beyond the cutoff (h ≥ 0.3).
-fn compare(c: &RunConfig, time: f64) -> (Vec<Bin>, u64, u64) {
-    let (h, rejected, steps) = gap_histogram(c, time);
+fn compare(c: &RunConfig, (h, rejected, steps): Histogram) -> (Vec<Bin>, u64, u64) {
     let w = reference(c);
     let e = edges();
     let outer: Vec<usize> = (0..w.len()).filter(|&k| e[k] >= 0.3).collect();
@@ -289,45 +328,163 @@ fn case(name: &str, time: f64) -> RunConfig {
     c
 }
 
-/// Every case (or those of `PAIRDRAG_EQ_CASES`, comma-separated) for `PAIRDRAG_EQ_TIME` τ_a
-/// (default 100): every bin from 10⁻³ d to half the box that Boltzmann visits long enough
-/// ([`MIN_EXPECTED_TIME`]) within 3σ (σ at least 0.02) of the Boltzmann density, and
-/// rejections below 1 % of the accepted steps. A Hookean coat
-/// (finite energy at contact) brings the pair to the inner guard: that run must reach its end.
-/// `PAIRDRAG_EQ_CASES=hookean PAIRDRAG_EQ_TIME=50 cargo test --release -p pairdrag-core
-/// --test brownian_equilibrium -- --ignored --nocapture`
-#[test]
-#[ignore = "long: a Brownian equilibrium run, see the module doc for the command"]
-fn two_coated_spheres_sample_the_boltzmann_gap_distribution() {
+/// `PAIRDRAG_EQ_TIME` (τ_a, default `default`) and the cases of `PAIRDRAG_EQ_CASES`
+/// (comma-separated, default all).
+fn long_run_cases(default: f64) -> (f64, Vec<String>) {
     let time: f64 = std::env::var("PAIRDRAG_EQ_TIME")
         .ok()
         .and_then(|t| t.parse().ok())
-        .unwrap_or(100.0);
+        .unwrap_or(default);
     let cases = std::env::var("PAIRDRAG_EQ_CASES")
         .unwrap_or("power1,power3,hookean,adg,multiplicative".into());
-    let mut bad = Vec::new();
-    for name in cases.split(',') {
-        let c = case(name, time);
-        println!("case {name}, {time} τ_a");
-        let (bins, rejected, steps) = compare(&c, time);
-        if rejected as f64 >= 0.01 * steps as f64 {
-            bad.push(format!("{name}: {rejected} rejected of {steps} steps"));
+    (time, cases.split(',').map(String::from).collect())
+}
+
+/// Every bin from 10⁻³ d to half the box that Boltzmann visits long enough
+/// ([`MIN_EXPECTED_TIME`]) within 3σ (σ at least 0.02) of the Boltzmann density, and
+/// rejections below 1 % of the accepted steps; what is off goes to `bad`.
+fn judge(name: &str, (bins, rejected, steps): (Vec<Bin>, u64, u64), bad: &mut Vec<String>) {
+    if rejected as f64 >= 0.01 * steps as f64 {
+        bad.push(format!("{name}: {rejected} rejected of {steps} steps"));
+    }
+    for b in bins {
+        if b.h < 1e-3 {
+            continue;
         }
-        for b in bins {
-            if b.h < 1e-3 {
-                continue;
-            }
-            if b.expected_time < MIN_EXPECTED_TIME {
-                println!("  h ∈ [{}, {}): too rarely visited to judge", b.h, b.hi);
-                continue;
-            }
-            if (b.ratio - 1.0).abs() > 3.0 * b.err.max(0.02) {
-                bad.push(format!(
-                    "{name}, h ∈ [{}, {}): {:.3} ± {:.3}",
-                    b.h, b.hi, b.ratio, b.err
-                ));
-            }
+        if b.expected_time < MIN_EXPECTED_TIME {
+            println!("  h ∈ [{}, {}): too rarely visited to judge", b.h, b.hi);
+            continue;
+        }
+        if (b.ratio - 1.0).abs() > 3.0 * b.err.max(0.02) {
+            bad.push(format!(
+                "{name}, h ∈ [{}, {}): {:.3} ± {:.3}",
+                b.h, b.hi, b.ratio, b.err
+            ));
         }
     }
+}
+
+/// The code, every case (or those of `PAIRDRAG_EQ_CASES`) for `PAIRDRAG_EQ_TIME` τ_a
+/// (default 100), judged by [`judge`]. A Hookean coat (finite energy at contact) brings the
+/// pair to the inner guard: that run must reach its end.
+/// `PAIRDRAG_EQ_CASES=hookean PAIRDRAG_EQ_TIME=50 cargo test --release -p pairdrag-core
+/// --test brownian_equilibrium two_coated -- --ignored --nocapture`
+#[test]
+#[ignore = "long: a Brownian equilibrium run, see the module doc for the command"]
+fn two_coated_spheres_sample_the_boltzmann_gap_distribution() {
+    let (time, cases) = long_run_cases(100.0);
+    let mut bad = Vec::new();
+    for name in &cases {
+        let c = case(name, time);
+        println!("case {name}, {time} τ_a");
+        judge(name, compare(&c, gap_histogram(&c, time)), &mut bad);
+    }
     assert!(bad.is_empty(), "bins off the Boltzmann density: {bad:#?}");
+}
+
+/// The two-sphere reference, every case for `PAIRDRAG_EQ_TIME` τ_a (default 1000, about
+/// 6 min per case): the stationary distribution of the documented rules, with the
+/// statistics of ten runs of the code, judged by [`judge`].
+/// `cargo test --release -p pairdrag-core --test brownian_equilibrium reference_samples --
+/// --ignored --nocapture`
+#[test]
+#[ignore = "long: see the doc comment for the command"]
+fn the_two_sphere_reference_samples_the_boltzmann_gap_distribution() {
+    let (time, cases) = long_run_cases(1000.0);
+    let mut bad = Vec::new();
+    for name in &cases {
+        let c = case(name, time);
+        println!("reference, case {name}, {time} τ_a");
+        judge(name, compare(&c, reference_histogram(&c, time)), &mut bad);
+    }
+    assert!(bad.is_empty(), "bins off the Boltzmann density: {bad:#?}");
+}
+
+/// The code's steps are the documented ones: at every step of short equilibrium runs (from
+/// beyond the cutoff, the lubrication zone, the coat, and a Hookean pair at the cores, where
+/// attempts are rejected), the reference started from the code's positions takes the same
+/// Δt (relative 10⁻⁹), under the same limit, rejects as many attempts and ends within
+/// 10⁻¹⁰ d of the code. The solver tolerance is 10⁻¹², so that the two solves agree to
+/// round-off.
+#[test]
+fn the_code_takes_the_documented_two_sphere_steps() {
+    use pairdrag_core::config::SpringKind;
+    use two_sphere_reference::Limit;
+    let cases: [(&str, f64, f64); 4] = [
+        ("power1", 0.3, 2e-3),
+        ("power1", 0.1, 2e-3),
+        ("power1", 0.008, 2e-3),
+        ("hookean", 2e-7, 2e-4),
+    ];
+    let b = LeesEdwardsBox::new([BOX; 3]);
+    for (law, gap, time) in cases {
+        let mut c = config(1.0, time);
+        if law == "hookean" {
+            c.model.law.coated_mut().unwrap().spring_law = SpringKind::Hookean;
+        }
+        c.run.cg_tolerance = 1e-12;
+        c.run.sample_every = time / 4.0;
+        let reference = Reference::new(&c, BOX);
+        let pos = vec![[1.0, 1.5, 1.5], [2.0 + gap, 1.5, 1.5]];
+        let mut sim = Simulation::from_positions(&c, [BOX; 3], pos).unwrap();
+        let (mut limits, mut rejected) = (Vec::new(), 0);
+        while sim.time() < time * (1.0 - 1e-12) {
+            let x0 = [sim.positions()[0], sim.positions()[1]];
+            let (t0, step0) = (sim.time(), sim.state().step);
+            let plan = pairdrag_core::schedule::plan_step(sim.params(), sim.state(), time).unwrap();
+            let rejected0 = sim.stats().rejected_steps;
+            let counts0 = sim.dt_limit_counts();
+            let (want, limit) = reference.step(x0, step0, plan.boundary - t0);
+            sim.advance(time, &mut ()).unwrap();
+            let dt = sim.time() - t0;
+            let what = format!("{law} from h = {gap}, step {step0}, {limit:?}");
+            assert!(
+                (dt - want.dt).abs() <= 1e-9 * want.dt,
+                "{what}: Δt {dt} against {}",
+                want.dt
+            );
+            let code_rejected = sim.stats().rejected_steps - rejected0;
+            assert_eq!(code_rejected, u64::from(want.rejected), "{what}");
+            for k in 0..2 {
+                let d = b.minimum_image(pairdrag_core::vec3::sub(sim.positions()[k], want.x1[k]));
+                assert!(
+                    pairdrag_core::vec3::norm(d) < 1e-10,
+                    "{what}: sphere {k} off by {d:?}"
+                );
+            }
+            // the limit the code counted for this step is the reference's
+            let counts = sim.dt_limit_counts();
+            let code_limit = [
+                (counts.gap - counts0.gap, "gap"),
+                (counts.spring - counts0.spring, "spring"),
+                (counts.brownian - counts0.brownian, "brownian"),
+                (counts.one_body - counts0.one_body, "one_body"),
+                (counts.boundary - counts0.boundary, "boundary"),
+                (counts.halved - counts0.halved, "halved"),
+            ]
+            .into_iter()
+            .find(|(n, _)| *n > 0)
+            .map(|(_, l)| l);
+            let expected = match (want.rejected, limit) {
+                (1.., _) => "halved",
+                (0, Limit::Gap) => "gap",
+                (0, Limit::Spring) => "spring",
+                (0, Limit::Brownian | Limit::Approach) => "brownian",
+                (0, Limit::OneBody | Limit::Free) => "one_body",
+                (0, Limit::Boundary) => "boundary",
+            };
+            assert_eq!(code_limit, Some(expected), "{what}");
+            limits.push(limit);
+            rejected += want.rejected;
+        }
+        println!(
+            "{law} from h = {gap}: {} steps, {rejected} rejected",
+            limits.len()
+        );
+        assert!(
+            limits.len() > 100,
+            "{law} from h = {gap}: {} steps",
+            limits.len()
+        );
+    }
 }

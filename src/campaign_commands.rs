@@ -120,7 +120,10 @@ pub(crate) fn run_command(config: &Path, out: &Path, threads: usize, resume: boo
             say!("{}: already done; nothing to do", out.display());
             Ok(0)
         }
-        RunOutcome::Stopped { strain } => {
+        RunOutcome::Stopped { strain, recovered } => {
+            if let Some(note) = recovered {
+                say!("{}: {note}", out.display());
+            }
             let signal = signal.load(Ordering::SeqCst);
             let clock = if cfg.equilibrium() { "time" } else { "strain" };
             say!(
@@ -133,6 +136,9 @@ pub(crate) fn run_command(config: &Path, out: &Path, threads: usize, resume: boo
             Ok(128 + signal as i32)
         }
         RunOutcome::Finished(s) => {
+            if let Some(note) = &s.recovered {
+                say!("{}: {note}", out.display());
+            }
             say!(
                 "{}: viscosity (sigma_xy/Pe) = {:.4} ± {:.4}, N1/Pe = {:.4}, N2/Pe = {:.4}, \
                  contact coordination = {:.2}, {} steps, {} rejected, {:.1} s",

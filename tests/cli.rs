@@ -411,3 +411,34 @@ sample_every = 0.005
         2
     );
 }
+
+/// A finished run records the size and sum of each Parquet file in summary.json; `analyze`
+/// checks them first, so a flipped bit is named (exit 2) before anything is written.
+#[test]
+fn analyze_names_a_damaged_parquet_file_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), TINY);
+    let out = tmp.path().join("out");
+    let o = run_config(&cfg, &out, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for name in ["stress.parquet", "bonds.parquet", "frames.parquet"] {
+        let bytes = std::fs::read(out.join(name)).unwrap().len() as u64;
+        assert_eq!(summary["files"][name]["bytes"], bytes, "{name}");
+    }
+    assert!(!out.join("summary.reserve").exists());
+    let p = out.join("bonds.parquet");
+    let mut b = std::fs::read(&p).unwrap();
+    let k = b.len() / 3;
+    b[k] ^= 0x01;
+    std::fs::write(&p, &b).unwrap();
+    let o = run(&["analyze", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("bonds.parquet: damaged"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.join("figures").exists() && !out.join("analysis.json").exists());
+}

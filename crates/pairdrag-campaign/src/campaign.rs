@@ -545,17 +545,20 @@ pub fn run_campaign(
                 drop(lock);
                 let mut r = report.lock().expect("report lock");
                 match result {
-                    Ok(RunOutcome::Finished(_)) => {
+                    Ok(RunOutcome::Finished(s)) => {
                         r.done += 1;
-                        shown.finished(spec, RunState::Done, None);
+                        shown.finished(spec, RunState::Done, s.recovered.as_deref());
                     }
                     Ok(RunOutcome::AlreadyDone) => {
                         r.skipped += 1;
                         shown.finished(spec, RunState::Done, Some("already done"));
                     }
-                    Ok(RunOutcome::Stopped { strain }) => {
+                    Ok(RunOutcome::Stopped { strain, recovered }) => {
                         r.stopped += 1;
-                        let why = format!("stopped at strain {strain:.3} (checkpointed)");
+                        let mut why = format!("stopped at strain {strain:.3} (checkpointed)");
+                        if let Some(note) = recovered {
+                            why = format!("{note}; {why}");
+                        }
                         shown.finished(spec, RunState::Interrupted, Some(&why));
                     }
                     Err(e) => {

@@ -692,7 +692,11 @@ pub fn read_positions_csv(
         pos.push(bx.wrap(p));
     }
     if pos.len() < 2 {
-        return Err(InitError::TooFewParticles { n: pos.len() });
+        let rows = pos.len();
+        return Err(csv_err(
+            text.lines().count().max(1),
+            format!("system.init needs at least 2 rows of x,y,z, found {rows}"),
+        ));
     }
     let radii = (!radii.is_empty()).then_some(radii);
     let default_radii;
@@ -1188,7 +1192,7 @@ mod tests {
         let f = TempFile::new("one", "1,1,1\n");
         assert!(matches!(
             read_positions_csv(&f.0, [10.0; 3]),
-            Err(InitError::TooFewParticles { n: 1 })
+            Err(InitError::Csv { line: 1, ref message, .. }) if message.contains("system.init") && message.contains("found 1")
         ));
         let missing = std::env::temp_dir().join("pairdrag-init-no-such-file.csv");
         match read_positions_csv(&missing, [10.0; 3]) {

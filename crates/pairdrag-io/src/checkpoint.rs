@@ -55,11 +55,7 @@ pub struct Checkpoint {
     pub measured_from_strain: f64,
 }
 
-fn fnv1a64(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
-        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
-    })
-}
+use crate::file_sums::fnv1a64;
 
 struct Enc(Vec<u8>);
 

@@ -68,6 +68,7 @@
 pub mod campaign_folder;
 mod checkpoint;
 mod error;
+pub mod file_sums;
 mod json;
 pub mod legs;
 mod reader;
@@ -97,7 +98,8 @@ pub use schema::{
     FRAMES_FILE, LATER_COLUMNS, SCHEMA_VERSION, STRESS_FILE, STRESS_ROWS_PER_GROUP, TMP_SUFFIX,
 };
 pub use segments::{
-    merge_segment_range, remove_segments, remove_segments_below, segments_complete,
-    segments_complete_from, SegmentedWriters, PARTS_DIR,
+    first_damaged_segment, keep_segment_checkpoint, merge_segment_range, remove_segments,
+    remove_segments_below, segment_checkpoint, segments_complete, segments_complete_from,
+    SegmentDamage, SegmentedWriters, PARTS_DIR, SEGMENT_SUMS,
 };
 pub use writer::{RunWriters, WriterOptions};

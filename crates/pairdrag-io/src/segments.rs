@@ -16,7 +16,8 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::arrow::ArrowWriter;
 
 use crate::error::IoError;
-use crate::json::{publish, tmp_path};
+use crate::file_sums::{first_damaged, sum_files, FileSums};
+use crate::json::{publish, read_json, tmp_path, write_json_atomic};
 use crate::schema::{
     bonds_schema, frames_schema, stress_schema, BONDS_FILE, FRAMES_FILE, STRESS_FILE,
     STRESS_ROWS_PER_GROUP,
@@ -25,6 +26,42 @@ use crate::writer::{writer_properties, RunWriters, WriterOptions};
 
 /// Folder of the segments inside a run folder.
 pub const PARTS_DIR: &str = "_parts";
+
+/// The sums of a closed segment's files (`_parts/NNNNN/sums.json`), written once they are
+/// complete: a segment without it, or whose files do not match it, is damaged.
+pub const SEGMENT_SUMS: &str = "sums.json";
+
+/// The checkpoint at the end of a segment (`_parts/NNNNN/checkpoint.bin`, a hard link to
+/// the run's checkpoint.bin of that moment, or a copy): where a run whose later segment is
+/// damaged resumes.
+pub fn segment_checkpoint(dir: &Path, index: u32) -> PathBuf {
+    segment_dir(dir, index).join(crate::checkpoint::CHECKPOINT_FILE)
+}
+
+/// Keeps the run's checkpoint.bin of this moment as the checkpoint at the end of segment
+/// `index` ([`segment_checkpoint`]): a hard link (no copy: checkpoint.bin is replaced by
+/// rename, never rewritten), or a copy where the file system has none.
+pub fn keep_segment_checkpoint(dir: &Path, index: u32) -> Result<(), IoError> {
+    let from = dir.join(crate::checkpoint::CHECKPOINT_FILE);
+    let to = segment_checkpoint(dir, index);
+    if to.exists() {
+        std::fs::remove_file(&to).map_err(|e| IoError::io(&to, e))?;
+    }
+    if std::fs::hard_link(&from, &to).is_err() {
+        let bytes = std::fs::read(&from).map_err(|e| IoError::io(&from, e))?;
+        crate::json::write_bytes_atomic(&to, &bytes)?;
+    }
+    Ok(())
+}
+
+/// The first damaged segment of a run folder and what is wrong with it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SegmentDamage {
+    pub segment: u32,
+    /// The damaged (or missing) file.
+    pub path: PathBuf,
+    pub why: String,
+}
 
 fn segment_dir(dir: &Path, index: u32) -> PathBuf {
     dir.join(PARTS_DIR).join(format!("{index:05}"))
@@ -85,12 +122,17 @@ impl SegmentedWriters {
             // rename the finished tables so that readers globbing `**/bonds.parquet` never
             // pick a segment up
             let d = segment_dir(&self.dir, self.index);
+            let mut names = Vec::new();
             for name in [STRESS_FILE, BONDS_FILE, FRAMES_FILE] {
                 let p = d.join(name);
                 if p.exists() {
-                    publish(&p, &segment_file(&d, name))?;
+                    let seg = segment_file(&d, name);
+                    publish(&p, &seg)?;
+                    names.push(seg.file_name().unwrap().to_string_lossy().into_owned());
                 }
             }
+            let names: Vec<&str> = names.iter().map(String::as_str).collect();
+            write_json_atomic(&d.join(SEGMENT_SUMS), &sum_files(&d, &names)?)?;
             self.index += 1;
         }
         Ok(self.index)
@@ -179,6 +221,57 @@ pub fn remove_segments_below(dir: &Path, k: u32) -> Result<(), IoError> {
         }
     }
     Ok(())
+}
+
+/// The first of segments `from..count` of `dir` that is missing, has no sums or does not
+/// match them (`None`: all intact), read through before anything uses them.
+pub fn first_damaged_segment(
+    dir: &Path,
+    from: u32,
+    count: u32,
+) -> Result<Option<SegmentDamage>, IoError> {
+    for k in from..count {
+        let d = segment_dir(dir, k);
+        let damaged = |path: PathBuf, why: &str| {
+            Ok(Some(SegmentDamage {
+                segment: k,
+                path,
+                why: why.to_string(),
+            }))
+        };
+        if !d.is_dir() {
+            return damaged(d, "missing");
+        }
+        let sums_path = d.join(SEGMENT_SUMS);
+        if !sums_path.exists() {
+            if segment_checkpoint(dir, k).exists() {
+                return damaged(sums_path, "missing");
+            }
+            // written before segments had sums and checkpoints (2026-12-24): each table
+            // must at least be a readable Parquet file
+            for name in [STRESS_FILE, BONDS_FILE, FRAMES_FILE] {
+                let p = segment_file(&d, name);
+                if p.exists() && !readable_parquet(&p) {
+                    return damaged(p, "not a readable Parquet file");
+                }
+            }
+            continue;
+        }
+        let Ok(sums) = read_json::<FileSums>(&sums_path) else {
+            return damaged(sums_path, "unreadable");
+        };
+        if let Some((name, why)) = first_damaged(&d, &sums)? {
+            return damaged(d.join(name), &why);
+        }
+    }
+    Ok(None)
+}
+
+fn readable_parquet(path: &Path) -> bool {
+    std::fs::File::open(path)
+        .ok()
+        .and_then(|f| ParquetRecordBatchReaderBuilder::try_new(f).ok())
+        .is_some()
 }
 
 /// Whether segments `0..count` are all present (what a checkpoint relies on).

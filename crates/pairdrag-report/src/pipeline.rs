@@ -25,6 +25,42 @@ struct RunRef {
     replica: u32,
 }
 
+/// Every finished run's Parquet files against the sizes and sums its summary.json recorded
+/// (`files`; runs written before 2026-12-24 have none, reduced folders no Parquet files):
+/// a damaged file stops the analysis before anything is written, naming the file.
+fn check_file_sums(runs: &[RunRef]) -> Result<(), AnalyzeError> {
+    runs.par_iter().try_for_each(|r| {
+        if !pairdrag_io::is_done(&r.folder) {
+            return Ok(());
+        }
+        let Ok(summary) =
+            pairdrag_io::read_json::<serde_json::Value>(&r.folder.join("summary.json"))
+        else {
+            return Ok(());
+        };
+        let Some(files) = summary.get("files").and_then(|f| {
+            serde_json::from_value::<pairdrag_io::file_sums::FileSums>(f.clone()).ok()
+        }) else {
+            return Ok(());
+        };
+        for (name, want) in &files {
+            let path = r.folder.join(name);
+            if !path.exists() {
+                continue;
+            }
+            let damage = pairdrag_io::file_sums::damage(&path, want)
+                .map_err(|e| AnalyzeError::input(&path, e.to_string()))?;
+            if let Some(why) = damage {
+                return Err(AnalyzeError::input(
+                    &path,
+                    format!("damaged: {why} (summary.json `files`)"),
+                ));
+            }
+        }
+        Ok(())
+    })
+}
+
 /// The runs of a campaign folder (from manifest.json) or of a single run folder (run.json).
 fn discover(dir: &Path) -> Result<(Option<String>, Vec<RunRef>), AnalyzeError> {
     if !dir.is_dir() {
@@ -313,9 +349,8 @@ pub fn analyze_with(
 ) -> Result<Analysis, AnalyzeError> {
     let start = Instant::now();
     let (campaign, runs) = discover(dir)?;
+    check_file_sums(&runs)?;
     let out = out.unwrap_or(dir);
-    std::fs::create_dir_all(out.join(FIGURES_DIR))
-        .map_err(|e| AnalyzeError::input(out, format!("cannot create the output folder: {e}")))?;
     let outcomes: Vec<PointOutcome> = group(runs)
         .par_iter()
         .map(|refs| analyze_point(refs, opts, report_opts.write_digests))
@@ -357,6 +392,8 @@ pub fn analyze_with(
         .map(|r| r.bond_rows)
         .sum();
     analysis.bond_rows_per_second = read as f64 / analysis.wall_seconds;
+    std::fs::create_dir_all(out.join(FIGURES_DIR))
+        .map_err(|e| AnalyzeError::input(out, format!("cannot create the output folder: {e}")))?;
     // The numbers first, so a figure that cannot be drawn loses nothing else.
     pairdrag_io::write_json_atomic(&out.join(ANALYSIS_FILE), &analysis)
         .map_err(|e| AnalyzeError::input(out, e.to_string()))?;

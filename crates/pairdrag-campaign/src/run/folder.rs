@@ -3,7 +3,8 @@
 use super::error::{bad, RunError};
 use pairdrag_core::config::Recorded;
 use pairdrag_io::{
-    is_done, read_checkpoint, remove_segments, segments_complete_from, Checkpoint, CHECKPOINT_FILE,
+    decode_checkpoint, first_damaged_segment, is_done, read_checkpoint, remove_segments,
+    segment_checkpoint, Checkpoint, CHECKPOINT_FILE,
 };
 use std::path::Path;
 
@@ -12,8 +13,8 @@ pub(super) enum Existing {
     Nothing,
     Done,
     Failed(String),
-    /// Started; maybe with a checkpoint.
-    Incomplete(Option<Box<Checkpoint>>),
+    /// Started; maybe with a checkpoint, and what was recovered from a damaged segment.
+    Incomplete(Option<Box<Checkpoint>>, Option<String>),
 }
 
 pub(super) fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Existing, RunError> {
@@ -80,18 +81,16 @@ pub(super) fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Exi
                 c.segments
             ));
         }
-        match segments_complete_from(out, digested, c.segments) {
-            Ok(true) => Ok(()),
-            Ok(false) => Err(format!(
-                "segments {digested}..{} are not all there",
-                c.segments
-            )),
-            Err(e) => Err(e.to_string()),
-        }
+        Ok(())
     };
+    let mut recovered = None;
     let ckpt = match ckpt {
         Some(c) => match usable(&c) {
-            Ok(()) => Some(Box::new(c)),
+            Ok(()) => {
+                let (c, note) = last_intact_point(out, c, digested, &usable)?;
+                recovered = note;
+                c.map(Box::new)
+            }
             // the legs hold rows no restart would bring back: never drop them silently
             Err(why) if digested > 0 => {
                 return Err(bad(format!(
@@ -115,7 +114,64 @@ pub(super) fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Exi
         // segments a leg holds, left by an interrupted park: never merge them twice
         pairdrag_io::remove_segments_below(out, digested).map_err(|e| bad(e.to_string()))?;
     }
-    Ok(Existing::Incomplete(ckpt))
+    Ok(Existing::Incomplete(ckpt, recovered))
+}
+
+/// The checkpoint to resume from: `c` when its segments `digested..c.segments` are intact;
+/// otherwise the checkpoint kept at the end of the last segment before the first damaged one
+/// (or the latest earlier one that has a usable checkpoint), so the run loses only what it
+/// wrote after that point, with a note naming the damaged file. `None` (start over) when no
+/// segment before the damage has a usable checkpoint; an error when legs hold rows that a
+/// restart would not bring back.
+fn last_intact_point(
+    out: &Path,
+    c: Checkpoint,
+    digested: u32,
+    usable: &dyn Fn(&Checkpoint) -> Result<(), String>,
+) -> Result<(Option<Checkpoint>, Option<String>), RunError> {
+    let damage =
+        first_damaged_segment(out, digested, c.segments).map_err(|e| bad(e.to_string()))?;
+    let Some(d) = damage else {
+        return Ok((Some(c), None));
+    };
+    let what = format!(
+        "segment {} is damaged ({}: {})",
+        d.segment,
+        d.path.display(),
+        d.why
+    );
+    // the checkpoint at the end of segment k − 1 resumes with k complete segments
+    for k in (digested + 1..=d.segment).rev() {
+        let path = segment_checkpoint(out, k - 1);
+        let Ok(bytes) = std::fs::read(&path) else {
+            continue;
+        };
+        match decode_checkpoint(&bytes) {
+            Some(earlier) if earlier.segments == k && usable(&earlier).is_ok() => {
+                let note = format!(
+                    "{what}; resumed from the end of segment {} (step {}), the rows after it \
+                     are simulated again",
+                    k - 1,
+                    earlier.snapshot.step
+                );
+                return Ok((Some(earlier), Some(note)));
+            }
+            _ => continue,
+        }
+    }
+    if digested > 0 {
+        return Err(bad(format!(
+            "{}: {what}, and no checkpoint after the legs (segments 0..{digested} parked) \
+             precedes it; remove legs/ and checkpoint.bin to start the run over",
+            out.display()
+        )));
+    }
+    Ok((
+        None,
+        Some(format!(
+            "{what}; no earlier checkpoint, the run started over"
+        )),
+    ))
 }
 
 /// A recorded config with every default filled in and resolved (`None` if it does not parse).
@@ -140,6 +196,7 @@ fn resolved_config(v: &serde_json::Value) -> Option<serde_json::Value> {
 /// checkpoint, the segments and temporary files.
 pub(super) fn remove_leftovers(out: &Path) {
     let _ = std::fs::remove_file(out.join(CHECKPOINT_FILE));
+    let _ = std::fs::remove_file(out.join(super::point::RESERVE_FILE));
     let _ = remove_segments(out);
     if let Ok(entries) = std::fs::read_dir(out) {
         for e in entries.flatten() {

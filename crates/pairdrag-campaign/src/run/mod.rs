@@ -36,7 +36,7 @@ pub fn load_config(path: &Path) -> Result<RunConfig, RunError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| RunError::BadInput(format!("{}: cannot read: {e}", path.display())))?;
     let mut cfg = RunConfig::from_toml(&text)
-        .map_err(|e| RunError::BadInput(format!("{}: {}", path.display(), e.message.trim())))?;
+        .map_err(|e| RunError::BadInput(format!("{}: {e}", path.display())))?;
     if let Some(init) = &cfg.system.init {
         cfg.system.init = Some(resolve_path(path.parent().unwrap_or(Path::new(".")), init));
     }

@@ -7,8 +7,9 @@ use pairdrag_core::config::RunConfig;
 use pairdrag_core::summary::SummaryAccumulator;
 use pairdrag_core::{Observer, ObserverError, Sample, Simulation};
 use pairdrag_io::{
-    remove_segments, standard_metadata, write_checkpoint, write_done, write_json_atomic,
-    Checkpoint, SegmentedWriters, WriterOptions, CHECKPOINT_FILE,
+    keep_segment_checkpoint, remove_segments, standard_metadata, write_checkpoint, write_done,
+    write_json_atomic, Checkpoint, SegmentedWriters, WriterOptions, BONDS_FILE, CHECKPOINT_FILE,
+    FRAMES_FILE, STRESS_FILE,
 };
 use std::path::Path;
 use std::time::Instant;
@@ -56,8 +57,11 @@ pub enum RunOutcome {
     AlreadyDone,
     /// Stopped on request ([`RunOptions::stop`]) at a sample, just after a checkpoint there:
     /// the folder is an interrupted run that resumes from `strain` (the time in τ_a for an
-    /// equilibrium run) with nothing lost.
-    Stopped { strain: f64 },
+    /// equilibrium run) with nothing lost; `recovered` as in summary.json.
+    Stopped {
+        strain: f64,
+        recovered: Option<String>,
+    },
 }
 
 /// Threads for a run: `requested`, or with 0 one per 4000 particles up to the core count.
@@ -113,6 +117,10 @@ pub fn run_point(
     let cfg = &resolved;
     let config_json = serde_json::to_string(cfg).expect("config serialises");
     let existing = inspect(out, &config_json, opts.resume)?;
+    let recovered = match &existing {
+        Existing::Incomplete(_, note) => note.clone(),
+        _ => None,
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(auto_threads(opts.threads, cfg))
         .build()
@@ -142,6 +150,7 @@ pub fn run_point(
     if ckpt.is_none() {
         write_run_record(cfg, &sim, threads, out).map_err(cleanup)?;
     }
+    make_reserve(out).map_err(cleanup)?;
     let meta = standard_metadata(&config_json, pe_convention_name(cfg.flow.pe_convention));
     let options = WriterOptions::from_output(&cfg.output, meta);
     let first_segment = ckpt.as_ref().map_or(0, |c| c.segments);
@@ -160,6 +169,7 @@ pub fn run_point(
             dt_limits: c.dt_limits,
             from_strain: c.measured_from_strain,
         }),
+        recovered,
     };
     let bond_rows = ckpt.as_ref().map_or(0, |c| c.bond_rows);
     let result = pool.install(|| {
@@ -171,9 +181,30 @@ pub fn run_point(
         drop(writers);
         return Ok(RunOutcome::Stopped {
             strain: sim.progress(),
+            recovered: stepping.recovered,
         });
     }
     stepping.finish(&sim, &summary, writers, result, threads)
+}
+
+/// Space kept in the run folder from the start (1 MiB), removed just before summary.json
+/// is written: a run that fails because the disk is full still records its first error.
+pub(super) const RESERVE_FILE: &str = "summary.reserve";
+const RESERVE_BYTES: usize = 1 << 20;
+
+fn make_reserve(out: &Path) -> Result<(), String> {
+    let p = out.join(RESERVE_FILE);
+    if p.exists() {
+        return Ok(());
+    }
+    pairdrag_io::write_bytes_atomic(&p, &vec![0u8; RESERVE_BYTES])
+        .map_err(|e| format!("{e} (space kept for summary.json)"))
+}
+
+/// Writes summary.json into the space of the reserve.
+fn write_summary(out: &Path, s: &RunSummary) -> Result<(), pairdrag_io::IoError> {
+    let _ = std::fs::remove_file(out.join(RESERVE_FILE));
+    write_json_atomic(&out.join("summary.json"), s)
 }
 
 /// The simulation to run, restored from the folder's checkpoint or new; `None` when the
@@ -196,13 +227,13 @@ fn start_simulation(
                 message,
             })
         }
-        Existing::Incomplete(Some(c)) => {
+        Existing::Incomplete(Some(c), _) => {
             let sim = pool
                 .install(|| Simulation::restore(cfg, c.snapshot.clone()))
                 .map_err(|e| bad(e.to_string()))?;
             Ok(Some((sim, Some(c))))
         }
-        Existing::Nothing | Existing::Incomplete(None) => {
+        Existing::Nothing | Existing::Incomplete(None, _) => {
             let sim = pool
                 .install(|| Simulation::new(cfg))
                 .map_err(|e| bad(e.to_string()))?;
@@ -241,6 +272,8 @@ struct Stepping<'a> {
     /// Wall time and measurements of the earlier processes of a resumed run.
     wall_before: f64,
     measured_before: Measured,
+    /// What the resume recovered from a damaged segment (summary.json `recovered`).
+    recovered: Option<String>,
 }
 
 impl Stepping<'_> {
@@ -308,7 +341,11 @@ impl Stepping<'_> {
             dt_limits: self.measured_before.dt_limits + sim.dt_limit_counts(),
             measured_from_strain: self.measured_before.from_strain,
         };
-        write_checkpoint(self.out, &c).map_err(|e| e.to_string())
+        write_checkpoint(self.out, &c).map_err(|e| e.to_string())?;
+        if segments > 0 {
+            keep_segment_checkpoint(self.out, segments - 1).map_err(|e| e.to_string())?;
+        }
+        Ok(())
     }
 
     /// Closes and merges the files whatever happened, so what was written stays readable;
@@ -322,14 +359,18 @@ impl Stepping<'_> {
         threads: usize,
     ) -> Result<RunOutcome, RunError> {
         let out = self.out;
-        let closed = writers.finish();
+        let closed = writers.finish().and_then(|()| {
+            pairdrag_io::file_sums::sum_files(out, &[STRESS_FILE, BONDS_FILE, FRAMES_FILE])
+        });
         let wall = self.wall_before + self.start.elapsed().as_secs_f64();
+        // the run's own error first; a merge that failed after it is added to it
         let error: Option<String> = match (&result, &closed) {
-            (Err(e), _) => Some(e.clone()),
-            (Ok(_), Err(e)) => Some(e.to_string()),
-            _ => None,
+            (Err(e), Ok(_)) => Some(e.clone()),
+            (Err(e), Err(m)) => Some(format!("{e}; then merging the segments failed: {m}")),
+            (Ok(_), Err(m)) => Some(format!("merging the segments failed: {m}")),
+            (Ok(_), Ok(_)) => None,
         };
-        let s = summarise(
+        let mut s = summarise(
             self.cfg,
             sim,
             summary,
@@ -338,15 +379,36 @@ impl Stepping<'_> {
             threads,
             error.clone(),
         );
+        s.recovered = self.recovered.clone();
+        let merged = match closed {
+            Ok(files) => {
+                s.files = files;
+                true
+            }
+            Err(_) => {
+                // the segments and checkpoint are all there is: kept, and the run resumes
+                // (and merges again) once the cause, a full disk say, is removed
+                s.status = "interrupted".into();
+                false
+            }
+        };
         let failed = |message: String| RunError::Failed {
             dir: out.to_path_buf(),
             message,
         };
-        write_json_atomic(&out.join("summary.json"), &s).map_err(|e| failed(e.to_string()))?;
+        write_summary(out, &s).map_err(|e| {
+            failed(format!(
+                "{}; {e}",
+                error.as_deref().unwrap_or("writing summary.json failed")
+            ))
+        })?;
         if let Some(message) = error {
-            // the merged files are the record now; the checkpoint and segments would not match
-            let _ = std::fs::remove_file(out.join(CHECKPOINT_FILE));
-            let _ = remove_segments(out);
+            if merged {
+                // the merged files are the record now; the checkpoint and segments would not
+                // match them
+                let _ = std::fs::remove_file(out.join(CHECKPOINT_FILE));
+                let _ = remove_segments(out);
+            }
             return Err(failed(message));
         }
         write_done(out).map_err(|e| failed(e.to_string()))?;

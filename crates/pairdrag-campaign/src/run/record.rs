@@ -56,6 +56,13 @@ const UNITS: Units = Units {
 pub struct RunSummary {
     pub status: String,
     pub error: Option<String>,
+    /// A damaged segment found on resume and where the run resumed instead
+    /// (docs/outputs.md, "Sums"); absent when nothing was recovered.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recovered: Option<String>,
+    /// Size and FNV-1a-64 sum of each final Parquet file, for readers to check them
+    /// (`pairdrag analyze` does); empty when the merge failed.
+    pub files: pairdrag_io::file_sums::FileSums,
     pub viscosity: f64,
     pub viscosity_err: f64,
     pub relative_viscosity: f64,
@@ -185,6 +192,8 @@ pub(super) fn summarise(
     RunSummary {
         status: if error.is_none() { "done" } else { "failed" }.into(),
         error,
+        recovered: None,
+        files: Default::default(),
         viscosity,
         viscosity_err,
         relative_viscosity,

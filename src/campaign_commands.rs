@@ -29,6 +29,22 @@ fn checked_selection(
     Ok(only)
 }
 
+/// Refuses a thread or job count above 4 per core of this machine (and 0 unless it means
+/// "automatic"), naming the flag: more only oversubscribes the cores.
+pub(crate) fn check_threads(flag: &str, value: usize, zero_is_auto: bool) -> Result<(), Failure> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let most = 4 * cores;
+    if value == 0 && !zero_is_auto {
+        return Err(Failure::bad_input(format!("{flag} must be at least 1")));
+    }
+    if value > most {
+        return Err(Failure::bad_input(format!(
+            "{flag} {value} is more than 4 per core ({cores} cores here, so at most {most})"
+        )));
+    }
+    Ok(())
+}
+
 /// `pairdrag campaign`: the runs of a shard (or a dry-run table of them); SIGTERM / SIGINT
 /// stop it with every running run checkpointed.
 pub(crate) fn campaign_command(args: CampaignArgs) -> Outcome {
@@ -41,7 +57,12 @@ pub(crate) fn campaign_command(args: CampaignArgs) -> Outcome {
         only,
         dry_run,
         checkpoint_every,
+        ignore_memory_limit,
     } = args;
+    check_threads("--threads-per-run", threads_per_run, false)?;
+    if let Some(j) = jobs {
+        check_threads("--jobs", j, false)?;
+    }
     let campaign = Campaign::load(&file)?;
     let only = checked_selection(only, &campaign, &file)?;
     let jobs = jobs.unwrap_or_else(|| default_jobs(threads_per_run));
@@ -69,6 +90,7 @@ pub(crate) fn campaign_command(args: CampaignArgs) -> Outcome {
         only,
         checkpoint_seconds: checkpoint_every,
         stop: Some(stop),
+        ignore_memory_limit,
     };
     let r = run_campaign(&campaign, &dir, &opts, &display)?;
     display.finish();
@@ -97,7 +119,14 @@ pub(crate) fn campaign_command(args: CampaignArgs) -> Outcome {
 /// `pairdrag run`: one state point. SIGTERM / SIGINT checkpoint it at its next sample and exit
 /// 128 + the signal's number; `--resume` continues it from there, bit-identical to an
 /// uninterrupted run (as a campaign resumes its runs).
-pub(crate) fn run_command(config: &Path, out: &Path, threads: usize, resume: bool) -> Outcome {
+pub(crate) fn run_command(
+    config: &Path,
+    out: &Path,
+    threads: usize,
+    resume: bool,
+    ignore_memory_limit: bool,
+) -> Outcome {
+    check_threads("--threads", threads, true)?;
     let cfg = load_config(config)?;
     let (stop, signal) = stop_on_signals()?;
     if resume && !out.join("run.json").exists() {
@@ -111,6 +140,7 @@ pub(crate) fn run_command(config: &Path, out: &Path, threads: usize, resume: boo
         threads,
         resume,
         stop: Some(stop),
+        ignore_memory_limit,
         ..RunOptions::default()
     };
     let result = run_point(&cfg, out, &opts, &mut display);
@@ -119,6 +149,14 @@ pub(crate) fn run_command(config: &Path, out: &Path, threads: usize, resume: boo
         RunOutcome::AlreadyDone => {
             say!("{}: already done; nothing to do", out.display());
             Ok(0)
+        }
+        RunOutcome::StoppedBeforeStart => {
+            let signal = signal.load(Ordering::SeqCst);
+            say!(
+                "{}: stopped by signal {signal} during set-up; nothing was written",
+                out.display()
+            );
+            Ok(128 + signal as i32)
         }
         RunOutcome::Stopped { strain, recovered } => {
             if let Some(note) = recovered {

@@ -32,6 +32,10 @@ pub enum Command {
         /// SIGTERM / Ctrl-C stop or a crash; a finished run is left as it is.
         #[arg(long)]
         resume: bool,
+        /// Run even if the memory estimate (64 MiB + 320 KiB per sphere) exceeds the
+        /// machine's memory.
+        #[arg(long)]
+        ignore_memory_limit: bool,
     },
     /// Run (or resume) a campaign: a grid of state points × replicas.
     Campaign(CampaignArgs),
@@ -123,6 +127,10 @@ pub struct CampaignArgs {
     /// Threads inside each run.
     #[arg(long, default_value_t = 1)]
     pub threads_per_run: usize,
+    /// Run even if a run's memory estimate (64 MiB + 320 KiB per sphere) exceeds the
+    /// machine's memory.
+    #[arg(long)]
+    pub ignore_memory_limit: bool,
     /// Only runs with index mod N == K (Slurm array tasks); with --only, the selected
     /// run at position p (in campaign order) when p mod N == K.
     #[arg(long, default_value = "0/1")]

@@ -26,6 +26,7 @@ pub(crate) fn analyze_command(args: AnalyzeArgs) -> Outcome {
         history_window: args.history_window,
         ..AnalyzeOptions::default()
     };
+    crate::campaign_commands::check_threads("--threads", args.threads, true)?;
     let report_opts = report_options(&args)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads)

@@ -80,6 +80,9 @@ pub struct CampaignOptions {
     /// Stop request ([`crate::run::RunOptions::stop`]): running runs checkpoint at their next
     /// sample and stop, and no further run starts.
     pub stop: Option<crate::run::StopFlag>,
+    /// Run even when a run's memory estimate exceeds the machine's memory
+    /// ([`crate::run::check_memory`]).
+    pub ignore_memory_limit: bool,
 }
 
 /// Default concurrency: J = cores / T runs at once, so J × T ≤ cores.
@@ -481,8 +484,13 @@ pub fn run_campaign(
     opts: &CampaignOptions,
     shown: &dyn CampaignProgress,
 ) -> Result<CampaignReport, RunError> {
-    write_manifest(dir, campaign)?;
     let mut todo = opts.only.runs_of_shard(campaign, opts.shard);
+    // before anything is written: one run too large for the machine refuses the campaign
+    for spec in &todo {
+        crate::run::check_memory(spec.particles, opts.ignore_memory_limit)
+            .map_err(|e| RunError::BadInput(format!("{}: {e}", spec.id)))?;
+    }
+    write_manifest(dir, campaign)?;
     in_run_order(&mut todo);
     let next = AtomicUsize::new(0);
     let report = Mutex::new(CampaignReport::default());
@@ -524,6 +532,7 @@ pub fn run_campaign(
                     resume: true,
                     checkpoint_seconds: opts.checkpoint_seconds,
                     stop: opts.stop.clone(),
+                    ignore_memory_limit: opts.ignore_memory_limit,
                 };
                 let config = config_for_folder(&spec.config, &run_dir);
                 let result = run_point(&config, &run_dir, &run_opts, &mut progress);
@@ -548,6 +557,10 @@ pub fn run_campaign(
                     Ok(RunOutcome::Finished(s)) => {
                         r.done += 1;
                         shown.finished(spec, RunState::Done, s.recovered.as_deref());
+                    }
+                    Ok(RunOutcome::StoppedBeforeStart) => {
+                        r.stopped += 1;
+                        shown.finished(spec, RunState::Pending, Some("stopped during set-up"));
                     }
                     Ok(RunOutcome::AlreadyDone) => {
                         r.skipped += 1;

@@ -24,7 +24,10 @@ mod record;
 
 pub use error::RunError;
 pub(crate) use point::stop_requested;
-pub use point::{auto_threads, run_point, RunOptions, RunOutcome, StopFlag};
+pub use point::{
+    auto_threads, check_memory, machine_memory_bytes, memory_estimate_bytes, run_point, RunOptions,
+    RunOutcome, StopFlag,
+};
 pub use record::{pe_convention_name, peak_rss_mb, RunSummary};
 
 use pairdrag_core::config::RunConfig;
@@ -40,8 +43,17 @@ pub fn load_config(path: &Path) -> Result<RunConfig, RunError> {
     if let Some(init) = &cfg.system.init {
         cfg.system.init = Some(resolve_path(path.parent().unwrap_or(Path::new(".")), init));
     }
-    cfg.validate()
-        .map_err(|e| RunError::BadInput(format!("{}: {e}", path.display())))?;
+    let at = |e: &dyn std::fmt::Display| RunError::BadInput(format!("{}: {e}", path.display()));
+    cfg.validate().map_err(|e| at(&e))?;
+    if let (Some(init), Some(lengths)) = (&cfg.system.init, cfg.system.box_lengths) {
+        use pairdrag_core::init::{read_positions_csv, InitError};
+        let (pos, _) = read_positions_csv(Path::new(init), lengths).map_err(|e| match e {
+            // these name the file already
+            InitError::Csv { .. } | InitError::Io { .. } => at(&e),
+            other => at(&format!("system.init = {init}: {other}")),
+        })?;
+        cfg.system.n = pairdrag_core::config::n_of_init(&cfg, pos.len()).map_err(|e| at(&e))?;
+    }
     Ok(cfg)
 }
 

@@ -26,6 +26,38 @@ pub struct RunOptions {
     /// Set (by the binary's SIGTERM/SIGINT handler) to stop at the next sample: the run writes
     /// a checkpoint there and returns [`RunOutcome::Stopped`], resumable with nothing lost.
     pub stop: Option<StopFlag>,
+    /// Run even when [`memory_estimate_bytes`] exceeds the machine's memory.
+    pub ignore_memory_limit: bool,
+}
+
+/// Peak memory of a run of N spheres, an upper estimate: 64 MiB + 320 KiB per sphere
+/// [ASSUMED]. The largest peaks measured (summary.json `peak_rss_mb`, 2026-12-24): 637 MB at
+/// N = 2000, 132 MB at N = 500.
+pub fn memory_estimate_bytes(n: usize) -> u64 {
+    (64u64 << 20) + 320 * 1024 * n as u64
+}
+
+/// The machine's memory (MemTotal of /proc/meminfo); `None` where it cannot be read.
+pub fn machine_memory_bytes() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// Refuses a run of `n` spheres whose memory estimate exceeds the machine's memory (naming
+/// both), unless `ignore` (`--ignore-memory-limit`).
+pub fn check_memory(n: usize, ignore: bool) -> Result<(), String> {
+    let need = memory_estimate_bytes(n);
+    match machine_memory_bytes() {
+        Some(have) if need > have && !ignore => Err(format!(
+            "system.n = {n} needs about {:.1} GB (64 MiB + 320 KiB per sphere), more than the \
+             machine's {:.1} GB; --ignore-memory-limit runs it anyway",
+            need as f64 / 1e9,
+            have as f64 / 1e9
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// A request to stop, shared between a signal handler and the runs it should stop.
@@ -44,6 +76,7 @@ impl Default for RunOptions {
             resume: false,
             checkpoint_seconds: 300.0,
             stop: None,
+            ignore_memory_limit: false,
         }
     }
 }
@@ -62,6 +95,9 @@ pub enum RunOutcome {
         strain: f64,
         recovered: Option<String>,
     },
+    /// Stopped on request during set-up (making or restoring the configuration), before
+    /// anything was written to the folder.
+    StoppedBeforeStart,
 }
 
 /// Threads for a run: `requested`, or with 0 one per 4000 particles up to the core count.
@@ -112,6 +148,8 @@ pub fn run_point(
     progress: &mut (dyn Observer + Send),
 ) -> Result<RunOutcome, RunError> {
     cfg.validate().map_err(|e| bad(e.to_string()))?;
+    check_memory(cfg.system.n, opts.ignore_memory_limit)
+        .map_err(|e| bad(format!("{}: {e}", out.display())))?;
     // run.json and the Parquet metadata record the config with every default written out
     let resolved = cfg.resolved();
     let cfg = &resolved;
@@ -130,6 +168,10 @@ pub fn run_point(
     let Some((mut sim, ckpt)) = start_simulation(cfg, out, existing, &pool)? else {
         return Ok(RunOutcome::AlreadyDone);
     };
+    if stop_requested(&opts.stop) {
+        // asked to stop while the packing was made: nothing has been written yet
+        return Ok(RunOutcome::StoppedBeforeStart);
+    }
     let created = !out.exists();
     std::fs::create_dir_all(out).map_err(|e| {
         bad(format!(

@@ -46,6 +46,17 @@ pub(super) fn expand_runs(
     dir: &Path,
     source: &str,
 ) -> Result<Vec<RunSpec>, CampaignError> {
+    // a grid key would silently replace the same key of [base]
+    for a in axes {
+        let segs: Vec<&str> = a.key.split('.').collect();
+        if super::table::lookup(&file.base, &segs).is_some() {
+            return Err(invalid(
+                source,
+                grid_key_name(&a.written),
+                format!("{} is given in [base] too; keep one of them", a.key),
+            ));
+        }
+    }
     let mut runs = Vec::with_capacity(points * file.replicas as usize);
     let mut init_cache = InitCache::new();
     let mut idx = vec![0usize; axes.len()];
@@ -56,9 +67,11 @@ pub(super) fn expand_runs(
             desc: point_desc(axes, &idx),
             source,
         };
-        let cfg = point.config(&file.base, dir)?;
+        let mut cfg = point.config(&file.base, dir)?;
         cfg.validate().map_err(|e| point.blame(e))?;
         let (particles, phi) = point.size(&cfg, &mut init_cache)?;
+        cfg.system.n = pairdrag_core::config::n_of_init(&cfg, particles)
+            .map_err(|e| invalid(source, format!("base.{}", e.key), e.message))?;
         check_box(&cfg, particles, phi).map_err(|e| point.blame(e))?;
         let (segments, grid_point) = point.folder(&cfg, phi, particles);
         push_replicas(&mut runs, file, &cfg, &segments, &grid_point, particles);

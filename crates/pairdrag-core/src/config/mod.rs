@@ -391,6 +391,34 @@ impl Default for OutputConfig {
     }
 }
 
+/// The largest `system.n` [ASSUMED]: 10⁷ spheres need about 3 TB (docs/config.md, memory
+/// estimate); every count fits a u32 index with room.
+pub const MAX_N: usize = 10_000_000;
+
+/// The largest `flow.pe` and `flow.shear_stress` [ASSUMED]: three decades above the
+/// thickened state of the paper (Pe 10⁴); at 10³⁰⁰ the first step's Δt underflowed.
+pub const MAX_PE: f64 = 1e7;
+
+/// `system.n` of a run started from `system.init`, whose file holds `file_n` centres: the
+/// file's count (so run.json records it), or an error when the config gives another
+/// `system.n` than its default. Without init, `system.n` itself.
+pub fn n_of_init(cfg: &RunConfig, file_n: usize) -> Result<usize, ConfigError> {
+    let given = cfg.system.n;
+    if cfg.system.init.is_none() {
+        return Ok(given);
+    }
+    if given != SystemConfig::default().n && given != file_n {
+        return Err(bad(
+            "system.n",
+            format!(
+                "{given}, but system.init holds {file_n} centres; the file decides N, drop \
+                 system.n"
+            ),
+        ));
+    }
+    Ok(file_n)
+}
+
 /// A bad value, with the dotted key it belongs to.
 #[derive(Debug, thiserror::Error, PartialEq)]
 #[error("{key}: {message}")]
@@ -554,6 +582,12 @@ impl RunConfig {
                     format!("{} is below the minimum of 2", s.n),
                 ));
             }
+            if s.n > MAX_N {
+                return Err(bad(
+                    "system.n",
+                    format!("{} is above the largest N, {MAX_N}", s.n),
+                ));
+            }
             if !(s.phi > 0.0 && s.phi < PHI_RCP) {
                 return Err(bad(
                     "system.phi",
@@ -617,10 +651,25 @@ impl RunConfig {
                     ),
                 ))
             }
+            (Some(pe), None) if pe > MAX_PE => {
+                return Err(bad(
+                    "flow.pe",
+                    format!(
+                        "{pe:e} is above the largest Pe, {MAX_PE:e}: beyond it the strain and \
+                         gap limits of the time step fall towards run.dt_min"
+                    ),
+                ))
+            }
             (None, Some(s)) if !(s.is_finite() && s > 0.0) => {
                 return Err(bad(
                     "flow.shear_stress",
                     format!("{s} must be a positive number (σxy in kT/d³)"),
+                ))
+            }
+            (None, Some(s)) if s > MAX_PE => {
+                return Err(bad(
+                    "flow.shear_stress",
+                    format!("{s:e} is above the largest target stress, {MAX_PE:e} kT/d³"),
                 ))
             }
             _ => {}

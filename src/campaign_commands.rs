@@ -77,6 +77,11 @@ pub(crate) fn campaign_command(args: CampaignArgs) -> Outcome {
         let table = dry_run_table(&campaign, &mine, &only, shard, jobs, threads_per_run);
         return print_stdout(&table);
     }
+    // before anything is written: one run too large for the machine refuses the campaign
+    for spec in &mine {
+        pairdrag_campaign::run::check_memory(spec.particles, ignore_memory_limit)
+            .map_err(|e| Failure::bad_input(format!("{}: {}: {e}", file.display(), spec.id)))?;
+    }
     let text = std::fs::read_to_string(&file)
         .map_err(|e| Failure::bad_input(format!("{}: {e}", file.display())))?;
     let dir = prepare_folder(&campaign, &text, &out)?;

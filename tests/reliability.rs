@@ -170,6 +170,10 @@ fn cases() -> Vec<Case> {
             "grid.pe: empty list",
         ),
         c(
+            "name = \"c\"\nreplicas = 1\nseed = 1\n[grid]\npe = [10.0]\nn = [200000]\n",
+            "n=200000/rep=0: system.n = 200000 needs about",
+        ),
+        c(
             "name = \"c\"\nreplicas = 1\nseed = 1\n[grid]\npe = [10.0]\nn = [1000000000]\n",
             "grid.n[0]: = 1000000000: system.n",
         ),

@@ -484,13 +484,8 @@ pub fn run_campaign(
     opts: &CampaignOptions,
     shown: &dyn CampaignProgress,
 ) -> Result<CampaignReport, RunError> {
-    let mut todo = opts.only.runs_of_shard(campaign, opts.shard);
-    // before anything is written: one run too large for the machine refuses the campaign
-    for spec in &todo {
-        crate::run::check_memory(spec.particles, opts.ignore_memory_limit)
-            .map_err(|e| RunError::BadInput(format!("{}: {e}", spec.id)))?;
-    }
     write_manifest(dir, campaign)?;
+    let mut todo = opts.only.runs_of_shard(campaign, opts.shard);
     in_run_order(&mut todo);
     let next = AtomicUsize::new(0);
     let report = Mutex::new(CampaignReport::default());

@@ -79,6 +79,13 @@ fn config(spring_p: f64, time: f64) -> RunConfig {
     {
         c.run.dt_one_body_fraction = f;
     }
+    // every Δt limit at once: the scheme's bias goes to zero with Δt
+    if let Some(f) = std::env::var("PAIRDRAG_EQ_DT_SCALE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        c.run.dt_scale = f;
+    }
     c
 }
 

@@ -59,9 +59,10 @@ pub(crate) fn campaign_command(args: CampaignArgs) -> Outcome {
         checkpoint_every,
         ignore_memory_limit,
     } = args;
-    check_threads("--threads-per-run", threads_per_run, false)?;
-    if let Some(j) = jobs {
-        check_threads("--jobs", j, false)?;
+    if threads_per_run == 0 || jobs == Some(0) {
+        return Err(Failure::bad_input(
+            "--jobs and --threads-per-run must be at least 1",
+        ));
     }
     let campaign = Campaign::load(&file)?;
     let only = checked_selection(only, &campaign, &file)?;
@@ -77,6 +78,9 @@ pub(crate) fn campaign_command(args: CampaignArgs) -> Outcome {
         let table = dry_run_table(&campaign, &mine, &only, shard, jobs, threads_per_run);
         return print_stdout(&table);
     }
+    // a dry run may plan for a bigger machine; this one runs here
+    check_threads("--threads-per-run", threads_per_run, false)?;
+    check_threads("--jobs", jobs, false)?;
     // before anything is written: one run too large for the machine refuses the campaign
     for spec in &mine {
         pairdrag_campaign::run::check_memory(spec.particles, ignore_memory_limit)

@@ -6,7 +6,7 @@
 //! (listed in docs/cli.md, "Reliability").
 
 mod common;
-use common::{run, stderr};
+use common::{pairdrag, stderr};
 
 use std::path::Path;
 
@@ -81,7 +81,11 @@ fn cases() -> Vec<Case> {
         r("[system]\nn = 1\n", "system.n"),
         r("[system]\nn = 9223372036854775807\n", "system.n"),
         r("[system]\nn = 1000000000\n", "system.n: 1000000000 is above the largest N"),
-        r("[system]\nn = 200000\n", "system.n = 200000 needs about"),
+        r(
+            "[system]\nn = 200000\n",
+            "system.n = 200000 needs about 65.6 GB (64 MiB + 320 KiB per sphere), more than the \
+             machine's 24.0 GB",
+        ),
         r("[system]\nsize_ratio = 0.5\n", "system.size_ratio"),
         r("[system]\nlarge_fraction = 1.5\n", "system.large_fraction"),
         r("[system]\ninit_min_gap = -1.0\n", "system.init_min_gap"),
@@ -181,7 +185,7 @@ fn cases() -> Vec<Case> {
             "name = \"c\"\nreplicas = 1\nseed = 1\n[grid]\npe = [-1.0]\n",
             "grid.pe[0]: = -1.0: flow.pe",
         ),
-        c("name = \"c\"\nreplicas = 1\n[grid\n", "camp.toml"),
+        c("name = \"c\"\nreplicas = 1\n[grid\n", "line 3"),
         c(
             "name = \"c\"\nreplicas = 1\nseed = 1\n[grid]\npe = [10.0]\n[base.system]\nn = \"30\"\n",
             "base.system.n: invalid type",
@@ -191,13 +195,13 @@ fn cases() -> Vec<Case> {
             kind: CampaignArgs(&["--jobs", "0"]),
             files: &[],
             code: 2,
-            names: "--jobs must be at least 1",
+            names: "--jobs and --threads-per-run must be at least 1",
         },
         Case {
             kind: CampaignArgs(&["--threads-per-run", "0"]),
             files: &[],
             code: 2,
-            names: "--threads-per-run must be at least 1",
+            names: "--jobs and --threads-per-run must be at least 1",
         },
         Case {
             kind: CampaignArgs(&["--jobs", "100000"]),
@@ -286,8 +290,12 @@ fn check(case: &Case, dir: &Path) -> Result<(), String> {
         }
         Kind::Args(a) => a.iter().map(|s| s.replace("DIR", &d(dir))).collect(),
     };
-    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
-    let o = run(&refs);
+    // a 24 GB machine, whatever this one has: the memory cases must be refused everywhere
+    let o = pairdrag()
+        .args(&args)
+        .env("PAIRDRAG_MACHINE_MEMORY", "24000000000")
+        .output()
+        .expect("binary runs");
     let said = stderr(&o);
     if o.status.code() != Some(case.code) {
         return Err(format!(

@@ -424,6 +424,7 @@ fn the_code_takes_the_documented_two_sphere_steps() {
         ("hookean", 2e-7, 2e-4),
     ];
     let b = LeesEdwardsBox::new([BOX; 3]);
+    let (mut all_limits, mut all_rejected) = (Vec::new(), 0);
     for (law, gap, time) in cases {
         let mut c = config(1.0, time);
         if law == "hookean" {
@@ -493,5 +494,17 @@ fn the_code_takes_the_documented_two_sphere_steps() {
             "{law} from h = {gap}: {} steps",
             limits.len()
         );
+        all_limits.extend(limits);
+        all_rejected += rejected;
     }
+    // the comparison went through every limit the two spheres meet and through retries
+    for l in [
+        Limit::Brownian,
+        Limit::Approach,
+        Limit::OneBody,
+        Limit::Free,
+    ] {
+        assert!(all_limits.contains(&l), "no step under {l:?}");
+    }
+    assert!(all_rejected > 0, "no rejected attempt compared");
 }

@@ -192,10 +192,10 @@ pub fn merge_segment_range(
     out: &Path,
     options: &WriterOptions,
 ) -> Result<(), IoError> {
-    if !segments_complete_from(dir, from, to)? {
+    if let Some(d) = first_damaged_segment(dir, from, to)? {
         return Err(IoError::Invalid {
-            path: dir.join(PARTS_DIR),
-            message: format!("segments {from}..{to} are not all there"),
+            path: d.path,
+            message: format!("segment {} is damaged: {}", d.segment, d.why),
         });
     }
     let segments: Vec<u32> = (from..to).collect();

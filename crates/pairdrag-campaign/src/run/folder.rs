@@ -72,7 +72,7 @@ pub(super) fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Exi
     // segments before `digested` were parked into legs (`pairdrag park`) and are not needed
     let digested = pairdrag_io::legs::digested_segments(out).map_err(|e| bad(e.to_string()))?;
     let usable = |c: &pairdrag_io::Checkpoint| -> Result<(), String> {
-        if c.config_json != config_json {
+        if init_n_free(&c.config_json) != init_n_free(config_json) {
             return Err("its config differs from this one's".into());
         }
         if c.segments < digested {
@@ -174,12 +174,29 @@ fn last_intact_point(
     ))
 }
 
+/// A config's JSON with `system.n` dropped when `system.init` is set: the file decides N, and
+/// folders written before 2026-12-24 recorded the default n beside an init file.
+fn init_n_free(config_json: &str) -> String {
+    match serde_json::from_str::<serde_json::Value>(config_json) {
+        Ok(mut v) if !v["system"]["init"].is_null() => {
+            if let Some(system) = v["system"].as_object_mut() {
+                system.remove("n");
+            }
+            v.to_string()
+        }
+        _ => config_json.to_string(),
+    }
+}
+
 /// A recorded config with every default filled in and resolved (`None` if it does not parse).
 fn resolved_config(v: &serde_json::Value) -> Option<serde_json::Value> {
     let mut cfg = serde_json::from_value::<Recorded>(v.clone())
         .ok()?
         .0
         .resolved();
+    if cfg.system.init.is_some() {
+        cfg.system.n = 0;
+    }
     if !cfg.model.brownian {
         // keys that act only with Brownian forces: a run without them is the same run
         // whatever they say (their defaults changed on 2026-12-24)

@@ -37,8 +37,15 @@ pub fn memory_estimate_bytes(n: usize) -> u64 {
     (64u64 << 20) + 320 * 1024 * n as u64
 }
 
-/// The machine's memory (MemTotal of /proc/meminfo); `None` where it cannot be read.
+/// The machine's memory: `PAIRDRAG_MACHINE_MEMORY` (bytes) if set, which tests use to be
+/// independent of the machine, else MemTotal of /proc/meminfo; `None` where neither is read.
 pub fn machine_memory_bytes() -> Option<u64> {
+    if let Some(v) = std::env::var("PAIRDRAG_MACHINE_MEMORY")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        return Some(v);
+    }
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
     let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
     let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
@@ -239,7 +246,11 @@ fn make_reserve(out: &Path) -> Result<(), String> {
     if p.exists() {
         return Ok(());
     }
-    pairdrag_io::write_bytes_atomic(&p, &vec![0u8; RESERVE_BYTES])
+    // not zeros: a compressing file system would store those in no space at all
+    let bytes: Vec<u8> = (0..RESERVE_BYTES)
+        .map(|k| (k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15).to_le_bytes()[7])
+        .collect();
+    pairdrag_io::write_bytes_atomic(&p, &bytes)
         .map_err(|e| format!("{e} (space kept for summary.json)"))
 }
 

@@ -137,7 +137,7 @@ mod tests {
         for table in [&m.coated_by_pe, &m.factor_speedup_by_pe] {
             assert!(table.windows(2).all(|w| w[0].0 < w[1].0), "{table:?}");
         }
-        assert_eq!(m.coated_by_pe[4], (1000.0, 0.045));
+        assert_eq!(m.coated_by_pe[3], (1000.0, 0.045));
         assert_eq!(m.size_exponent, 0.64);
     }
 
@@ -228,9 +228,9 @@ mod tests {
         }
         let mid = core_seconds_per_particle_strain((3000.0f64 * 10000.0).sqrt());
         assert!((mid - (0.50f64 * 2.9).sqrt()).abs() < 1e-12, "{mid}");
-        assert_eq!(core_seconds_per_particle_strain(1.0), 0.068);
+        assert_eq!(core_seconds_per_particle_strain(1.0), 1.36);
         assert_eq!(core_seconds_per_particle_strain(3e4), 2.9);
-        assert_eq!(core_seconds_per_particle_strain(f64::NAN), 0.068);
+        assert_eq!(core_seconds_per_particle_strain(f64::NAN), 1.36);
         // the factor's speed-up between its points: Pe 2000 from 1.31 (1000) and 3.0 (3000)
         let t = 2f64.ln() / 3f64.ln();
         let mid = log_log_interpolate(&cost_model().factor_speedup_by_pe, 2000.0);

@@ -27,38 +27,41 @@ struct RunRef {
 
 /// Every finished run's Parquet files against the sizes and sums its summary.json recorded
 /// (`files`; runs written before 2026-12-24 have none, reduced folders no Parquet files):
-/// a damaged file stops the analysis before anything is written, naming the file.
-fn check_file_sums(runs: &[RunRef]) -> Result<(), AnalyzeError> {
-    runs.par_iter().try_for_each(|r| {
-        if !pairdrag_io::is_done(&r.folder) {
-            return Ok(());
-        }
-        let Ok(summary) =
-            pairdrag_io::read_json::<serde_json::Value>(&r.folder.join("summary.json"))
-        else {
-            return Ok(());
-        };
-        let Some(files) = summary.get("files").and_then(|f| {
-            serde_json::from_value::<pairdrag_io::file_sums::FileSums>(f.clone()).ok()
-        }) else {
-            return Ok(());
-        };
-        for (name, want) in &files {
-            let path = r.folder.join(name);
-            if !path.exists() {
-                continue;
+/// the runs with a damaged file, each with the file and what is wrong, before anything is
+/// read or written.
+fn damaged_runs(runs: &[RunRef]) -> Result<Vec<(String, PathBuf, String)>, AnalyzeError> {
+    let found: Vec<Option<(String, PathBuf, String)>> = runs
+        .par_iter()
+        .map(|r| {
+            if !pairdrag_io::is_done(&r.folder) {
+                return Ok(None);
             }
-            let damage = pairdrag_io::file_sums::damage(&path, want)
-                .map_err(|e| AnalyzeError::input(&path, e.to_string()))?;
-            if let Some(why) = damage {
-                return Err(AnalyzeError::input(
-                    &path,
-                    format!("damaged: {why} (summary.json `files`)"),
-                ));
+            let Ok(summary) =
+                pairdrag_io::read_json::<serde_json::Value>(&r.folder.join("summary.json"))
+            else {
+                return Ok(None);
+            };
+            let Some(files) = summary.get("files").and_then(|f| {
+                serde_json::from_value::<pairdrag_io::file_sums::FileSums>(f.clone()).ok()
+            }) else {
+                return Ok(None);
+            };
+            for (name, want) in &files {
+                let path = r.folder.join(name);
+                if !path.exists() {
+                    continue;
+                }
+                let damage = pairdrag_io::file_sums::damage(&path, want)
+                    .map_err(|e| AnalyzeError::input(&path, e.to_string()))?;
+                if let Some(why) = damage {
+                    let why = format!("damaged: {why} (summary.json `files`)");
+                    return Ok(Some((r.id.clone(), path, why)));
+                }
             }
-        }
-        Ok(())
-    })
+            Ok(None)
+        })
+        .collect::<Result<_, AnalyzeError>>()?;
+    Ok(found.into_iter().flatten().collect())
 }
 
 /// The runs of a campaign folder (from manifest.json) or of a single run folder (run.json).
@@ -349,7 +352,16 @@ pub fn analyze_with(
 ) -> Result<Analysis, AnalyzeError> {
     let start = Instant::now();
     let (campaign, runs) = discover(dir)?;
-    check_file_sums(&runs)?;
+    // a run with a damaged file is a failed run; with no other run, the input is unusable
+    let damaged = damaged_runs(&runs)?;
+    if !damaged.is_empty() && damaged.len() == runs.len() {
+        let (_, path, why) = &damaged[0];
+        return Err(AnalyzeError::input(path, why.clone()));
+    }
+    let runs: Vec<RunRef> = runs
+        .into_iter()
+        .filter(|r| damaged.iter().all(|(id, _, _)| *id != r.id))
+        .collect();
     let out = out.unwrap_or(dir);
     let outcomes: Vec<PointOutcome> = group(runs)
         .par_iter()
@@ -373,6 +385,12 @@ pub fn analyze_with(
         analysis.skipped.extend(o.skipped);
         analysis.failed.extend(o.failed);
     }
+    analysis
+        .failed
+        .extend(damaged.into_iter().map(|(id, path, why)| Skipped {
+            id,
+            reason: format!("{}: {why}", path.display()),
+        }));
     if analysis.runs.is_empty() {
         return Err(match analysis.failed.first() {
             Some(f) => AnalyzeError::Analysis {

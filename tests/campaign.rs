@@ -237,8 +237,10 @@ fn sigterm_checkpoints_the_running_run_starts_no_other_and_resumes_bit_identical
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    // the first run to start is Pe 1000 (largest cost first); stop it once it has stepped
-    let first = stopped.join("tiny/phi=0.54/pe=1000/n=64/rep=0");
+    // the first run to start is Pe 300 (largest cost first: below Pe ~1000 the Brownian
+    // limit at the coat edge makes a strain unit dearer the lower the rate); stop it once it
+    // has stepped
+    let first = stopped.join("tiny/phi=0.54/pe=300/n=64/rep=0");
     let o = common::sigterm_once_stepping(child, &first);
     assert_eq!(o.status.code(), Some(143), "{}", text(&o));
     assert!(
@@ -253,7 +255,7 @@ fn sigterm_checkpoints_the_running_run_starts_no_other_and_resumes_bit_identical
     );
     assert!(!first.join("summary.json").exists() && !first.join("DONE").exists());
     assert!(
-        !stopped.join("tiny/phi=0.54/pe=300").exists(),
+        !stopped.join("tiny/phi=0.54/pe=1000").exists(),
         "no run starts after the stop"
     );
     let o = run(&["status", stopped.join("tiny").to_str().unwrap()]);
@@ -281,7 +283,7 @@ fn sigterm_checkpoints_the_running_run_starts_no_other_and_resumes_bit_identical
     // the resumed run's Δt-limit counts cover both processes (the checkpoint carries the
     // first one's): each accepted step counted once, as in the run that never stopped
     let summary = |root: &Path| -> serde_json::Value {
-        let f = root.join("tiny/phi=0.54/pe=1000/n=64/rep=0/summary.json");
+        let f = root.join("tiny/phi=0.54/pe=300/n=64/rep=0/summary.json");
         serde_json::from_str(&std::fs::read_to_string(f).unwrap()).unwrap()
     };
     let (a, b) = (summary(&reference), summary(&stopped));
@@ -315,7 +317,7 @@ fn a_solver_only_change_applies_to_runs_not_yet_started() {
     let tmp = tempfile::tempdir().unwrap();
     let file = write(tmp.path(), "tiny.toml", &body);
     let reference = tmp.path().join("ref");
-    let o = campaign_with(&file, &reference, &["--only", "pe=1000"]);
+    let o = campaign_with(&file, &reference, &["--only", "pe=300"]);
     assert!(o.status.success(), "{}", text(&o));
 
     let out = tmp.path().join("out");
@@ -337,11 +339,11 @@ fn a_solver_only_change_applies_to_runs_not_yet_started() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    // Pe 1000 starts first (largest cost); Pe 300 is not started when the stop comes
-    let started = out.join("tiny/phi=0.54/pe=1000/n=64/rep=0");
+    // Pe 300 starts first (largest cost); Pe 1000 is not started when the stop comes
+    let started = out.join("tiny/phi=0.54/pe=300/n=64/rep=0");
     let o = common::sigterm_once_stepping(child, &started);
     assert_eq!(o.status.code(), Some(143), "{}", text(&o));
-    assert!(!out.join("tiny/phi=0.54/pe=300").exists());
+    assert!(!out.join("tiny/phi=0.54/pe=1000").exists());
 
     let factor_body = body.replace("\"block_jacobi\"", "\"factor\"");
     let changed = write(tmp.path(), "tiny-factor.toml", &factor_body);
@@ -355,7 +357,7 @@ fn a_solver_only_change_applies_to_runs_not_yet_started() {
     let json = |p: &Path| -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
     };
-    let not_started = out.join("tiny/phi=0.54/pe=300/n=64/rep=0");
+    let not_started = out.join("tiny/phi=0.54/pe=1000/n=64/rep=0");
     for (dir, choice) in [(&started, "block_jacobi"), (&not_started, "factor")] {
         assert_eq!(json(&dir.join("summary.json"))["preconditioner"], choice);
         assert_eq!(
@@ -363,7 +365,7 @@ fn a_solver_only_change_applies_to_runs_not_yet_started() {
             choice
         );
     }
-    let run_files = |root: &Path| common::files(&root.join("tiny/phi=0.54/pe=1000"), "parquet");
+    let run_files = |root: &Path| common::files(&root.join("tiny/phi=0.54/pe=300"), "parquet");
     assert!(
         run_files(&reference) == run_files(&out),
         "the stopped run did not finish on its own preconditioner"
@@ -751,15 +753,15 @@ fn dry_run_prices_runs_by_pe_and_bounds_the_wall_time_by_the_longest_run() {
     let o = campaign_with(&file, &out, &["--jobs", "2", "--dry-run"]);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
-    // 500 particles × 60 strain units × (0.038 / 1.07 + 2.9 / 3.8) core-s, in hours: the
+    // 500 particles × 60 strain units × (0.88 / 1.07 + 2.9 / 3.8) core-s, in hours: the
     // block-Jacobi table over the stale factor's speed-up (N = 500 uses it)
     let total = number_before(&t, "core-hours (measured");
-    let expected = 500.0 * 60.0 * (0.038 / 1.07 + 2.9 / 3.8) / 3600.0;
+    let expected = 500.0 * 60.0 * (0.88 / 1.07 + 2.9 / 3.8) / 3600.0;
     assert!((total - expected).abs() < 0.006, "{t}");
-    // the Pe 10⁴ run alone (6.36 h) is longer than half the total (3.33 h)
+    // the Pe 100 run alone (6.85 h) is longer than half the total (6.61 h)
     let wall = number_before(&t, "h wall");
     assert!(
-        (wall - 500.0 * 60.0 * 2.9 / 3.8 / 3600.0).abs() < 0.006,
+        (wall - 500.0 * 60.0 * 0.88 / 1.07 / 3600.0).abs() < 0.006,
         "{t}"
     );
     assert!(!out.exists(), "a dry run writes nothing");

@@ -335,16 +335,22 @@ fn case(name: &str, time: f64) -> RunConfig {
     c
 }
 
-/// `PAIRDRAG_EQ_TIME` (τ_a, default `default`) and the cases of `PAIRDRAG_EQ_CASES`
-/// (comma-separated, default all).
-fn long_run_cases(default: f64) -> (f64, Vec<String>) {
+/// Every case of `PAIRDRAG_EQ_CASES` (comma-separated, default all) for `PAIRDRAG_EQ_TIME`
+/// τ_a (default `default_time`), its histogram from `histogram`, judged by [`judge`].
+fn judge_every_case(default_time: f64, who: &str, histogram: fn(&RunConfig, f64) -> Histogram) {
     let time: f64 = std::env::var("PAIRDRAG_EQ_TIME")
         .ok()
         .and_then(|t| t.parse().ok())
-        .unwrap_or(default);
+        .unwrap_or(default_time);
     let cases = std::env::var("PAIRDRAG_EQ_CASES")
         .unwrap_or("power1,power3,hookean,adg,multiplicative".into());
-    (time, cases.split(',').map(String::from).collect())
+    let mut bad = Vec::new();
+    for name in cases.split(',') {
+        let c = case(name, time);
+        println!("{who}, case {name}, {time} τ_a");
+        judge(name, compare(&c, histogram(&c, time)), &mut bad);
+    }
+    assert!(bad.is_empty(), "bins off the Boltzmann density: {bad:#?}");
 }
 
 /// Every bin from 10⁻³ d to half the box that Boltzmann visits long enough
@@ -379,32 +385,18 @@ fn judge(name: &str, (bins, rejected, steps): (Vec<Bin>, u64, u64), bad: &mut Ve
 #[test]
 #[ignore = "long: a Brownian equilibrium run, see the module doc for the command"]
 fn two_coated_spheres_sample_the_boltzmann_gap_distribution() {
-    let (time, cases) = long_run_cases(100.0);
-    let mut bad = Vec::new();
-    for name in &cases {
-        let c = case(name, time);
-        println!("case {name}, {time} τ_a");
-        judge(name, compare(&c, gap_histogram(&c, time)), &mut bad);
-    }
-    assert!(bad.is_empty(), "bins off the Boltzmann density: {bad:#?}");
+    judge_every_case(100.0, "code", gap_histogram);
 }
 
 /// The two-sphere reference, every case for `PAIRDRAG_EQ_TIME` τ_a (default 1000, about
-/// 6 min per case): the stationary distribution of the documented rules, with the
-/// statistics of ten runs of the code, judged by [`judge`].
+/// 10 min per case): the stationary distribution of the documented rules, with the
+/// statistics of seven runs of the code, judged by [`judge`].
 /// `cargo test --release -p pairdrag-core --test brownian_equilibrium reference_samples --
 /// --ignored --nocapture`
 #[test]
 #[ignore = "long: see the doc comment for the command"]
 fn the_two_sphere_reference_samples_the_boltzmann_gap_distribution() {
-    let (time, cases) = long_run_cases(1000.0);
-    let mut bad = Vec::new();
-    for name in &cases {
-        let c = case(name, time);
-        println!("reference, case {name}, {time} τ_a");
-        judge(name, compare(&c, reference_histogram(&c, time)), &mut bad);
-    }
-    assert!(bad.is_empty(), "bins off the Boltzmann density: {bad:#?}");
+    judge_every_case(1000.0, "reference", reference_histogram);
 }
 
 /// The code's steps are the documented ones: at every step of short equilibrium runs (from

@@ -621,7 +621,7 @@ mod order_tests {
 
     #[test]
     fn every_grid_point_gets_its_first_replica_before_any_second_one() {
-        let text = "name = \"o\"\nreplicas = 2\nseed = 1\n[grid]\npe = [100.0, 3000.0]\n\
+        let text = "name = \"o\"\nreplicas = 2\nseed = 1\n[grid]\npe = [1000.0, 3000.0]\n\
                     n = [50, 200]\n[base.run]\nstrain = 1.0\nwarmup_strain = 0.5\n";
         let c = Campaign::from_toml(text, "o.toml").unwrap();
         let mut todo: Vec<&RunSpec> = c.runs().iter().collect();
@@ -629,16 +629,16 @@ mod order_tests {
         let ids: Vec<&str> = todo.iter().map(|s| s.id.as_str()).collect();
         assert_eq!(
             ids,
-            // within a replica by estimated cost: N first, then Pe 3000 above Pe 100
+            // within a replica by estimated cost: N first, then Pe 3000 above Pe 1000
             [
                 "phi=0.54/pe=3000/n=200/rep=0",
-                "phi=0.54/pe=100/n=200/rep=0",
+                "phi=0.54/pe=1000/n=200/rep=0",
                 "phi=0.54/pe=3000/n=50/rep=0",
-                "phi=0.54/pe=100/n=50/rep=0",
+                "phi=0.54/pe=1000/n=50/rep=0",
                 "phi=0.54/pe=3000/n=200/rep=1",
-                "phi=0.54/pe=100/n=200/rep=1",
+                "phi=0.54/pe=1000/n=200/rep=1",
                 "phi=0.54/pe=3000/n=50/rep=1",
-                "phi=0.54/pe=100/n=50/rep=1",
+                "phi=0.54/pe=1000/n=50/rep=1",
             ]
         );
     }
@@ -647,12 +647,12 @@ mod order_tests {
     /// behind replica 0, so the wall time is two dear runs plus a cheap one, not half the total.
     #[test]
     fn the_wall_time_counts_runs_queued_behind_long_ones() {
-        let text = "name = \"w\"\nreplicas = 3\nseed = 1\n[grid]\npe = [100.0, 10000.0]\n\
+        let text = "name = \"w\"\nreplicas = 3\nseed = 1\n[grid]\npe = [1000.0, 10000.0]\n\
                     n = [500]\n[base.run]\nstrain = 60.0\nwarmup_strain = 10.0\n";
         let c = Campaign::from_toml(text, "w.toml").unwrap();
         let runs: Vec<&RunSpec> = c.runs().iter().collect();
         // the block-Jacobi table over the stale factor's speed-up (N = 500 uses it)
-        let (cheap, dear) = (500.0 * 60.0 * 0.038 / 1.07, 500.0 * 60.0 * 2.9 / 3.8);
+        let (cheap, dear) = (500.0 * 60.0 * 0.045 / 1.31, 500.0 * 60.0 * 2.9 / 3.8);
         // worker A: dear, cheap, dear; worker B: cheap, dear, cheap
         let wall = scheduled_wall_seconds(&runs, 2);
         assert!((wall - (2.0 * dear + cheap)).abs() < 1e-6, "{wall}");

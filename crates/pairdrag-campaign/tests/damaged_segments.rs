@@ -45,6 +45,15 @@ impl Observer for StopAfter {
     }
 }
 
+/// One thread (results do not depend on it), resuming or not.
+fn options(resume: bool) -> RunOptions {
+    RunOptions {
+        threads: 1,
+        resume,
+        ..RunOptions::default()
+    }
+}
+
 fn config() -> RunConfig {
     RunConfig::from_toml(CONFIG).unwrap()
 }
@@ -79,11 +88,7 @@ fn stopped_run(dir: &Path) -> u32 {
 }
 
 fn resume(dir: &Path) -> Option<String> {
-    let opts = RunOptions {
-        threads: 1,
-        resume: true,
-        ..RunOptions::default()
-    };
+    let opts = options(true);
     match run_point(&config(), dir, &opts, &mut ()).unwrap() {
         RunOutcome::Finished(s) => s.recovered,
         _ => panic!("the resumed run was to finish"),
@@ -98,10 +103,7 @@ fn segment(dir: &Path, k: u32) -> PathBuf {
 fn a_damaged_segment_is_found_and_the_run_resumes_before_it_byte_identical() {
     let tmp = tempfile::tempdir().unwrap();
     let reference = tmp.path().join("reference");
-    let opts = RunOptions {
-        threads: 1,
-        ..RunOptions::default()
-    };
+    let opts = options(false);
     let done = run_point(&config(), &reference, &opts, &mut ()).unwrap();
     let RunOutcome::Finished(summary) = done else {
         panic!("reference run")
@@ -192,11 +194,7 @@ fn intact_segments_resume_from_the_checkpoint() {
 fn a_failed_merge_keeps_the_segments_for_a_resume() {
     let tmp = tempfile::tempdir().unwrap();
     let reference = tmp.path().join("reference");
-    let opts = RunOptions {
-        threads: 1,
-        resume: true,
-        ..RunOptions::default()
-    };
+    let opts = options(true);
     run_point(&config(), &reference, &opts, &mut ()).unwrap();
     let dir = tmp.path().join("run");
     let blocker = dir.join("bonds.parquet.tmp");

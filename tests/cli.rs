@@ -270,6 +270,47 @@ fn a_run_stopped_with_its_stdout_reader_gone_exits_by_the_signal() {
     assert!(out.join("checkpoint.bin").exists());
 }
 
+/// SIGTERM during set-up: the random packing of 30 000 spheres (half a minute on one core)
+/// ends at its next iteration, the run exits 143, and no folder is made.
+#[test]
+fn sigterm_during_the_packing_stops_at_once_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(
+        tmp.path(),
+        "[system]\nn = 30000\nphi = 0.62\n[flow]\npe = 100.0\n\
+         [run]\nstrain = 0.01\nwarmup_strain = 0.0\n",
+    );
+    let out = tmp.path().join("out");
+    let child = common::pairdrag()
+        .args(["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args(["--threads", "1"])
+        // the estimate for 30 000 spheres may exceed a small CI machine; the packing needs
+        // far less
+        .env("PAIRDRAG_MACHINE_MEMORY", (1u64 << 40).to_string())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1000));
+    let killed = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let signalled = std::time::Instant::now();
+    let o = child.wait_with_output().unwrap();
+    let waited = signalled.elapsed().as_secs_f64();
+    let said = String::from_utf8_lossy(&o.stdout).into_owned() + &stderr(&o);
+    assert_eq!(o.status.code(), Some(143), "{said}");
+    assert!(
+        said.contains("stopped by signal 15 during set-up"),
+        "{said}"
+    );
+    assert!(!out.exists(), "a run stopped in set-up writes nothing");
+    // the packing's next iteration, not its end (30 s and more)
+    assert!(waited < 10.0, "exited {waited:.1} s after the signal");
+}
+
 #[test]
 fn sigterm_stops_a_run_and_resume_finishes_it_bit_identical() {
     // no row-group checkpoints (and the wall-time ones are 300 s apart), so a checkpoint in

@@ -123,6 +123,9 @@ pub enum InitError {
     PackingFailed { phi: f64, iterations: usize },
     #[error("need at least 2 particles, got n = {n}")]
     TooFewParticles { n: usize },
+    /// The caller's stop request (a signal during set-up) ended the packing.
+    #[error("random packing stopped on request after {iterations} iterations")]
+    Stopped { iterations: usize },
     #[error("invalid {name} = {value}: {reason}")]
     InvalidParameter {
         name: &'static str,
@@ -333,7 +336,20 @@ pub fn random_packing(
     min_gap: f64,
     seed: u64,
 ) -> Result<Vec<[f64; 3]>, InitError> {
-    packing_with_stats(radii, lengths, min_gap, seed).map(|(pos, _)| pos)
+    random_packing_unless_stopped(radii, lengths, min_gap, seed, &|| false)
+}
+
+/// [`random_packing`] that asks `stop` before every FIRE iteration and returns
+/// [`InitError::Stopped`] once it says yes: a packing of 10⁴–10⁵ spheres takes seconds to
+/// minutes, and a signal during it must not wait for the end.
+pub fn random_packing_unless_stopped(
+    radii: &[f64],
+    lengths: [f64; 3],
+    min_gap: f64,
+    seed: u64,
+    stop: &dyn Fn() -> bool,
+) -> Result<Vec<[f64; 3]>, InitError> {
+    packing_with_stats(radii, lengths, min_gap, seed, stop).map(|(pos, _)| pos)
 }
 
 /// How one FIRE minimisation ended.
@@ -344,6 +360,8 @@ enum Outcome {
     Jammed,
     /// The iteration budget ran out.
     Exhausted,
+    /// The caller asked to stop.
+    Stopped,
 }
 
 /// FIRE minimiser of the soft harmonic energy over a fixed set of centres.
@@ -400,12 +418,16 @@ impl<'a> Minimiser<'a> {
 
     /// Minimises E from rest until every pair has r ≥ a_i + a_j + min_gap, the forces vanish,
     /// or `self.iterations` reaches `max_iterations`.
-    fn run(&mut self, max_iterations: usize) -> Outcome {
+    /// Asks `stop` before each iteration.
+    fn run(&mut self, max_iterations: usize, stop: &dyn Fn() -> bool) -> Outcome {
         let mut dt = FIRE_DT_START;
         let mut alpha = FIRE_ALPHA_START;
         let mut n_positive = 0usize;
         self.vel.iter_mut().for_each(|v| *v = [0.0; 3]);
         while self.iterations < max_iterations {
+            if stop() {
+                return Outcome::Stopped;
+            }
             // keep the list valid: rebuild once any centre moved more than skin/2
             let mut max_disp2: f64 = 0.0;
             for (p, r) in self.pos.iter().zip(&self.reference) {
@@ -494,6 +516,7 @@ fn packing_with_stats(
     lengths: [f64; 3],
     min_gap: f64,
     seed: u64,
+    stop: &dyn Fn() -> bool,
 ) -> Result<(Vec<[f64; 3]>, usize), InitError> {
     let n = radii.len();
     if n < 2 {
@@ -536,7 +559,7 @@ fn packing_with_stats(
             .collect();
         let mut m = Minimiser::new(start, radii, min_gap, lengths, cutoff, skin);
         let outcome = loop {
-            match m.run(MAX_ITERATIONS - iterations) {
+            match m.run(MAX_ITERATIONS - iterations, stop) {
                 Outcome::Converged => {
                     let wrapped: Vec<V3> = m.pos.iter().map(|&p| bx.wrap(p)).collect();
                     if min_excess(&wrapped, radii, min_gap, lengths, cutoff) >= 0.0 {
@@ -556,6 +579,9 @@ fn packing_with_stats(
             }
         };
         iterations += m.iterations;
+        if matches!(outcome, Outcome::Stopped) {
+            return Err(InitError::Stopped { iterations });
+        }
         log::debug!(
             "random packing: attempt {attempt} at phi = {phi:.4} {} after {} iterations",
             if matches!(outcome, Outcome::Jammed) {
@@ -733,6 +759,27 @@ pub fn read_positions_csv(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A stop request ends the packing before the FIRE iteration it is asked at: asked
+    /// before the 8th, the packing has taken exactly 7, and nothing is returned.
+    #[test]
+    fn a_stop_request_ends_the_packing_at_the_next_iteration() {
+        let radii = vec![0.5; 500];
+        let l = cubic_box_length_for(&radii, 0.6);
+        let asked = std::cell::Cell::new(0usize);
+        let stop = || {
+            asked.set(asked.get() + 1);
+            asked.get() == 8
+        };
+        match random_packing_unless_stopped(&radii, [l; 3], 0.005, 1, &stop) {
+            Err(InitError::Stopped { iterations }) => assert_eq!(iterations, 7),
+            other => panic!("expected a stopped packing, got {other:?}"),
+        }
+        assert_eq!(asked.get(), 8);
+        // never asked to stop, the same packing converges (it needs far more than 7)
+        let (_, iterations) = packing_with_stats(&radii, [l; 3], 0.005, 1, &|| false).unwrap();
+        assert!(iterations > 50, "{iterations}");
+    }
     use crate::config::species_radii;
     use crate::units::cubic_box_length;
 
@@ -882,7 +929,7 @@ mod tests {
     fn bidisperse_packing_at_062_succeeds() {
         let radii = bidisperse_300();
         let lengths = [cubic_box_length_for(&radii, 0.62); 3];
-        let (pos, iterations) = packing_with_stats(&radii, lengths, 0.005, 1).unwrap();
+        let (pos, iterations) = packing_with_stats(&radii, lengths, 0.005, 1, &|| false).unwrap();
         assert!(iterations > 0);
         assert!(brute_min_gap(&pos, &radii, lengths).0 >= 0.005);
     }

@@ -34,8 +34,17 @@ impl Simulation {
     /// Validates the config and builds the initial state (random packing, or the CSV file of
     /// `system.init`, read as given: resolve relative paths before calling).
     pub fn new(cfg: &RunConfig) -> Result<Simulation, SimError> {
+        Self::new_unless_stopped(cfg, &|| false)
+    }
+
+    /// [`Simulation::new`] whose random packing ends with
+    /// [`crate::init::InitError::Stopped`] once `stop` says yes (a signal during set-up).
+    pub fn new_unless_stopped(
+        cfg: &RunConfig,
+        stop: &dyn Fn() -> bool,
+    ) -> Result<Simulation, SimError> {
         cfg.validate()?;
-        let (lengths, pos, radii) = initial_configuration(cfg)?;
+        let (lengths, pos, radii) = initial_configuration(cfg, stop)?;
         Self::from_parts(cfg, lengths, pos, radii)
     }
 

@@ -2,7 +2,7 @@
 
 use crate::config::RunConfig;
 use crate::error::SimError;
-use crate::init::{cubic_box_length_for, random_packing};
+use crate::init::{cubic_box_length_for, random_packing_unless_stopped};
 use crate::lees_edwards::LeesEdwardsBox;
 use crate::vec3::V3;
 
@@ -218,8 +218,12 @@ impl State {
 pub type Configuration = ([f64; 3], Vec<V3>, Vec<f64>);
 
 /// The configuration a run starts from: the CSV file of `system.init` (read as given:
-/// resolve relative paths before calling), or a random packing of `[system]`.
-pub fn initial_configuration(cfg: &RunConfig) -> Result<Configuration, SimError> {
+/// resolve relative paths before calling), or a random packing of `[system]`, which ends
+/// with [`crate::init::InitError::Stopped`] once `stop` says yes.
+pub fn initial_configuration(
+    cfg: &RunConfig,
+    stop: &dyn Fn() -> bool,
+) -> Result<Configuration, SimError> {
     match (&cfg.system.init, cfg.system.box_lengths) {
         (Some(path), Some(lengths)) => {
             let (pos, radii) =
@@ -249,7 +253,8 @@ pub fn initial_configuration(cfg: &RunConfig) -> Result<Configuration, SimError>
             let l = cubic_box_length_for(&radii, cfg.system.phi);
             crate::params::check_box(cfg, [l; 3], &radii)?;
             let seed = crate::rng::hash_words(&[cfg.system.seed, 0x1417]);
-            let pos = random_packing(&radii, [l; 3], cfg.system.init_min_gap, seed)?;
+            let pos =
+                random_packing_unless_stopped(&radii, [l; 3], cfg.system.init_min_gap, seed, stop)?;
             Ok(([l; 3], pos, radii))
         }
     }

@@ -172,13 +172,15 @@ pub fn run_point(
         .map_err(|e| bad(format!("--threads {}: {e}", opts.threads)))?;
     let threads = pool.current_num_threads();
     let start = Instant::now();
-    let Some((mut sim, ckpt)) = start_simulation(cfg, out, existing, &pool)? else {
-        return Ok(RunOutcome::AlreadyDone);
-    };
-    if stop_requested(&opts.stop) {
-        // asked to stop while the packing was made: nothing has been written yet
+    let stop = || stop_requested(&opts.stop);
+    let started = start_simulation(cfg, out, existing, &pool, &stop);
+    if stop() {
+        // asked to stop during set-up (the packing ends early): nothing has been written yet
         return Ok(RunOutcome::StoppedBeforeStart);
     }
+    let Some((mut sim, ckpt)) = started? else {
+        return Ok(RunOutcome::AlreadyDone);
+    };
     let created = !out.exists();
     std::fs::create_dir_all(out).map_err(|e| {
         bad(format!(
@@ -267,6 +269,7 @@ fn start_simulation(
     out: &Path,
     existing: Existing,
     pool: &rayon::ThreadPool,
+    stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<Option<(Simulation, Option<Box<Checkpoint>>)>, RunError> {
     match existing {
         Existing::Done => {
@@ -288,7 +291,7 @@ fn start_simulation(
         }
         Existing::Nothing | Existing::Incomplete(None, _) => {
             let sim = pool
-                .install(|| Simulation::new(cfg))
+                .install(|| Simulation::new_unless_stopped(cfg, stop))
                 .map_err(|e| bad(e.to_string()))?;
             Ok(Some((sim, None)))
         }

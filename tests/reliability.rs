@@ -2,8 +2,9 @@
 //! each with the exit code it must give and the key, flag or path its message must name, and
 //! that nothing is written for it. The fault scenarios (kills, stops, damaged segments, a
 //! failed merge, a damaged Parquet file) are tests of their own:
-//! `tests/campaign.rs`, `tests/cli.rs` and `crates/pairdrag-campaign/tests/damaged_segments.rs`
-//! (listed in docs/cli.md, "Reliability").
+//! `tests/campaign.rs`, `tests/cli.rs`, `crates/pairdrag-campaign/tests/damaged_segments.rs`
+//! and, the long ones (20 random kills, a full disk), `tests/faults.rs` (listed in
+//! docs/cli.md, "Reliability").
 
 mod common;
 use common::{pairdrag, stderr};

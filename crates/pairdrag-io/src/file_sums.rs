@@ -73,9 +73,11 @@ pub fn sum_files(dir: &Path, names: &[&str]) -> Result<FileSums, IoError> {
     Ok(sums)
 }
 
-/// Why a file does not match its recorded sum (`None`: it matches).
+/// Why a file does not match its recorded sum (`None`: it matches). A file that cannot be
+/// looked at (no permission, say) is an error, not damage: the resume must not go back
+/// past a segment that is only unreadable to this process.
 pub fn damage(path: &Path, want: &FileSum) -> Result<Option<String>, IoError> {
-    if !path.exists() {
+    if !path.try_exists().map_err(|e| IoError::io(path, e))? {
         return Ok(Some("missing".into()));
     }
     let got = sum_file(path)?;
@@ -139,5 +141,21 @@ mod tests {
         assert!(why.starts_with("10 bytes, 3000000"), "{why}");
         std::fs::remove_file(&p).unwrap();
         assert_eq!(damage(&p, want).unwrap().as_deref(), Some("missing"));
+    }
+
+    /// A path that cannot be looked at is an error naming it, not a missing file (a path
+    /// through a regular file: a permission error does the same, but not for root).
+    #[test]
+    fn a_file_that_cannot_be_looked_at_is_an_error_not_damage() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("plain");
+        std::fs::write(&file, b"x").unwrap();
+        let want = FileSum {
+            bytes: 1,
+            fnv1a64: format!("{:016x}", fnv1a64(b"x")),
+        };
+        let inside = file.join("x.seg");
+        let e = damage(&inside, &want).unwrap_err().to_string();
+        assert!(e.contains(&*inside.to_string_lossy()), "{e}");
     }
 }

@@ -239,11 +239,13 @@ pub fn first_damaged_segment(
                 why: why.to_string(),
             }))
         };
-        if !d.is_dir() {
+        // a folder or file this process cannot look at is an error, not damage
+        let exists = |p: &Path| p.try_exists().map_err(|e| IoError::io(p, e));
+        if !exists(&d)? || !d.is_dir() {
             return damaged(d, "missing");
         }
         let sums_path = d.join(SEGMENT_SUMS);
-        if !sums_path.exists() {
+        if !exists(&sums_path)? {
             if segment_checkpoint(dir, k).exists() {
                 return damaged(sums_path, "missing");
             }

@@ -7,8 +7,10 @@
 //!    boundary ([`crate::timestep`]);
 //! 2. solve R(X₀) U₀ = F_C + F_E + F_B (with F_B: R U_B = F_B, U₀ = U_D + U_B); predictor
 //!    X' = X₀ + Δt (U₀ + γ̇ y₀ e_x), unwrapped;
-//! 3. at X' with the Lees–Edwards offset of γ₀ + γ̇Δt: solve R(X') U' = F_C(X') + F_E(X') + F_B
-//!    with the same F_B (pairs that entered the cutoff get drag, no noise);
+//! 3. at X' with the Lees–Edwards offset of γ₀ + γ̇Δt: solve R(X') U' = F_C(X') + F_E(X') + F'_B
+//!    − 2K, F'_B the same deviates and amplitudes with each pair's squeeze noise along its
+//!    axis at X', K the turning correction ([`turned_noise`]; pairs that entered the cutoff
+//!    get drag, no noise);
 //! 4. X₁ = X₀ + (Δt/2)(U₀ + U' + γ̇ (y₀ + y') e_x), then wrap.
 //!    A gap ≤ h_min at X' or X₁, or displacements the Verlet list does not cover, reject the
 //!    attempt: Δt is halved and the deviates are drawn afresh (keyed by step and attempt).
@@ -31,7 +33,7 @@ use crate::resistance::ClosestPair;
 use crate::stage_solve::{solver_of, StageSolve, StageWarm, Terms};
 use crate::state::State;
 use crate::timestep::{choose_dt, Attempt};
-use crate::vec3::{add, norm, scale, sub, V3};
+use crate::vec3::{add, dot, norm, scale, sub, V3};
 use crate::workspace::Workspace;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -326,6 +328,11 @@ fn corrector(
     st1.update_components(p.drag.is_on());
     st1.pairs.deterministic_forcing(rate, &mut st1.forcing);
     lap(t, &mut ws.meters.times.pairs);
+    if p.brownian {
+        let key = s.step ^ (u64::from(attempt.halvings) << 48);
+        turned_noise(p, s, ws, b1, dt, key)?;
+        lap(t, &mut ws.meters.times.brownian);
+    }
     let how = StageSolve::choose(splits.stage1, plan.sampling, false);
     // each part warm from stage 0's: the noise is the same at both stages
     let st0 = &ws.stage0;
@@ -334,7 +341,12 @@ fn corrector(
         brownian: splits.stage0.then_some(&st0.u_brownian[..]),
     };
     let mut solver = solver_of!(p, ws, s);
-    solver.solve_stage(STAGE1, &mut ws.stage1, &ws.noise, warm, how)?;
+    let noise = if p.brownian {
+        &ws.noise_turned
+    } else {
+        &ws.noise
+    };
+    solver.solve_stage(STAGE1, &mut ws.stage1, noise, warm, how)?;
     lap(t, &mut ws.meters.times.solve);
     for k in 0..n {
         let u_mean = scale(
@@ -370,6 +382,90 @@ fn corrector(
         None if !tracker.covers_step(strain1, step_max) => Verdict::Uncovered,
         None => Verdict::Accepted,
     })
+}
+
+/// The corrector's Brownian forcing (docs/model.md §5.2): F_B with each stage-0 pair's
+/// squeeze noise f_p along its axis n′ at X′ (in box `b1`) instead of n at X₀, minus 2K.
+///
+/// Held along n, the pair's large random force would meet, across the turned axis, the small
+/// transverse resistance of the particles, and the sideways motion that gives lengthens
+/// every pair: a spurious outward drift αΔt/(E⊥³r³). Turned with the axis it has none, and
+/// for an isolated pair the step keeps its drift ∇·M exactly. In a network the pair's noise
+/// turns its own axis too (its particles' other pairs deflect them), and turning the force
+/// adds Δt M Σ_p α_p c_p to the mean step, c_p the force pair g_p on i, −g_p on j,
+/// g_p = (I − nn)((M b_p)_j − (M b_p)_i)/r, b_p = (n on i, −n on j). K estimates
+/// Σ_p α_p c_p without bias from one probe: G = Σ_p √(2α_p) η_p b_p with fresh deviates η,
+/// d = R(X₀)⁻¹ G, K = Σ_p ½√(2α_p) η_p ĉ_p with ĝ_p = (I − nn)(d_j − d_i)/r, since
+/// E[√(2α_p) η_p d] = 2α_p M b_p. −2K in the corrector's forcing moves the step by
+/// −Δt M(X′)K = −Δt M(X₀)K to first order. For an isolated pair d_j − d_i lies along n and
+/// K = 0. `key` is the attempt's noise key.
+fn turned_noise(
+    p: &Params,
+    s: &mut State,
+    ws: &mut Workspace,
+    b1: &LeesEdwardsBox,
+    dt: f64,
+    key: u64,
+) -> Result<(), SimError> {
+    let n = s.pos.len();
+    let tn = &mut ws.turning;
+    let pairs = &ws.stage0.pairs;
+    pairs.normal_noise_unit(p.seed, key, &mut tn.normals);
+    let inv_sqrt_dt = 1.0 / dt.sqrt();
+    let x_pred = &ws.x_pred;
+    pairs
+        .pairs
+        .par_iter()
+        .zip(&tn.normals)
+        .with_min_len(1024)
+        .map(|(q, f)| {
+            let d = b1.minimum_image(sub(x_pred[q.j as usize], x_pred[q.i as usize]));
+            let turned = scale(1.0 / norm(d), d);
+            scale(f * inv_sqrt_dt, sub(turned, q.n))
+        })
+        .collect_into_vec(&mut tn.per_pair);
+    pairs.gather_pair_vectors(&tn.per_pair, &mut ws.noise_turned);
+    for (t, f) in ws.noise_turned.iter_mut().zip(&ws.noise) {
+        *t = add(*t, *f);
+    }
+    if pairs.pairs.is_empty() {
+        return Ok(());
+    }
+    // the probe and its response at X₀
+    pairs.turning_probe_unit(p.seed, key, &mut tn.probe_amplitudes);
+    tn.per_pair.clear();
+    tn.per_pair.extend(
+        pairs
+            .pairs
+            .iter()
+            .zip(&tn.probe_amplitudes)
+            .map(|(q, a)| scale(*a, q.n)),
+    );
+    tn.probe.resize(ws.noise.len(), [0.0; 3]);
+    tn.response.resize(ws.noise.len(), [0.0; 3]);
+    tn.correction.resize(ws.noise.len(), [0.0; 3]);
+    pairs.gather_pair_vectors(&tn.per_pair, &mut tn.probe);
+    let comps = ws.stage0.components.as_ref();
+    let mut solver = solver_of!(p, ws, s);
+    let rhs = crate::stage_solve::Terms::One(&tn.probe);
+    solver.solve(STAGE0, pairs, comps, rhs, &mut tn.response, None)?;
+    let d = &tn.response[..n];
+    pairs
+        .pairs
+        .par_iter()
+        .zip(&tn.probe_amplitudes)
+        .with_min_len(1024)
+        .map(|(q, a)| {
+            let rel = sub(d[q.j as usize], d[q.i as usize]);
+            let across = sub(rel, scale(dot(rel, q.n), q.n));
+            scale(0.5 * a / q.r, across)
+        })
+        .collect_into_vec(&mut tn.per_pair);
+    pairs.gather_pair_vectors(&tn.per_pair, &mut tn.correction);
+    for (t, k) in ws.noise_turned.iter_mut().zip(&tn.correction) {
+        *t = sub(*t, scale(2.0, *k));
+    }
+    Ok(())
 }
 
 /// Takes the accepted attempt: the warm starts for the next step, X₁ wrapped into the box

@@ -531,7 +531,58 @@ impl PairSet {
             }
         }
     }
+
+    /// Each pair's squeeze noise of [`Self::brownian_forcing_unit`], √(2α_n) ξ₀ (the force on
+    /// i along n, times √Δt), in pair order, into `out`.
+    pub fn normal_noise_unit(&self, seed: u64, step: u64, out: &mut Vec<f64>) {
+        self.pairs
+            .par_iter()
+            .with_min_len(1024)
+            .map(|p| {
+                (2.0 * p.terms.alpha).sqrt() * normal_for(&[seed, step, p.i as u64, p.j as u64])
+            })
+            .collect_into_vec(out);
+    }
+
+    /// The probe of the turning correction (docs/model.md §5.2): √(2α_n) η_p per pair, η_p
+    /// keyed by (seed, step, i, j, 5), a stream no other noise uses, in pair order.
+    pub fn turning_probe_unit(&self, seed: u64, step: u64, out: &mut Vec<f64>) {
+        self.pairs
+            .par_iter()
+            .with_min_len(1024)
+            .map(|p| {
+                (2.0 * p.terms.alpha).sqrt()
+                    * normal_for(&[seed, step, p.i as u64, p.j as u64, TURNING_STREAM])
+            })
+            .collect_into_vec(out);
+    }
+
+    /// Force rows: for each particle k, Σ over its pairs p of sign·v_p, v_p as seen by the
+    /// pair's i (+v_p on i, −v_p on j); torque rows zero. Summed in each particle's edge
+    /// order: deterministic.
+    pub fn gather_pair_vectors(&self, v: &[V3], out: &mut [V3]) {
+        let n = self.n_particles();
+        let (forces, torques) = out.split_at_mut(n);
+        forces
+            .par_chunks_mut(PARTICLE_CHUNK)
+            .enumerate()
+            .for_each(|(chunk, rows)| {
+                for (o, row) in rows.iter_mut().enumerate() {
+                    let k = chunk * PARTICLE_CHUNK + o;
+                    let mut f = [0.0; 3];
+                    for &(p, sign) in self.edges_of(k) {
+                        f = add(f, scale(sign, v[p as usize]));
+                    }
+                    *row = f;
+                }
+            });
+        torques.iter_mut().for_each(|t| *t = [0.0; 3]);
+    }
 }
+
+/// The last word of the turning probe's keys (seed, step, i, j, 5): the shear modes' pair
+/// noises use 1–4.
+const TURNING_STREAM: u64 = 5;
 
 /// What one pair contributes to the forcing of its two particles, as seen by its i (see
 /// [`PairSet::gather`]).

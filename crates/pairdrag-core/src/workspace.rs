@@ -131,6 +131,11 @@ pub struct Workspace {
     pub noise_unit: Vec<V3>,
     /// F_B of the current attempt: `noise_unit` / √Δt.
     pub noise: Vec<V3>,
+    /// The corrector's F_B: each pair's squeeze noise along its axis at X', minus twice the
+    /// turning correction K (docs/model.md §5.2; [`Turning`]).
+    pub noise_turned: Vec<V3>,
+    /// The turning correction's buffers.
+    pub turning: Turning,
     /// Predictor positions X' (unwrapped).
     pub x_pred: Vec<V3>,
     /// Corrector positions X₁ (unwrapped).
@@ -145,6 +150,23 @@ pub struct Workspace {
     pub neighbours: Neighbours,
     /// Measurements (wall times, Δt limits, factor builds).
     pub meters: Meters,
+}
+
+/// Buffers of the turning correction of the corrector's noise (docs/model.md §5.2).
+#[derive(Debug, Default)]
+pub struct Turning {
+    /// Each stage-0 pair's squeeze noise √(2α) ξ (× √Δt), in pair order.
+    pub normals: Vec<f64>,
+    /// Each stage-0 pair's probe amplitude √(2α) η, in pair order.
+    pub probe_amplitudes: Vec<f64>,
+    /// Per pair: a vector as seen by its i (the turned noise's change, then K's load).
+    pub per_pair: Vec<V3>,
+    /// The probe force G = Σ √(2α) η b.
+    pub probe: Vec<V3>,
+    /// d = R(X₀)⁻¹ G.
+    pub response: Vec<V3>,
+    /// K.
+    pub correction: Vec<V3>,
 }
 
 impl Workspace {
@@ -172,6 +194,8 @@ impl Workspace {
             },
             noise_unit: zero.clone(),
             noise: zero.clone(),
+            noise_turned: zero.clone(),
+            turning: Turning::default(),
             solver: SolverWork {
                 rhs: zero,
                 cg: CgWorkspace::default(),

@@ -79,6 +79,13 @@ fn config(spring_p: f64, time: f64) -> RunConfig {
     {
         c.run.dt_one_body_fraction = f;
     }
+    // the one-body drag sets how much more freely the pair turns than its gap changes
+    if let Some(f) = std::env::var("PAIRDRAG_EQ_DRAG")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        c.model.background_drag = pairdrag_core::config::DragFraction::new(f).unwrap();
+    }
     // every Δt limit at once: the scheme's bias goes to zero with Δt
     if let Some(f) = std::env::var("PAIRDRAG_EQ_DT_SCALE")
         .ok()

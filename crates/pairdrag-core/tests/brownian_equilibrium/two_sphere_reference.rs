@@ -1,5 +1,6 @@
 //! A second, independent implementation of the Brownian step of docs/model.md for exactly two
-//! equal spheres at Pe = 0 with the squeeze mode alone: the mid-point scheme (§5.2), the Δt
+//! equal spheres at Pe = 0 with the squeeze mode alone: the mid-point scheme with the pair's
+//! noise turned with its axis (§5.2; for two spheres the turning correction is zero), the Δt
 //! limits (§6.4), the rejection rules and the noise keys (§6.6, §6.7), written from the
 //! documentation with the two-body resistance solved in closed form. It shares only the pair
 //! law (`PairLaw`, tested on its own) and the deviate function with the code.
@@ -217,20 +218,27 @@ impl Reference {
                 0.0
             };
             let one_body = (2.0 * self.zeta).sqrt();
-            let noise: [V3; 2] = std::array::from_fn(|k| {
-                let own: V3 = std::array::from_fn(|c| {
-                    one_body * normal_for(&[self.seed, key, k as u64, n_particles + c as u64])
-                });
-                let sign = if k == 0 { 1.0 } else { -1.0 };
-                scale(1.0 / dt.sqrt(), add(own, scale(sign * pair_noise, q0.n)))
-            });
+            // the pair's noise along its axis n: at X₀ in the predictor, at X′ in the
+            // corrector (the same deviate and amplitude); the one-body noise is the same at
+            // both stages, and for two spheres the turning correction K vanishes
+            let noise_along = |n: V3| -> [V3; 2] {
+                std::array::from_fn(|k| {
+                    let own: V3 = std::array::from_fn(|c| {
+                        one_body * normal_for(&[self.seed, key, k as u64, n_particles + c as u64])
+                    });
+                    let sign = if k == 0 { 1.0 } else { -1.0 };
+                    scale(1.0 / dt.sqrt(), add(own, scale(sign * pair_noise, n)))
+                })
+            };
+            let noise = noise_along(q0.n);
             let ub = self.velocities(&q0, noise);
             let u0 = [add(u_det[0], ub[0]), add(u_det[1], ub[1])];
             let xp = [add(x0[0], scale(dt, u0[0])), add(x0[1], scale(dt, u0[1]))];
             let q1 = self.pair(&xp);
             let fc1 = Self::spring_forces(&q1);
-            // same F_B at X′; a pair that entered the cutoff gets drag, no noise
-            let u1 = self.velocities(&q1, [add(fc1[0], noise[0]), add(fc1[1], noise[1])]);
+            // a pair that entered the cutoff gets drag, no noise
+            let noise1 = noise_along(q1.n);
+            let u1 = self.velocities(&q1, [add(fc1[0], noise1[0]), add(fc1[1], noise1[1])]);
             let x1: [V3; 2] =
                 std::array::from_fn(|k| add(x0[k], scale(0.5 * dt, add(u0[k], u1[k]))));
             let h1 = self.pair(&x1).h;

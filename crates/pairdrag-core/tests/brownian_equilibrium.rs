@@ -10,7 +10,9 @@
 //! 15 τ_a (of a 150 τ_a run) holds several independent crossings.
 //!
 //! `cargo test --release -p pairdrag-core --test brownian_equilibrium -- --ignored --nocapture`
-//! (`PAIRDRAG_EQ_SEED` sets the seed, default 1. The laws share the dynamics outside the coat,
+//! (`PAIRDRAG_EQ_SEED` sets the seed, default 1; `PAIRDRAG_EQ_DRAG` the background drag,
+//! default 0.1, whose cube the scheme's turning drift goes as (docs/model.md §5.2);
+//! `PAIRDRAG_EQ_DT_SCALE` scales every Δt limit. The laws share the dynamics outside the coat,
 //! so with one seed their outer bins fluctuate together: compare seeds, not laws, to tell a
 //! bias from noise.)
 //!

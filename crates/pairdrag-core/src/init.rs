@@ -760,6 +760,9 @@ pub fn read_positions_csv(
 mod tests {
     use super::*;
 
+    use crate::config::species_radii;
+    use crate::units::cubic_box_length;
+
     /// A stop request ends the packing before the FIRE iteration it is asked at: asked
     /// before the 8th, the packing has taken exactly 7, and nothing is returned.
     #[test]
@@ -780,8 +783,6 @@ mod tests {
         let (_, iterations) = packing_with_stats(&radii, [l; 3], 0.005, 1, &|| false).unwrap();
         assert!(iterations > 50, "{iterations}");
     }
-    use crate::config::species_radii;
-    use crate::units::cubic_box_length;
 
     /// Smallest centre distance over all pairs by brute force with the minimum image.
     fn brute_min_distance(pos: &[V3], lengths: V3) -> f64 {

@@ -334,7 +334,7 @@ fn corrector(
         lap(t, &mut ws.meters.times.brownian);
     }
     let how = StageSolve::choose(splits.stage1, plan.sampling, false);
-    // each part warm from stage 0's: the noise is the same at both stages
+    // each part warm from stage 0's: the noise differs only by the pairs' turning
     let st0 = &ws.stage0;
     let warm = StageWarm {
         deterministic: &st0.u,
@@ -447,7 +447,7 @@ fn turned_noise(
     pairs.gather_pair_vectors(&tn.per_pair, &mut tn.probe);
     let comps = ws.stage0.components.as_ref();
     let mut solver = solver_of!(p, ws, s);
-    let rhs = crate::stage_solve::Terms::One(&tn.probe);
+    let rhs = Terms::One(&tn.probe);
     solver.solve(STAGE0, pairs, comps, rhs, &mut tn.response, None)?;
     let d = &tn.response[..n];
     pairs

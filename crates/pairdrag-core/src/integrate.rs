@@ -547,9 +547,107 @@ fn closest_gap(
 
 #[cfg(test)]
 mod tests {
-    use super::redraw_noise;
-    use crate::config::RunConfig;
+    use super::{redraw_noise, turned_noise};
+    use crate::config::{DragFraction, RunConfig};
+    use crate::resistance::Resistance;
+    use crate::solve::{solve, CgWorkspace};
+    use crate::vec3::{dot, scale, sub, V3};
     use crate::Simulation;
+
+    /// The turning correction K is unbiased: three spheres in a bent chain (pairs (0, 1) along
+    /// x and (0, 2) at 120° to it, gaps 0.05 and 0.08 d, background drag 0.1; at 90° the
+    /// squeeze modes would not couple), X′ = X₀ and no other noise,
+    /// so the corrector's forcing is −2K. Over 40 000 probes its mean matches
+    /// Σ_p α_p c_p, c_p = (g_p on i, −g_p on j), g_p = (I − nn)((M b_p)_j − (M b_p)_i)/r, with
+    /// M b_p solved for each pair (CG to 10⁻¹²), within 4σ in every component, and that sum
+    /// is not small against the error (the bend couples the pairs: the response to one
+    /// pair's squeeze turns the other's axis).
+    #[test]
+    fn the_turning_correction_has_the_mean_of_its_formula() {
+        let mut cfg = RunConfig::default();
+        cfg.flow.pe = Some(0.0);
+        cfg.run.time = Some(1e-3);
+        cfg.run.sample_every = 1e-4;
+        cfg.model.background_drag = DragFraction::new(0.1).unwrap();
+        // particle 2 at 120° from the x axis, centre distance 1.08
+        let pos = vec![
+            [2.0, 2.0, 2.0],
+            [3.05, 2.0, 2.0],
+            [1.46, 2.0 + 0.54 * 3f64.sqrt(), 2.0],
+        ];
+        let mut sim = Simulation::from_positions(&cfg, [5.0; 3], pos).unwrap();
+        let (p, s, ws) = sim.parts_mut();
+        let b = s.le_box(s.strain);
+        ws.stage0
+            .pairs
+            .update(&ws.neighbours.list, &b, &s.pos, &s.radii, &p.law);
+        assert_eq!(ws.stage0.pairs.pairs.len(), 2);
+        ws.x_pred.copy_from_slice(&s.pos);
+        ws.noise.iter_mut().for_each(|f| *f = [0.0; 3]);
+        let draws = 40_000;
+        let n = 3;
+        let (mut sum, mut sum2) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
+        for key in 0..draws {
+            turned_noise(p, s, ws, &b, 1.0, key).unwrap();
+            for k in 0..n {
+                for c in 0..3 {
+                    let x = -0.5 * ws.noise_turned[k][c];
+                    sum[k][c] += x;
+                    sum2[k][c] += x * x;
+                }
+            }
+        }
+        // Σ_p α_p c_p from one exact solve per pair
+        let pairs = &ws.stage0.pairs;
+        let op = Resistance {
+            pairs,
+            drag: &p.drag,
+        };
+        let mut want: Vec<V3> = vec![[0.0; 3]; n];
+        for q in &pairs.pairs {
+            let mut b_p = vec![[0.0; 3]; n];
+            b_p[q.i as usize] = q.n;
+            b_p[q.j as usize] = scale(-1.0, q.n);
+            let mut m_b = vec![[0.0; 3]; n];
+            solve(
+                &op,
+                None,
+                &b_p,
+                &mut m_b,
+                1e-12,
+                1000,
+                &mut CgWorkspace::default(),
+            )
+            .unwrap();
+            let rel = sub(m_b[q.j as usize], m_b[q.i as usize]);
+            let g = scale(1.0 / q.r, sub(rel, scale(dot(rel, q.n), q.n)));
+            let a = q.terms.alpha;
+            for c in 0..3 {
+                want[q.i as usize][c] += a * g[c];
+                want[q.j as usize][c] -= a * g[c];
+            }
+        }
+        let mut largest_ratio: f64 = 0.0;
+        for k in 0..n {
+            for c in 0..3 {
+                let mean = sum[k][c] / draws as f64;
+                let var = sum2[k][c] / draws as f64 - mean * mean;
+                let err = (var / draws as f64).sqrt();
+                assert!(
+                    (mean - want[k][c]).abs() <= 4.0 * err + 1e-12,
+                    "particle {k}, axis {c}: mean {mean} ± {err}, formula {}",
+                    want[k][c]
+                );
+                if err > 0.0 {
+                    largest_ratio = largest_ratio.max(want[k][c].abs() / err);
+                }
+            }
+        }
+        assert!(
+            largest_ratio > 10.0,
+            "the formula's K is lost in the noise: {largest_ratio}"
+        );
+    }
 
     /// A rejected attempt draws fresh deviates (keyed by the attempt), not the rejected ones
     /// rescaled: attempt 0 reproduces the step's own draw, attempts 1 and 2 differ from it and

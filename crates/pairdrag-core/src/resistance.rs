@@ -379,24 +379,14 @@ impl PairSet {
         let n = self.n_particles();
         let (forces, torques) = out.split_at_mut(n);
         let rotations = self.rotations;
-        forces
-            .par_chunks_mut(PARTICLE_CHUNK)
-            .enumerate()
-            .for_each(|(chunk, rows)| {
-                for (o, row) in rows.iter_mut().enumerate() {
-                    let k = chunk * PARTICLE_CHUNK + o;
-                    let mut f = [0.0; 3];
-                    for &(p, sign) in self.edges_of(k) {
-                        let pair = &self.pairs[p as usize];
-                        let load = &loads[p as usize];
-                        f = add(f, scale(sign * load.normal, pair.n));
-                        if rotations {
-                            f = add(f, scale(sign, load.tangential));
-                        }
-                    }
-                    *row = f;
-                }
-            });
+        self.sum_over_edges(forces, |mut f, p, sign| {
+            let load = &loads[p];
+            f = add(f, scale(sign * load.normal, self.pairs[p].n));
+            if rotations {
+                f = add(f, scale(sign, load.tangential));
+            }
+            f
+        });
         if !rotations {
             return;
         }
@@ -563,20 +553,24 @@ impl PairSet {
     pub fn gather_pair_vectors(&self, v: &[V3], out: &mut [V3]) {
         let n = self.n_particles();
         let (forces, torques) = out.split_at_mut(n);
-        forces
-            .par_chunks_mut(PARTICLE_CHUNK)
+        self.sum_over_edges(forces, |f, p, sign| add(f, scale(sign, v[p])));
+        torques.iter_mut().for_each(|t| *t = [0.0; 3]);
+    }
+
+    /// Each particle's row of `rows` (one per particle): `term` folded over its edges
+    /// (pair index, sign) in edge order from zero, so the sum is deterministic.
+    fn sum_over_edges(&self, rows: &mut [V3], term: impl Fn(V3, usize, f64) -> V3 + Sync) {
+        rows.par_chunks_mut(PARTICLE_CHUNK)
             .enumerate()
             .for_each(|(chunk, rows)| {
                 for (o, row) in rows.iter_mut().enumerate() {
                     let k = chunk * PARTICLE_CHUNK + o;
-                    let mut f = [0.0; 3];
-                    for &(p, sign) in self.edges_of(k) {
-                        f = add(f, scale(sign, v[p as usize]));
-                    }
-                    *row = f;
+                    *row = self
+                        .edges_of(k)
+                        .iter()
+                        .fold([0.0; 3], |f, &(p, sign)| term(f, p as usize, sign));
                 }
             });
-        torques.iter_mut().for_each(|t| *t = [0.0; 3]);
     }
 }
 

@@ -56,6 +56,10 @@ pub enum Command {
         /// Campaign folder (OUT/<name>) or run folder.
         dir: PathBuf,
     },
+    /// Write a run's frames as a trajectory for OVITO, VMD or ASE: extended XYZ or a LAMMPS
+    /// text dump, with the Lees–Edwards offset as the triclinic tilt (docs/outputs.md,
+    /// "Trajectories").
+    Export(ExportArgs),
     /// Calibrate the coat spring (docs/model.md §3.3) from an analysed calibration campaign:
     /// REPORT.md and calibration.json with the k_c whose γ̇τ_c reaches 1 at the target Pe.
     Calibrate {
@@ -112,6 +116,28 @@ pub struct AnalyzeArgs {
     /// one without the Parquet files (docs/outputs.md, "Digests and legs").
     #[arg(long)]
     pub digests: bool,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum ExportFormat {
+    /// Extended XYZ (`Lattice` carries the tilt).
+    Xyz,
+    /// LAMMPS text dump (`ITEM: BOX BOUNDS xy xz yz`).
+    Lammps,
+}
+
+#[derive(clap::Args)]
+pub struct ExportArgs {
+    /// Run folder (holding run.json and frames.parquet).
+    pub dir: PathBuf,
+    #[arg(long, value_enum)]
+    pub format: ExportFormat,
+    /// Every K-th frame (frames 0, K, 2K, …).
+    #[arg(long, default_value_t = 1, value_name = "K")]
+    pub every: usize,
+    /// Output file (default: DIR/trajectory.xyz or DIR/trajectory.lammpstrj).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]

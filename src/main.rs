@@ -15,7 +15,7 @@ mod stdout;
 use campaign_commands::{campaign_command, run_command, slurm_command, status_command};
 use clap::Parser;
 use cli::{Cli, Command};
-use report_commands::{analyze_command, calibrate_command, park_command};
+use report_commands::{analyze_command, calibrate_command, export_command, park_command};
 
 fn main() {
     let cli = Cli::parse();
@@ -32,6 +32,7 @@ fn main() {
         Command::Slurm(args) => slurm_command(args),
         Command::Analyze(args) => analyze_command(args),
         Command::Park { dir } => park_command(&dir),
+        Command::Export(args) => export_command(args),
         Command::Calibrate {
             dirs,
             out,

@@ -1,10 +1,11 @@
-//! The commands that read what runs wrote: `analyze`, `park`, `calibrate`.
+//! The commands that read what runs wrote: `analyze`, `park`, `export`, `calibrate`.
 
-use crate::cli::AnalyzeArgs;
+use crate::cli::{AnalyzeArgs, ExportArgs, ExportFormat};
 use crate::failure::{Failure, Outcome};
 use crate::stdout::say;
 use pairdrag_campaign::campaign::{run_state, RunState};
 use pairdrag_report::calibrate::calibrate_and_write;
+use pairdrag_report::export::{export_run, TrajectoryFormat};
 use pairdrag_report::legs::{park, park_campaign, Parked};
 use pairdrag_report::{analyze_with, AnalyzeOptions, ReportOptions};
 use std::path::{Path, PathBuf};
@@ -154,5 +155,24 @@ pub(crate) fn calibrate_command(
         ),
         _ => say!("no calibrated setting: {} -> {}", ch.how, report.display()),
     }
+    Ok(0)
+}
+
+/// `pairdrag export`: a run's frames as an extended-XYZ or LAMMPS trajectory.
+pub(crate) fn export_command(args: ExportArgs) -> Outcome {
+    if args.every == 0 {
+        return Err(Failure::bad_input("--every must be at least 1"));
+    }
+    let format = match args.format {
+        ExportFormat::Xyz => TrajectoryFormat::Xyz,
+        ExportFormat::Lammps => TrajectoryFormat::Lammps,
+    };
+    let written = export_run(&args.dir, format, args.every, args.out.as_deref())?;
+    say!(
+        "wrote {} ({} frames, {} with contact numbers and particle stresses)",
+        written.path.display(),
+        written.frames,
+        written.frames_with_bonds
+    );
     Ok(0)
 }

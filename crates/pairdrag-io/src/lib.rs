@@ -94,8 +94,9 @@ pub use reader::{
     StressRow, DEFAULT_RADIUS,
 };
 pub use schema::{
-    bonds_schema, frames_schema, standard_metadata, stress_schema, BONDS_FILE, DONE_FILE,
+    bonds_schema, frames_schema, standard_metadata, stress_schema, units, BONDS_FILE, DONE_FILE,
     FRAMES_FILE, LATER_COLUMNS, SCHEMA_VERSION, STRESS_FILE, STRESS_ROWS_PER_GROUP, TMP_SUFFIX,
+    UNIT_KEY,
 };
 pub use segments::{
     first_damaged_segment, keep_segment_checkpoint, merge_segment_range, remove_segments,

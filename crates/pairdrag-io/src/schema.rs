@@ -32,31 +32,53 @@ pub const LATER_COLUMNS: [&str; 2] = ["shear_rate", "radius"];
 /// Tensor component suffixes, in file order.
 pub const TENSOR_COMPONENTS: [&str; 6] = ["xx", "yy", "zz", "xy", "xz", "yz"];
 
-fn field(name: impl Into<String>, data_type: DataType) -> Field {
-    Field::new(name, data_type, false)
+/// Key of the Arrow field metadata entry that holds a column's unit.
+pub const UNIT_KEY: &str = "unit";
+
+/// The units written on the columns (docs/outputs.md, "Parquet metadata"): τ_a = 6πηa³/kT,
+/// stress in kT/d³ (also σ/Pe: Pe = γ̇τ_a is a number), a bond's stress × volume in kT; "1"
+/// marks dimensionless numbers, counts, indices, flags and labels.
+pub mod units {
+    pub const LENGTH: &str = "d";
+    pub const TIME: &str = "tau_a";
+    pub const RATE: &str = "1/tau_a";
+    pub const VELOCITY: &str = "d/tau_a";
+    pub const FORCE: &str = "kT/d";
+    pub const STRESS: &str = "kT/d^3";
+    pub const STRESS_VOLUME: &str = "kT";
+    pub const DIMENSIONLESS: &str = "1";
+}
+
+fn field(name: impl Into<String>, data_type: DataType, unit: &str) -> Field {
+    let metadata = std::collections::HashMap::from([(UNIT_KEY.to_string(), unit.to_string())]);
+    Field::new(name, data_type, false).with_metadata(metadata)
 }
 
 /// `stress.parquet`: one row per sample.
 pub fn stress_schema() -> SchemaRef {
     let mut fields = vec![
-        field("sample", DataType::UInt64),
-        field("strain", DataType::Float64),
-        field("time", DataType::Float64),
-        field("dt", DataType::Float64),
-        field("step", DataType::UInt64),
+        field("sample", DataType::UInt64, units::DIMENSIONLESS),
+        field("strain", DataType::Float64, units::DIMENSIONLESS),
+        field("time", DataType::Float64, units::TIME),
+        field("dt", DataType::Float64, units::TIME),
+        field("step", DataType::UInt64, units::DIMENSIONLESS),
     ];
     for prefix in std::iter::once("").chain(STRESS_PART_PREFIXES) {
         for c in TENSOR_COMPONENTS {
-            fields.push(field(format!("{prefix}s{c}"), DataType::Float64));
+            fields.push(field(
+                format!("{prefix}s{c}"),
+                DataType::Float64,
+                units::STRESS,
+            ));
         }
     }
     fields.extend([
-        field("viscosity", DataType::Float64),
-        field("n1_over_pe", DataType::Float64),
-        field("n2_over_pe", DataType::Float64),
-        field("solver_iterations", DataType::Float64),
-        field("rejected_steps", DataType::UInt64),
-        field("shear_rate", DataType::Float64),
+        field("viscosity", DataType::Float64, units::STRESS),
+        field("n1_over_pe", DataType::Float64, units::STRESS),
+        field("n2_over_pe", DataType::Float64, units::STRESS),
+        field("solver_iterations", DataType::Float64, units::DIMENSIONLESS),
+        field("rejected_steps", DataType::UInt64, units::DIMENSIONLESS),
+        field("shear_rate", DataType::Float64, units::RATE),
     ]);
     Arc::new(Schema::new(fields))
 }
@@ -64,38 +86,38 @@ pub fn stress_schema() -> SchemaRef {
 /// `bonds.parquet`: one row per bond per sample.
 pub fn bonds_schema() -> SchemaRef {
     Arc::new(Schema::new(vec![
-        field("sample", DataType::UInt64),
-        field("strain", DataType::Float64),
-        field("i", DataType::UInt32),
-        field("j", DataType::UInt32),
-        field("gap", DataType::Float64),
-        field("nx", DataType::Float64),
-        field("ny", DataType::Float64),
-        field("nz", DataType::Float64),
-        field("f_lub", DataType::Float64),
-        field("f_spring", DataType::Float64),
-        field("f_total", DataType::Float64),
-        field("in_contact", DataType::Boolean),
-        field("class", DataType::Utf8),
-        field("sxy", DataType::Float64),
-        field("n1", DataType::Float64),
+        field("sample", DataType::UInt64, units::DIMENSIONLESS),
+        field("strain", DataType::Float64, units::DIMENSIONLESS),
+        field("i", DataType::UInt32, units::DIMENSIONLESS),
+        field("j", DataType::UInt32, units::DIMENSIONLESS),
+        field("gap", DataType::Float64, units::LENGTH),
+        field("nx", DataType::Float64, units::DIMENSIONLESS),
+        field("ny", DataType::Float64, units::DIMENSIONLESS),
+        field("nz", DataType::Float64, units::DIMENSIONLESS),
+        field("f_lub", DataType::Float64, units::FORCE),
+        field("f_spring", DataType::Float64, units::FORCE),
+        field("f_total", DataType::Float64, units::FORCE),
+        field("in_contact", DataType::Boolean, units::DIMENSIONLESS),
+        field("class", DataType::Utf8, units::DIMENSIONLESS),
+        field("sxy", DataType::Float64, units::STRESS_VOLUME),
+        field("n1", DataType::Float64, units::STRESS_VOLUME),
     ]))
 }
 
 /// `frames.parquet`: one row per particle per frame.
 pub fn frames_schema() -> SchemaRef {
     Arc::new(Schema::new(vec![
-        field("sample", DataType::UInt64),
-        field("strain", DataType::Float64),
-        field("lees_edwards_offset", DataType::Float64),
-        field("particle", DataType::UInt32),
-        field("x", DataType::Float64),
-        field("y", DataType::Float64),
-        field("z", DataType::Float64),
-        field("ux", DataType::Float64),
-        field("uy", DataType::Float64),
-        field("uz", DataType::Float64),
-        field("radius", DataType::Float64),
+        field("sample", DataType::UInt64, units::DIMENSIONLESS),
+        field("strain", DataType::Float64, units::DIMENSIONLESS),
+        field("lees_edwards_offset", DataType::Float64, units::LENGTH),
+        field("particle", DataType::UInt32, units::DIMENSIONLESS),
+        field("x", DataType::Float64, units::LENGTH),
+        field("y", DataType::Float64, units::LENGTH),
+        field("z", DataType::Float64, units::LENGTH),
+        field("ux", DataType::Float64, units::VELOCITY),
+        field("uy", DataType::Float64, units::VELOCITY),
+        field("uz", DataType::Float64, units::VELOCITY),
+        field("radius", DataType::Float64, units::LENGTH),
     ]))
 }
 

@@ -22,7 +22,7 @@ use crate::schema::{
     bonds_schema, frames_schema, stress_schema, BONDS_FILE, FRAMES_FILE, STRESS_FILE,
     STRESS_ROWS_PER_GROUP,
 };
-use crate::writer::{writer_properties, RunWriters, WriterOptions};
+use crate::writer::{schema_with_run_metadata, writer_properties, RunWriters, WriterOptions};
 
 /// Folder of the segments inside a run folder.
 pub const PARTS_DIR: &str = "_parts";
@@ -310,6 +310,7 @@ fn merge(
     options: &WriterOptions,
 ) -> Result<(), IoError> {
     let tmp = tmp_path(out);
+    let schema = schema_with_run_metadata(schema, options);
     let file = std::fs::File::create(&tmp).map_err(|e| IoError::io(&tmp, e))?;
     let mut writer = ArrowWriter::try_new(
         file,

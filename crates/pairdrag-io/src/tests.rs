@@ -229,6 +229,66 @@ fn assert_standard_metadata(path: &Path) {
     assert_eq!(get("pairdrag.pe_convention"), "6pi_eta_a3");
     let config: serde_json::Value = serde_json::from_str(&get("pairdrag.run_config")).unwrap();
     assert_eq!(config["flow"]["pe"], PE);
+    let mut keys: Vec<&str> = meta.iter().map(|(k, _)| k.as_str()).collect();
+    keys.sort();
+    keys.dedup();
+    assert_eq!(
+        keys.len(),
+        meta.len(),
+        "{}: a key written twice",
+        path.display()
+    );
+
+    // The Arrow schema an Arrow reader sees carries the same metadata and a unit on every field.
+    let file = std::fs::File::open(path).unwrap();
+    let arrow = ParquetRecordBatchReaderBuilder::try_new(file)
+        .unwrap()
+        .schema()
+        .clone();
+    for (k, v) in meta.iter().filter(|(k, _)| k.starts_with("pairdrag.")) {
+        assert_eq!(
+            arrow.metadata().get(k),
+            Some(v),
+            "{}: schema lacks {k}",
+            path.display()
+        );
+    }
+    let unit = |name: &str| {
+        arrow
+            .field_with_name(name)
+            .ok()
+            .and_then(|f| f.metadata().get(UNIT_KEY).cloned())
+    };
+    for f in arrow.fields() {
+        assert!(
+            unit(f.name()).is_some(),
+            "{}: `{}` has no unit",
+            path.display(),
+            f.name()
+        );
+    }
+    // sxy is a stress in stress.parquet, a stress × volume in bonds.parquet
+    let sxy = if arrow.field_with_name("gap").is_ok() {
+        "kT"
+    } else {
+        "kT/d^3"
+    };
+    let expected = [
+        ("time", "tau_a"),
+        ("sxy", sxy),
+        ("viscosity", "kT/d^3"),
+        ("shear_rate", "1/tau_a"),
+        ("f_total", "kT/d"),
+        ("ux", "d/tau_a"),
+        ("radius", "d"),
+        ("particle", "1"),
+    ];
+    for (name, u) in expected
+        .into_iter()
+        .filter(|(n, _)| arrow.field_with_name(n).is_ok())
+    {
+        assert_eq!(unit(name).as_deref(), Some(u), "{}: {name}", path.display());
+    }
 }
 
 #[test]

@@ -566,6 +566,15 @@ pub struct RunWriters {
     frames: Option<Table<FrameRows>>,
 }
 
+/// The table's schema carrying the run's metadata (`options.metadata`) as Arrow schema
+/// metadata too, so that Arrow readers show it on the schema (`pyarrow.parquet.read_table(f)
+/// .schema.metadata`), not only in the Parquet footer's key-value list.
+pub(crate) fn schema_with_run_metadata(schema: SchemaRef, options: &WriterOptions) -> SchemaRef {
+    let metadata: std::collections::HashMap<String, String> =
+        options.metadata.iter().cloned().collect();
+    std::sync::Arc::new(schema.as_ref().clone().with_metadata(metadata))
+}
+
 pub(crate) fn writer_properties(options: &WriterOptions, max_rows: usize) -> WriterProperties {
     let compression = match options.compression {
         Compression::Zstd => parquet::basic::Compression::ZSTD(
@@ -614,7 +623,11 @@ impl RunWriters {
         }
         std::fs::create_dir_all(dir).map_err(|e| IoError::io(dir, e))?;
         let open = |name: &str, schema: SchemaRef, rows: usize| {
-            TableFile::create(dir.join(name), schema, writer_properties(options, rows))
+            TableFile::create(
+                dir.join(name),
+                schema_with_run_metadata(schema, options),
+                writer_properties(options, rows),
+            )
         };
         let rows = options.row_group_rows;
         let stress = match options.stress {

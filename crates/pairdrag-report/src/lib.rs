@@ -12,14 +12,16 @@
 //! never drives a run: [`pipeline`] orchestrates, [`run`] accumulates one run, [`results`]
 //! holds the merged measurements, [`digest`] and [`legs`] store them for runs whose Parquet
 //! files are gone, [`figures`] and [`report`] render, [`claims`] sets the paper's claims beside
-//! ours (the claims and their criteria are data, `claims/melrose2000.toml`), and [`calibrate`]
-//! fits the coat spring from analysed calibration campaigns.
+//! ours (the claims and their criteria are data, `claims/melrose2000.toml`), [`calibrate`]
+//! fits the coat spring from analysed calibration campaigns, and [`export`] writes a run's
+//! frames as a trajectory for OVITO, VMD and ASE.
 
 pub mod analysis;
 pub mod calibrate;
 pub mod claims;
 pub mod digest;
 pub mod error;
+pub mod export;
 pub mod figures;
 mod foreign;
 pub mod labels;

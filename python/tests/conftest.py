@@ -112,13 +112,13 @@ def make_campaign(tmp: Path, toml: str, name: str) -> Path:
     return tmp / name
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def tiny_run(tmp_path_factory) -> Path:
     """One finished run folder: N = 40, 0.2 strain units, 20 samples, 4 frames."""
     return make_run(tmp_path_factory.mktemp("tiny_run"), RUN_TOML)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def tiny_campaign(tmp_path_factory) -> Path:
     """Campaign ``tiny``: Pe 300 and 1000 × 2 replicas, analysed with ``--digests``."""
     root = make_campaign(tmp_path_factory.mktemp("campaign"), CAMPAIGN_TOML, "tiny")
@@ -126,13 +126,13 @@ def tiny_campaign(tmp_path_factory) -> Path:
     return root
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def stress_campaign(tmp_path_factory) -> Path:
     """Campaign ``tiny-stress``: one stress-controlled run, folder ``shear_stress=2000``."""
     return make_campaign(tmp_path_factory.mktemp("stress"), STRESS_TOML, "tiny-stress")
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def packing_500(tmp_path_factory) -> Path:
     """A run folder whose frames.parquet holds an N = 500 packing at three strains."""
     return make_run(tmp_path_factory.mktemp("packing"), PACKING_TOML)

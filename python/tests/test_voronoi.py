@@ -135,6 +135,8 @@ def test_voronoi_cells_equal_freuds(packing_500, tmp_path):
         kept = weights > FREUD_LOST
         assert pairs(zip(qi[kept].tolist(), pj[kept].tolist())) == pairs(
             faces_of(coarse["cells"], np.array(coarse["positions"]), offset)), name
-        print(f"{name}: {len(pairs(mine))} neighbour pairs, {len(lost)} of them (below "
-              f"{FREUD_LOST} d²) and {len(lost_faces)} faces left out by freud, max volume difference "
+        print(f"{name}: {len(pairs(mine))} neighbour pairs at {default_area} d² "
+              f"({len(pairs(faces_of(coarse['cells'], np.array(coarse['positions']), offset)))} at "
+              f"{FREUD_LOST} d²); freud leaves out {len(lost_faces)} faces and {len(lost)} pairs, of "
+              f"{sorted(round(mine[k][1], 8) for k in lost)} d²; largest volume difference "
               f"{np.max(np.abs(volumes / voronoi.volumes - 1)):.1e}")

@@ -122,9 +122,21 @@ fn analyze_a_campaign_end_to_end() {
             "no {prefix} figure in {figures:?}"
         );
     }
+    // every figure twice: a PNG and the SVG of the same base name
     for f in &figures {
         let bytes = std::fs::read(out1.join("figures").join(f)).unwrap();
-        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{f} is not a PNG");
+        match f.rsplit_once('.') {
+            Some((base, "png")) => {
+                assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{f} is not a PNG");
+                let svg = format!("{base}.svg");
+                assert!(figures.contains(&svg), "no {svg} beside {f}");
+            }
+            Some((base, "svg")) => {
+                assert!(bytes.starts_with(b"<svg"), "{f} is not an SVG");
+                assert!(figures.contains(&format!("{base}.png")), "{f} has no PNG");
+            }
+            _ => panic!("{f}: neither PNG nor SVG"),
+        }
     }
 
     // Same numbers on 2 threads.

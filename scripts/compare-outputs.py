@@ -20,7 +20,7 @@ the analysis's wall time in report.md; in JSON (also gzipped) the keys in VOLATI
 dropped, in
 Parquet the footer's key-value metadata is compared after the same filter on its JSON values
 and the data are compared as decoded tables. A finished run has no checkpoint or segments
-left; should one be there, it is skipped. Everything else (Markdown, PNG, CSV, DONE) must be
+left; should one be there, it is skipped. Everything else (Markdown, PNG, SVG, CSV, DONE) must be
 identical.
 Needs pyarrow.
 """

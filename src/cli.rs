@@ -14,6 +14,14 @@ use std::path::PathBuf;
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
+    /// More log messages on stderr: -v what the runs do (start, resume, recovery), -vv
+    /// checkpoints and packing, -vvv everything. RUST_LOG=module=level refines it.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    /// Errors only: no progress lines or bars and no warnings on stderr (results still go to
+    /// stdout).
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -46,7 +54,7 @@ pub enum Command {
     },
     /// Write an sbatch script that runs the campaign as a job array of shards.
     Slurm(SlurmArgs),
-    /// Analyse a run or campaign folder: analysis.json, report.md and figures/*.png.
+    /// Analyse a run or campaign folder: analysis.json, report.md and figures/ (PNG and SVG).
     Analyze(AnalyzeArgs),
     /// Digest the checkpointed part of every unfinished run (of a campaign folder, or one
     /// stopped run folder) into legs/ and remove its segments, so that run.json,

@@ -8,6 +8,7 @@ mod campaign_commands;
 mod cli;
 mod display;
 mod failure;
+mod logging;
 mod report_commands;
 mod signals;
 mod stdout;
@@ -19,6 +20,7 @@ use report_commands::{analyze_command, calibrate_command, export_command, park_c
 
 fn main() {
     let cli = Cli::parse();
+    logging::init(cli.verbose, cli.quiet);
     let outcome = match cli.command {
         Command::Run {
             config,

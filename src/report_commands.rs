@@ -7,7 +7,7 @@ use pairdrag_campaign::campaign::{run_state, RunState};
 use pairdrag_report::calibrate::calibrate_and_write;
 use pairdrag_report::export::{export_run, TrajectoryFormat};
 use pairdrag_report::legs::{park, park_campaign, Parked};
-use pairdrag_report::{analyze_with, AnalyzeOptions, ReportOptions};
+use pairdrag_report::{analyze_with_progress, AnalyzeOptions, ReportOptions};
 use std::path::{Path, PathBuf};
 
 /// `pairdrag analyze`: the analysis and report of a campaign or run folder.
@@ -33,7 +33,18 @@ pub(crate) fn analyze_command(args: AnalyzeArgs) -> Outcome {
         .num_threads(args.threads)
         .build()
         .map_err(|e| Failure::failed(format!("cannot start threads: {e}")))?;
-    let a = pool.install(|| analyze_with(&args.dir, args.out.as_deref(), &opts, &report_opts))?;
+    let display = crate::display::AnalyzeDisplay::new();
+    let analysed = pool.install(|| {
+        analyze_with_progress(
+            &args.dir,
+            args.out.as_deref(),
+            &opts,
+            &report_opts,
+            &display,
+        )
+    });
+    display.finish();
+    let a = analysed?;
     let out = args.out.as_deref().unwrap_or(&args.dir);
     say!(
         "{}: {} runs, {} grid points, {} bond rows in {:.1} s ({:.2e} rows/s) -> {}",

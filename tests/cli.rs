@@ -483,3 +483,35 @@ fn analyze_names_a_damaged_parquet_file_and_writes_nothing() {
     );
     assert!(!out.join("figures").exists() && !out.join("analysis.json").exists());
 }
+
+#[test]
+fn quiet_silences_stderr_and_verbose_shows_the_log() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), TINY);
+    let quiet = run_config(&cfg, &tmp.path().join("quiet"), &["--quiet"]);
+    assert!(quiet.status.success(), "{}", stderr(&quiet));
+    assert_eq!(stderr(&quiet), "");
+    assert!(
+        common::text(&quiet).contains("viscosity"),
+        "results still on stdout"
+    );
+
+    let out = tmp.path().join("verbose");
+    let verbose = run_config(&cfg, &out, &["-vv"]);
+    assert!(verbose.status.success(), "{}", stderr(&verbose));
+    let log = stderr(&verbose);
+    assert!(
+        log.contains(&format!(
+            "[INFO  pairdrag_campaign::run::point] {}: starting, 64 particles",
+            out.display()
+        )),
+        "{log}"
+    );
+    assert!(
+        log.contains("[DEBUG pairdrag_core::init] random packing: n = 64"),
+        "{log}"
+    );
+
+    let both = run_config(&cfg, &tmp.path().join("both"), &["-v", "--quiet"]);
+    assert_eq!(both.status.code(), Some(2));
+}

@@ -1,7 +1,8 @@
 //! `checkpoint.bin`: the state that lets a run continue bit-identically (docs/outputs.md).
 //!
-//! Layout, all little-endian: magic `PDCKPT06` (older files still load: `PDCKPT05` has no
-//! one-body Δt count, `PDCKPT04` no
+//! Layout, all little-endian: magic `PDCKPT07` (older files still load: `PDCKPT06` has the
+//! same layout but its Brownian run drew Box–Muller deviates, see [`Checkpoint::box_muller_noise`];
+//! `PDCKPT05` has no one-body Δt count, `PDCKPT04` no
 //! measurement block, `PDCKPT03` neither and its factor block counts CG iterations per step,
 //! `PDCKPT02` has no factor block either, and `PDCKPT01` not even radii); the resolved run config as JSON (u64 length +
 //! bytes), to refuse a checkpoint of a different config; the number of complete output
@@ -25,7 +26,9 @@ use crate::error::IoError;
 use crate::json::write_bytes_atomic;
 
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
-const MAGIC: &[u8; 8] = b"PDCKPT06";
+const MAGIC: &[u8; 8] = b"PDCKPT07";
+/// The layout of 7, written while the Brownian deviates were Box–Muller's (before 2026-12-24).
+const MAGIC_V6: &[u8; 8] = b"PDCKPT06";
 /// The layout before the one-body Δt count.
 const MAGIC_V5: &[u8; 8] = b"PDCKPT05";
 /// The layout before the measurement block.
@@ -53,6 +56,11 @@ pub struct Checkpoint {
     pub stage_times: StageTimes,
     pub dt_limits: DtLimitCounts,
     pub measured_from_strain: f64,
+    /// Read from a checkpoint written before the Brownian deviates came from the ziggurat
+    /// (`PDCKPT06` and older, Box–Muller): a Brownian run resumed from it goes on with
+    /// other deviates, statistically the same but not bit-identical to an uninterrupted run
+    /// of either version. Never written: a new checkpoint is always of the current noise.
+    pub box_muller_noise: bool,
 }
 
 use crate::file_sums::fnv1a64;
@@ -187,7 +195,8 @@ pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
     let v3 = body.starts_with(MAGIC_V3);
     let v4 = body.starts_with(MAGIC_V4);
     let v5 = body.starts_with(MAGIC_V5);
-    if !(body.starts_with(MAGIC) || v1 || v2 || v3 || v4 || v5)
+    let v6 = body.starts_with(MAGIC_V6);
+    if !(body.starts_with(MAGIC) || v1 || v2 || v3 || v4 || v5 || v6)
         || u64::from_le_bytes(tail.try_into().ok()?) != fnv1a64(body)
     {
         return None;
@@ -281,6 +290,7 @@ pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
         stage_times,
         dt_limits,
         measured_from_strain,
+        box_muller_noise: v1 || v2 || v3 || v4 || v5 || v6,
     })
 }
 
@@ -361,7 +371,24 @@ mod tests {
                 one_body: 4,
             },
             measured_from_strain: 0.125,
+            box_muller_noise: false,
         }
+    }
+
+    /// A `PDCKPT06` file has today's layout and loads with everything as written, marked as
+    /// a run of the Box–Muller noise; a current file is not.
+    #[test]
+    fn version_6_checkpoints_load_marked_as_box_muller_noise() {
+        let c = sample();
+        let mut bytes = encode_checkpoint(&c);
+        assert!(!decode_checkpoint(&bytes).unwrap().box_muller_noise);
+        reseal(&mut bytes, MAGIC_V6);
+        let back = decode_checkpoint(&bytes).expect("a version-6 file loads");
+        assert!(back.box_muller_noise);
+        // re-encoded it is a current file with the same contents
+        let mut again = encode_checkpoint(&back);
+        reseal(&mut again, MAGIC_V6);
+        assert_eq!(again, bytes);
     }
 
     /// The measurement block's bytes: 8 f64, 8 u64 and an f64.

@@ -1,7 +1,7 @@
 //! # pairdrag-report
 //!
 //! Results of many runs. `pairdrag analyze DIR`: the paper's measurements from a run folder or a campaign folder
-//! (docs/model.md §7.4, §8), written as `analysis.json`, `report.md` and PNG figures.
+//! (docs/model.md §7.4, §8), written as `analysis.json`, `report.md` and figures (PNG and SVG).
 //!
 //! Runs are streamed one sample at a time ([`run::analyze_run`]); the replicas of a grid point
 //! are merged (histograms, S(q) maps, cluster statistics) and their scalars averaged with the
@@ -35,4 +35,4 @@ pub mod run;
 pub use analysis::{Analysis, PointEntry, RunEntry, ANALYSIS_FILE, CLAIMS_FILE, FIGURES_DIR};
 pub use error::AnalyzeError;
 pub use options::AnalyzeOptions;
-pub use pipeline::{analyze, analyze_with, ReportOptions};
+pub use pipeline::{analyze, analyze_with, analyze_with_progress, AnalyzeProgress, ReportOptions};

@@ -16,6 +16,16 @@ use crate::results::{aggregate, results_of, Mergeable};
 use crate::{claims, digest, figures, legs, report, results, run, AnalyzeError, AnalyzeOptions};
 use pairdrag_io::campaign_folder::Manifest;
 
+/// Runs its closure when dropped: each run of a point is reported done however its loop
+/// iteration ends (analysed, skipped, failed).
+struct Told<F: Fn()>(F);
+
+impl<F: Fn()> Drop for Told<F> {
+    fn drop(&mut self) {
+        (self.0)()
+    }
+}
+
 /// One run to analyse.
 #[derive(Clone, Debug)]
 struct RunRef {
@@ -217,6 +227,7 @@ fn analyze_point(
     refs: &[RunRef],
     opts: &AnalyzeOptions,
     write_digests: bool,
+    done: &dyn Fn(&str),
 ) -> Result<PointOutcome, AnalyzeError> {
     let mut merged: Option<Mergeable> = None;
     let mut runs = Vec::new();
@@ -225,6 +236,7 @@ fn analyze_point(
     let mut meta = None;
     let mut rates = Vec::new();
     for r in refs {
+        let _told = Told(|| done(&r.id));
         if !pairdrag_io::is_done(&r.folder) {
             skipped.push(Skipped {
                 id: r.id.clone(),
@@ -343,12 +355,54 @@ impl ReportOptions {
     }
 }
 
+/// What [`analyze_with_progress`] tells as it goes (the binary draws it; the library never
+/// prints). Runs are weighed by the bytes of their files, which is what reading them costs.
+pub trait AnalyzeProgress: Sync {
+    /// The runs to read and their bytes (Parquet files, or the digest of a reduced folder).
+    fn started(&self, _runs: usize, _bytes: u64) {}
+    /// One run read (or skipped), with its bytes.
+    fn run_done(&self, _id: &str, _bytes: u64) {}
+    /// The runs are read; analysis.json, the figures and the report are being written.
+    fn writing(&self) {}
+}
+
+impl AnalyzeProgress for () {}
+
+/// Bytes of what the analysis reads of a run: its Parquet files, else its digest and legs.
+fn run_bytes(folder: &Path) -> u64 {
+    let size = |name: &str| std::fs::metadata(folder.join(name)).map_or(0, |m| m.len());
+    let tables: u64 = [
+        pairdrag_io::STRESS_FILE,
+        pairdrag_io::BONDS_FILE,
+        pairdrag_io::FRAMES_FILE,
+    ]
+    .into_iter()
+    .map(size)
+    .sum();
+    if tables > 0 {
+        tables
+    } else {
+        size(digest::DIGEST_FILE).max(1)
+    }
+}
+
 /// [`analyze`] with report options.
 pub fn analyze_with(
     dir: &Path,
     out: Option<&Path>,
     opts: &AnalyzeOptions,
     report_opts: &ReportOptions,
+) -> Result<Analysis, AnalyzeError> {
+    analyze_with_progress(dir, out, opts, report_opts, &())
+}
+
+/// [`analyze_with`], telling `progress` what it has done.
+pub fn analyze_with_progress(
+    dir: &Path,
+    out: Option<&Path>,
+    opts: &AnalyzeOptions,
+    report_opts: &ReportOptions,
+    progress: &dyn AnalyzeProgress,
 ) -> Result<Analysis, AnalyzeError> {
     let start = Instant::now();
     let (campaign, runs) = discover(dir)?;
@@ -363,10 +417,19 @@ pub fn analyze_with(
         .filter(|r| damaged.iter().all(|(id, _, _)| *id != r.id))
         .collect();
     let out = out.unwrap_or(dir);
+    let sizes: BTreeMap<String, u64> = runs
+        .iter()
+        .map(|r| (r.id.clone(), run_bytes(&r.folder)))
+        .collect();
+    progress.started(runs.len(), sizes.values().sum());
     let outcomes: Vec<PointOutcome> = group(runs)
         .par_iter()
-        .map(|refs| analyze_point(refs, opts, report_opts.write_digests))
+        .map(|refs| {
+            let done = |id: &str| progress.run_done(id, sizes.get(id).copied().unwrap_or(0));
+            analyze_point(refs, opts, report_opts.write_digests, &done)
+        })
         .collect::<Result<_, _>>()?;
+    progress.writing();
     let mut analysis = Analysis {
         source: dir.to_path_buf(),
         campaign,

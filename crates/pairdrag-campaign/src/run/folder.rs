@@ -110,11 +110,32 @@ pub(super) fn inspect(out: &Path, config_json: &str, resume: bool) -> Result<Exi
         }
         None => None,
     };
+    if let Some(c) = ckpt
+        .as_deref()
+        .filter(|c| c.box_muller_noise && is_brownian(config_json))
+    {
+        let note = format!(
+            "resumed at step {} from a checkpoint of the Box–Muller noise (before 2026-12-24): \
+             the rest of the run draws the ziggurat's deviates, statistically the same but not \
+             bit-identical to an uninterrupted run",
+            c.snapshot.step
+        );
+        recovered = Some(match recovered {
+            Some(earlier) => format!("{earlier}; {note}"),
+            None => note,
+        });
+    }
     if ckpt.is_some() {
         // segments a leg holds, left by an interrupted park: never merge them twice
         pairdrag_io::remove_segments_below(out, digested).map_err(|e| bad(e.to_string()))?;
     }
     Ok(Existing::Incomplete(ckpt, recovered))
+}
+
+/// The resolved config has Brownian forces on.
+fn is_brownian(config_json: &str) -> bool {
+    serde_json::from_str::<serde_json::Value>(config_json)
+        .is_ok_and(|v| v["model"]["brownian"] == serde_json::Value::Bool(true))
 }
 
 /// The checkpoint to resume from: `c` when its segments `digested..c.segments` are intact;

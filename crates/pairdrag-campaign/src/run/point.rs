@@ -223,6 +223,24 @@ pub fn run_point(
         recovered,
     };
     let bond_rows = ckpt.as_ref().map_or(0, |c| c.bond_rows);
+    match &ckpt {
+        Some(c) => log::info!(
+            "{}: resuming at step {} from the checkpoint after segment {} ({} threads)",
+            out.display(),
+            c.snapshot.step,
+            c.segments,
+            threads
+        ),
+        None => log::info!(
+            "{}: starting, {} particles, {} threads",
+            out.display(),
+            sim.n_particles(),
+            threads
+        ),
+    }
+    if let Some(note) = &stepping.recovered {
+        log::warn!("{}: {note}", out.display());
+    }
     let result = pool.install(|| {
         stepping.step_to_end(&mut sim, &mut writers, &mut summary, progress, bond_rows)
     });
@@ -396,8 +414,14 @@ impl Stepping<'_> {
             stage_times: self.measured_before.stage_times + sim.stage_times(),
             dt_limits: self.measured_before.dt_limits + sim.dt_limit_counts(),
             measured_from_strain: self.measured_before.from_strain,
+            box_muller_noise: false,
         };
         write_checkpoint(self.out, &c).map_err(|e| e.to_string())?;
+        log::debug!(
+            "{}: checkpoint at step {} after segment {segments}",
+            self.out.display(),
+            c.snapshot.step
+        );
         if segments > 0 {
             keep_segment_checkpoint(self.out, segments - 1).map_err(|e| e.to_string())?;
         }

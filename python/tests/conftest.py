@@ -1,4 +1,5 @@
-"""Data for the tests, made with the project's own binary (``target/debug/pairdrag``, built by
+"""Data for the tests, made with the project's own binary (``target/debug/pairdrag``, or under
+``CARGO_TARGET_DIR``, built by
 ``cargo test --workspace`` or ``python/test.sh``): a tiny run, a tiny campaign of two grid
 points analysed with digests, a stress-controlled run and an N = 500 packing for the Voronoi
 check. Each takes seconds."""
@@ -13,7 +14,9 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-BIN = Path(os.environ.get("PAIRDRAG_BIN", REPO / "target" / "debug" / "pairdrag"))
+#: cargo's target folder: CARGO_TARGET_DIR when set (relative to the repository, where cargo runs)
+TARGET = REPO / os.environ.get("CARGO_TARGET_DIR", "target")
+BIN = Path(os.environ.get("PAIRDRAG_BIN", TARGET / "debug" / "pairdrag"))
 EXAMPLES = BIN.parent / "examples"
 #: The committed reports, with reduced run folders (run.json, summary.json, DONE, digest).
 REPORTS = REPO / "results" / "reports" / "melrose2000"

@@ -515,3 +515,61 @@ fn quiet_silences_stderr_and_verbose_shows_the_log() {
     let both = run_config(&cfg, &tmp.path().join("both"), &["-v", "--quiet"]);
     assert_eq!(both.status.code(), Some(2));
 }
+
+/// A Brownian run checkpointed while the deviates were Box–Muller's (`PDCKPT06`) resumes, goes
+/// on with the ziggurat's and says so in summary.json `recovered`.
+#[test]
+fn a_brownian_run_resumed_from_a_box_muller_checkpoint_says_so() {
+    let body = TINY
+        .replace("strain = 0.06", "strain = 1.0")
+        .replace("pe = 1000.0", "pe = 100.0")
+        + "[model]\nbrownian = true\n";
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), &body);
+    let out = tmp.path().join("run");
+    let child = common::pairdrag()
+        .args(["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let o = common::sigterm_once_stepping(child, &out);
+    assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
+    // the same bytes under the older magic, resealed with the checksum
+    let path = out.join("checkpoint.bin");
+    let mut bytes = std::fs::read(&path).unwrap();
+    assert_eq!(&bytes[..8], b"PDCKPT07");
+    bytes[..8].copy_from_slice(b"PDCKPT06");
+    let body_len = bytes.len() - 8;
+    let sum = pairdrag_io::file_sums::fnv1a64(&bytes[..body_len]);
+    bytes[body_len..].copy_from_slice(&sum.to_le_bytes());
+    std::fs::write(&path, bytes).unwrap();
+
+    // stopped again after the resume: the next checkpoint still marks the run's first part
+    let child = common::pairdrag()
+        .args([
+            "run",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--resume",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let o = common::sigterm_once_stepping(child, &out);
+    assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
+    assert_eq!(&std::fs::read(&path).unwrap()[..8], b"PDCKPT06");
+
+    let o = run_config(&cfg, &out, &["--resume"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary = common::json(&out.join("summary.json"));
+    assert_eq!(summary["status"], "done");
+    assert!(
+        (summary["strain"].as_f64().unwrap() - 1.0).abs() < 1e-9,
+        "{summary}"
+    );
+    let note = summary["recovered"].as_str().unwrap_or_default();
+    assert!(note.contains("Box–Muller"), "recovered: {note}");
+}

@@ -97,7 +97,7 @@ class Summary:
     status: str = None
     error: str | None = None
     files: dict[str, FileSum] = None
-    recovered: dict | None = None
+    recovered: str | None = None
     viscosity: float | None = None
     viscosity_err: float | None = None
     relative_viscosity: float | None = None

@@ -85,18 +85,18 @@ impl CampaignTally {
             .or_insert((strain, strain));
     }
 
-    /// A run ended (finished, failed or stopped): it counts its whole strain.
+    /// A run ended (finished, failed or stopped): it counts its whole strain. Its cost counts
+    /// as done here from its first sample here on; a run that ended unsampled (already done,
+    /// held by another process, stopped in its set-up) did none of it here.
     pub fn finish(&mut self, spec: &RunSpec) {
         let target = spec.config.run_length();
-        let start = self
-            .running
-            .remove(&spec.index)
-            .map_or(0.0, |(start, _)| start);
         let (cost, _) = self.weight(spec.index);
         self.finished += 1;
         self.finished_strain += target;
         self.finished_cost += cost;
-        self.finished_cost_here += cost * (1.0 - (start / target).clamp(0.0, 1.0));
+        if let Some((start, _)) = self.running.remove(&spec.index) {
+            self.finished_cost_here += cost * (1.0 - (start / target).clamp(0.0, 1.0));
+        }
     }
 
     fn weight(&self, index: usize) -> (f64, f64) {
@@ -253,6 +253,14 @@ mod tests {
         t.sample(runs[1], 1.5);
         // done here 1 + 0.75, left 0.75
         assert_eq!(t.eta_seconds(30.0), Some(30.0 * 0.75 / 1.75));
+        // a run found already done counts as done but not as work of this process
+        let mut t = CampaignTally::with_costs(&runs, cost);
+        t.finish(runs[1]);
+        assert_eq!(t.eta_seconds(1.0), None);
+        t.sample(runs[0], 0.0);
+        t.sample(runs[0], 0.5);
+        // a quarter of cost 1 done here in 10 s, cost 0.75 left
+        assert_eq!(t.eta_seconds(10.0), Some(30.0));
         assert_eq!(format_eta(Some(59.4)), "59 s");
         assert_eq!(format_eta(Some(780.0)), "13 min");
         assert_eq!(format_eta(Some(3.0 * 3600.0 + 300.0)), "3 h 05 min");

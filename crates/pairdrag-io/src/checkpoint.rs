@@ -27,7 +27,8 @@ use crate::json::write_bytes_atomic;
 
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 const MAGIC: &[u8; 8] = b"PDCKPT07";
-/// The layout of 7, written while the Brownian deviates were Box–Muller's (before 2026-12-24).
+/// The layout of 7, written while the Brownian deviates were Box–Muller's (before 2026-12-24),
+/// and by a run begun then ([`Checkpoint::box_muller_noise`]).
 const MAGIC_V6: &[u8; 8] = b"PDCKPT06";
 /// The layout before the one-body Δt count.
 const MAGIC_V5: &[u8; 8] = b"PDCKPT05";
@@ -56,10 +57,11 @@ pub struct Checkpoint {
     pub stage_times: StageTimes,
     pub dt_limits: DtLimitCounts,
     pub measured_from_strain: f64,
-    /// Read from a checkpoint written before the Brownian deviates came from the ziggurat
-    /// (`PDCKPT06` and older, Box–Muller): a Brownian run resumed from it goes on with
-    /// other deviates, statistically the same but not bit-identical to an uninterrupted run
-    /// of either version. Never written: a new checkpoint is always of the current noise.
+    /// The run drew Box–Muller deviates before some checkpoint (it was written by `PDCKPT06`
+    /// or older code, before the ziggurat): resumed, a Brownian run goes on with other
+    /// deviates, statistically the same but not bit-identical to an uninterrupted run of
+    /// either version. Kept once set: such a run's later checkpoints are written under the
+    /// `PDCKPT06` magic (the same layout), so every later resume still knows it.
     pub box_muller_noise: bool,
 }
 
@@ -119,7 +121,7 @@ impl Dec<'_> {
 }
 
 pub fn encode_checkpoint(c: &Checkpoint) -> Vec<u8> {
-    let mut e = Enc(MAGIC.to_vec());
+    let mut e = Enc(if c.box_muller_noise { MAGIC_V6 } else { MAGIC }.to_vec());
     e.u64(c.config_json.len() as u64);
     e.0.extend_from_slice(c.config_json.as_bytes());
     e.u64(c.segments as u64);
@@ -376,7 +378,7 @@ mod tests {
     }
 
     /// A `PDCKPT06` file has today's layout and loads with everything as written, marked as
-    /// a run of the Box–Muller noise; a current file is not.
+    /// a run of the Box–Muller noise, and is written back the same; a current file is not.
     #[test]
     fn version_6_checkpoints_load_marked_as_box_muller_noise() {
         let c = sample();
@@ -385,10 +387,8 @@ mod tests {
         reseal(&mut bytes, MAGIC_V6);
         let back = decode_checkpoint(&bytes).expect("a version-6 file loads");
         assert!(back.box_muller_noise);
-        // re-encoded it is a current file with the same contents
-        let mut again = encode_checkpoint(&back);
-        reseal(&mut again, MAGIC_V6);
-        assert_eq!(again, bytes);
+        // re-encoded it keeps its magic: a later resume still knows the run's first part
+        assert_eq!(encode_checkpoint(&back), bytes);
     }
 
     /// The measurement block's bytes: 8 f64, 8 u64 and an f64.
@@ -424,6 +424,8 @@ mod tests {
         let back = decode_checkpoint(&bytes).expect("a version-5 file loads");
         let mut want = c.clone();
         want.dt_limits.one_body = 0;
+        // written before the ziggurat
+        want.box_muller_noise = true;
         // compared as bytes: the sample's series hold a NaN, which `==` never matches
         assert_eq!(encode_checkpoint(&back), encode_checkpoint(&want));
         assert_eq!(back.dt_limits, want.dt_limits);

@@ -239,7 +239,10 @@ fn assert_standard_metadata(path: &Path) {
         path.display()
     );
 
-    // The Arrow schema an Arrow reader sees carries the same metadata and a unit on every field.
+    // The Arrow schema carries a unit on every field (field metadata lives only in the footer's
+    // ARROW:schema entry). Its schema-level metadata shows here either way, since the parquet
+    // crate also copies the footer's entries into it; that ARROW:schema itself holds them, as
+    // pyarrow needs, is checked by python/tests/test_units.py.
     let file = std::fs::File::open(path).unwrap();
     let arrow = ParquetRecordBatchReaderBuilder::try_new(file)
         .unwrap()

@@ -10,8 +10,8 @@
 //!
 //! **Per-particle columns.** Id (0-based in XYZ, 1-based in LAMMPS), a type by size (1 for
 //! the smallest radius, 2 for the next, …), radius (d), the non-affine velocity (d/τ_a), and
-//! where bonds.parquet holds the frame's sample: the contact number (bonds with
-//! `in_contact`) and the particle stress S_i = −Σ_j r f_total n nᵀ in kT (the virial of
+//! where the run wrote bonds.parquet: the contact number (bonds with
+//! `in_contact`; 0 at a sample without rows) and the particle stress S_i = −Σ_j r f_total n nᵀ in kT (the virial of
 //! docs/model.md §8.6, compression negative; Σ_i S_i = 2Vσ over the bonds).
 //!
 //! The file is written under a temporary name and renamed when complete, so a reader never
@@ -88,7 +88,13 @@ pub struct BondColumns {
 }
 
 impl BondColumns {
-    pub fn new(n: usize, bonds: &[Bond], radii: &[f64]) -> Result<BondColumns, AnalyzeError> {
+    /// `bonds` of one sample of the file `source` (named in the error of a bad bond).
+    pub fn new(
+        n: usize,
+        bonds: &[Bond],
+        radii: &[f64],
+        source: &Path,
+    ) -> Result<BondColumns, AnalyzeError> {
         let mut contacts = vec![0u32; n];
         for b in bonds.iter().filter(|b| b.in_contact) {
             for p in [b.i, b.j] {
@@ -97,7 +103,8 @@ impl BondColumns {
                 }
             }
         }
-        let stresses = particle_stresses(n, bonds, Some(radii)).map_err(AnalyzeError::analysis)?;
+        let stresses = particle_stresses(n, bonds, Some(radii))
+            .map_err(|e| AnalyzeError::input(source, e.to_string()))?;
         Ok(BondColumns { contacts, stresses })
     }
 }
@@ -262,14 +269,14 @@ pub fn export_run(
                 ));
             }
             let at_sample = match bonds.as_mut() {
-                Some(stream) => bonds_of_sample(stream, f.sample)?,
+                Some(stream) => Some(bonds_of_sample(stream, f.sample)?),
                 None => None,
             };
             if k % every != 0 {
                 continue;
             }
             let columns = at_sample
-                .map(|b| BondColumns::new(record.n, &b.bonds, &f.frame.radii))
+                .map(|b| BondColumns::new(record.n, &b, &f.frame.radii, &bonds_path))
                 .transpose()?;
             let header = FrameHeader {
                 sample: f.sample,
@@ -300,7 +307,10 @@ pub fn export_run(
         let _ = std::fs::remove_file(&tmp);
         return Err(e);
     }
-    std::fs::rename(&tmp, &path).map_err(io_err)?;
+    if let Err(e) = std::fs::rename(&tmp, &path) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io_err(e));
+    }
     Ok(summary)
 }
 
@@ -313,21 +323,25 @@ fn no_frames(path: &Path) -> AnalyzeError {
     )
 }
 
-/// The bonds of `sample`, skipping earlier samples of the (sample-ordered) stream; `None`
-/// when the stream has no such sample.
+/// The bonds of `sample`, skipping earlier samples of the (sample-ordered) stream. Every
+/// sample has its bonds in the file, so one without rows had none: an empty list.
 fn bonds_of_sample(
     stream: &mut std::iter::Peekable<pairdrag_io::SampleStream<SampleBonds>>,
     sample: u64,
-) -> Result<Option<SampleBonds>, AnalyzeError> {
+) -> Result<Vec<Bond>, AnalyzeError> {
     loop {
         match stream.peek() {
-            None => return Ok(None),
             Some(Err(_)) => return Err(stream.next().unwrap().unwrap_err().into()),
             Some(Ok(b)) if b.sample < sample => {
                 stream.next();
             }
-            Some(Ok(b)) if b.sample == sample => return Ok(stream.next().transpose()?),
-            Some(Ok(_)) => return Ok(None),
+            Some(Ok(b)) if b.sample == sample => {
+                return Ok(stream
+                    .next()
+                    .transpose()?
+                    .map_or_else(Vec::new, |b| b.bonds));
+            }
+            _ => return Ok(Vec::new()),
         }
     }
 }
@@ -414,7 +428,7 @@ mod tests {
             sxy: 0.0,
             n1: 0.0,
         };
-        let columns = BondColumns::new(2, &[bond], &frame().radii).unwrap();
+        let columns = BondColumns::new(2, &[bond], &frame().radii, Path::new("b")).unwrap();
         let mut out = Vec::new();
         write_lammps_frame(&mut out, &header(), &frame(), Some(&columns)).unwrap();
         let text = String::from_utf8(out).unwrap();

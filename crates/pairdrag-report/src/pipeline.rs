@@ -368,7 +368,7 @@ pub trait AnalyzeProgress: Sync {
 
 impl AnalyzeProgress for () {}
 
-/// Bytes of what the analysis reads of a run: its Parquet files, else its digest and legs.
+/// Bytes of what the analysis reads of a run: its Parquet files, else its digest (at least 1).
 fn run_bytes(folder: &Path) -> u64 {
     let size = |name: &str| std::fs::metadata(folder.join(name)).map_or(0, |m| m.len());
     let tables: u64 = [

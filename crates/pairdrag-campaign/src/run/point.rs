@@ -221,6 +221,7 @@ pub fn run_point(
             from_strain: c.measured_from_strain,
         }),
         recovered,
+        box_muller_noise: ckpt.as_ref().is_some_and(|c| c.box_muller_noise),
     };
     let bond_rows = ckpt.as_ref().map_or(0, |c| c.bond_rows);
     match &ckpt {
@@ -348,6 +349,8 @@ struct Stepping<'a> {
     measured_before: Measured,
     /// What the resume recovered from a damaged segment (summary.json `recovered`).
     recovered: Option<String>,
+    /// The run drew Box–Muller deviates before its checkpoint: kept in every later one.
+    box_muller_noise: bool,
 }
 
 impl Stepping<'_> {
@@ -414,7 +417,7 @@ impl Stepping<'_> {
             stage_times: self.measured_before.stage_times + sim.stage_times(),
             dt_limits: self.measured_before.dt_limits + sim.dt_limit_counts(),
             measured_from_strain: self.measured_before.from_strain,
-            box_muller_noise: false,
+            box_muller_noise: self.box_muller_noise,
         };
         write_checkpoint(self.out, &c).map_err(|e| e.to_string())?;
         log::debug!(

@@ -2,10 +2,10 @@
 //! "6528.768" with "1.1e6".
 //!
 //! * A linear axis has ticks at multiples of 1, 2 or 5 × 10ᵏ. Its labels are plain decimals
-//!   with the decimals of the step when every tick lies in [10⁻², 10⁵); otherwise every label
+//!   with the decimals of the step when the largest |tick| lies in [10⁻², 10⁵); otherwise every label
 //!   is a × 10ⁿ with one n for the whole axis and the decimals of the step.
 //! * A logarithmic axis with three or more powers of ten in its range has ticks at powers of
-//!   ten, labelled 10ⁿ (at most eight, every second or third beyond). A shorter one has ticks
+//!   ten, labelled 10ⁿ (every one up to eight, every second or third beyond). A shorter one has ticks
 //!   at 1, 2 and 5 × 10ⁿ (every digit under one decade), so it always has two labels or more,
 //!   written plainly when all lie in [10⁻², 10⁵) and all a × 10ⁿ otherwise.
 //! * A number in a legend ([`number`]) has three significant digits, plain in [10⁻², 10⁵)
@@ -349,26 +349,16 @@ pub fn number(v: f64) -> String {
     if v == 0.0 {
         return "0".into();
     }
-    let a = v.abs();
-    if PLAIN.contains(&a) {
-        let k = a.log10().floor() as i32;
-        if k < 2 {
-            return plain(v, (2 - k) as usize);
-        }
-        // whole numbers rounded to three digits: 22741 → 22700 (99999 → 1.00×10⁵ below)
-        let unit = 10f64.powi(k - 2);
-        let rounded = (v / unit).round() * unit;
-        if rounded.abs() < PLAIN.end {
-            return plain(rounded, 0);
-        }
+    // round to three significant digits first, then choose the form by the rounded value:
+    // 9.996 → 10.0, 99.96 → 100, 0.009996 → 0.0100, 99999 → 1.00×10⁵
+    let k = v.abs().log10().floor() as i32;
+    let unit = 10f64.powi(k - 2);
+    let rounded = (v / unit).round() * unit;
+    let n = rounded.abs().log10().floor() as i32;
+    if PLAIN.contains(&rounded.abs()) {
+        return plain(rounded, (2 - n).max(0) as usize);
     }
-    let mut n = a.log10().floor() as i32;
-    let mut m = v / 10f64.powi(n);
-    if (m.abs() * 100.0).round() >= 1000.0 {
-        n += 1;
-        m /= 10.0;
-    }
-    format!("{}{}", plain(m, 2), times_ten(n))
+    format!("{}{}", plain(rounded / 10f64.powi(n), 2), times_ten(n))
 }
 
 #[cfg(test)]
@@ -481,6 +471,10 @@ mod tests {
         assert_eq!(number(-0.00123), "−1.23×10⁻³");
         assert_eq!(number(9_999_000.0), "1.00×10⁷");
         assert_eq!(number(0.0), "0");
+        // rounding that crosses a decade keeps three digits
+        assert_eq!(number(9.996), "10.0");
+        assert_eq!(number(99.96), "100");
+        assert_eq!(number(0.009996), "0.0100");
     }
 
     #[test]

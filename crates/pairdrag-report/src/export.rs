@@ -120,6 +120,22 @@ pub fn size_types(radii: &[f64]) -> Vec<u32> {
         .collect()
 }
 
+/// Particle `k`'s contact number and six stress components, after a space each (nothing
+/// without bonds): the same trailing columns in both formats.
+fn write_bond_columns(
+    w: &mut impl Write,
+    bonds: Option<&BondColumns>,
+    k: usize,
+) -> std::io::Result<()> {
+    if let Some(b) = bonds {
+        write!(w, " {}", b.contacts[k])?;
+        for c in b.stresses[k].0 {
+            write!(w, " {c}")?;
+        }
+    }
+    Ok(())
+}
+
 /// One extended-XYZ block. Floats are written in Rust's shortest round-trip form, so a reader
 /// gets back exactly the stored numbers.
 pub fn write_xyz_frame(
@@ -153,12 +169,7 @@ pub fn write_xyz_frame(
             "X {} {} {} {} {} {} {} {}",
             p[0], p[1], p[2], types[k], frame.radii[k], v[0], v[1], v[2]
         )?;
-        if let Some(b) = bonds {
-            write!(w, " {}", b.contacts[k])?;
-            for c in b.stresses[k].0 {
-                write!(w, " {c}")?;
-            }
-        }
+        write_bond_columns(w, bonds, k)?;
         writeln!(w)?;
     }
     Ok(())
@@ -201,12 +212,7 @@ pub fn write_lammps_frame(
             v[1],
             v[2]
         )?;
-        if let Some(b) = bonds {
-            write!(w, " {}", b.contacts[k])?;
-            for c in b.stresses[k].0 {
-                write!(w, " {c}")?;
-            }
-        }
+        write_bond_columns(w, bonds, k)?;
         writeln!(w)?;
     }
     Ok(())

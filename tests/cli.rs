@@ -535,11 +535,18 @@ fn a_brownian_run_resumed_from_a_box_muller_checkpoint_says_so() {
         .unwrap();
     let o = common::sigterm_once_stepping(child, &out);
     assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
-    // the same bytes under the older magic, resealed with the checksum
+    // the bytes of the older layout (no offset at strain 0, the last f64 before the
+    // checksum) under the older magic, resealed with the checksum
     let path = out.join("checkpoint.bin");
     let mut bytes = std::fs::read(&path).unwrap();
-    assert_eq!(&bytes[..8], b"PDCKPT07");
+    assert_eq!(&bytes[..8], b"PDCKPT08");
     bytes[..8].copy_from_slice(b"PDCKPT06");
+    let offset_at = bytes.len() - 16;
+    assert_eq!(
+        bytes[offset_at..offset_at + 8],
+        0f64.to_bits().to_le_bytes()
+    );
+    bytes.drain(offset_at..offset_at + 8);
     let body_len = bytes.len() - 8;
     let sum = pairdrag_io::file_sums::fnv1a64(&bytes[..body_len]);
     bytes[body_len..].copy_from_slice(&sum.to_le_bytes());

@@ -77,6 +77,8 @@ class RunInfo:
     threads: int = None
     start_unix_seconds: int = None
     units: dict[str, str] = None
+    # a run from system.start_from: file, sample, strain and lees_edwards_offset of its frame
+    start: dict | None = None
     extra: dict = dataclasses.field(default_factory=dict)
 
 

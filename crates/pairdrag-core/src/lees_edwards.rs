@@ -35,6 +35,16 @@ impl LeesEdwardsBox {
         (strain * self.lengths[1]).rem_euclid(self.lengths[0])
     }
 
+    /// The box whose offset was Δx₀ = `initial_offset` at strain 0 (a run started from
+    /// another run's frame), at strain γ: Δx = (Δx₀ + γ Ly) mod Lx. Δx₀ = 0 gives
+    /// [`LeesEdwardsBox::with_strain`] bit for bit (0 + x = x).
+    pub fn sheared_from(lengths: [f64; 3], initial_offset: f64, strain: f64) -> Self {
+        LeesEdwardsBox {
+            lengths,
+            offset: (initial_offset + strain * lengths[1]).rem_euclid(lengths[0]),
+        }
+    }
+
     pub fn with_strain(&self, strain: f64) -> Self {
         LeesEdwardsBox {
             lengths: self.lengths,
@@ -144,5 +154,21 @@ mod tests {
         let b = LeesEdwardsBox::new([8.0, 5.0, 5.0]);
         assert!((b.offset_for_strain(1.0) - 5.0).abs() < 1e-12);
         assert!((b.offset_for_strain(2.0) - 2.0).abs() < 1e-12);
+    }
+
+    /// A run started from a frame of offset Δx₀ continues it: Δx₀ + γ Ly mod Lx, and with
+    /// Δx₀ = 0 the offset of a run from rest bit for bit.
+    #[test]
+    fn the_offset_continues_from_the_start_frame() {
+        let l = [8.0, 5.0, 5.0];
+        assert_eq!(LeesEdwardsBox::sheared_from(l, 3.0, 1.0).offset, 0.0);
+        assert_eq!(LeesEdwardsBox::sheared_from(l, 3.0, 0.5).offset, 5.5);
+        assert_eq!(LeesEdwardsBox::sheared_from(l, 7.5, 0.0).offset, 7.5);
+        for g in [0.0, 0.1, 1.0 / 3.0, 17.77, 1e3 + 0.01] {
+            assert_eq!(
+                LeesEdwardsBox::sheared_from(l, 0.0, g).offset.to_bits(),
+                LeesEdwardsBox::new(l).with_strain(g).offset.to_bits()
+            );
+        }
     }
 }

@@ -52,6 +52,6 @@ pub use params::Params;
 pub use schedule::{advance, Advanced};
 pub use sim::Simulation;
 pub use state::FactorState;
-pub use state::{RunStats, Snapshot, State};
+pub use state::{RunStats, Snapshot, StartFrame, State};
 pub use timestep::DtLimitCounts;
 pub use workspace::Workspace;

@@ -9,7 +9,7 @@ use crate::config::RunConfig;
 use crate::laws::PairLaw;
 use crate::observe::Observer;
 use crate::params::{check_radii, Params};
-use crate::state::{initial_configuration, State};
+use crate::state::{initial_configuration, StartFrame, State};
 use crate::vec3::V3;
 use crate::workspace::Workspace;
 
@@ -65,7 +65,7 @@ impl Simulation {
         pos: Vec<V3>,
         radii: Vec<f64>,
     ) -> Result<Simulation, SimError> {
-        let (params, state) = Self::checked(cfg, lengths, pos, radii)?;
+        let (params, state) = Self::checked(cfg, lengths, 0.0, pos, radii)?;
         let work = Workspace::new(&params, &state);
         Ok(Simulation {
             cfg: cfg.clone(),
@@ -75,11 +75,38 @@ impl Simulation {
         })
     }
 
-    /// The validated parameters and the initial state of a run from the given box,
-    /// positions and radii.
+    /// Starts at strain 0 from another run's frame (`system.start_from`): its box, positions,
+    /// radii and Lees–Edwards offset, which the new run's offset continues from
+    /// (Δx = Δx₀ + γ Ly). The warm starts are zero, as for a new packing.
+    pub fn from_frame(cfg: &RunConfig, frame: StartFrame) -> Result<Simulation, SimError> {
+        let offset = frame.lees_edwards_offset;
+        if !(offset.is_finite() && (0.0..frame.lengths[0]).contains(&offset)) {
+            return Err(crate::config::ConfigError {
+                key: "system.start_from".into(),
+                message: format!(
+                    "the frame's Lees–Edwards offset {offset} d is not in [0, Lx = {})",
+                    frame.lengths[0]
+                ),
+            }
+            .into());
+        }
+        let (params, state) =
+            Self::checked(cfg, frame.lengths, offset, frame.positions, frame.radii)?;
+        let work = Workspace::new(&params, &state);
+        Ok(Simulation {
+            cfg: cfg.clone(),
+            params,
+            state,
+            work,
+        })
+    }
+
+    /// The validated parameters and the initial state of a run from the given box, its
+    /// Lees–Edwards offset at strain 0, positions and radii.
     fn checked(
         cfg: &RunConfig,
         lengths: [f64; 3],
+        initial_offset: f64,
         pos: Vec<V3>,
         radii: Vec<f64>,
     ) -> Result<(Params, State), SimError> {
@@ -89,6 +116,7 @@ impl Simulation {
         let params = Params::new(cfg, &radii)?;
         let state = State::new(
             lengths,
+            initial_offset,
             pos,
             radii,
             params.unknowns,
@@ -105,7 +133,8 @@ impl Simulation {
         } else {
             std::mem::take(&mut snap.radii)
         };
-        let (params, mut state) = Self::checked(cfg, snap.lengths, positions, radii)?;
+        let (params, mut state) =
+            Self::checked(cfg, snap.lengths, snap.initial_offset, positions, radii)?;
         state.resume(&snap)?;
         // the list must see the images at the snapshot's Lees–Edwards offset
         let mut work = Workspace::new(&params, &state);
@@ -287,6 +316,79 @@ mod tests {
         assert_eq!(bits(&a), bits(&b));
         assert_eq!((a.time(), b.time(), a.strain()), (2e-4, 2e-4, 0.0));
         assert_eq!(a.stats().steps, b.stats().steps);
+    }
+
+    /// A run started from another run's state (`system.start_from`) sees the same pairs:
+    /// its first sample's bonds have the gaps, normals and spring forces of the source's
+    /// sample at that state bit for bit, its offset continues the source's, and a snapshot of
+    /// it keeps the offset. Started with offset 0 instead, spheres overlap across y.
+    #[test]
+    fn a_run_from_a_frame_continues_the_geometry_of_its_source() {
+        #[derive(Default)]
+        struct Bonds(Vec<Vec<(u32, u32, u64, [u64; 3], u64)>>);
+        impl Observer for Bonds {
+            fn sample(&mut self, s: &crate::Sample) -> Result<(), crate::ObserverError> {
+                let key = |b: &crate::Bond| {
+                    (
+                        b.i,
+                        b.j,
+                        b.gap.to_bits(),
+                        b.n.map(f64::to_bits),
+                        b.f_spring.to_bits(),
+                    )
+                };
+                self.0.push(s.bonds.iter().map(key).collect());
+                Ok(())
+            }
+        }
+        let mut cfg = RunConfig::default();
+        cfg.system.n = 60;
+        cfg.system.size_ratio = 1.4;
+        cfg.flow.pe = Some(1000.0);
+        cfg.run.sample_every = 0.01;
+        let mut a = Simulation::new(&cfg).unwrap();
+        a.run_until(0.37, &mut ()).unwrap();
+        let offset = a.state().le_box(a.strain()).offset;
+        assert!(offset > 0.1, "a strain of 0.37 leaves an offset: {offset}");
+        let (lengths, positions, radii) =
+            (a.box_lengths(), a.positions().to_vec(), a.radii().to_vec());
+        let frame = |offset| StartFrame {
+            lengths,
+            lees_edwards_offset: offset,
+            positions: positions.clone(),
+            radii: radii.clone(),
+        };
+        let mut restarted = RunConfig::default();
+        restarted.system.seed = 99;
+        restarted.flow.pe = Some(3000.0);
+        restarted.run.sample_every = 0.01;
+        let mut b = Simulation::from_frame(&restarted, frame(offset)).unwrap();
+        let mut unshifted = Simulation::from_frame(&restarted, frame(0.0)).unwrap();
+        assert_eq!((b.strain(), b.state().le_box(0.0).offset), (0.0, offset));
+        let step = |s: &mut Simulation| {
+            let mut seen = Bonds::default();
+            let until = s.strain() + 0.001;
+            assert_eq!(s.advance(until, &mut seen).unwrap(), Advanced::Sampled);
+            seen.0.remove(0)
+        };
+        let (from_a, from_b) = (step(&mut a), step(&mut b));
+        assert!(from_a.len() > 60, "{} bonds", from_a.len());
+        assert_eq!(from_a, from_b);
+        // with offset 0 the images across y belong to another configuration: spheres overlap
+        assert!(matches!(
+            unshifted.advance(0.001, &mut ()),
+            Err(SimError::Overlap { .. })
+        ));
+        // Δx = Δx₀ + γ Ly, kept by a snapshot
+        let restored = Simulation::restore(&restarted, b.snapshot()).unwrap();
+        let want = (offset + b.strain() * b.box_lengths()[1]).rem_euclid(b.box_lengths()[0]);
+        assert_eq!(restored.state().le_box(b.strain()).offset, want);
+        assert_eq!(restored.state().initial_offset, offset);
+        // an offset outside [0, Lx) is not a frame's
+        let e = Simulation::from_frame(&restarted, frame(-1.0))
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("system.start_from"), "{e}");
     }
 
     /// `advance` says what it did: a sampling step first (strain 0 is a sample boundary),

@@ -31,6 +31,8 @@ pub struct RunStats {
 pub struct Snapshot {
     /// Box lengths (d).
     pub lengths: [f64; 3],
+    /// Lees–Edwards offset at strain 0 (d; [`State::initial_offset`]).
+    pub initial_offset: f64,
     /// Positions, wrapped into the box of `strain`.
     pub positions: Vec<V3>,
     /// Particle radii in d (empty = all 1/2, as in checkpoints before polydispersity).
@@ -91,6 +93,9 @@ pub struct SampleSchedule {
 pub struct State {
     /// Box lengths (d).
     pub lengths: [f64; 3],
+    /// Lees–Edwards offset Δx₀ at strain 0 (d): 0 for a run from a packing, the source
+    /// frame's offset for a run started from another run's state (`system.start_from`).
+    pub initial_offset: f64,
     /// Positions, wrapped into the Lees–Edwards box of `strain`.
     pub pos: Vec<V3>,
     /// Particle radii (d).
@@ -112,17 +117,21 @@ pub struct State {
 }
 
 impl State {
-    /// The state before the first step: positions wrapped into the unstrained box, zero
-    /// warm starts of `unknowns` entries (and the two stress-control parts when
-    /// `stress_controlled`).
+    /// The state before the first step: positions wrapped into the box at strain 0 (offset
+    /// `initial_offset`), zero warm starts of `unknowns` entries (and the two stress-control
+    /// parts when `stress_controlled`).
     pub fn new(
         lengths: [f64; 3],
+        initial_offset: f64,
         pos: Vec<V3>,
         radii: Vec<f64>,
         unknowns: usize,
         stress_controlled: bool,
     ) -> State {
-        let b = LeesEdwardsBox::new(lengths);
+        let b = LeesEdwardsBox {
+            lengths,
+            offset: initial_offset,
+        };
         let pos: Vec<V3> = pos.into_iter().map(|p| b.wrap(p)).collect();
         let zero = vec![[0.0; 3]; unknowns];
         let parts = if stress_controlled {
@@ -132,6 +141,7 @@ impl State {
         };
         State {
             lengths,
+            initial_offset,
             pos,
             radii,
             strain: 0.0,
@@ -148,9 +158,9 @@ impl State {
         }
     }
 
-    /// The box at strain `strain` (its Lees–Edwards offset).
+    /// The box at strain `strain`: Lees–Edwards offset Δx = (Δx₀ + γ Ly) mod Lx.
     pub fn le_box(&self, strain: f64) -> LeesEdwardsBox {
-        LeesEdwardsBox::new(self.lengths).with_strain(strain)
+        LeesEdwardsBox::sheared_from(self.lengths, self.initial_offset, strain)
     }
 
     /// The box volume Lx Ly Lz.
@@ -165,6 +175,7 @@ impl State {
         u_prev.extend_from_slice(&self.warm.unit_rate);
         Snapshot {
             lengths: self.lengths,
+            initial_offset: self.initial_offset,
             positions: self.pos.clone(),
             radii: self.radii.clone(),
             u_prev,
@@ -217,13 +228,33 @@ impl State {
 /// The box lengths, positions and radii (d) a run starts from.
 pub type Configuration = ([f64; 3], Vec<V3>, Vec<f64>);
 
+/// Another run's state to start from (`system.start_from`, read by `pairdrag-io`): its box,
+/// the Lees–Edwards offset of its frame, and the positions and radii (d).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StartFrame {
+    pub lengths: [f64; 3],
+    pub lees_edwards_offset: f64,
+    pub positions: Vec<V3>,
+    pub radii: Vec<f64>,
+}
+
 /// The configuration a run starts from: the CSV file of `system.init` (read as given:
 /// resolve relative paths before calling), or a random packing of `[system]`, which ends
-/// with [`crate::init::InitError::Stopped`] once `stop` says yes.
+/// with [`crate::init::InitError::Stopped`] once `stop` says yes. A `system.start_from`
+/// frame is a Parquet file, which this crate does not read: start those runs with
+/// [`crate::Simulation::from_frame`].
 pub fn initial_configuration(
     cfg: &RunConfig,
     stop: &dyn Fn() -> bool,
 ) -> Result<Configuration, SimError> {
+    if cfg.system.start_from.is_some() {
+        return Err(crate::config::ConfigError {
+            key: "system.start_from".into(),
+            message: "a run's frame is read by the caller and given to Simulation::from_frame"
+                .into(),
+        }
+        .into());
+    }
     match (&cfg.system.init, cfg.system.box_lengths) {
         (Some(path), Some(lengths)) => {
             let (pos, radii) =

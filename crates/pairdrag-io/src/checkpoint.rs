@@ -1,7 +1,8 @@
 //! `checkpoint.bin`: the state that lets a run continue bit-identically (docs/outputs.md).
 //!
-//! Layout, all little-endian: magic `PDCKPT07` (older files still load: `PDCKPT06` has the
-//! same layout but its Brownian run drew Box–Muller deviates, see [`Checkpoint::box_muller_noise`];
+//! Layout, all little-endian: magic `PDCKPT08` (older files still load: `PDCKPT07` lacks the
+//! final Lees–Edwards offset at strain 0, which is 0 there; `PDCKPT06` has the layout of 7
+//! but its Brownian run drew Box–Muller deviates, see [`Checkpoint::box_muller_noise`];
 //! `PDCKPT05` has no one-body Δt count, `PDCKPT04` no
 //! measurement block, `PDCKPT03` neither and its factor block counts CG iterations per step,
 //! `PDCKPT02` has no factor block either, and `PDCKPT01` not even radii); the resolved run config as JSON (u64 length +
@@ -14,7 +15,7 @@
 //! affects results: the run's time split so far (8 f64, [`StageTimes`] in field order), its
 //! Δt-limit counts (8 u64: gap, spring, brownian, strain, boundary, halved, rate_floor,
 //! one_body) and the strain they count from
-//! (f64); finally an FNV-1a 64
+//! (f64); the Lees–Edwards offset at strain 0 ([`Snapshot::initial_offset`], f64); finally an FNV-1a 64
 //! checksum of everything before it, so a truncated or damaged file is detected. Floats are
 //! stored as their bit patterns: restoring is exact.
 
@@ -26,7 +27,9 @@ use crate::error::IoError;
 use crate::json::write_bytes_atomic;
 
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
-const MAGIC: &[u8; 8] = b"PDCKPT07";
+const MAGIC: &[u8; 8] = b"PDCKPT08";
+/// The layout before the offset at strain 0 (`system.start_from`): every run started at 0.
+const MAGIC_V7: &[u8; 8] = b"PDCKPT07";
 /// The layout of 7, written while the Brownian deviates were Box–Muller's (before 2026-12-24),
 /// and by a run begun then ([`Checkpoint::box_muller_noise`]).
 const MAGIC_V6: &[u8; 8] = b"PDCKPT06";
@@ -185,6 +188,9 @@ pub fn encode_checkpoint(c: &Checkpoint) -> Vec<u8> {
         e.u64(v);
     }
     e.f64(c.measured_from_strain);
+    if !c.box_muller_noise {
+        e.f64(s.initial_offset);
+    }
     let sum = fnv1a64(&e.0);
     e.u64(sum);
     e.0
@@ -198,7 +204,8 @@ pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
     let v4 = body.starts_with(MAGIC_V4);
     let v5 = body.starts_with(MAGIC_V5);
     let v6 = body.starts_with(MAGIC_V6);
-    if !(body.starts_with(MAGIC) || v1 || v2 || v3 || v4 || v5 || v6)
+    let v7 = body.starts_with(MAGIC_V7);
+    if !(body.starts_with(MAGIC) || v1 || v2 || v3 || v4 || v5 || v6 || v7)
         || u64::from_le_bytes(tail.try_into().ok()?) != fnv1a64(body)
     {
         return None;
@@ -226,6 +233,7 @@ pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
     };
     let snapshot = Snapshot {
         lengths,
+        initial_offset: 0.0,
         positions,
         radii,
         u_prev,
@@ -282,6 +290,9 @@ pub fn decode_checkpoint(bytes: &[u8]) -> Option<Checkpoint> {
         };
         (stage_times, dt_limits, d.f64()?)
     };
+    if !(v1 || v2 || v3 || v4 || v5 || v6 || v7) {
+        snapshot.initial_offset = d.f64()?;
+    }
     (d.at == body.len()).then_some(Checkpoint {
         config_json,
         segments,
@@ -325,6 +336,7 @@ mod tests {
             wall_seconds: 12.5,
             snapshot: Snapshot {
                 lengths: [5.0, 5.5, 6.0],
+                initial_offset: 0.0,
                 positions: vec![[0.1, 0.2, 0.3], [1.0 / 3.0, -0.0, 4.0]],
                 radii: vec![0.5, 0.7],
                 u_prev: vec![[1e-300, f64::MIN_POSITIVE, -2.5], [0.0; 3]],
@@ -382,8 +394,12 @@ mod tests {
     #[test]
     fn version_6_checkpoints_load_marked_as_box_muller_noise() {
         let c = sample();
-        let mut bytes = encode_checkpoint(&c);
-        assert!(!decode_checkpoint(&bytes).unwrap().box_muller_noise);
+        assert!(
+            !decode_checkpoint(&encode_checkpoint(&c))
+                .unwrap()
+                .box_muller_noise
+        );
+        let mut bytes = version_7_bytes(&c);
         reseal(&mut bytes, MAGIC_V6);
         let back = decode_checkpoint(&bytes).expect("a version-6 file loads");
         assert!(back.box_muller_noise);
@@ -402,9 +418,37 @@ mod tests {
         bytes[body..].copy_from_slice(&sum.to_le_bytes());
     }
 
+    /// The bytes of `c` (whose offset at strain 0 is 0) without that offset, as `PDCKPT07`
+    /// wrote them.
+    fn version_7_bytes(c: &Checkpoint) -> Vec<u8> {
+        assert_eq!(c.snapshot.initial_offset, 0.0);
+        let mut bytes = encode_checkpoint(c);
+        let body = bytes.len() - 8;
+        bytes.drain(body - 8..body);
+        reseal(&mut bytes, MAGIC_V7);
+        bytes
+    }
+
+    /// A `PDCKPT07` file (before `system.start_from`) loads with offset 0 at strain 0 and
+    /// everything else as written; a current file keeps its offset.
+    #[test]
+    fn version_7_checkpoints_load_with_no_offset_at_strain_0() {
+        let c = sample();
+        let back = decode_checkpoint(&version_7_bytes(&c)).expect("a version-7 file loads");
+        assert_eq!(back.snapshot, c.snapshot);
+        assert!(!back.box_muller_noise);
+        let mut moved = c.clone();
+        moved.snapshot.initial_offset = 1.0 / 3.0;
+        let back = decode_checkpoint(&encode_checkpoint(&moved)).unwrap();
+        assert_eq!(
+            back.snapshot.initial_offset.to_bits(),
+            (1.0f64 / 3.0).to_bits()
+        );
+    }
+
     /// The bytes of `c` without the measurement block, as `PDCKPT04` wrote them.
     fn version_4_bytes(c: &Checkpoint) -> Vec<u8> {
-        let mut bytes = encode_checkpoint(c);
+        let mut bytes = version_7_bytes(c);
         let body = bytes.len() - 8;
         bytes.drain(body - MEASURED_BYTES..body);
         reseal(&mut bytes, MAGIC_V4);
@@ -416,7 +460,7 @@ mod tests {
     #[test]
     fn version_5_checkpoints_load_without_the_one_body_count() {
         let c = sample();
-        let mut bytes = encode_checkpoint(&c);
+        let mut bytes = version_7_bytes(&c);
         let body = bytes.len() - 8;
         // one_body is the last u64 before the f64 of measured_from_strain
         bytes.drain(body - 16..body - 8);
@@ -501,7 +545,8 @@ mod tests {
 
     #[test]
     fn round_trip_is_exact() {
-        let c = sample();
+        let mut c = sample();
+        c.snapshot.initial_offset = 2.75;
         let back = decode_checkpoint(&encode_checkpoint(&c)).unwrap();
         assert_eq!(back.snapshot, c.snapshot);
         assert_eq!(back.config_json, c.config_json);

@@ -74,6 +74,7 @@ pub mod legs;
 mod reader;
 mod schema;
 mod segments;
+mod start_frame;
 mod writer;
 
 #[cfg(test)]
@@ -103,4 +104,5 @@ pub use segments::{
     remove_segments_below, segment_checkpoint, segments_complete, segments_complete_from,
     SegmentDamage, SegmentedWriters, PARTS_DIR, SEGMENT_SUMS,
 };
+pub use start_frame::{read_last_frame, LastFrame};
 pub use writer::{RunWriters, WriterOptions};

@@ -21,6 +21,7 @@ mod error;
 mod folder;
 mod point;
 mod record;
+mod start;
 
 pub use error::RunError;
 pub(crate) use point::stop_requested;
@@ -29,22 +30,23 @@ pub use point::{
     RunOutcome, StopFlag,
 };
 pub use record::{pe_convention_name, peak_rss_mb, RunSummary};
+pub use start::resolve_start;
 
 use pairdrag_core::config::RunConfig;
 use std::path::Path;
 
-/// Reads and validates a run config. Relative `system.init` paths are resolved against the
-/// config file's folder.
+/// Reads and validates a run config. Relative `system.init` and `system.start_from` paths are
+/// resolved against the config file's folder; a `start_from` run's N and box are those of its
+/// source ([`resolve_start`]).
 pub fn load_config(path: &Path) -> Result<RunConfig, RunError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| RunError::BadInput(format!("{}: cannot read: {e}", path.display())))?;
     let mut cfg = RunConfig::from_toml(&text)
         .map_err(|e| RunError::BadInput(format!("{}: {e}", path.display())))?;
-    if let Some(init) = &cfg.system.init {
-        cfg.system.init = Some(resolve_path(path.parent().unwrap_or(Path::new(".")), init));
-    }
+    resolve_paths(&mut cfg, path.parent().unwrap_or(Path::new(".")));
     let at = |e: &dyn std::fmt::Display| RunError::BadInput(format!("{}: {e}", path.display()));
     cfg.validate().map_err(|e| at(&e))?;
+    resolve_start(&mut cfg).map_err(|e| at(&e))?;
     if let (Some(init), Some(lengths)) = (&cfg.system.init, cfg.system.box_lengths) {
         use pairdrag_core::init::{read_positions_csv, InitError};
         let (pos, _) = read_positions_csv(Path::new(init), lengths).map_err(|e| match e {
@@ -52,9 +54,19 @@ pub fn load_config(path: &Path) -> Result<RunConfig, RunError> {
             InitError::Csv { .. } | InitError::Io { .. } => at(&e),
             other => at(&format!("system.init = {init}: {other}")),
         })?;
-        cfg.system.n = pairdrag_core::config::n_of_init(&cfg, pos.len()).map_err(|e| at(&e))?;
+        cfg.system.n = pairdrag_core::config::n_of_file(&cfg, pos.len()).map_err(|e| at(&e))?;
     }
     Ok(cfg)
+}
+
+/// Resolves relative `system.init` and `system.start_from` paths against `dir`.
+pub fn resolve_paths(cfg: &mut RunConfig, dir: &Path) {
+    for file in [&mut cfg.system.init, &mut cfg.system.start_from]
+        .into_iter()
+        .flatten()
+    {
+        *file = resolve_path(dir, file);
+    }
 }
 
 /// `file` relative to `dir` (if relative), made canonical when it exists, so the resolved

@@ -3,9 +3,11 @@
 use super::error::{bad, RunError};
 use super::folder::{inspect, lock_folder, remove_leftovers, Existing};
 use super::record::{pe_convention_name, summarise, write_run_record, Measured, RunSummary};
+use super::start::resolve_start;
 use pairdrag_core::config::RunConfig;
 use pairdrag_core::summary::SummaryAccumulator;
 use pairdrag_core::{Observer, ObserverError, Sample, Simulation};
+use pairdrag_io::LastFrame;
 use pairdrag_io::{
     keep_segment_checkpoint, remove_segments, standard_metadata, write_checkpoint, write_done,
     write_json_atomic, Checkpoint, SegmentedWriters, WriterOptions, BONDS_FILE, CHECKPOINT_FILE,
@@ -155,6 +157,10 @@ pub fn run_point(
     progress: &mut (dyn Observer + Send),
 ) -> Result<RunOutcome, RunError> {
     cfg.validate().map_err(|e| bad(e.to_string()))?;
+    // a run from another run's frame records that run's N and box
+    let mut cfg = cfg.clone();
+    let start_frame =
+        resolve_start(&mut cfg).map_err(|e| bad(format!("{}: {e}", out.display())))?;
     check_memory(cfg.system.n, opts.ignore_memory_limit)
         .map_err(|e| bad(format!("{}: {e}", out.display())))?;
     // run.json and the Parquet metadata record the config with every default written out
@@ -173,7 +179,7 @@ pub fn run_point(
     let threads = pool.current_num_threads();
     let start = Instant::now();
     let stop = || stop_requested(&opts.stop);
-    let started = start_simulation(cfg, out, existing, &pool, &stop);
+    let started = start_simulation(cfg, out, existing, &pool, &stop, start_frame.as_ref());
     if stop() {
         // asked to stop during set-up (the packing ends early): nothing has been written yet
         return Ok(RunOutcome::StoppedBeforeStart);
@@ -199,7 +205,7 @@ pub fn run_point(
     // folder itself, so no lock file changes what the folder holds; released at exit.
     let _folder_lock = lock_folder(out).map_err(cleanup)?;
     if ckpt.is_none() {
-        write_run_record(cfg, &sim, threads, out).map_err(cleanup)?;
+        write_run_record(cfg, &sim, threads, out, start_frame.as_ref()).map_err(cleanup)?;
     }
     make_reserve(out).map_err(cleanup)?;
     let meta = standard_metadata(&config_json, pe_convention_name(cfg.flow.pe_convention));
@@ -281,14 +287,16 @@ fn write_summary(out: &Path, s: &RunSummary) -> Result<(), pairdrag_io::IoError>
     write_json_atomic(&out.join("summary.json"), s)
 }
 
-/// The simulation to run, restored from the folder's checkpoint or new; `None` when the
-/// folder holds a finished run (its leftovers removed), the run's error when a failed one.
+/// The simulation to run, restored from the folder's checkpoint or new (from `start_frame`
+/// when the config has `system.start_from`); `None` when the folder holds a finished run (its
+/// leftovers removed), the run's error when a failed one.
 fn start_simulation(
     cfg: &RunConfig,
     out: &Path,
     existing: Existing,
     pool: &rayon::ThreadPool,
     stop: &(dyn Fn() -> bool + Sync),
+    start_frame: Option<&LastFrame>,
 ) -> Result<Option<(Simulation, Option<Box<Checkpoint>>)>, RunError> {
     match existing {
         Existing::Done => {
@@ -310,7 +318,10 @@ fn start_simulation(
         }
         Existing::Nothing | Existing::Incomplete(None, _) => {
             let sim = pool
-                .install(|| Simulation::new_unless_stopped(cfg, stop))
+                .install(|| match start_frame {
+                    Some(last) => Simulation::from_frame(cfg, last.start.clone()),
+                    None => Simulation::new_unless_stopped(cfg, stop),
+                })
                 .map_err(|e| bad(e.to_string()))?;
             Ok(Some((sim, None)))
         }

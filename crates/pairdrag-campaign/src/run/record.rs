@@ -34,6 +34,18 @@ struct RunRecord<'a> {
     threads: usize,
     start_unix_seconds: u64,
     units: Units,
+    /// The frame a `system.start_from` run started from; absent for every other run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    start: Option<StartRecord>,
+}
+
+/// run.json `start`: which frame of which file the run started from (docs/outputs.md).
+#[derive(Serialize)]
+struct StartRecord {
+    file: String,
+    sample: u64,
+    strain: f64,
+    lees_edwards_offset: f64,
 }
 
 #[derive(Serialize)]
@@ -265,6 +277,7 @@ pub(super) fn write_run_record(
     sim: &Simulation,
     threads: usize,
     out: &Path,
+    start_frame: Option<&pairdrag_io::LastFrame>,
 ) -> Result<(), String> {
     let record = RunRecord {
         config: cfg,
@@ -284,6 +297,12 @@ pub(super) fn write_run_record(
             .map(|d| d.as_secs())
             .unwrap_or(0),
         units: UNITS,
+        start: start_frame.map(|f| StartRecord {
+            file: f.file.to_string_lossy().into_owned(),
+            sample: f.sample,
+            strain: f.strain,
+            lees_edwards_offset: f.start.lees_edwards_offset,
+        }),
     };
     write_json_atomic(&out.join("run.json"), &record).map_err(|e| e.to_string())
 }

@@ -210,7 +210,7 @@ fn value_label(
             return Err(invalid(source, vkey, format!("= {v}: {key}: {m}")));
         }
     };
-    let label = if key == "system.init" {
+    let label = if key == "system.init" || key == "system.start_from" {
         format_value(v)
     } else {
         let ser = Table::try_from(&cfg).expect("RunConfig serialises to TOML");

@@ -3,7 +3,6 @@
 use super::error::{invalid, CampaignError};
 use super::table::insert_path;
 use pairdrag_core::config::RunConfig;
-use std::path::Path;
 use toml::{Table, Value};
 
 /// `[base]` as a run config (defaults filled); refuses `base.system.seed` and names the key
@@ -64,11 +63,4 @@ fn locate_run_error(table: &Table, prefix: &str) -> Option<(String, String)> {
         }
     }
     None
-}
-
-/// Resolves a relative `system.init` against `dir` (the campaign file's folder).
-pub(super) fn resolve_init(cfg: &mut RunConfig, dir: &Path) {
-    if let Some(init) = &cfg.system.init {
-        cfg.system.init = Some(crate::run::resolve_path(dir, init));
-    }
 }

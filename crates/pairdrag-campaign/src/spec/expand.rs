@@ -1,7 +1,6 @@
 //! The expansion: every grid point's run config, validated, and its replicas as runs.
 
 use super::axes::{grid_key_name, GridAxis, LEADING};
-use super::base::resolve_init;
 use super::error::{invalid, CampaignError};
 use super::file::CampaignFile;
 use super::seed::run_seed;
@@ -27,9 +26,11 @@ pub struct RunSpec {
     pub replica: u32,
     /// The run's seed (= `config.system.seed`).
     pub seed: u64,
-    /// Number of spheres: `system.n`, or the number of centres in `system.init`.
+    /// Number of spheres: `system.n`, or the number of particles in `system.init` or in the
+    /// frame of `system.start_from`.
     pub particles: usize,
-    /// The resolved, validated run config (seed set, `system.init` resolved).
+    /// The resolved, validated run config (seed set, `system.init` and `system.start_from`
+    /// resolved, a `start_from` run's box recorded).
     pub config: RunConfig,
 }
 
@@ -69,10 +70,17 @@ pub(super) fn expand_runs(
         };
         let mut cfg = point.config(&file.base, dir)?;
         cfg.validate().map_err(|e| point.blame(e))?;
-        let (particles, phi) = point.size(&cfg, &mut init_cache)?;
-        cfg.system.n = pairdrag_core::config::n_of_init(&cfg, particles)
-            .map_err(|e| invalid(source, format!("base.{}", e.key), e.message))?;
-        check_box(&cfg, particles, phi).map_err(|e| point.blame(e))?;
+        let (particles, phi) = match crate::run::resolve_start(&mut cfg) {
+            Ok(Some(last)) => point.start_size(&cfg, &last)?,
+            Ok(None) => {
+                let (particles, phi) = point.size(&cfg, &mut init_cache)?;
+                cfg.system.n = pairdrag_core::config::n_of_file(&cfg, particles)
+                    .map_err(|e| invalid(source, format!("base.{}", e.key), e.message))?;
+                check_box(&cfg, particles, phi).map_err(|e| point.blame(e))?;
+                (particles, phi)
+            }
+            Err(e) => return Err(point.blame(e)),
+        };
         let (segments, grid_point) = point.folder(&cfg, phi, particles);
         push_replicas(&mut runs, file, &cfg, &segments, &grid_point, particles);
         next_point(&mut idx, axes);
@@ -118,7 +126,7 @@ impl GridPoint<'_> {
                 format!("{}: {}", self.desc, e.message().trim()),
             )
         })?;
-        resolve_init(&mut cfg, dir);
+        crate::run::resolve_paths(&mut cfg, dir);
         Ok(cfg)
     }
 
@@ -147,15 +155,8 @@ impl GridPoint<'_> {
         }
     }
 
-    /// (N, φ) of an init file in its box (φ to 6 decimals); a grid on n or phi is refused,
-    /// since the file decides them.
-    fn init_size(
-        &self,
-        cfg: &RunConfig,
-        init: &str,
-        lengths: [f64; 3],
-        cache: &mut InitCache,
-    ) -> Result<(usize, f64), CampaignError> {
+    /// A grid on n or phi is refused when a file (`file_key`) decides them.
+    fn refuse_size_axes(&self, file_key: &str) -> Result<(), CampaignError> {
         if let Some(a) = self
             .axes
             .iter()
@@ -165,12 +166,39 @@ impl GridPoint<'_> {
                 self.source,
                 grid_key_name(&a.written),
                 format!(
-                    "{} is ignored when system.init is given (the file decides N \
+                    "{} is ignored when {file_key} is given (the file decides N \
                      and the box decides phi)",
                     a.key
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// (N, φ) of a run started from another run's frame (φ to 6 decimals), with the box
+    /// checked for the frame's radii.
+    fn start_size(
+        &self,
+        cfg: &RunConfig,
+        last: &pairdrag_io::LastFrame,
+    ) -> Result<(usize, f64), CampaignError> {
+        self.refuse_size_axes("system.start_from")?;
+        let s = &last.start;
+        pairdrag_core::sim::check_box(cfg, s.lengths, &s.radii).map_err(|e| self.blame(e))?;
+        let phi = pairdrag_core::init::volume_fraction(&s.radii, s.lengths);
+        Ok((s.positions.len(), (phi * 1e6).round() / 1e6))
+    }
+
+    /// (N, φ) of an init file in its box (φ to 6 decimals); a grid on n or phi is refused,
+    /// since the file decides them.
+    fn init_size(
+        &self,
+        cfg: &RunConfig,
+        init: &str,
+        lengths: [f64; 3],
+        cache: &mut InitCache,
+    ) -> Result<(usize, f64), CampaignError> {
+        self.refuse_size_axes("system.init")?;
         // φ of a file without radii depends on the species settings too
         let ck = (
             init.to_string(),

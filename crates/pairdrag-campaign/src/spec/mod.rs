@@ -167,7 +167,7 @@ impl Campaign {
         let points = grid_points(&axes, file.replicas, &source)?;
         // init relative to the campaign folder
         let mut base = base_cfg;
-        base::resolve_init(&mut base, dir);
+        crate::run::resolve_paths(&mut base, dir);
         let runs = expand::expand_runs(&file, &axes, points, dir, &source)?;
         Ok(Campaign {
             file,

@@ -62,9 +62,16 @@ pub struct SystemConfig {
     /// Optional `x,y,z` CSV of initial centres (in d); requires `box`. Relative paths are
     /// resolved against the config file's folder.
     pub init: Option<String>,
-    /// Box lengths [Lx, Ly, Lz] in d, required with `init`.
+    /// Box lengths [Lx, Ly, Lz] in d, required with `init`. With `start_from` the source's
+    /// box: optional in a config (checked against the source when given), always recorded.
     #[serde(rename = "box")]
     pub box_lengths: Option<[f64; 3]>,
+    /// Another run's state to start from: a run folder or a `frames.parquet` file, whose last
+    /// frame gives the positions, radii, box and Lees–Edwards offset (docs/config.md). The run
+    /// starts at strain 0 with its own config and seed. Absent from records that lack it, so
+    /// the records of every other run stay as they were.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start_from: Option<String>,
     /// The generator packs spheres of diameter 1 + init_min_gap so every initial gap is at
     /// least this (default 0.005 d; keeps the first coat forces moderate).
     pub init_min_gap: f64,
@@ -77,6 +84,21 @@ pub struct SystemConfig {
 }
 
 impl SystemConfig {
+    /// The particles come from a file (`init` or `start_from`): the file decides N, and
+    /// the box φ.
+    pub fn from_file(&self) -> bool {
+        self.init.is_some() || self.start_from.is_some()
+    }
+
+    /// The key that names the file the particles come from, if any.
+    pub fn file_key(&self) -> Option<&'static str> {
+        match (&self.init, &self.start_from) {
+            (Some(_), _) => Some("system.init"),
+            (None, Some(_)) => Some("system.start_from"),
+            (None, None) => None,
+        }
+    }
+
     /// Radii (in d) of the generator's n particles: see [`species_radii`].
     pub fn radii(&self) -> Vec<f64> {
         species_radii(self.n, self.size_ratio, self.large_fraction)
@@ -104,6 +126,7 @@ impl Default for SystemConfig {
             seed: 1,
             init: None,
             box_lengths: None,
+            start_from: None,
             init_min_gap: 0.005,
             size_ratio: 1.0,
             large_fraction: 0.5,
@@ -399,20 +422,24 @@ pub const MAX_N: usize = 10_000_000;
 /// thickened state of the paper (Pe 10⁴); at 10³⁰⁰ the first step's Δt underflowed.
 pub const MAX_PE: f64 = 1e7;
 
-/// `system.n` of a run started from `system.init`, whose file holds `file_n` centres: the
-/// file's count (so run.json records it), or an error when the config gives another
-/// `system.n` than its default. Without init, `system.n` itself.
-pub fn n_of_init(cfg: &RunConfig, file_n: usize) -> Result<usize, ConfigError> {
+/// `system.n` of a run started from a file (`system.init` or `system.start_from`) that holds
+/// `file_n` particles: the file's count (so run.json records it), or an error when the config
+/// gives another `system.n` than its default. Without a file, `system.n` itself.
+pub fn n_of_file(cfg: &RunConfig, file_n: usize) -> Result<usize, ConfigError> {
     let given = cfg.system.n;
-    if cfg.system.init.is_none() {
+    let Some(key) = cfg.system.file_key() else {
         return Ok(given);
-    }
+    };
     if given != SystemConfig::default().n && given != file_n {
         return Err(bad(
             "system.n",
             format!(
-                "{given}, but system.init holds {file_n} centres; the file decides N, drop \
-                 system.n"
+                "{given}, but {key} holds {file_n} {}; the file decides N, drop system.n",
+                if cfg.system.init.is_some() {
+                    "centres"
+                } else {
+                    "particles"
+                }
             ),
         ));
     }
@@ -432,6 +459,16 @@ fn bad(key: &str, message: impl Into<String>) -> ConfigError {
         key: key.to_string(),
         message: message.into(),
     }
+}
+
+fn check_box_lengths(b: [f64; 3]) -> Result<(), ConfigError> {
+    if b.iter().any(|l| !(l.is_finite() && *l > 0.0)) {
+        return Err(bad(
+            "system.box",
+            format!("{b:?}: lengths must be positive"),
+        ));
+    }
+    Ok(())
 }
 
 /// Checks `lo < v < hi` style ranges and finiteness, naming the key.
@@ -575,7 +612,31 @@ impl RunConfig {
 
     fn validate_system(&self) -> Result<(), ConfigError> {
         let s = &self.system;
-        if s.init.is_none() {
+        if s.init.is_some() && s.start_from.is_some() {
+            return Err(bad(
+                "system.start_from",
+                "give system.init (a CSV of centres) or system.start_from (a run's last \
+                 frame), not both",
+            ));
+        }
+        if let Some(from) = &s.start_from {
+            if from.is_empty() {
+                return Err(bad(
+                    "system.start_from",
+                    "empty: a run folder or a frames.parquet file",
+                ));
+            }
+            if s.size_ratio != 1.0 {
+                return Err(bad(
+                    "system.size_ratio",
+                    "the frame of system.start_from gives every particle's radius; leave \
+                     size_ratio at 1",
+                ));
+            }
+            if let Some(b) = s.box_lengths {
+                check_box_lengths(b)?;
+            }
+        } else if s.init.is_none() {
             if s.n < 2 {
                 return Err(bad(
                     "system.n",
@@ -598,7 +659,10 @@ impl RunConfig {
                 ));
             }
             if s.box_lengths.is_some() {
-                return Err(bad("system.box", "only allowed together with system.init"));
+                return Err(bad(
+                    "system.box",
+                    "only allowed together with system.init or system.start_from",
+                ));
             }
         } else {
             let Some(b) = s.box_lengths else {
@@ -607,12 +671,7 @@ impl RunConfig {
                     "required with system.init: [Lx, Ly, Lz] in d",
                 ));
             };
-            if b.iter().any(|l| !(l.is_finite() && *l > 0.0)) {
-                return Err(bad(
-                    "system.box",
-                    format!("{b:?}: lengths must be positive"),
-                ));
-            }
+            check_box_lengths(b)?;
         }
         check_range("system.init_min_gap", s.init_min_gap, 0.0, false, 0.1)?;
         check_range("system.size_ratio", s.size_ratio, 1.0, false, 10.0)?;

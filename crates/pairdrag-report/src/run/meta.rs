@@ -26,6 +26,8 @@ pub struct RunMeta {
     /// The imposed shear stress σxy (kT/d³) of a stress-controlled run.
     pub shear_stress: Option<f64>,
     pub lengths: [f64; 3],
+    /// Lees–Edwards offset at strain 0 (d): the start frame's for a `system.start_from` run.
+    pub initial_offset: f64,
     /// Particle radii (d), by particle: the first frame's, or without frames the config's
     /// species rule (`species_radii`) for the run's n. All 0.5 for monodisperse runs.
     pub radii: Vec<f64>,
@@ -44,6 +46,14 @@ struct RunRecord {
     n: usize,
     phi: f64,
     box_lengths: [f64; 3],
+    /// The frame a `system.start_from` run started from.
+    #[serde(default)]
+    start: Option<StartRecord>,
+}
+
+#[derive(Deserialize)]
+struct StartRecord {
+    lees_edwards_offset: f64,
 }
 
 pub fn read_meta(folder: &Path) -> Result<RunMeta, AnalyzeError> {
@@ -56,7 +66,7 @@ pub fn read_meta(folder: &Path) -> Result<RunMeta, AnalyzeError> {
         None => mean_shear_rate(folder, record.config.run.warmup_strain)?,
     };
     // The requested φ (exact, as in the grid) unless the packing came from a file.
-    let phi = if record.config.system.init.is_none() {
+    let phi = if !record.config.system.from_file() {
         record.config.system.phi
     } else {
         record.phi
@@ -69,6 +79,7 @@ pub fn read_meta(folder: &Path) -> Result<RunMeta, AnalyzeError> {
         pe,
         shear_stress,
         lengths: record.box_lengths,
+        initial_offset: record.start.map_or(0.0, |s| s.lees_edwards_offset),
         config: record.config,
         radii,
     })
@@ -129,6 +140,13 @@ fn run_radii(folder: &Path, config: &RunConfig, n: usize) -> Result<Vec<f64>, An
     };
     let (radii, source) = match (first, &config.system.init) {
         (Some(f), _) => (f.frame.radii, path),
+        // the frame the run started from gives them (run.json records its resolved path)
+        (None, None) if config.system.start_from.is_some() => {
+            let from = Path::new(config.system.start_from.as_deref().unwrap_or_default());
+            let last = pairdrag_io::read_last_frame(from)
+                .map_err(|e| AnalyzeError::input(from, e.to_string()))?;
+            (last.start.radii, last.file)
+        }
         // an init file may give the radii itself (run.json records its resolved path)
         (None, Some(init)) => {
             let file = Path::new(init);

@@ -232,7 +232,9 @@ impl RunAccumulator {
                 lengths: self.meta.lengths,
                 offset: f.frame.lees_edwards_offset,
             },
-            None => LeesEdwardsBox::new(self.meta.lengths).with_strain(s.strain),
+            None => {
+                LeesEdwardsBox::sheared_from(self.meta.lengths, self.meta.initial_offset, s.strain)
+            }
         };
 
         for b in &s.bonds {
@@ -556,6 +558,7 @@ mod tests {
             pe,
             shear_stress,
             lengths: [5.0; 3],
+            initial_offset: 0.0,
             radii: vec![0.5; 2],
         };
         // rate control: the Pe itself

@@ -4,15 +4,25 @@ use pairdrag_core::sim::{Simulation, Snapshot};
 use std::path::Path;
 
 /// The run's config (from `run.json`) and its checkpointed state (`checkpoint.bin`); the
-/// environment variable `PRECONDITIONER` (auto, block_jacobi, factor) overrides
-/// `run.preconditioner`, for A/B comparisons.
+/// environment variables `PRECONDITIONER` (auto, block_jacobi, factor) and `RUN_PATCH` (a
+/// JSON object of `[run]` keys) override the config, for A/B comparisons.
 #[allow(dead_code)] // each example uses one of the two functions
 pub fn load_run(dir: &Path) -> (RunConfig, Snapshot) {
     let run: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).expect("run.json"))
             .expect("run.json is JSON");
-    let mut cfg: RunConfig =
-        serde_json::from_value(run["config"].clone()).expect("run.json config");
+    let mut config = run["config"].clone();
+    // RUN_PATCH='{"dt_gap_fraction": 0.3}' sets `[run]` keys, for A/B comparisons of Δt rules
+    if let Ok(patch) = std::env::var("RUN_PATCH") {
+        let patch: serde_json::Value = serde_json::from_str(&patch).expect("RUN_PATCH is JSON");
+        for (k, v) in patch.as_object().expect("RUN_PATCH is a JSON object") {
+            config["run"][k] = v.clone();
+        }
+    }
+    // records list both laws' keys: read them as records
+    let mut cfg: RunConfig = serde_json::from_value::<pairdrag_core::config::Recorded>(config)
+        .expect("run.json config")
+        .0;
     if let Ok(choice) = std::env::var("PRECONDITIONER") {
         cfg.run.preconditioner =
             serde_json::from_value(serde_json::Value::String(choice)).expect("PRECONDITIONER");

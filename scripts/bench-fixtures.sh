@@ -10,6 +10,7 @@
 #   FIXTURES="n500-pe10000" WINDOW=0.5 scripts/bench-fixtures.sh
 #   RUN_EXTRA='dt_scale = 0.5' LABEL=halved scripts/bench-fixtures.sh    # the Δt reference
 #
+# FIXTURE_DIR: another folder of n<N>-pe<Pe>.parquet frames (default tests/fixtures/thickened).
 # WINDOW: strain window (default 0.2 at N <= 500, 0.05 above); THREADS (default 1); SEED
 # (default 1); RUN_EXTRA: more `[run]` lines; MODEL_EXTRA: more `[model]` lines. The first
 # 0.02 strain units are warm-up (the solver starts cold: no warm start, no factor).
@@ -19,7 +20,8 @@ cd "$(dirname "$0")/.."
 cargo build --release --quiet
 out="results/bench/fixtures-$(date -u +%Y%m%dT%H%M%SZ)${LABEL:+-$LABEL}"
 mkdir -p "$out"
-fixtures="${FIXTURES:-$(ls tests/fixtures/thickened/*.parquet | xargs -n1 basename | sed 's/\.parquet$//')}"
+dir="${FIXTURE_DIR:-$PWD/tests/fixtures/thickened}"
+fixtures="${FIXTURES:-$(ls "$dir"/*.parquet | xargs -n1 basename | sed 's/\.parquet$//')}"
 threads="${THREADS:-1}"
 {
   echo "| fixture | N | Pe | threads | strain | steps/strain | CG it/solve | ms/step | s/strain | solve % | pairs % | brownian % | neighbours % | other % | Δt limits (share of steps) | σxy/Pe | N1/Pe | Z_c |"
@@ -32,7 +34,7 @@ for f in $fixtures; do
   cfg="$out/$f.toml"
   cat > "$cfg" <<TOML
 [system]
-start_from = "$PWD/tests/fixtures/thickened/$f.parquet"
+start_from = "$dir/$f.parquet"
 seed = ${SEED:-1}
 [flow]
 pe = $pe

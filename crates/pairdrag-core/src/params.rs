@@ -25,9 +25,9 @@ pub enum Flow {
 pub struct DtParams {
     /// The largest strain per step, `run.dt_max_strain`.
     pub max_strain: f64,
-    /// 0.1 h/|ḣ|: `run.dt_gap_fraction`.
+    /// c_g h/|ḣ|: `run.dt_gap_fraction`.
     pub gap_fraction: f64,
-    /// 0.1 α/k: `run.dt_spring_fraction`.
+    /// c_s α/k: `run.dt_spring_fraction`.
     pub spring_fraction: f64,
     /// c_B of the pair limit c_B A L²: `run.dt_brownian_fraction`.
     pub brownian_fraction: f64,

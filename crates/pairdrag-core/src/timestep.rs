@@ -11,9 +11,9 @@ use rayon::prelude::*;
 /// Which docs/model.md §6.4 limit set a step's Δt.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DtLimit {
-    /// 0.1 h/|ḣ| (pair approach).
+    /// c_g h/|ḣ| (pair approach).
     Gap,
-    /// 0.1 α/k (coat spring stiffness).
+    /// c_s α/k (coat spring stiffness).
     Spring,
     /// Brownian diffusion over the gap, c_B A L², of a pair inside the cutoff or about to
     /// enter it (see `brownian_pair_limit`, `approach_limit`).
@@ -42,9 +42,9 @@ pub struct DtChoice {
 /// [`crate::StageTimes`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct DtLimitCounts {
-    /// 0.1 h/|ḣ| (pair approach).
+    /// c_g h/|ḣ| (pair approach).
     pub gap: u64,
-    /// 0.1 α/k (coat spring stiffness).
+    /// c_s α/k (coat spring stiffness).
     pub spring: u64,
     /// Brownian diffusion over the gap, c_B A L², of a pair inside the cutoff or about to
     /// enter it (see `brownian_pair_limit`, `approach_limit`).

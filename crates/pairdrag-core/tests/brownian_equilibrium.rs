@@ -12,7 +12,8 @@
 //! `cargo test --release -p pairdrag-core --test brownian_equilibrium -- --ignored --nocapture`
 //! (`PAIRDRAG_EQ_SEED` sets the seed, default 1; `PAIRDRAG_EQ_DRAG` the background drag,
 //! default 0.1, whose cube the scheme's turning drift goes as (docs/model.md §5.2);
-//! `PAIRDRAG_EQ_DT_SCALE` scales every Δt limit. The laws share the dynamics outside the coat,
+//! `PAIRDRAG_EQ_DT_SCALE` scales every Δt limit, `PAIRDRAG_EQ_GAP_FRACTION` and
+//! `PAIRDRAG_EQ_SPRING_FRACTION` set the deterministic ones. The laws share the dynamics outside the coat,
 //! so with one seed their outer bins fluctuate together: compare seeds, not laws, to tell a
 //! bias from noise.)
 //!
@@ -88,6 +89,19 @@ fn config(spring_p: f64, time: f64) -> RunConfig {
     {
         c.model.background_drag = pairdrag_core::config::DragFraction::new(f).unwrap();
     }
+    // the deterministic limits, to show whether they bind at equilibrium
+    if let Some(f) = std::env::var("PAIRDRAG_EQ_GAP_FRACTION")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        c.run.dt_gap_fraction = f;
+    }
+    if let Some(f) = std::env::var("PAIRDRAG_EQ_SPRING_FRACTION")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        c.run.dt_spring_fraction = f;
+    }
     // every Δt limit at once: the scheme's bias goes to zero with Δt
     if let Some(f) = std::env::var("PAIRDRAG_EQ_DT_SCALE")
         .ok()
@@ -137,15 +151,18 @@ fn reference_histogram(c: &RunConfig, time: f64) -> Histogram {
     let mut h = vec![vec![0.0; e.len() - 1]; BLOCKS];
     let b = LeesEdwardsBox::new([BOX; 3]);
     let (mut x, mut t, mut steps, mut rejected) = (START, 0.0, 0u64, 0u64);
+    let mut bound: std::collections::BTreeMap<String, u64> = Default::default();
     while t < time {
         let d = b.minimum_image(pairdrag_core::vec3::sub(x[1], x[0]));
         let gap = pairdrag_core::vec3::norm(d) - 1.0;
-        let (step, _) = reference.step(x, steps, f64::INFINITY);
+        let (step, limit) = reference.step(x, steps, f64::INFINITY);
+        *bound.entry(format!("{limit:?}")).or_default() += 1;
         add_time(&mut h, &e, time, t, gap, step.dt);
         (x, t) = (step.x1.map(|p| b.wrap(p)), t + step.dt);
         steps += 1;
         rejected += u64::from(step.rejected);
     }
+    println!("steps by the limit that set them: {bound:?}");
     (h, rejected, steps)
 }
 

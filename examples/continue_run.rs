@@ -26,4 +26,5 @@ fn main() {
     // counted since the restore, so these are the window's own
     println!("time-step limits: {:?}", sim.dt_limit_counts());
     println!("stale factors built: {}", sim.factorizations());
+    common::print_stage_times(&sim);
 }

@@ -66,4 +66,5 @@ fn main() {
         rayon::current_num_threads(),
         sim.factorizations()
     );
+    common::print_stage_times(&sim);
 }

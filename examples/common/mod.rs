@@ -65,3 +65,9 @@ pub fn restore_run(dir: &Path) -> Simulation {
     let (cfg, snapshot) = load_run(dir);
     Simulation::restore(&cfg, snapshot).expect("restore")
 }
+
+/// Where the wall time of `sim` went since it was built or restored (seconds by stage).
+#[allow(dead_code)]
+pub fn print_stage_times(sim: &Simulation) {
+    println!("time split (s): {:?}", sim.stage_times());
+}

@@ -252,3 +252,44 @@ fn a_campaign_starts_every_run_from_the_source() {
         stderr(&o)
     );
 }
+
+/// The committed thickened fixtures (tests/fixtures/thickened/README.md) are states a run can
+/// start from: the frame at strain 20 from rest of an N-particle run at φ = 0.54 (the Pe 10⁴
+/// one at strain 8.75 of a run continued from strain 11.25), inside its box, and the production
+/// model at the fixture's Pe takes its first steps from it without an overlap.
+#[test]
+fn the_thickened_fixtures_start_runs() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/thickened");
+    let fixtures = [
+        ("n500-pe3000", 500, 3000.0, 20.0),
+        ("n500-pe10000", 500, 1e4, 8.75),
+    ];
+    for (name, n, pe, strain) in fixtures {
+        let file = dir.join(format!("{name}.parquet"));
+        let last = pairdrag_io::read_last_frame(&file).unwrap();
+        assert_eq!(last.start.positions.len(), n, "{name}");
+        assert!(
+            (last.strain - strain).abs() < 1e-9,
+            "{name}: strain {}",
+            last.strain
+        );
+        let phi = pairdrag_core::init::volume_fraction(&last.start.radii, last.start.lengths);
+        assert!((phi - 0.54).abs() < 1e-9, "{name}: phi {phi}");
+        let l = last.start.lengths;
+        assert!(last
+            .start
+            .positions
+            .iter()
+            .all(|p| (0..3).all(|k| p[k] >= 0.0 && p[k] < l[k])));
+        let mut cfg = pairdrag_core::RunConfig::default();
+        cfg.system.start_from = Some(file.to_string_lossy().into_owned());
+        cfg.system.n = n;
+        cfg.system.box_lengths = Some(l);
+        cfg.flow.pe = Some(pe);
+        let mut sim = pairdrag_core::Simulation::from_frame(&cfg, last.start).unwrap();
+        for _ in 0..3 {
+            sim.advance(1.0, &mut ()).unwrap();
+        }
+        assert!(sim.stats().steps == 3 && sim.strain() > 0.0, "{name}");
+    }
+}

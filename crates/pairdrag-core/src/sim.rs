@@ -65,14 +65,7 @@ impl Simulation {
         pos: Vec<V3>,
         radii: Vec<f64>,
     ) -> Result<Simulation, SimError> {
-        let (params, state) = Self::checked(cfg, lengths, 0.0, pos, radii)?;
-        let work = Workspace::new(&params, &state);
-        Ok(Simulation {
-            cfg: cfg.clone(),
-            params,
-            state,
-            work,
-        })
+        Self::build(cfg, lengths, 0.0, pos, radii)
     }
 
     /// Starts at strain 0 from another run's frame (`system.start_from`): its box, positions,
@@ -90,8 +83,19 @@ impl Simulation {
             }
             .into());
         }
-        let (params, state) =
-            Self::checked(cfg, frame.lengths, offset, frame.positions, frame.radii)?;
+        Self::build(cfg, frame.lengths, offset, frame.positions, frame.radii)
+    }
+
+    /// A new run at strain 0 from the given box, its Lees–Edwards offset there, positions
+    /// and radii.
+    fn build(
+        cfg: &RunConfig,
+        lengths: [f64; 3],
+        initial_offset: f64,
+        pos: Vec<V3>,
+        radii: Vec<f64>,
+    ) -> Result<Simulation, SimError> {
+        let (params, state) = Self::checked(cfg, lengths, initial_offset, pos, radii)?;
         let work = Workspace::new(&params, &state);
         Ok(Simulation {
             cfg: cfg.clone(),

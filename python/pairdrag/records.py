@@ -252,6 +252,8 @@ class DigestMeta:
     shear_stress: float | None = None
     lengths: list[float] = None
     radii: list[float] = None
+    # the Lees-Edwards offset at strain 0 of a run from system.start_from (absent: 0)
+    initial_offset: float = 0.0
     extra: dict = dataclasses.field(default_factory=dict)
 
 

@@ -27,6 +27,8 @@ pub struct RunMeta {
     pub shear_stress: Option<f64>,
     pub lengths: [f64; 3],
     /// Lees–Edwards offset at strain 0 (d): the start frame's for a `system.start_from` run.
+    /// Digests hold it only when it is not 0, so those of every other run stay as they were.
+    #[serde(default, skip_serializing_if = "is_zero")]
     pub initial_offset: f64,
     /// Particle radii (d), by particle: the first frame's, or without frames the config's
     /// species rule (`species_radii`) for the run's n. All 0.5 for monodisperse runs.
@@ -54,6 +56,10 @@ struct RunRecord {
 #[derive(Deserialize)]
 struct StartRecord {
     lees_edwards_offset: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 pub fn read_meta(folder: &Path) -> Result<RunMeta, AnalyzeError> {
@@ -165,4 +171,37 @@ fn run_radii(folder: &Path, config: &RunConfig, n: usize) -> Result<Vec<f64>, An
     };
     check_radii(&radii, n).map_err(|e| AnalyzeError::input(&source, e.to_string()))?;
     Ok(radii)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Digests written before `system.start_from` have no `initial_offset` (0), and a run's
+    /// meta with offset 0 writes none, so those digests stay as they were; a restarted run's
+    /// offset is kept.
+    #[test]
+    fn the_offset_at_strain_0_is_written_only_when_it_is_not_0() {
+        let meta = RunMeta {
+            folder: PathBuf::from("run"),
+            config: RunConfig::default(),
+            n: 2,
+            phi: 0.5,
+            pe: 100.0,
+            shear_stress: None,
+            lengths: [5.0; 3],
+            initial_offset: 0.0,
+            radii: vec![0.5; 2],
+        };
+        let json = serde_json::to_value(&meta).unwrap();
+        assert!(json.get("initial_offset").is_none(), "{json}");
+        let back: RunMeta = serde_json::from_value(json).unwrap();
+        assert_eq!(back.initial_offset, 0.0);
+        let moved = RunMeta {
+            initial_offset: 1.25,
+            ..meta
+        };
+        let back: RunMeta = serde_json::from_value(serde_json::to_value(&moved).unwrap()).unwrap();
+        assert_eq!(back.initial_offset, 1.25);
+    }
 }

@@ -29,7 +29,8 @@ fn main() {
         "alpha+spring×10",
     ];
     let mut sums = vec![0.0; names.len()];
-    let mut binding: std::collections::BTreeMap<String, usize> = Default::default();
+    // today's binding limit and whether its pair approaches, counted over the steps
+    let mut binding: std::collections::BTreeMap<(&str, &str), usize> = Default::default();
     for _ in 0..steps {
         let before = sim.strain();
         sim.advance(before + 1.0, &mut ()).expect("step");
@@ -39,7 +40,7 @@ fn main() {
         let law = &p.law;
         // per rule: (gap-like limit, spring limit), minimised over pairs
         let mut best = [f64::INFINITY; 7];
-        let mut why = String::new();
+        let mut why = ("none", "");
         let mut today_min = f64::INFINITY;
         for q in &pairs.pairs {
             let h = q.h.max(law.min_gap);
@@ -93,12 +94,9 @@ fn main() {
             }
             if rules[0] < today_min {
                 today_min = rules[0];
-                why = format!(
-                    "{} h {:.0e} {} L/h {:.0e}",
+                why = (
                     if gap <= spring { "gap" } else { "spring" },
-                    h,
                     if approaching { "in" } else { "out" },
-                    length / h
                 );
             }
         }
@@ -106,13 +104,7 @@ fn main() {
         for (s, b) in sums.iter_mut().zip(best) {
             *s += b.min(strain_limit) / best[0].min(strain_limit);
         }
-        *binding
-            .entry(
-                why.split(" h ").next().unwrap().to_string()
-                    + " "
-                    + why.split(' ').nth(3).unwrap_or(""),
-            )
-            .or_default() += 1;
+        *binding.entry(why).or_default() += 1;
     }
     println!(
         "{}: {steps} steps from strain {:.4}",

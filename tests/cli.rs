@@ -330,13 +330,7 @@ fn sigterm_stops_a_run_and_resume_finishes_it_bit_identical() {
         "--out",
         stopped.to_str().unwrap(),
     ];
-    let child = common::pairdrag()
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let o = common::sigterm_once_stepping(child, &stopped);
+    let o = common::run_stopped_once_stepping(&args, &stopped);
     let said = String::from_utf8_lossy(&o.stdout).into_owned();
     assert_eq!(o.status.code(), Some(143), "{said}{}", stderr(&o));
     assert!(said.contains("stopped by signal 15 at strain"), "{said}");
@@ -527,13 +521,8 @@ fn a_brownian_run_resumed_from_a_box_muller_checkpoint_says_so() {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = write_config(tmp.path(), &body);
     let out = tmp.path().join("run");
-    let child = common::pairdrag()
-        .args(["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let o = common::sigterm_once_stepping(child, &out);
+    let args = ["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    let o = common::run_stopped_once_stepping(&args, &out);
     assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
     // the bytes of the older layout (no offset at strain 0, the last f64 before the
     // checksum) under the older magic, resealed with the checksum
@@ -553,19 +542,8 @@ fn a_brownian_run_resumed_from_a_box_muller_checkpoint_says_so() {
     std::fs::write(&path, bytes).unwrap();
 
     // stopped again after the resume: the next checkpoint still marks the run's first part
-    let child = common::pairdrag()
-        .args([
-            "run",
-            cfg.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--resume",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let o = common::sigterm_once_stepping(child, &out);
+    let resume = [args.as_slice(), &["--resume"]].concat();
+    let o = common::run_stopped_once_stepping(&resume, &out);
     assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
     assert_eq!(&std::fs::read(&path).unwrap()[..8], b"PDCKPT06");
 

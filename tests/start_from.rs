@@ -7,7 +7,7 @@ use common::{json, run, stderr};
 
 use pairdrag_io::{read_frames, SampleFrame};
 use std::path::{Path, PathBuf};
-use std::process::{Output, Stdio};
+use std::process::Output;
 
 fn run_config(dir: &Path, name: &str, body: &str, out: &Path, extra: &[&str]) -> Output {
     let cfg = dir.join(name);
@@ -141,13 +141,7 @@ fn a_restarted_run_resumes_bit_identically() {
         "--out",
         stopped.to_str().unwrap(),
     ];
-    let child = common::pairdrag()
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let o = common::sigterm_once_stepping(child, &stopped);
+    let o = common::run_stopped_once_stepping(&args, &stopped);
     assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
     let ckpt = pairdrag_io::read_checkpoint(&stopped).unwrap().unwrap();
     assert!(ckpt.snapshot.strain > 0.0 && ckpt.snapshot.strain < 0.6);

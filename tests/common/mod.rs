@@ -81,6 +81,18 @@ pub fn files(root: &Path, ext: &str) -> Vec<(PathBuf, Vec<u8>)> {
 
 /// Sends SIGTERM to `child` once the run in `run_dir` has written its first segments (it is
 /// stepping; 200 ms later, so it is mid-run), and waits for it.
+/// Runs `pairdrag ARGS` (stdout and stderr captured) and stops it with SIGTERM once it steps
+/// ([`sigterm_once_stepping`]).
+pub fn run_stopped_once_stepping(args: &[&str], run_dir: &Path) -> Output {
+    let child = pairdrag()
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("binary starts");
+    sigterm_once_stepping(child, run_dir)
+}
+
 pub fn sigterm_once_stepping(child: Child, run_dir: &Path) -> Output {
     let t0 = Instant::now();
     while !run_dir.join("_parts").exists() && t0.elapsed() < Duration::from_secs(60) {

@@ -47,6 +47,11 @@ fn edges() -> Vec<f64> {
     e
 }
 
+/// The number in environment variable `name`, if it is set and parses.
+fn env_number<T: std::str::FromStr>(name: &str) -> Option<T> {
+    std::env::var(name).ok().and_then(|v| v.parse().ok())
+}
+
 fn config(spring_p: f64, time: f64) -> RunConfig {
     let mut c = RunConfig::default();
     c.flow.pe = Some(0.0);
@@ -58,55 +63,31 @@ fn config(spring_p: f64, time: f64) -> RunConfig {
     c.run.time = Some(time);
     c.run.sample_every = 0.01;
     c.run.frames_every = 0.0;
-    if let Some(seed) = std::env::var("PAIRDRAG_EQ_SEED")
-        .ok()
-        .and_then(|v| v.parse().ok())
-    {
+    if let Some(seed) = env_number("PAIRDRAG_EQ_SEED") {
         c.system.seed = seed;
     }
-    if let Some(f) = std::env::var("PAIRDRAG_EQ_CB")
-        .ok()
-        .and_then(|v| v.parse().ok())
-    {
+    if let Some(f) = env_number("PAIRDRAG_EQ_CB") {
         c.run.dt_brownian_fraction = f;
     }
-    if let Some(f) = std::env::var("PAIRDRAG_EQ_CF")
-        .ok()
-        .and_then(|v| v.parse().ok())
-    {
+    if let Some(f) = env_number("PAIRDRAG_EQ_CF") {
         c.run.dt_free_fraction = f;
     }
-    if let Some(f) = std::env::var("PAIRDRAG_EQ_C1")
-        .ok()
-        .and_then(|v| v.parse().ok())
-    {
+    if let Some(f) = env_number("PAIRDRAG_EQ_C1") {
         c.run.dt_one_body_fraction = f;
     }
     // the one-body drag sets how much more freely the pair turns than its gap changes
-    if let Some(f) = std::env::var("PAIRDRAG_EQ_DRAG")
-        .ok()
-        .and_then(|v| v.parse().ok())
-    {
+    if let Some(f) = env_number("PAIRDRAG_EQ_DRAG") {
         c.model.background_drag = pairdrag_core::config::DragFraction::new(f).unwrap();
     }
     // the deterministic limits, to show whether they bind at equilibrium
-    if let Some(f) = std::env::var("PAIRDRAG_EQ_GAP_FRACTION")
-        .ok()
-        .and_then(|v| v.parse().ok())
-    {
+    if let Some(f) = env_number("PAIRDRAG_EQ_GAP_FRACTION") {
         c.run.dt_gap_fraction = f;
     }
-    if let Some(f) = std::env::var("PAIRDRAG_EQ_SPRING_FRACTION")
-        .ok()
-        .and_then(|v| v.parse().ok())
-    {
+    if let Some(f) = env_number("PAIRDRAG_EQ_SPRING_FRACTION") {
         c.run.dt_spring_fraction = f;
     }
     // every Δt limit at once: the scheme's bias goes to zero with Δt
-    if let Some(f) = std::env::var("PAIRDRAG_EQ_DT_SCALE")
-        .ok()
-        .and_then(|v| v.parse().ok())
-    {
+    if let Some(f) = env_number("PAIRDRAG_EQ_DT_SCALE") {
         c.run.dt_scale = f;
     }
     c

@@ -328,8 +328,10 @@ mod tests {
     /// it keeps the offset. Started with offset 0 instead, spheres overlap across y.
     #[test]
     fn a_run_from_a_frame_continues_the_geometry_of_its_source() {
+        /// i, j and the bits of the gap, the normal and the spring force.
+        type BondBits = (u32, u32, u64, [u64; 3], u64);
         #[derive(Default)]
-        struct Bonds(Vec<Vec<(u32, u32, u64, [u64; 3], u64)>>);
+        struct Bonds(Vec<Vec<BondBits>>);
         impl Observer for Bonds {
             fn sample(&mut self, s: &crate::Sample) -> Result<(), crate::ObserverError> {
                 let key = |b: &crate::Bond| {

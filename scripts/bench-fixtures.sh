@@ -12,12 +12,20 @@
 #
 # FIXTURE_DIR: another folder of n<N>-pe<Pe>.parquet frames (default tests/fixtures/thickened).
 # WINDOW: strain window (default 0.2 at N <= 500, 0.05 above); THREADS (default 1); SEED
-# (default 1); RUN_EXTRA: more `[run]` lines; MODEL_EXTRA: more `[model]` lines. The first
-# 0.02 strain units are warm-up (the solver starts cold: no warm start, no factor).
+# (default 1); SAMPLE_EVERY: strain between samples (default 0.01, the spacing of
+# campaigns/melrose2000.toml and size-convergence.toml, whose step counts the bench compares
+# with: a step is shortened to land on each sample); RUN_EXTRA: more `[run]` lines;
+# MODEL_EXTRA: more `[model]` lines; PAIRDRAG_BIN: a binary to run instead of building
+# target/release/pairdrag (a copy keeps a long bench apart from edits). The first 0.02 strain
+# units are warm-up (the solver starts cold: no warm start, no factor).
 # Results go to results/bench/fixtures-<date>[-LABEL]/ with a markdown table (table.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --quiet
+bin="${PAIRDRAG_BIN:-}"
+if [ -z "$bin" ]; then
+  cargo build --release --quiet
+  bin=./target/release/pairdrag
+fi
 out="results/bench/fixtures-$(date -u +%Y%m%dT%H%M%SZ)${LABEL:+-$LABEL}"
 mkdir -p "$out"
 dir="${FIXTURE_DIR:-$PWD/tests/fixtures/thickened}"
@@ -45,7 +53,7 @@ ${MODEL_EXTRA:-}
 [run]
 strain = $window
 warmup_strain = 0.02
-sample_every = 0.002
+sample_every = ${SAMPLE_EVERY:-0.01}
 frames_every = 0.0
 ${RUN_EXTRA:-}
 [output]
@@ -53,7 +61,7 @@ bonds = false
 frames = false
 TOML
   run="$out/$f"
-  if ! ./target/release/pairdrag run "$cfg" --out "$run" --threads "$threads" >/dev/null 2>"$run.log"; then
+  if ! "$bin" run "$cfg" --out "$run" --threads "$threads" >/dev/null 2>"$run.log"; then
     echo "| $f | $n | $pe | $threads | $window | failed: $(tail -1 "$run.log") |" | tee -a "$out/table.md"
     continue
   fi

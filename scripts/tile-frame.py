@@ -1,39 +1,93 @@
 #!/usr/bin/env python3
-"""Tile one frame of a finished run NX x 1 x NZ times along the flow (x) and vorticity (z) axes
-into a `system.init` CSV, for solver measurements on thickened states of sizes whose own runs
-do not exist yet (results/reports/performance/REPORT.md, entry of 2026-12-15, commit ae259df).
+"""Tiles the last frame of a run (or of a frames file) nx times along the flow direction x and
+nz times along the vorticity direction z into a one-frame frames file for `system.start_from`
+(docs/config.md): N' = nx nz N particles in a box (nx Lx, Ly, nz Lz) at the same volume
+fraction, with the same Lees-Edwards offset. Copies along x and z are consistent with the
+sheared boundary as they are: the image across y of a particle at x sits at x + dx in every
+copy, and dx < Lx < nx Lx. (Copies along y would need their own shift and are not offered.)
 
-    python3 scripts/tile-frame.py RUN_DIR SAMPLE NX NZ OUT_DIR     # needs: pip install pyarrow
+    python3 scripts/tile-frame.py SOURCE OUT.parquet [NX NZ]    # default 2 2; needs pyarrow
 
-Writes OUT_DIR/init.csv and prints the `box = [...]` line for the run's `[system]` table.
-Choose a SAMPLE whose Lees-Edwards offset is a whole number of box lengths (in a cubic box, a
-whole strain): the new run starts at strain 0 with offset 0, and the images across y must be
-the frame's own. Tiling along x and z needs no shift of the copies.
+    python3 scripts/tile-frame.py RUN_DIR SAMPLE NX NZ OUT_DIR  # a `system.init` CSV instead
+
+SOURCE is a run folder (its frames.parquet) or a frames file. The box of the source is its run
+config's `system.box`, else the generator's cubic box L = (sum pi d^3 / 6 phi)^(1/3) over the
+frame's diameters (pairdrag_core::init::cubic_box_length_for). The output keeps the source's
+columns, units and metadata; its recorded run config gets n = N' and box = the tiled box, so a
+run started from it knows its box. The copies start as images of one another: shear the tiled
+state for a few strain units before it stands for an independent N' packing.
+
+The second form writes frame SAMPLE of RUN_DIR tiled as OUT_DIR/init.csv and prints the
+`box = [...]` line for the run's `[system]` table (the solver measurements of
+results/reports/performance/REPORT.md, 2026-12-15). A run from `system.init` starts with offset
+0, so SAMPLE's Lees-Edwards offset must be a whole number of box lengths (in a cubic box, a
+whole strain).
 """
 import json
 import math
 import pathlib
 import sys
 
+import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
+CONFIG_KEY = b"pairdrag.run_config"
 
-def main(run_dir, sample, nx, nz, out_dir):
+
+def source_box(config, radii):
+    box = config["system"].get("box")
+    if box is not None:
+        return [float(b) for b in box]
+    phi = config["system"]["phi"]
+    volume = sum(math.pi * (2.0 * r) ** 3 / 6.0 for r in radii)
+    length = (volume / phi) ** (1.0 / 3.0)
+    return [length, length, length]
+
+
+def main(source, out, nx=2, nz=2):
+    path = pathlib.Path(source)
+    frames = path / "frames.parquet" if path.is_dir() else path
+    table = pq.read_table(frames)
+    last = pc.max(table["sample"]).as_py()
+    frame = table.filter(pc.equal(table["sample"], last)).sort_by("particle")
+    metadata = dict(table.schema.metadata or {})
+    config = json.loads(metadata[CONFIG_KEY])
+    radii = frame["radius"].to_pylist()
+    lx, ly, lz = source_box(config, radii)
+    n = frame.num_rows
+    copies = []
+    for ix in range(nx):
+        for iz in range(nz):
+            k = ix * nz + iz
+            columns = {name: frame[name] for name in frame.column_names}
+            columns["particle"] = pc.add(frame["particle"], pa.scalar(k * n, pa.uint32()))
+            columns["x"] = pc.add(frame["x"], ix * lx)
+            columns["z"] = pc.add(frame["z"], iz * lz)
+            copies.append(pa.table(columns))
+    tiled = pa.concat_tables(copies)
+    config["system"]["n"] = n * nx * nz
+    config["system"]["box"] = [nx * lx, ly, nz * lz]
+    metadata[CONFIG_KEY] = json.dumps(config).encode()
+    # the same columns, types and field units as the run's own file
+    tiled = tiled.cast(table.schema.with_metadata(metadata))
+    pq.write_table(tiled, out, compression="zstd")
+    print(
+        f"{frames}: sample {last}, strain {frame['strain'][0].as_py()}, "
+        f"Lees-Edwards offset {frame['lees_edwards_offset'][0].as_py()} d, {n} particles "
+        f"in ({lx:.6g}, {ly:.6g}, {lz:.6g}) d -> {out}: {tiled.num_rows} particles in "
+        f"({nx * lx:.6g}, {ly:.6g}, {nz * lz:.6g}) d"
+    )
+
+
+def init_csv(run_dir, sample, nx, nz, out_dir):
     run = pathlib.Path(run_dir)
     table = pq.read_table(run / "frames.parquet")
     frame = table.filter(pc.equal(table["sample"], sample)).sort_by("particle")
     if frame.num_rows == 0:
         sys.exit(f"{run}: no frame with sample {sample}")
     config = json.loads((run / "run.json").read_text())["config"]
-    system = config["system"]
-    if system.get("box"):
-        lx, ly, lz = system["box"]
-    else:
-        # the generator's cubic box: V = sum of pi d^3 / 6 over phi
-        radii = frame["radius"].to_pylist()
-        volume = sum(4.0 / 3.0 * math.pi * a**3 for a in radii) / system["phi"]
-        lx = ly = lz = volume ** (1.0 / 3.0)
+    lx, ly, lz = source_box(config, frame["radius"].to_pylist())
     offset = frame["lees_edwards_offset"][0].as_py()
     whole = offset / lx
     if abs(whole - round(whole)) > 1e-9:
@@ -51,6 +105,9 @@ def main(run_dir, sample, nx, nz, out_dir):
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 6:
+    if len(sys.argv) in (3, 5):
+        main(sys.argv[1], sys.argv[2], *(int(a) for a in sys.argv[3:]))
+    elif len(sys.argv) == 6:
+        init_csv(sys.argv[1], *(int(a) for a in sys.argv[2:5]), sys.argv[5])
+    else:
         sys.exit(__doc__)
-    main(sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), sys.argv[5])

@@ -76,7 +76,8 @@ limits = s["dt_limits"]
 steps = sum(v for k, v in limits.items() if k != "rate_floor") or 1
 bound = ", ".join(f"{k} {100.0 * v / steps:.0f} %" for k, v in sorted(limits.items(), key=lambda kv: -kv[1]) if v and k != "rate_floor")
 ms = 1000.0 * s["wall_seconds"] / max(s["steps"], 1)
-pm = lambda k: f"{s[k]:.3g} ± {s[k + '_err']:.2g}"
+# a window of a few samples has no batch-means error (null in summary.json)
+pm = lambda k: f"{s[k]:.3g}" + (f" ± {s[k + '_err']:.2g}" if s.get(k + "_err") is not None else "")
 print(f"| {sys.argv[2]} | {sys.argv[3]} | {sys.argv[4]} | {sys.argv[5]} | {sys.argv[6]} | {s['steps_per_strain']:.0f} | "
       f"{s['cg_iterations_per_solve']:.1f} | {ms:.2f} | {s['wall_seconds_per_strain']:.0f} | {pct('solve'):.0f} | {pct('pairs'):.0f} | "
       f"{pct('brownian'):.0f} | {pct('neighbours'):.0f} | {other:.0f} | {bound} | {pm('viscosity')} | {pm('n1_over_pe')} | "

@@ -249,14 +249,17 @@ fn a_campaign_starts_every_run_from_the_source() {
 
 /// The committed thickened fixtures (tests/fixtures/thickened/README.md) are states a run can
 /// start from: the frame at strain 20 from rest of an N-particle run at φ = 0.54 (the Pe 10⁴
-/// one at strain 8.75 of a run continued from strain 11.25), inside its box, and the production
+/// one at strain 8.75 of a run continued from strain 11.25, the N = 2000 one at strain 1.75 of
+/// a run from a tiled N = 250 state), inside its box, and the production
 /// model at the fixture's Pe takes its first steps from it without an overlap.
 #[test]
 fn the_thickened_fixtures_start_runs() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/thickened");
     let fixtures = [
+        ("n500-pe1000", 500, 1000.0, 20.0),
         ("n500-pe3000", 500, 3000.0, 20.0),
         ("n500-pe10000", 500, 1e4, 8.75),
+        ("n2000-pe3000", 2000, 3000.0, 1.75),
     ];
     for (name, n, pe, strain) in fixtures {
         let file = dir.join(format!("{name}.parquet"));

@@ -3,7 +3,7 @@
 //! `run.preconditioner = "factor"`, ARCHITECTURE.md "Stale Cholesky factor as preconditioner").
 //!
 //! R = ζ I + Σ_pairs α_p (n nᵀ) ⊗ (e_i − e_j)(e_i − e_j)ᵀ changes little from one step to the
-//! next (Δt keeps every gap change below `run.dt_gap_fraction` = 0.1 of the gap), so M = R₀ is close to R: M⁻¹R = I + E with E
+//! next (Δt keeps every gap change below `run.dt_gap_fraction` = 0.2 of the gap), so M = R₀ is close to R: M⁻¹R = I + E with E
 //! small, and PCG needs a handful of iterations where block Jacobi needs hundreds (the soft
 //! modes of the near-isostatic contact network are in R₀ exactly). On a melrose2000 state at
 //! Pe 3000, N = 500, a factor 10⁻⁴ strain old takes 4 iterations to 10⁻⁶, 10⁻³ old 10,

@@ -250,7 +250,8 @@ pub struct RunControl {
     pub frames_every: f64,
     /// Largest strain per step Δγ_max (default 1e-3) (docs/model.md §6.4).
     pub dt_max_strain: f64,
-    /// Δt ≤ this × min h/|ḣ| (default 0.1) [ASSUMED] (docs/model.md §6.4).
+    /// Δt ≤ this × min h/|ḣ| (default 0.2; 0.1 before 2026-12-24): Heun's error per e-fold of
+    /// a gap is ~c_g²/6 [ASSUMED] (docs/model.md §6.4).
     pub dt_gap_fraction: f64,
     /// Δt ≤ this × min τ_c = α/k over compressed bonds (default 0.5; 0.1 before 2026-12-24):
     /// Δt λ ≤ this for every spring–drag mode, inside Heun's stability interval (0, 2)
@@ -316,7 +317,7 @@ impl Default for RunControl {
             sample_every: 0.01,
             frames_every: 0.5,
             dt_max_strain: 1e-3,
-            dt_gap_fraction: 0.1,
+            dt_gap_fraction: 0.2,
             dt_spring_fraction: 0.5,
             dt_brownian_fraction: 0.00125,
             dt_one_body_fraction: DEFAULT_ONE_BODY_FRACTION,

@@ -12,7 +12,7 @@ import sys
 import pyarrow.parquet as pq
 import pytest
 
-from conftest import REPO, make_run, pairdrag
+from conftest import REPO, make_run
 
 CONTINUE_TOML = """
 [system]
@@ -60,12 +60,12 @@ def test_a_tiled_frame_continues_as_its_source(tiny_run, tmp_path, copies):
     assert all(0.0 <= x < box[0] for x in frame["x"].to_pylist())
 
     runs = {}
-    for name, source in (("source", tiny_run), ("tiled", tiled)):
+    for name, start in (("source", tiny_run), ("tiled", tiled)):
         (tmp_path / name).mkdir()
-        runs[name] = make_run(tmp_path / name, CONTINUE_TOML.format(source=source))
-    source, tiled_run = first_stress(runs["source"]), first_stress(runs["tiled"])
-    assert source["sxy"] != 0.0
-    for key, value in source.items():
-        assert abs(tiled_run[key] - value) <= 1e-5 * abs(source["sxy"]), (key, tiled_run[key], value)
+        runs[name] = make_run(tmp_path / name, CONTINUE_TOML.format(source=start))
+    original, copied = first_stress(runs["source"]), first_stress(runs["tiled"])
+    assert original["sxy"] != 0.0
+    for key, value in original.items():
+        assert abs(copied[key] - value) <= 1e-5 * abs(original["sxy"]), (key, copied[key], value)
     started = json.loads((runs["tiled"] / "run.json").read_text())["start"]
     assert started["lees_edwards_offset"] == pq.read_table(tiled)["lees_edwards_offset"][0].as_py()

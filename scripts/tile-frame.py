@@ -49,7 +49,7 @@ def source_box(config, radii):
     return [length, length, length]
 
 
-def main(source, out, nx=2, ny=1, nz=2):
+def tile_frame(source, out, nx=2, ny=1, nz=2):
     path = pathlib.Path(source)
     frames = path / "frames.parquet" if path.is_dir() else path
     table = pq.read_table(frames)
@@ -117,7 +117,7 @@ def init_csv(run_dir, sample, nx, nz, out_dir):
 
 if __name__ == "__main__":
     if len(sys.argv) in (3, 6) and sys.argv[2].endswith(".parquet"):
-        main(sys.argv[1], sys.argv[2], *(int(a) for a in sys.argv[3:]))
+        tile_frame(sys.argv[1], sys.argv[2], *(int(a) for a in sys.argv[3:]))
     elif len(sys.argv) == 6:
         init_csv(sys.argv[1], *(int(a) for a in sys.argv[2:5]), sys.argv[5])
     else:
